@@ -1,0 +1,250 @@
+"""Two vehicle simulators behind one small interface.
+
+- :class:`MujocoBackend`: rigid-body contact physics; (v, ω) commands become wheel-speed servo targets.
+- :class:`KinematicBackend`: exactly eq. (1) of the paper; a command held over a step is an exact arc.
+
+Both take commands as an (m, 2) array of [v m/s, ω rad/s] per vehicle, clip them to the vehicle's
+envelope (:func:`siege_mj.drive.saturate`), hold them for ``duration_s`` and report poses as an
+(m, 3) array of [x m, y m, yaw rad] with yaw wrapped to [-π, π).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from siege_mj import drive
+from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.scene import VehicleIndex, build_model, validate_vehicle_name
+
+BACKENDS = ("mujoco", "kinematic")
+SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
+
+
+_WARNINGS = [w for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"]
+
+
+class PhysicsDivergenceError(RuntimeError):
+    """MuJoCo raised a warning (bad qacc, NaN control, contact buffer full, ...) during a step."""
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to [-π, π)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _check_commands(commands: np.ndarray, n_vehicles: int) -> np.ndarray:
+    commands = np.asarray(commands, dtype=float)
+    if commands.shape != (n_vehicles, 2):
+        raise ValueError(f"commands must have shape ({n_vehicles}, 2), got {commands.shape}")
+    bad = np.argwhere(~np.isfinite(commands))
+    if bad.size:
+        row, col = bad[0]
+        raise ValueError(f"command for vehicle {row} ({'v' if col == 0 else 'w'}) is {commands[row, col]}")
+    return commands
+
+
+def _check_poses(poses: np.ndarray, n_vehicles: int) -> np.ndarray:
+    poses = np.asarray(poses, dtype=float)
+    if poses.shape != (n_vehicles, 3) or not np.all(np.isfinite(poses)):
+        raise ValueError(f"poses must be a finite ({n_vehicles}, 3) array of x, y, yaw; got {poses!r}")
+    return poses
+
+
+class Backend(Protocol):
+    """What controllers, environments and replay need from a simulator."""
+
+    vehicles: tuple[str, ...]
+    vehicle_spec: VehicleSpec
+
+    @property
+    def time_s(self) -> float: ...
+
+    def reset(self, poses: np.ndarray) -> None:
+        """Place every vehicle at rest at its (x, y, yaw) and set time to 0."""
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        """Hold (m, 2) [v, ω] commands for ``duration_s`` seconds."""
+
+    def poses(self) -> np.ndarray:
+        """(m, 3) [x, y, yaw]."""
+
+    def body_velocities(self) -> np.ndarray:
+        """(m, 2) [forward speed m/s, yaw rate rad/s]."""
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        """(m, 2) left/right wheel angular speed times wheel radius, m/s."""
+
+
+class KinematicBackend:
+    """The paper's unicycle model, eq. (1), integrated exactly over each held command."""
+
+    def __init__(self, vehicles: Sequence[str], vehicle_spec: VehicleSpec | None = None) -> None:
+        for name in vehicles:
+            validate_vehicle_name(name)
+        self.vehicles = tuple(vehicles)
+        self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self._poses = np.zeros((len(self.vehicles), 3))
+        self._velocities = np.zeros((len(self.vehicles), 2))
+        self._time_s = 0.0
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def reset(self, poses: np.ndarray) -> None:
+        self._poses = _check_poses(poses, len(self.vehicles)).copy()
+        self._poses[:, 2] = wrap_angle(self._poses[:, 2])
+        self._velocities[:] = 0.0
+        self._time_s = 0.0
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        if not (np.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        cmd = drive.saturate(_check_commands(commands, len(self.vehicles)), self.vehicle_spec)
+        v, w = cmd[:, 0], cmd[:, 1]
+        x, y, yaw = self._poses.T
+        new_yaw = yaw + w * duration_s
+        turning = np.abs(w) > 1e-9
+        safe_w = np.where(turning, w, 1.0)
+        # Arc for ω ≠ 0; the straight-line limit for ω = 0.
+        dx = np.where(turning, v / safe_w * (np.sin(new_yaw) - np.sin(yaw)), v * np.cos(yaw) * duration_s)
+        dy = np.where(turning, -v / safe_w * (np.cos(new_yaw) - np.cos(yaw)), v * np.sin(yaw) * duration_s)
+        self._poses = np.stack([x + dx, y + dy, wrap_angle(new_yaw)], axis=1)
+        self._velocities = cmd
+        self._time_s += duration_s
+
+    def poses(self) -> np.ndarray:
+        return self._poses.copy()
+
+    def body_velocities(self) -> np.ndarray:
+        return self._velocities.copy()
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        return drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec) * self.vehicle_spec.wheel_radius_m
+
+
+class MujocoBackend:
+    """Contact physics of the composed scene; ``model``/``data`` are the live MuJoCo objects."""
+
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        physics: PhysicsParams | None = None,
+        vehicle_spec: VehicleSpec | None = None,
+    ) -> None:
+        self.vehicles = tuple(vehicles)
+        self.physics = physics or PhysicsParams()
+        self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.model = build_model(self.vehicles, self.physics)
+        self.data = mujoco.MjData(self.model)
+        self.index = VehicleIndex.from_model(self.model, self.vehicles)
+        self._dt = self.model.opt.timestep
+        self._latency_steps = round(self.physics.actuation_latency_s / self._dt)
+        self._pending: deque[tuple[int, np.ndarray]] = deque()
+        self._step_count = 0
+        self._clock_s = 0.0
+        self._settle_steps = round(SETTLE_S / self._dt)
+        self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
+        self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
+
+    @property
+    def time_s(self) -> float:
+        return self._clock_s
+
+    @property
+    def substep_s(self) -> float:
+        """Physics timestep."""
+        return self._dt
+
+    def reset(self, poses: np.ndarray) -> None:
+        poses = _check_poses(poses, len(self.vehicles))
+        mujoco.mj_resetData(self.model, self.data)
+        half_yaw = 0.5 * poses[:, 2]
+        qpos = np.zeros((len(self.vehicles), 7))
+        qpos[:, 0:2] = poses[:, 0:2]
+        qpos[:, 3] = np.cos(half_yaw)
+        qpos[:, 6] = np.sin(half_yaw)
+        self.data.qpos[self._free_qpos] = qpos
+        # Settle onto the soft contacts with the wheels held still, then start the clock.
+        mujoco.mj_step(self.model, self.data, nstep=self._settle_steps)
+        self._raise_on_warning("settling after reset")
+        self.data.time = 0.0
+        self._pending.clear()
+        self._step_count = 0
+        self._clock_s = 0.0
+
+    def substeps_for(self, duration_s: float) -> int:
+        """Physics steps that advance the clock by ``duration_s``.
+
+        The clock is kept exactly and rounded to whole timesteps, so durations that are not a
+        multiple of the timestep (a 30 Hz log) neither drift nor accumulate error.
+        """
+        if not (np.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        return round((self._clock_s + duration_s) / self._dt) - self._step_count
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        cmd = drive.saturate(_check_commands(commands, len(self.vehicles)), self.vehicle_spec)
+        ctrl = drive.body_to_wheel_speeds(cmd, self.vehicle_spec)
+        steps = self.substeps_for(duration_s)
+        self._clock_s += duration_s
+        if self._latency_steps == 0:
+            self.data.ctrl[self.index.actuator_ids] = ctrl
+            if steps:
+                mujoco.mj_step(self.model, self.data, nstep=steps)
+            self._step_count += steps
+        else:
+            # Commands reach the wheels latency_steps later; step in segments between arrivals.
+            self._pending.append((self._step_count + self._latency_steps, ctrl))
+            end = self._step_count + steps
+            while self._step_count < end:
+                while self._pending and self._pending[0][0] <= self._step_count:
+                    self.data.ctrl[self.index.actuator_ids] = self._pending.popleft()[1]
+                next_change = self._pending[0][0] if self._pending else end
+                segment = min(end, next_change) - self._step_count
+                mujoco.mj_step(self.model, self.data, nstep=segment)
+                self._step_count += segment
+        self._raise_on_warning(f"step ending at t = {self.time_s:.3f} s")
+
+    def _raise_on_warning(self, when: str) -> None:
+        names = [w.name for w in _WARNINGS if self.data.warning[int(w)].number]
+        if names:
+            raise PhysicsDivergenceError(
+                f"MuJoCo warning during {when}: {', '.join(names)} "
+                "(the simulation diverged or was given invalid input; it was not silently reset)"
+            )
+
+    def poses(self) -> np.ndarray:
+        qpos = self.data.qpos[self._free_qpos]
+        w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        return np.stack([qpos[:, 0], qpos[:, 1], wrap_angle(yaw)], axis=1)
+
+    def body_velocities(self) -> np.ndarray:
+        qvel = self.data.qvel[self._free_qvel]
+        yaw = self.poses()[:, 2]
+        # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
+        forward = qvel[:, 0] * np.cos(yaw) + qvel[:, 1] * np.sin(yaw)
+        return np.stack([forward, qvel[:, 5]], axis=1)
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        return self.data.qvel[self.index.wheel_qvel_adr] * self.vehicle_spec.wheel_radius_m
+
+
+def make_backend(
+    name: str,
+    vehicles: Sequence[str],
+    physics: PhysicsParams | None = None,
+    vehicle_spec: VehicleSpec | None = None,
+) -> Backend:
+    """Build the backend called ``name`` (``mujoco`` or ``kinematic``) for ``vehicles``."""
+    if name == "mujoco":
+        return MujocoBackend(vehicles, physics, vehicle_spec)
+    if name == "kinematic":
+        return KinematicBackend(vehicles, vehicle_spec)
+    raise ValueError(f"unknown backend {name!r}: expected one of {BACKENDS}")

@@ -1,0 +1,307 @@
+"""Frozen configuration dataclasses and their strict TOML loading.
+
+Every config is a frozen dataclass; a variant is ``dataclasses.replace(cfg, ...)``. Loading from a
+mapping (TOML) rejects unknown keys and wrong types with a message that names the file, table and key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration file or mapping is invalid; the message names the file, table and key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleSpec:
+    """Geometry and command envelope of the paper's UGV (Table 3, section 3.1).
+
+    The MJCF in ``assets/mjcf/ugv.xml`` holds the same geometry; ``tests/test_scene.py`` checks that
+    the two agree.
+    """
+
+    chassis_length_m: float = 0.11975
+    chassis_width_m: float = 0.10501
+    chassis_height_m: float = 0.07907
+    wheel_radius_m: float = 0.03025
+    track_m: float = 0.08467  # between the two wheel contact centres (the paper's "wheelbase")
+    min_speed_mps: float = 0.0
+    max_speed_mps: float = 0.5
+    max_yaw_rate_radps: float = 1.0
+
+
+INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
+CONES = ("pyramidal", "elliptic")
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsParams:
+    """Physics parameters users calibrate and randomize (DESIGN.md section 2).
+
+    The defaults equal the values written in the MJCF; ``scene.build_model`` applies every field at
+    build time, so a field is the single source of its value.
+    """
+
+    wheel_friction: float = 1.0  # sliding friction coefficient, wheel-ground
+    wheel_torsional_friction_m: float = 0.001  # torsional (spin) friction length
+    wheel_rolling_friction: float = 0.0003  # rolling friction length, m
+    actuator_kv: float = 0.1  # wheel velocity-servo gain, N*m*s/rad
+    wheel_torque_limit_nm: float = 0.1  # stall torque of an N20 6 V 1:100 gear motor
+    vehicle_mass_kg: float = 0.5  # one vehicle, chassis + wheels
+    actuation_latency_s: float = 0.0  # command -> wheels delay
+    timestep_s: float = 0.005  # physics timestep: 20 substeps per 0.1 s control step
+    integrator: str = "implicitfast"  # velocity servos are only stable with implicit(fast)
+    cone: str = "elliptic"  # elliptic + high impratio: less slow slip than pyramidal
+    impratio: float = 10.0
+    noslip_iterations: int = 0
+
+    def __post_init__(self) -> None:
+        positive = ("actuator_kv", "wheel_torque_limit_nm", "vehicle_mass_kg", "timestep_s")
+        non_negative = (
+            "wheel_friction",
+            "wheel_torsional_friction_m",
+            "wheel_rolling_friction",
+            "actuation_latency_s",
+            "noslip_iterations",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"physics.{name} must be a finite number > 0, got {value!r}")
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"physics.{name} must be a finite number >= 0, got {value!r}")
+        if self.impratio < 1:
+            raise ConfigError(f"physics.impratio must be >= 1, got {self.impratio!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"physics.integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        if self.cone not in CONES:
+            raise ConfigError(f"physics.cone must be one of {CONES}, got {self.cone!r}")
+        if self.vehicle_mass_kg <= 0.06:
+            raise ConfigError(
+                f"physics.vehicle_mass_kg must exceed the two wheels' 0.06 kg, got {self.vehicle_mass_kg!r}"
+            )
+
+
+def _accepts(annotation: Any, value: Any) -> bool:
+    """Whether a TOML value fits a dataclass field annotation (int is accepted for float)."""
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        return any(_accepts(arg, value) for arg in typing.get_args(annotation))
+    if annotation is type(None):
+        return value is None
+    if annotation is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if annotation is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if origin is tuple:
+        return isinstance(value, list | tuple)
+    if isinstance(annotation, type):
+        return isinstance(value, annotation)
+    return True
+
+
+def from_mapping(cls: type[T], mapping: dict[str, Any], where: str) -> T:
+    """Build the frozen dataclass ``cls`` from ``mapping``; ``where`` names the source in errors.
+
+    Unknown keys and values of the wrong type raise :class:`ConfigError` naming ``where`` and the key.
+    Nested dataclass fields are read from nested tables.
+    """
+    if not isinstance(mapping, dict):
+        raise ConfigError(f"{where}: expected a table, got {type(mapping).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(mapping) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(fields))})"
+        )
+    kwargs: dict[str, Any] = {}
+    for key, value in mapping.items():
+        annotation = hints[key]
+        if dataclasses.is_dataclass(annotation):
+            kwargs[key] = from_mapping(annotation, value, f"{where}.{key}")  # type: ignore[arg-type]
+            continue
+        if not _accepts(annotation, value):
+            raise ConfigError(f"{where}.{key}: expected {annotation}, got {value!r}")
+        if annotation is float:
+            value = float(value)
+        elif typing.get_origin(annotation) is tuple:
+            value = tuple(value)
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file, turning syntax errors and missing files into :class:`ConfigError`."""
+    path = Path(path)
+    try:
+        with path.open("rb") as handle:
+            return tomllib.load(handle)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: invalid TOML: {err}") from None
+
+
+def load_physics_params(path: str | Path) -> PhysicsParams:
+    """Read the ``[physics]`` table of a TOML file (every key optional, unknown keys rejected)."""
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"physics"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [physics])")
+    return from_mapping(PhysicsParams, data.get("physics", {}), f"{path}: [physics]")
+
+
+def physics_to_toml(params: PhysicsParams) -> str:
+    """Serialize ``params`` as a ``[physics]`` TOML table that :func:`load_physics_params` reads back."""
+    lines = ["[physics]"]
+    for field in dataclasses.fields(params):
+        value = getattr(params, field.name)
+        text = f'"{value}"' if isinstance(value, str) else repr(value)
+        lines.append(f"{field.name} = {text}")
+    return "\n".join(lines) + "\n"
+
+
+@dataclasses.dataclass(frozen=True)
+class CaptureConfig:
+    """Capture condition, eq. (2): every pursuer in the band, neighbour angles 360°/n ± tolerance."""
+
+    d_min_m: float = 0.232
+    d_max_m: float = 0.3
+    angle_tol_deg: float = 10.0
+    hold_steps: int = 1  # consecutive control steps the condition must hold
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.d_min_m < self.d_max_m:
+            raise ConfigError(f"capture needs 0 <= d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}")
+        if self.hold_steps < 1 or self.angle_tol_deg < 0:
+            raise ConfigError("capture.hold_steps must be >= 1 and capture.angle_tol_deg >= 0")
+
+
+EVADER_STRATEGIES = ("paper", "straight", "static")
+
+
+@dataclasses.dataclass(frozen=True)
+class EvaderConfig:
+    """The target's escape strategy (paper section 2.2) and its parameters.
+
+    Defaults (DESIGN.md section 1): cruise 0.15 m/s toward an endpoint 2.5 m from the start on the side
+    away from the pursuers; within 0.5 m of a pursuer it flees at up to 0.3 m/s. Both stay below the
+    pursuers' 0.5 m/s (V_T < V_i); a slower evader makes the task trivial.
+    """
+
+    strategy: str = "paper"
+    cruise_speed_mps: float = 0.15
+    evade_speed_mps: float = 0.3
+    detection_radius_m: float = 0.5  # the paper's 0.5 m
+    endpoint_distance_m: float = 2.5
+    endpoint_reached_m: float = 0.1  # within this of the endpoint = escaped
+    goal_weight: float = 1.0  # pull toward the endpoint while evading
+    flee_weight: float = 1.0  # push away from each close pursuer, scaled by closeness
+    heading_gain: float = 2.0  # ω = gain · heading error, clipped to the yaw-rate limit
+    max_yaw_rate_radps: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.strategy not in EVADER_STRATEGIES:
+            raise ConfigError(f"evader.strategy must be one of {EVADER_STRATEGIES}, got {self.strategy!r}")
+        if not 0 <= self.cruise_speed_mps <= self.evade_speed_mps < 0.5:
+            raise ConfigError(
+                "evader speeds need 0 <= cruise_speed_mps <= evade_speed_mps < 0.5 (V_T < V_i); "
+                f"got {self.cruise_speed_mps}, {self.evade_speed_mps}"
+            )
+
+
+REWARD_KINDS = ("paper", "shaped", "traditional")
+ANGLE_UNITS = ("radians", "degrees")
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardConfig:
+    """Reward (eqs. 13-18, typos fixed as in DESIGN.md) as weights on named terms.
+
+    ``paper``: Re = 0.6 Σ R_Pi + 0.4 Σ R_angle_i + R_circle + P_collision + P_longdistance − 0.1.
+    ``shaped``: the paper's dense terms as a potential Φ, reward γΦ(s') − Φ(s) plus the sparse terms,
+    so that ending an episode early is never attractive (DESIGN.md, "Two traps").
+    ``traditional``: −Σ d_Pi per step, +30 on capture, −10 on collision or too far (our definition).
+    """
+
+    kind: str = "paper"
+    angle_unit: str = "radians"
+    distance_weight: float = 0.6
+    angle_weight: float = 0.4
+    capture_reward: float = 30.0
+    collision_penalty: float = -10.0
+    too_far_penalty: float = -10.0
+    time_penalty: float = -0.1
+    shaping_gamma: float = 0.99
+
+    def __post_init__(self) -> None:
+        if self.kind not in REWARD_KINDS:
+            raise ConfigError(f"reward.kind must be one of {REWARD_KINDS}, got {self.kind!r}")
+        if self.angle_unit not in ANGLE_UNITS:
+            raise ConfigError(f"reward.angle_unit must be one of {ANGLE_UNITS}, got {self.angle_unit!r}")
+
+
+OBSERVATIONS = ("paper", "paper_bearing")
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """One siege task: vehicles, episode, termination distances, evader, reward and observation."""
+
+    n_pursuers: int = 3
+    control_dt_s: float = 0.1
+    max_steps: int = 300  # 300 control steps of 0.1 s = the paper's 30 s round
+    collision_distance_m: float = 0.232
+    too_far_distance_m: float = 2.0
+    scenarios: str = "random"  # "paper", "random" or a path to a JSON scenario file
+    observation: str = "paper"
+    capture: CaptureConfig = CaptureConfig()
+    evader: EvaderConfig = EvaderConfig()
+    reward: RewardConfig = RewardConfig()
+    physics: PhysicsParams = PhysicsParams()
+
+    def __post_init__(self) -> None:
+        if self.n_pursuers < 3:
+            raise ConfigError(f"n_pursuers must be >= 3, got {self.n_pursuers}")
+        if self.observation not in OBSERVATIONS:
+            raise ConfigError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
+        if self.control_dt_s <= 0 or self.max_steps < 1:
+            raise ConfigError("control_dt_s must be > 0 and max_steps >= 1")
+
+
+def load_task_config(path: str | Path) -> TaskConfig:
+    """Read a TaskConfig from the ``[task]`` table of a TOML file (sub-tables capture, evader, ...)."""
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"task"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [task])")
+    return from_mapping(TaskConfig, data.get("task", {}), f"{path}: [task]")
+
+
+def task_overrides(task: TaskConfig, overrides: dict[str, Any]) -> TaskConfig:
+    """``task`` with top-level fields replaced; nested configs may be given as dicts of their fields."""
+    fields = {f.name for f in dataclasses.fields(task)}
+    changes: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise ConfigError(f"unknown task option {key!r} (known: {', '.join(sorted(fields))})")
+        current = getattr(task, key)
+        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+            value = dataclasses.replace(current, **value)
+        changes[key] = value
+    return dataclasses.replace(task, **changes)

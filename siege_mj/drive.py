@@ -1,0 +1,62 @@
+"""Differential-drive conversions: body (v, ω) <-> wheel angular speeds, and the command envelope."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from siege_mj.config import VehicleSpec
+
+NOMINAL_VEHICLE = VehicleSpec()
+
+
+def saturate(commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+    """Clip (..., 2) commands [v m/s, ω rad/s] to the envelope v ∈ [min, max], |ω| ≤ max yaw rate."""
+    commands = np.asarray(commands, dtype=float)
+    out = np.empty_like(commands)
+    out[..., 0] = np.clip(commands[..., 0], spec.min_speed_mps, spec.max_speed_mps)
+    out[..., 1] = np.clip(commands[..., 1], -spec.max_yaw_rate_radps, spec.max_yaw_rate_radps)
+    return out
+
+
+def body_to_wheel_speeds(commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+    """(..., 2) [v, ω] -> (..., 2) [left, right] wheel angular speeds in rad/s: (v ∓ ω·b/2)/r."""
+    commands = np.asarray(commands, dtype=float)
+    half_track = 0.5 * spec.track_m
+    left = (commands[..., 0] - commands[..., 1] * half_track) / spec.wheel_radius_m
+    right = (commands[..., 0] + commands[..., 1] * half_track) / spec.wheel_radius_m
+    return np.stack([left, right], axis=-1)
+
+
+def wheel_to_body_speeds(wheel_speeds: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+    """(..., 2) [left, right] wheel speeds in rad/s -> (..., 2) [v m/s, ω rad/s]; inverse of the above."""
+    wheel_speeds = np.asarray(wheel_speeds, dtype=float)
+    rim_left = wheel_speeds[..., 0] * spec.wheel_radius_m
+    rim_right = wheel_speeds[..., 1] * spec.wheel_radius_m
+    return np.stack([0.5 * (rim_left + rim_right), (rim_right - rim_left) / spec.track_m], axis=-1)
+
+
+def action_to_commands(action: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+    """Map a flat action of 2n values in [-1, 1] to (n, 2) [v, ω] commands.
+
+    v = (a_v + 1)/2 · v_max (so -1 is standstill), ω = a_ω · ω_max. Out-of-range values are clipped;
+    NaN or inf raises ValueError naming the entry.
+    """
+    action = np.asarray(action, dtype=float).reshape(-1)
+    if action.size % 2:
+        raise ValueError(f"action must have an even number of values (v, ω per pursuer), got {action.size}")
+    bad = np.flatnonzero(~np.isfinite(action))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"action[{i}] (pursuer {i // 2} {'v' if i % 2 == 0 else 'ω'}) is {action[i]}: actions must be finite"
+        )
+    a = np.clip(action, -1.0, 1.0).reshape(-1, 2)
+    v = spec.min_speed_mps + 0.5 * (a[:, 0] + 1.0) * (spec.max_speed_mps - spec.min_speed_mps)
+    return np.stack([v, a[:, 1] * spec.max_yaw_rate_radps], axis=1)
+
+
+def commands_to_action(commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+    """Inverse of :func:`action_to_commands` (commands are saturated first)."""
+    cmd = saturate(commands, spec)
+    a_v = 2.0 * (cmd[:, 0] - spec.min_speed_mps) / (spec.max_speed_mps - spec.min_speed_mps) - 1.0
+    return np.stack([a_v, cmd[:, 1] / spec.max_yaw_rate_radps], axis=1).reshape(-1).astype(np.float32)

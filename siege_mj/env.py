@@ -1,0 +1,91 @@
+"""Gymnasium environment of the siege task (``siege_mj/Siege-v0`` and ``siege_mj/SiegeKinematic-v0``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.drive import action_to_commands
+from siege_mj.observation import observation_bounds
+from siege_mj.task import SiegeTask
+
+
+class SiegeEnv(gym.Env):
+    """n pursuers (one flat action) against one scripted evader.
+
+    Action: 2n values in [-1, 1], pursuer by pursuer (v, ω), mapped to v ∈ [0, 0.5] m/s and
+    ω ∈ [-1, 1] rad/s; out-of-range values are clipped, NaN/inf raises ValueError naming the entry.
+    Observation: eq. (12), see :mod:`siege_mj.observation`. Reward: :mod:`siege_mj.reward`; its terms
+    are in ``info["reward_terms"]`` and ``info["reward_weights"]``. The final step's info carries
+    ``outcome`` and the ``episode`` metrics.
+
+    ``reset(seed=s)`` plays scenario ``s`` (the same start for every algorithm); without a seed the
+    episode seed is drawn from the env's generator. Task options are keyword arguments
+    (``n_pursuers=4``, ``scenarios="paper"``, ``reward={"kind": "shaped"}``, ...) or a ``task``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        backend: str = "mujoco",
+        task: TaskConfig | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        config = task_overrides(task or TaskConfig(), overrides)
+        self.task = SiegeTask(config, backend)
+        self.config = config
+        n = config.n_pursuers
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2 * n,), dtype=np.float32)
+        low, high = observation_bounds(config.observation, n)
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self._renderer: Any = None
+
+    @property
+    def model(self):  # noqa: ANN201 - mujoco.MjModel
+        """The live ``mujoco.MjModel`` (MuJoCo backend only)."""
+        return self._mujoco_backend().model
+
+    @property
+    def data(self):  # noqa: ANN201 - mujoco.MjData
+        """The live ``mujoco.MjData`` (MuJoCo backend only)."""
+        return self._mujoco_backend().data
+
+    def _mujoco_backend(self) -> Any:
+        backend = self.task.backend
+        if not hasattr(backend, "model"):
+            raise AttributeError("the kinematic backend has no MuJoCo model; use siege_mj/Siege-v0")
+        return backend
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        episode_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
+        return self.task.reset(episode_seed)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        result = self.task.step(action_to_commands(action, self.task.vehicle_spec))
+        return result.observation, result.reward, result.terminated, result.truncated, result.info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, height=480, width=640)
+        self._renderer.update_scene(self.data, camera="top")
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

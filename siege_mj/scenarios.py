@@ -1,0 +1,220 @@
+"""Start conditions: the paper's Fig. 8 poses, a seeded random distribution around them, JSON files.
+
+The same seed always gives the same scenario, whatever algorithm is evaluated on it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from siege_mj.config import TaskConfig
+
+PAPER_TARGET_XY = (0.51, 0.48)
+PAPER_PURSUERS_XY = ((0.91, 1.0), (-0.12, 0.52), (0.0, 0.0))
+
+# The random distribution (issue 3's lower bound on its width): pursuers uniform in a disc of this
+# radius around their nominal start with uniform heading; the target in a disc of the other radius,
+# heading toward its endpoint plus a uniform offset.
+RANDOM_PURSUER_RADIUS_M = 0.3
+RANDOM_TARGET_RADIUS_M = 0.2
+RANDOM_TARGET_HEADING_DEG = 30.0
+START_CLEARANCE_M = 0.05  # random starts keep every pair this much beyond the collision distance
+
+
+class ScenarioError(ValueError):
+    """A scenario (or scenario file) is invalid; the message names the file, scenario index and field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """Start poses [x, y, yaw] of the target and each pursuer, and the target's endpoint [x, y]."""
+
+    target: np.ndarray
+    pursuers: np.ndarray
+    endpoint: np.ndarray
+
+    def to_json(self) -> dict:
+        """JSON-ready dict in the scenario-file format (endpoint included)."""
+        return {
+            "target": [float(v) for v in self.target],
+            "pursuers": [[float(v) for v in p] for p in self.pursuers],
+            "endpoint": [float(v) for v in self.endpoint],
+        }
+
+
+def default_endpoint(target_xy: np.ndarray, pursuers_xy: np.ndarray, distance_m: float) -> np.ndarray:
+    """The point ``distance_m`` from the target, on the side away from the pursuers' centroid."""
+    away = np.asarray(target_xy, float) - np.mean(pursuers_xy, axis=0)
+    norm = np.linalg.norm(away)
+    direction = away / norm if norm > 1e-9 else np.array([1.0, 0.0])
+    return np.asarray(target_xy, float) + distance_m * direction
+
+
+def nominal_pursuer_xy(n_pursuers: int) -> np.ndarray:
+    """The paper's three start positions; for n > 3, n positions spread over the same arc.
+
+    For n > 3 the pursuers stand at the paper's mean range from the target, evenly spaced in bearing
+    from P1's bearing counter-clockwise to P3's (the arc the paper's three span).
+    """
+    paper = np.array(PAPER_PURSUERS_XY)
+    if n_pursuers == 3:
+        return paper
+    target = np.array(PAPER_TARGET_XY)
+    offsets = paper - target
+    ranges = np.linalg.norm(offsets, axis=1)
+    first, last = (np.arctan2(offsets[i, 1], offsets[i, 0]) for i in (0, 2))
+    last = last if last > first else last + 2 * np.pi
+    bearings = np.linspace(first, last, n_pursuers)
+    return target + ranges.mean() * np.c_[np.cos(bearings), np.sin(bearings)]
+
+
+def _heading_to(src: np.ndarray, dst: np.ndarray) -> float:
+    return float(np.arctan2(dst[1] - src[1], dst[0] - src[0]))
+
+
+def paper_scenario(task: TaskConfig) -> Scenario:
+    """Fig. 8: T (0.51, 0.48), P1 (0.91, 1.0), P2 (−0.12, 0.52), P3 (0, 0).
+
+    Headings are not given in the paper: pursuers face the target, the target faces its endpoint.
+    """
+    target_xy = np.array(PAPER_TARGET_XY)
+    pursuers_xy = nominal_pursuer_xy(task.n_pursuers)
+    endpoint = default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m)
+    pursuers = np.array([[*p, _heading_to(p, target_xy)] for p in pursuers_xy])
+    target = np.array([*target_xy, _heading_to(target_xy, endpoint)])
+    return Scenario(target=target, pursuers=pursuers, endpoint=endpoint)
+
+
+def _uniform_in_disc(rng: np.random.Generator, centre: np.ndarray, radius: float) -> np.ndarray:
+    r = radius * np.sqrt(rng.uniform())
+    phi = rng.uniform(-np.pi, np.pi)
+    return centre + r * np.array([np.cos(phi), np.sin(phi)])
+
+
+def random_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
+    """A start drawn around the paper's (module constants give the widths), free of collisions."""
+    nominal = nominal_pursuer_xy(task.n_pursuers)
+    paper_target = np.array(PAPER_TARGET_XY)
+    for _ in range(1000):
+        pursuers_xy = np.array([_uniform_in_disc(rng, p, RANDOM_PURSUER_RADIUS_M) for p in nominal])
+        headings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
+        target_xy = _uniform_in_disc(rng, paper_target, RANDOM_TARGET_RADIUS_M)
+        endpoint = default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m)
+        heading_offset = np.radians(rng.uniform(-RANDOM_TARGET_HEADING_DEG, RANDOM_TARGET_HEADING_DEG))
+        scenario = Scenario(
+            target=np.array([*target_xy, _heading_to(target_xy, endpoint) + heading_offset]),
+            pursuers=np.c_[pursuers_xy, headings],
+            endpoint=endpoint,
+        )
+        if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
+            return scenario
+    raise RuntimeError("could not draw a collision-free random scenario in 1000 tries")
+
+
+def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.0) -> list[str]:
+    """Why a start is not valid (vehicles in collision, a pursuer already too far); empty if valid."""
+    problems = []
+    limit = task.collision_distance_m + clearance_m
+    xy = np.vstack([scenario.pursuers[:, :2], scenario.target[None, :2]])
+    names = [f"pursuers[{i}]" for i in range(len(scenario.pursuers))] + ["target"]
+    for i in range(len(xy)):
+        for j in range(i + 1, len(xy)):
+            d = float(np.linalg.norm(xy[i] - xy[j]))
+            if d <= limit:
+                problems.append(f"{names[i]} and {names[j]} start {d:.3f} m apart (collision at <= {limit:.3f} m)")
+    for i, p in enumerate(scenario.pursuers):
+        d = float(np.linalg.norm(p[:2] - scenario.target[:2]))
+        if d >= task.too_far_distance_m:
+            problems.append(f"pursuers[{i}] starts {d:.2f} m from the target (too far at >= {task.too_far_distance_m} m)")
+    return problems
+
+
+def _pose(value: object, where: str, length: int = 3) -> np.ndarray:
+    if not isinstance(value, list | tuple) or len(value) != length:
+        raise ScenarioError(f"{where}: expected a list of {length} numbers, got {value!r}")
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        raise ScenarioError(f"{where}: non-numeric value in {value!r}")
+    pose = np.array(value, dtype=float)
+    if not np.all(np.isfinite(pose)):
+        raise ScenarioError(f"{where}: non-finite value in {value!r}")
+    return pose
+
+
+def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
+    """Read ``{"scenarios": [{"target": [x, y, yaw], "pursuers": [[x, y, yaw], ...]}, ...]}``.
+
+    An optional ``"endpoint": [x, y]`` per scenario overrides the default endpoint. Every error names
+    the file, the scenario index and the field.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: file not found") from None
+    except json.JSONDecodeError as err:
+        raise ScenarioError(f"{path}: invalid JSON: {err}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("scenarios"), list) or not data["scenarios"]:
+        raise ScenarioError(f'{path}: expected {{"scenarios": [ ... ]}} with at least one scenario')
+    scenarios = []
+    for index, entry in enumerate(data["scenarios"]):
+        where = f"{path}: scenarios[{index}]"
+        if not isinstance(entry, dict):
+            raise ScenarioError(f"{where}: expected an object with 'target' and 'pursuers'")
+        unknown = sorted(set(entry) - {"target", "pursuers", "endpoint"})
+        if unknown:
+            raise ScenarioError(f"{where}: unknown field {unknown[0]!r}")
+        for field in ("target", "pursuers"):
+            if field not in entry:
+                raise ScenarioError(f"{where}: missing field '{field}'")
+        target = _pose(entry["target"], f"{where}.target")
+        pursuers_raw = entry["pursuers"]
+        if not isinstance(pursuers_raw, list) or len(pursuers_raw) != task.n_pursuers:
+            count = len(pursuers_raw) if isinstance(pursuers_raw, list) else "no"
+            raise ScenarioError(f"{where}.pursuers: expected {task.n_pursuers} pursuers, got {count}")
+        pursuers = np.array([_pose(p, f"{where}.pursuers[{i}]") for i, p in enumerate(pursuers_raw)])
+        if "endpoint" in entry:
+            endpoint = _pose(entry["endpoint"], f"{where}.endpoint", length=2)
+        else:
+            endpoint = default_endpoint(target[:2], pursuers[:, :2], task.evader.endpoint_distance_m)
+        scenario = Scenario(target=target, pursuers=pursuers, endpoint=endpoint)
+        problems = start_problems(scenario, task)
+        if problems:
+            raise ScenarioError(f"{where}: {problems[0]}")
+        scenarios.append(scenario)
+    return scenarios
+
+
+def save_scenarios(path: str | Path, scenarios: list[Scenario]) -> None:
+    """Write scenarios in the format :func:`load_scenarios` reads."""
+    Path(path).write_text(json.dumps({"scenarios": [s.to_json() for s in scenarios]}, indent=1) + "\n")
+
+
+class ScenarioSource:
+    """Scenario for an episode seed: ``paper`` (always the same), ``random`` or a JSON file.
+
+    ``random`` draws from ``np.random.default_rng(seed)``, so episode seed s is the same start for
+    every algorithm; a file is indexed by seed modulo its length.
+    """
+
+    def __init__(self, task: TaskConfig) -> None:
+        self.task = task
+        self.kind = task.scenarios
+        self._file: list[Scenario] | None = None
+        if self.kind not in ("paper", "random"):
+            self._file = load_scenarios(self.kind, task)
+
+    def __len__(self) -> int:
+        """Number of distinct scenarios (0 for the unbounded random distribution)."""
+        return len(self._file) if self._file is not None else (1 if self.kind == "paper" else 0)
+
+    def get(self, seed: int) -> Scenario:
+        """The scenario of episode ``seed``."""
+        if self._file is not None:
+            return self._file[seed % len(self._file)]
+        if self.kind == "paper":
+            return paper_scenario(self.task)
+        return random_scenario(self.task, np.random.default_rng(seed))

@@ -1,0 +1,158 @@
+"""Composes the arena with n pursuers and one target; the only module that edits MJCF.
+
+Each vehicle is ``assets/mjcf/ugv.xml`` attached with ``mujoco.MjSpec.attach`` under the prefix
+``"<vehicle>/"`` (``pursuer0/``, ..., ``target/``). Every :class:`PhysicsParams` field that lives in the
+model is applied here, at build time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from siege_mj.config import PhysicsParams
+
+TARGET = "target"
+_PURSUER_RE = re.compile(r"pursuer(0|[1-9][0-9]*)")
+
+# MJCF names inside one vehicle (before the prefix); every consumer goes through these constants.
+BASE_BODY = "base"
+ROOT_JOINT = "root"
+CHASSIS_GEOM = "chassis"
+WHEEL_CONTACT_GEOMS = ("left_wheel_contact", "right_wheel_contact")
+WHEEL_JOINTS = ("left_wheel", "right_wheel")
+MOTORS = ("left_motor", "right_motor")
+WHEEL_MASS_KG = 0.03  # per wheel, as in ugv.xml
+
+# Distinct, colour-blind-friendly chassis colours (Okabe-Ito); the target is always red.
+PURSUER_COLOURS = (
+    (0.0, 0.45, 0.70),
+    (0.0, 0.62, 0.45),
+    (0.90, 0.62, 0.0),
+    (0.80, 0.47, 0.65),
+    (0.34, 0.71, 0.91),
+    (0.94, 0.89, 0.26),
+    (0.35, 0.35, 0.35),
+)
+TARGET_COLOUR = (0.84, 0.15, 0.16)
+
+_INTEGRATOR = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+_CONE = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+
+
+def asset_path(name: str) -> Path:
+    """Path of a shipped MJCF file (``ugv.xml`` or ``arena.xml``), also inside an installed wheel."""
+    return Path(str(resources.files("siege_mj") / "assets" / "mjcf" / name))
+
+
+def pursuer_name(index: int) -> str:
+    """Vehicle name of pursuer ``index``."""
+    return f"pursuer{index}"
+
+
+def vehicle_names(n_pursuers: int) -> tuple[str, ...]:
+    """Names of the siege scene's vehicles: ``pursuer0..n-1`` then ``target``."""
+    if n_pursuers < 1:
+        raise ValueError(f"n_pursuers must be >= 1, got {n_pursuers}")
+    return (*(pursuer_name(i) for i in range(n_pursuers)), TARGET)
+
+
+def validate_vehicle_name(name: str) -> None:
+    """Raise ValueError unless ``name`` is ``target`` or ``pursuer<k>``."""
+    if name != TARGET and not _PURSUER_RE.fullmatch(name):
+        raise ValueError(f"unknown vehicle name {name!r}: expected 'target' or 'pursuer0', 'pursuer1', ...")
+
+
+def vehicle_colour(name: str) -> tuple[float, float, float]:
+    """RGB colour of a vehicle's chassis."""
+    if name == TARGET:
+        return TARGET_COLOUR
+    return PURSUER_COLOURS[int(name.removeprefix("pursuer")) % len(PURSUER_COLOURS)]
+
+
+def build_spec(vehicles: Sequence[str], physics: PhysicsParams | None = None) -> mujoco.MjSpec:
+    """The arena with one attached UGV per name in ``vehicles``, ``physics`` applied."""
+    physics = physics or PhysicsParams()
+    if len(set(vehicles)) != len(vehicles) or not vehicles:
+        raise ValueError(f"vehicle names must be unique and non-empty, got {list(vehicles)}")
+    spec = mujoco.MjSpec.from_file(str(asset_path("arena.xml")))
+    for name in vehicles:
+        validate_vehicle_name(name)
+        ugv = mujoco.MjSpec.from_file(str(asset_path("ugv.xml")))
+        spec.attach(ugv, prefix=f"{name}/", frame=spec.worldbody.add_frame())
+        spec.geom(f"{name}/{CHASSIS_GEOM}").rgba = [*vehicle_colour(name), 1.0]
+    apply_physics(spec, vehicles, physics)
+    return spec
+
+
+def apply_physics(spec: mujoco.MjSpec, vehicles: Sequence[str], physics: PhysicsParams) -> None:
+    """Write every model-level PhysicsParams field into ``spec`` (latency is the backend's)."""
+    spec.option.timestep = physics.timestep_s
+    spec.option.integrator = _INTEGRATOR[physics.integrator]
+    spec.option.cone = _CONE[physics.cone]
+    spec.option.impratio = physics.impratio
+    spec.option.noslip_iterations = physics.noslip_iterations
+    friction = [physics.wheel_friction, physics.wheel_torsional_friction_m, physics.wheel_rolling_friction]
+    for name in vehicles:
+        for geom in WHEEL_CONTACT_GEOMS:
+            spec.geom(f"{name}/{geom}").friction = friction
+        spec.geom(f"{name}/{CHASSIS_GEOM}").mass = physics.vehicle_mass_kg - 2 * WHEEL_MASS_KG
+        for motor in MOTORS:
+            actuator = spec.actuator(f"{name}/{motor}")
+            # A velocity actuator is gain kv on ctrl and bias -kv on joint velocity.
+            actuator.gainprm[0] = physics.actuator_kv
+            actuator.biasprm[2] = -physics.actuator_kv
+            actuator.forcerange = [-physics.wheel_torque_limit_nm, physics.wheel_torque_limit_nm]
+
+
+def build_model(vehicles: Sequence[str], physics: PhysicsParams | None = None) -> mujoco.MjModel:
+    """Compile the scene for ``vehicles`` with ``physics`` applied."""
+    return build_spec(vehicles, physics).compile()
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleIndex:
+    """Addresses of every vehicle's state in MjModel/MjData arrays, in ``vehicles`` order.
+
+    Named accessors so that no other module indexes ``qpos``/``qvel``/``ctrl`` by hand.
+    """
+
+    vehicles: tuple[str, ...]
+    qpos_adr: np.ndarray  # (m,) start of each freejoint's 7 qpos
+    qvel_adr: np.ndarray  # (m,) start of each freejoint's 6 dofs
+    wheel_qpos_adr: np.ndarray  # (m, 2) left/right wheel hinge qpos
+    wheel_qvel_adr: np.ndarray  # (m, 2) left/right wheel hinge qvel
+    actuator_ids: np.ndarray  # (m, 2) left/right motor
+    base_body_ids: np.ndarray  # (m,)
+    chassis_geom_ids: np.ndarray  # (m,)
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, vehicles: Sequence[str]) -> VehicleIndex:
+        """Look every address up by name."""
+
+        joint = model.joint
+        return cls(
+            vehicles=tuple(vehicles),
+            qpos_adr=np.array([joint(f"{v}/{ROOT_JOINT}").qposadr[0] for v in vehicles]),
+            qvel_adr=np.array([joint(f"{v}/{ROOT_JOINT}").dofadr[0] for v in vehicles]),
+            wheel_qpos_adr=np.array(
+                [[joint(f"{v}/{j}").qposadr[0] for j in WHEEL_JOINTS] for v in vehicles]
+            ),
+            wheel_qvel_adr=np.array(
+                [[joint(f"{v}/{j}").dofadr[0] for j in WHEEL_JOINTS] for v in vehicles]
+            ),
+            actuator_ids=np.array([[model.actuator(f"{v}/{a}").id for a in MOTORS] for v in vehicles]),
+            base_body_ids=np.array([model.body(f"{v}/{BASE_BODY}").id for v in vehicles]),
+            chassis_geom_ids=np.array([model.geom(f"{v}/{CHASSIS_GEOM}").id for v in vehicles]),
+        )
