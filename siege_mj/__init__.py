@@ -2,10 +2,37 @@
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register
+import os
+
+# Headless by default: MuJoCo picks its OpenGL platform when its rendering module is first used.
+# EGL works on machines without a screen (Mesa's llvmpipe on CPUs); set MUJOCO_GL to override.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from gymnasium.envs.registration import register  # noqa: E402
 
 __version__ = "0.1.0"
 
 # Registered ids never change behaviour; a changed default gets a new id (-v1).
 register(id="siege_mj/Siege-v0", entry_point="siege_mj.env:SiegeEnv", kwargs={"backend": "mujoco"})
 register(id="siege_mj/SiegeKinematic-v0", entry_point="siege_mj.env:SiegeEnv", kwargs={"backend": "kinematic"})
+
+
+def parallel_env(backend: str = "mujoco", task=None, **task_overrides):  # noqa: ANN001, ANN201
+    """The siege task as a PettingZoo ``ParallelEnv``, one agent per pursuer.
+
+    See :class:`siege_mj.multiagent.SiegeParallelEnv`; ``render_mode`` and task options
+    (``n_pursuers=4``, ``scenarios="paper"``, ...) are keyword arguments.
+    """
+    from siege_mj.multiagent import SiegeParallelEnv
+
+    return SiegeParallelEnv(backend=backend, task=task, **task_overrides)
+
+
+def dm_env(backend: str = "mujoco", task=None, **task_overrides):  # noqa: ANN001, ANN201
+    """The siege task as a ``dm_env.Environment`` in dm_control's style.
+
+    See :class:`siege_mj.dmenv.SiegeDmEnv`; ``seed`` and task options are keyword arguments.
+    """
+    from siege_mj.dmenv import SiegeDmEnv
+
+    return SiegeDmEnv(backend=backend, task=task, **task_overrides)

@@ -34,6 +34,47 @@ def cmd_replay(args: argparse.Namespace) -> None:
     )
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _eval_task(args: argparse.Namespace):  # noqa: ANN202 - siege_mj.config.TaskConfig
+    import dataclasses
+
+    from siege_mj.config import TaskConfig, load_task_config
+
+    task = load_task_config(args.config) if args.config else TaskConfig()
+    changes = {}
+    if args.scenarios is not None:
+        changes["scenarios"] = str(args.scenarios)
+    if args.params:
+        changes["physics"] = load_physics_params(args.params)
+    return dataclasses.replace(task, **changes) if changes else task
+
+
+def cmd_eval(args: argparse.Namespace) -> None:
+    from siege_mj.evaluation import evaluate, resolve_policy
+    from siege_mj.scenarios import ScenarioSource
+
+    task = _eval_task(args)
+    ScenarioSource(task)  # a malformed scenario file fails here, before a policy is loaded
+    policy = resolve_policy(args.policy, task)
+    seeds = range(args.seed, args.seed + args.episodes)
+    result = evaluate(
+        policy, task, args.backend, seeds, progress=not args.no_progress, policy_name=args.policy
+    )
+    print(result.format_summary())
+    if args.json:
+        result.write_json(args.json)
+        print(f"wrote {args.json}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (one sub-parser per command)."""
     parser = argparse.ArgumentParser(
@@ -61,6 +102,60 @@ def build_parser() -> argparse.ArgumentParser:
     )
     replay.add_argument("--out", metavar="TRAJ.csv", type=Path, required=True)
     replay.set_defaults(handler=cmd_replay)
+
+    evaluate = sub.add_parser(
+        "eval",
+        help="evaluate a policy over seeded episodes",
+        description=(
+            "Play one episode per seed S, S+1, ..., S+N-1 and report the success rate (with its 95% "
+            "Wilson interval), mean capture time over successes, mean formation time (first time the "
+            "encirclement angles hold) over episodes where it formed, mean path length per pursuer, "
+            "and the collision / too-far / escape / timeout rates. Episode seed s is the same start "
+            "for every policy, so results on the same seeds are directly comparable."
+        ),
+    )
+    evaluate.add_argument(
+        "policy",
+        metavar="POLICY",
+        help="'traditional' (the rule-based encirclement controller), a shipped policy name, or "
+        "the path of a stable-baselines3 SAC/TD3 checkpoint (.zip)",
+    )
+    evaluate.add_argument(
+        "--episodes", type=_positive_int, default=100, metavar="N", help="episodes to play (default: 100)"
+    )
+    evaluate.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="seed of the first episode; episode i uses S+i (default: 0)"
+    )
+    evaluate.add_argument(
+        "--scenarios",
+        metavar="paper|random|FILE.json",
+        help="start conditions: 'paper' (Fig. 8, every episode), 'random' (seeded draws around it) "
+        "or a scenario file, indexed by seed modulo its length (default: the --config's, else random)",
+    )
+    evaluate.add_argument(
+        "--backend",
+        choices=("mujoco", "kinematic"),
+        default="mujoco",
+        help="'mujoco' (contact physics) or 'kinematic' (the paper's eq. 1) (default: mujoco)",
+    )
+    evaluate.add_argument(
+        "--params",
+        metavar="FILE.toml",
+        help="physics parameters, table [physics]; overrides the --config's physics (default: nominal)",
+    )
+    evaluate.add_argument(
+        "--config",
+        metavar="TASK.toml",
+        help="task configuration, table [task] (n_pursuers, observation, reward, evader, capture, ...) "
+        "(default: the defaults of DESIGN.md)",
+    )
+    evaluate.add_argument(
+        "--json", metavar="OUT", type=Path, help="write the results (summary, per-episode, config) as JSON"
+    )
+    evaluate.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (it is also hidden when not on a terminal)"
+    )
+    evaluate.set_defaults(handler=cmd_eval)
     return parser
 
 

@@ -60,8 +60,10 @@ class PhysicsParams:
     actuation_latency_s: float = 0.0  # command -> wheels delay
     timestep_s: float = 0.005  # physics timestep: 20 substeps per 0.1 s control step
     integrator: str = "implicitfast"  # velocity servos are only stable with implicit(fast)
-    cone: str = "elliptic"  # elliptic + high impratio: less slow slip than pyramidal
-    impratio: float = 10.0
+    cone: str = "elliptic"  # elliptic: isotropic friction, fewer constraint rows than pyramidal
+    # impratio 10 cost 35% more per step and changed none of the slip/creep checks by more than
+    # 0.5% (benchmarks/bench_physics.py, tests/test_physics.py); raise it to stiffen friction.
+    impratio: float = 1.0
     noslip_iterations: int = 0
 
     def __post_init__(self) -> None:

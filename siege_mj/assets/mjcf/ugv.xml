@@ -14,6 +14,10 @@
   - Motors: N20 micro metal gear motor, 6 V, 1:100, ~300 rpm no-load (31.4 rad/s) and ~0.1 N*m
     (about 1 kg*cm) stall torque; modelled as a wheel-velocity servo whose torque is clamped to the
     stall torque (forcerange). 300 rpm on a 60.5 mm wheel is 0.95 m/s, above the 0.5 m/s envelope.
+  - Wheel armature 5e-4 kg*m^2: the motor's rotor inertia reflected through the 1:100 gearbox
+    (about 0.5 g*cm^2 x 100^2). It dominates the wheel's own inertia, and it also keeps the torque-
+    clamped velocity servo well conditioned at a 5 ms step (with no armature the clamped servo
+    rings and a wheel briefly turns backwards when it slips).
   - Friction: rubber tyre on a hard floor. Sliding 1.0; torsional 1 mm; rolling 0.3 mm (a rolling
     resistance coefficient of 0.01 times the wheel radius).
   - Passive support: two frictionless (condim 1) ball casters, front and rear, so the chassis cannot

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# One-time set-up of a fresh machine: Debian's EGL for headless rendering, a virtual environment
+# in .venv, a CPU build of PyTorch, and siege-mj with its extras. Safe to run again.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV="${VENV:-.venv}"
+PYTHON="${PYTHON:-python3}"
+# The CPU build of torch 2.13.0 lies on this project's machines; elsewhere pip may fetch a CUDA build
+# (several GB). Override with e.g. TORCH_SPEC="torch==2.9.1".
+TORCH_SPEC="${TORCH_SPEC:-torch==2.13.0}"
+
+if ! ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1'; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    apt-get update -qq && apt-get install -y -qq libegl1 libgl1-mesa-dri libosmesa6 >/dev/null
+  else
+    echo "warning: libEGL.so.1 not found; rendering needs Mesa's EGL (Debian: libegl1 libgl1-mesa-dri)" >&2
+  fi
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  "$PYTHON" -m venv "$VENV"
+fi
+"$VENV/bin/python" -m pip install -q --upgrade pip
+"$VENV/bin/python" -m pip install -q "$TORCH_SPEC"
+"$VENV/bin/python" -m pip install -q -e ".[rl,render,dev]"
+touch "$VENV/.installed"

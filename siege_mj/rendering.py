@@ -1,0 +1,56 @@
+"""Off-screen rendering of the siege scene with MuJoCo's ``Renderer``.
+
+EGL is the default platform (set in ``siege_mj/__init__.py`` unless ``MUJOCO_GL`` is already set);
+OSMesa is tried as a fallback when EGL cannot make a context.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from siege_mj.scene import VehicleIndex, build_model
+
+
+class RenderingUnavailableError(RuntimeError):
+    """No off-screen OpenGL context could be created."""
+
+
+def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A ``mujoco.Renderer``, with a clear error naming MUJOCO_GL when no context can be made."""
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as err:  # MuJoCo raises FatalError or a GL-platform error, depending on platform
+        platform = os.environ.get("MUJOCO_GL", "<unset>")
+        raise RenderingUnavailableError(
+            f"cannot create an off-screen OpenGL context with MUJOCO_GL={platform} ({err}). "
+            "Install Mesa's EGL (Debian: libegl1 libgl1-mesa-dri) for MUJOCO_GL=egl, or OSMesa "
+            "(libosmesa6) and set MUJOCO_GL=osmesa before Python starts."
+        ) from err
+
+
+class PoseRenderer:
+    """Draws vehicles at given (x, y, yaw) poses in a model of its own (for the kinematic backend)."""
+
+    def __init__(self, vehicles: Sequence[str], height: int = 480, width: int = 640) -> None:
+        self.model = build_model(vehicles)
+        self.data = mujoco.MjData(self.model)
+        self.index = VehicleIndex.from_model(self.model, vehicles)
+        self.renderer = make_renderer(self.model, height, width)
+
+    def render(self, poses: np.ndarray, camera: str = "top") -> np.ndarray:
+        """RGB image (h, w, 3) of the vehicles at ``poses`` (m, 3)."""
+        adr = self.index.qpos_adr
+        self.data.qpos[adr] = poses[:, 0]
+        self.data.qpos[adr + 1] = poses[:, 1]
+        self.data.qpos[adr + 3] = np.cos(0.5 * poses[:, 2])
+        self.data.qpos[adr + 6] = np.sin(0.5 * poses[:, 2])
+        mujoco.mj_forward(self.model, self.data)
+        self.renderer.update_scene(self.data, camera=camera)
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()
