@@ -61,8 +61,12 @@ def main() -> None:
     for _ in range(args.rounds):
         for name, backend in backends.items():
             samples[name].append(time_steps(backend, args.steps))
-    print(f"MuJoCo {mujoco.__version__}, 4 vehicles, {args.rounds} rounds x {args.steps} steps, median:")
-    print(f"{'variant':54s} {'us/step':>8s} {'substeps':>8s} {'us/control':>10s} {'ncon':>5s} {'nefc':>5s}")
+    print(
+        f"MuJoCo {mujoco.__version__}, 4 vehicles, {args.rounds} rounds x {args.steps} steps, median:"
+    )
+    print(
+        f"{'variant':54s} {'us/step':>8s} {'substeps':>8s} {'us/control':>10s} {'ncon':>5s} {'nefc':>5s}"
+    )
     for name, backend in backends.items():
         us = statistics.median(samples[name])
         substeps = round(CONTROL_DT_S / backend.model.opt.timestep)
@@ -74,7 +78,11 @@ def main() -> None:
     nominal.reset(START)
     nominal.data.ctrl[:] = 6.0
     mujoco.mj_step(nominal.model, nominal.data, nstep=args.steps)
-    timers = {t.name: nominal.data.timer[int(t)] for t in mujoco.mjtTimer.__members__.values() if t.name != "mjNTIMER"}
+    timers = {
+        t.name: nominal.data.timer[int(t)]
+        for t in mujoco.mjtTimer.__members__.values()
+        if t.name != "mjNTIMER"
+    }
 
     def per_step(name: str) -> float:
         timer = timers[name]

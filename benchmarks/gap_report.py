@@ -31,9 +31,14 @@ def sequences() -> dict[str, np.ndarray]:
 
 
 def main() -> None:
-    print(f"{'sequence (5 s)':32s} {'physics':10s} {'pos RMSE mm':>12s} {'head RMSE deg':>14s} {'final mm':>9s}")
+    print(
+        f"{'sequence (5 s)':32s} {'physics':10s} {'pos RMSE mm':>12s} {'head RMSE deg':>14s} {'final mm':>9s}"
+    )
     for name, commands in sequences().items():
-        for label, physics in (("nominal", PhysicsParams()), ("mu=0.1", PhysicsParams(wheel_friction=0.1))):
+        for label, physics in (
+            ("nominal", PhysicsParams()),
+            ("mu=0.1", PhysicsParams(wheel_friction=0.1)),
+        ):
             gap = kinematic_vs_physics_gap(commands, physics=physics)
             print(
                 f"{name:32s} {label:10s} {gap.position_rmse_m * 1e3:12.2f} "

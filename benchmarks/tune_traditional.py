@@ -3,11 +3,12 @@
 Usage (from the repository root, venv active)::
 
     python benchmarks/tune_traditional.py --backend kinematic --episodes 100
-    python benchmarks/tune_traditional.py --backend mujoco --episodes 100 --set standoff_radius_m=0.6
+    python benchmarks/tune_traditional.py --backend mujoco --episodes 100 --set shrink_speed_mps=0.1
     python benchmarks/tune_traditional.py --backend both --scenarios paper --episodes 1
 
-Prints the success rate (95% Wilson interval), mean capture time (successes), mean formation time,
-mean path length per pursuer and the outcome counts; ``--json FILE`` writes them with per-episode rows.
+Prints the success rate (95% Wilson interval), mean capture time (successes), mean formation
+time, mean path length per pursuer and the outcome counts; ``--json FILE`` writes them with the
+per-episode rows.
 """
 
 from __future__ import annotations
@@ -81,10 +82,12 @@ def evaluate(
 def _parse_value(text: str) -> object:
     if text.lower() == "none":
         return None
-    try:
-        return int(text)
-    except ValueError:
-        return float(text)
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:

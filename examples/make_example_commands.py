@@ -28,7 +28,12 @@ def mixed_commands(steps: int) -> np.ndarray:
 def main() -> None:
     steps = 100
     t = np.arange(steps) * 0.1
-    starts = {"pursuer0": (0.0, 0.0, 0.0), "pursuer1": (0.0, 1.0, 0.0), "pursuer2": (1.5, 0.0, 0.0), "target": (1.5, 1.5, 1.57)}
+    starts = {
+        "pursuer0": (0.0, 0.0, 0.0),
+        "pursuer1": (0.0, 1.0, 0.0),
+        "pursuer2": (1.5, 0.0, 0.0),
+        "target": (1.5, 1.5, 1.57),
+    }
     commands = {
         "pursuer0": np.tile([0.3, 0.0], (steps, 1)),
         "pursuer1": np.tile([0.0, 1.0], (steps, 1)),

@@ -8,16 +8,20 @@ import os
 # EGL works on machines without a screen (Mesa's llvmpipe on CPUs); set MUJOCO_GL to override.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from gymnasium.envs.registration import register  # noqa: E402
+from gymnasium.envs.registration import register
 
 __version__ = "0.1.0"
 
 # Registered ids never change behaviour; a changed default gets a new id (-v1).
 register(id="siege_mj/Siege-v0", entry_point="siege_mj.env:SiegeEnv", kwargs={"backend": "mujoco"})
-register(id="siege_mj/SiegeKinematic-v0", entry_point="siege_mj.env:SiegeEnv", kwargs={"backend": "kinematic"})
+register(
+    id="siege_mj/SiegeKinematic-v0",
+    entry_point="siege_mj.env:SiegeEnv",
+    kwargs={"backend": "kinematic"},
+)
 
 
-def parallel_env(backend: str = "mujoco", task=None, **task_overrides):  # noqa: ANN001, ANN201
+def parallel_env(backend: str = "mujoco", task=None, **task_overrides):
     """The siege task as a PettingZoo ``ParallelEnv``, one agent per pursuer.
 
     See :class:`siege_mj.multiagent.SiegeParallelEnv`; ``render_mode`` and task options
@@ -28,7 +32,7 @@ def parallel_env(backend: str = "mujoco", task=None, **task_overrides):  # noqa:
     return SiegeParallelEnv(backend=backend, task=task, **task_overrides)
 
 
-def dm_env(backend: str = "mujoco", task=None, **task_overrides):  # noqa: ANN001, ANN201
+def dm_env(backend: str = "mujoco", task=None, **task_overrides):
     """The siege task as a ``dm_env.Environment`` in dm_control's style.
 
     See :class:`siege_mj.dmenv.SiegeDmEnv`; ``seed`` and task options are keyword arguments.

@@ -10,6 +10,7 @@ envelope (:func:`siege_mj.drive.saturate`), hold them for ``duration_s`` and rep
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from typing import Protocol
@@ -41,17 +42,20 @@ def _check_commands(commands: np.ndarray, n_vehicles: int) -> np.ndarray:
     commands = np.asarray(commands, dtype=float)
     if commands.shape != (n_vehicles, 2):
         raise ValueError(f"commands must have shape ({n_vehicles}, 2), got {commands.shape}")
-    bad = np.argwhere(~np.isfinite(commands))
-    if bad.size:
-        row, col = bad[0]
-        raise ValueError(f"command for vehicle {row} ({'v' if col == 0 else 'w'}) is {commands[row, col]}")
+    if not np.isfinite(commands).all():
+        row, col = np.argwhere(~np.isfinite(commands))[0]
+        raise ValueError(
+            f"command for vehicle {row} ({'v' if col == 0 else 'w'}) is {commands[row, col]}"
+        )
     return commands
 
 
 def _check_poses(poses: np.ndarray, n_vehicles: int) -> np.ndarray:
     poses = np.asarray(poses, dtype=float)
     if poses.shape != (n_vehicles, 3) or not np.all(np.isfinite(poses)):
-        raise ValueError(f"poses must be a finite ({n_vehicles}, 3) array of x, y, yaw; got {poses!r}")
+        raise ValueError(
+            f"poses must be a finite ({n_vehicles}, 3) array of x, y, yaw; got {poses!r}"
+        )
     return poses
 
 
@@ -75,6 +79,9 @@ class Backend(Protocol):
 
     def body_velocities(self) -> np.ndarray:
         """(m, 2) [forward speed m/s, yaw rate rad/s]."""
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """Both of the above at once (the cheap way to read the state every step)."""
 
     def wheel_rim_speeds(self) -> np.ndarray:
         """(m, 2) left/right wheel angular speed times wheel radius, m/s."""
@@ -112,8 +119,12 @@ class KinematicBackend:
         turning = np.abs(w) > 1e-9
         safe_w = np.where(turning, w, 1.0)
         # Arc for ω ≠ 0; the straight-line limit for ω = 0.
-        dx = np.where(turning, v / safe_w * (np.sin(new_yaw) - np.sin(yaw)), v * np.cos(yaw) * duration_s)
-        dy = np.where(turning, -v / safe_w * (np.cos(new_yaw) - np.cos(yaw)), v * np.sin(yaw) * duration_s)
+        dx = np.where(
+            turning, v / safe_w * (np.sin(new_yaw) - np.sin(yaw)), v * np.cos(yaw) * duration_s
+        )
+        dy = np.where(
+            turning, -v / safe_w * (np.cos(new_yaw) - np.cos(yaw)), v * np.sin(yaw) * duration_s
+        )
         self._poses = np.stack([x + dx, y + dy, wrap_angle(new_yaw)], axis=1)
         self._velocities = cmd
         self._time_s += duration_s
@@ -124,8 +135,14 @@ class KinematicBackend:
     def body_velocities(self) -> np.ndarray:
         return self._velocities.copy()
 
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._poses.copy(), self._velocities.copy()
+
     def wheel_rim_speeds(self) -> np.ndarray:
-        return drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec) * self.vehicle_spec.wheel_radius_m
+        return (
+            drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec)
+            * self.vehicle_spec.wheel_radius_m
+        )
 
 
 class MujocoBackend:
@@ -149,6 +166,10 @@ class MujocoBackend:
         self._step_count = 0
         self._clock_s = 0.0
         self._settle_steps = round(SETTLE_S / self._dt)
+        spec = self.vehicle_spec
+        self._cmd_low = np.array([spec.min_speed_mps, -spec.max_yaw_rate_radps])
+        self._cmd_high = np.array([spec.max_speed_mps, spec.max_yaw_rate_radps])
+        self._wheel_map = drive.body_to_wheel_speeds(np.eye(2), spec)  # linear in (v, ω)
         self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
         self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
 
@@ -189,8 +210,12 @@ class MujocoBackend:
         return round((self._clock_s + duration_s) / self._dt) - self._step_count
 
     def step(self, commands: np.ndarray, duration_s: float) -> None:
-        cmd = drive.saturate(_check_commands(commands, len(self.vehicles)), self.vehicle_spec)
-        ctrl = drive.body_to_wheel_speeds(cmd, self.vehicle_spec)
+        cmd = np.minimum(
+            np.maximum(_check_commands(commands, len(self.vehicles)), self._cmd_low), self._cmd_high
+        )
+        ctrl = (
+            cmd @ self._wheel_map
+        )  # (m, 2) [left, right] rad/s: drive.body_to_wheel_speeds as a matrix
         steps = self.substeps_for(duration_s)
         self._clock_s += duration_s
         if self._latency_steps == 0:
@@ -212,25 +237,34 @@ class MujocoBackend:
         self._raise_on_warning(f"step ending at t = {self.time_s:.3f} s")
 
     def _raise_on_warning(self, when: str) -> None:
-        names = [w.name for w in _WARNINGS if self.data.warning[int(w)].number]
-        if names:
+        counts = self.data.warning.number
+        if counts.any():
+            names = [w.name for w in _WARNINGS if counts[int(w)]]
             raise PhysicsDivergenceError(
                 f"MuJoCo warning during {when}: {', '.join(names)} "
                 "(the simulation diverged or was given invalid input; it was not silently reset)"
             )
 
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """(m, 3) [x, y, yaw] and (m, 2) [forward speed, yaw rate], read in one pass."""
+        poses, velocities = [], []
+        # Plain floats: for a few vehicles, numpy's per-call overhead would cost more than the maths.
+        for (x, y, _, qw, qx, qy, qz), (vx, vy, _, _, _, wz) in zip(
+            self.data.qpos[self._free_qpos].tolist(),
+            self.data.qvel[self._free_qvel].tolist(),
+            strict=True,
+        ):
+            yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+            poses.append((x, y, yaw - 2 * math.pi if yaw >= math.pi else yaw))
+            # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
+            velocities.append((vx * math.cos(yaw) + vy * math.sin(yaw), wz))
+        return np.array(poses), np.array(velocities)
+
     def poses(self) -> np.ndarray:
-        qpos = self.data.qpos[self._free_qpos]
-        w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
-        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        return np.stack([qpos[:, 0], qpos[:, 1], wrap_angle(yaw)], axis=1)
+        return self.poses_and_velocities()[0]
 
     def body_velocities(self) -> np.ndarray:
-        qvel = self.data.qvel[self._free_qvel]
-        yaw = self.poses()[:, 2]
-        # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
-        forward = qvel[:, 0] * np.cos(yaw) + qvel[:, 1] * np.sin(yaw)
-        return np.stack([forward, qvel[:, 5]], axis=1)
+        return self.poses_and_velocities()[1]
 
     def wheel_rim_speeds(self) -> np.ndarray:
         return self.data.qvel[self.index.wheel_qvel_adr] * self.vehicle_spec.wheel_radius_m

@@ -19,6 +19,8 @@ pursuer strictly inside the distance band ``d_min < d_Pi < d_max``; every neighb
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import itertools
 import math
 import operator
@@ -28,8 +30,11 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "CaptureHold",
+    "Geometry",
     "bearing_order",
     "bearings",
+    "encircled",
+    "geometry",
     "ideal_capture_positions",
     "is_captured",
     "neighbour_angles",
@@ -70,33 +75,85 @@ def _as_pursuers(pursuers_xy: ArrayLike, min_n: int) -> NDArray[np.float64]:
     return p
 
 
+@functools.cache
+def _pairs(n: int) -> tuple[tuple[int, int], ...]:
+    return tuple(itertools.combinations(range(n), 2))
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Geometry:
+    """Every capture quantity of one configuration, computed once (the env's per-step path).
+
+    Tuples of floats indexed by pursuer (or in :func:`pair_indices` order for the pair fields).
+    Plain Python floats: for a handful of pursuers this is several times faster than numpy calls.
+    """
+
+    distances: tuple[float, ...]
+    bearings: tuple[float, ...]
+    neighbour_angles: tuple[float, ...]
+    pair_distances: tuple[float, ...]
+    pair_angles: tuple[float, ...]  # unsigned angle at T between the two pursuers of each pair
+    inside: bool
+
+    def encircled(self, angle_tol_deg: float) -> bool:
+        """Every neighbour angle within 360°/n ± ``angle_tol_deg`` and T inside the polygon."""
+        if not self.inside:
+            return False
+        ideal = 360.0 / len(self.distances)
+        slack = angle_tol_deg + _ANGLE_EDGE_TOL_DEG
+        return all(abs(math.degrees(a) - ideal) <= slack for a in self.neighbour_angles)
+
+    def captured(self, d_min: float, d_max: float, angle_tol_deg: float) -> bool:
+        """Eq. (2): every distance strictly inside (d_min, d_max), and :meth:`encircled`."""
+        return all(d_min < d < d_max for d in self.distances) and self.encircled(angle_tol_deg)
+
+
+def geometry(target_xy: ArrayLike, pursuers_xy: ArrayLike) -> Geometry:
+    """:class:`Geometry` of a configuration; inputs are not validated (the public functions are).
+
+    ``pursuers_xy`` may be an (n, 2) array or a list of (x, y) (or longer, e.g. pose) sequences.
+    """
+    tx, ty = float(target_xy[0]), float(target_xy[1])  # type: ignore[index]
+    points = pursuers_xy.tolist() if isinstance(pursuers_xy, np.ndarray) else pursuers_xy
+    n = len(points)
+    distances = tuple(math.hypot(p[0] - tx, p[1] - ty) for p in points)
+    raw = [math.atan2(p[1] - ty, p[0] - tx) for p in points]
+    # atan2 returns (-pi, pi]; fold +pi onto -pi to get the half-open range [-pi, pi).
+    bearings_ = tuple(b - _TWO_PI if b >= math.pi else b for b in raw)
+    order = sorted(range(n), key=bearings_.__getitem__)  # stable: ties keep index order
+    angles = [0.0] * n
+    for k in range(n - 1):
+        angles[order[k]] = bearings_[order[k + 1]] - bearings_[order[k]]
+    # The wrap-around gap closes the circle, so the gaps always sum to 2*pi.
+    angles[order[-1]] = _TWO_PI - (bearings_[order[-1]] - bearings_[order[0]])
+    pairs = _pairs(n)
+    pair_distances = tuple(
+        math.hypot(points[i][0] - points[j][0], points[i][1] - points[j][1]) for i, j in pairs
+    )
+    pair_angles = tuple(
+        abs((bearings_[j] - bearings_[i] + math.pi) % _TWO_PI - math.pi) for i, j in pairs
+    )
+    inside = (
+        n >= 3
+        and all(d > 0.0 for d in distances)
+        and all(a < math.pi - _INSIDE_TOL_RAD for a in angles)
+    )
+    return Geometry(distances, bearings_, tuple(angles), pair_distances, pair_angles, inside)
+
+
 def _bearings(t: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
     """Bearings of validated pursuers seen from a validated target, in [-pi, pi)."""
-    rel = p - t
-    b = np.arctan2(rel[:, 1], rel[:, 0])
-    # atan2 returns (-pi, pi]; fold +pi onto -pi to get the half-open range [-pi, pi).
-    return np.where(b >= math.pi, b - _TWO_PI, b)
+    return np.array(geometry(t, p).bearings)
 
 
 def _neighbour_angles(t: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
     """Neighbour angles (radians, indexed by pursuer) of validated inputs."""
-    b = _bearings(t, p)
-    order = np.argsort(b, kind="stable")
-    sorted_b = b[order]
-    gaps_sorted = np.empty_like(sorted_b)
-    gaps_sorted[:-1] = np.diff(sorted_b)
-    # The wrap-around gap closes the circle, so the gaps always sum to 2*pi.
-    gaps_sorted[-1] = _TWO_PI - (sorted_b[-1] - sorted_b[0])
-    out = np.empty_like(gaps_sorted)
-    out[order] = gaps_sorted
-    return out
+    return np.array(geometry(t, p).neighbour_angles)
 
 
 def _inside(t: NDArray[np.float64], p: NDArray[np.float64]) -> bool:
     """Strict point-in-polygon test of validated inputs (see :func:`target_inside_polygon`)."""
-    if np.any(np.hypot(p[:, 0] - t[0], p[:, 1] - t[1]) == 0.0):
-        return False  # T on a vertex.
-    return bool(np.all(_neighbour_angles(t, p) < math.pi - _INSIDE_TOL_RAD))
+    return geometry(t, p).inside
 
 
 def pursuer_target_distances(target_xy: ArrayLike, pursuers_xy: ArrayLike) -> NDArray[np.float64]:
@@ -283,20 +340,11 @@ def is_captured(
     if angle_tol_deg < 0.0:
         raise ValueError(f"angle_tol_deg must be >= 0, got {angle_tol_deg}")
 
-    d = np.hypot(p[:, 0] - t[0], p[:, 1] - t[1])
-    if not bool(np.all((d > d_min) & (d < d_max))):
-        return False
-    return _encircled(t, p, angle_tol_deg)
+    return geometry(t, p).captured(d_min, d_max, angle_tol_deg)
 
 
 def _encircled(t: NDArray[np.float64], p: NDArray[np.float64], angle_tol_deg: float) -> bool:
-    ideal_deg = 360.0 / p.shape[0]
-    angles_deg = np.degrees(_neighbour_angles(t, p))
-    lo = ideal_deg - angle_tol_deg - _ANGLE_EDGE_TOL_DEG
-    hi = ideal_deg + angle_tol_deg + _ANGLE_EDGE_TOL_DEG
-    if not bool(np.all((angles_deg >= lo) & (angles_deg <= hi))):
-        return False
-    return _inside(t, p)
+    return geometry(t, p).encircled(angle_tol_deg)
 
 
 def encircled(target_xy: ArrayLike, pursuers_xy: ArrayLike, angle_tol_deg: float = 10.0) -> bool:
@@ -306,7 +354,9 @@ def encircled(target_xy: ArrayLike, pursuers_xy: ArrayLike, angle_tol_deg: float
     """
     if not (math.isfinite(angle_tol_deg) and angle_tol_deg >= 0.0):
         raise ValueError(f"angle_tol_deg must be finite and >= 0, got {angle_tol_deg}")
-    return _encircled(_as_target(target_xy), _as_pursuers(pursuers_xy, min_n=3), float(angle_tol_deg))
+    return _encircled(
+        _as_target(target_xy), _as_pursuers(pursuers_xy, min_n=3), float(angle_tol_deg)
+    )
 
 
 class CaptureHold:

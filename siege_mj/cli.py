@@ -1,4 +1,7 @@
-"""The ``siege-mj`` command line. Heavy modules are imported inside each command, so ``--help`` is fast."""
+"""The ``siege-mj`` command line.
+
+Heavy modules are imported inside each command, so ``--help`` is fast.
+"""
 
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _eval_task(args: argparse.Namespace):  # noqa: ANN202 - siege_mj.config.TaskConfig
+def _eval_task(args: argparse.Namespace):
     import dataclasses
 
     from siege_mj.config import TaskConfig, load_task_config
@@ -89,8 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="drive vehicles open-loop from logged commands",
         description=(
             "Simulate the vehicles named in COMMANDS.csv (columns t,vehicle,x,y,yaw,cmd_v,cmd_w). "
-            "Each vehicle starts at the pose of its first row; its (cmd_v, cmd_w) is held until its "
-            "next row; later poses are ignored. Commands are clipped to the vehicle's envelope "
+            "Each vehicle starts at the pose of its first row; its (cmd_v, cmd_w) is held until "
+            "its next row; later poses are ignored. Commands are clipped to the vehicle's envelope "
             "(v in [0, 0.5] m/s, |w| <= 1 rad/s). Writes the simulated poses at the command times "
             "in the same format."
         ),
@@ -98,7 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("commands", metavar="COMMANDS.csv", type=Path)
     replay.add_argument("--backend", choices=("mujoco", "kinematic"), default="mujoco")
     replay.add_argument(
-        "--params", metavar="FILE.toml", help="physics parameters, table [physics] (default: nominal)"
+        "--params",
+        metavar="FILE.toml",
+        help="physics parameters, table [physics] (default: nominal)",
     )
     replay.add_argument("--out", metavar="TRAJ.csv", type=Path, required=True)
     replay.set_defaults(handler=cmd_replay)
@@ -107,11 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
         "eval",
         help="evaluate a policy over seeded episodes",
         description=(
-            "Play one episode per seed S, S+1, ..., S+N-1 and report the success rate (with its 95% "
-            "Wilson interval), mean capture time over successes, mean formation time (first time the "
-            "encirclement angles hold) over episodes where it formed, mean path length per pursuer, "
-            "and the collision / too-far / escape / timeout rates. Episode seed s is the same start "
-            "for every policy, so results on the same seeds are directly comparable."
+            "Play one episode per seed S, S+1, ..., S+N-1 and report the success rate (with "
+            "its 95% Wilson interval), mean capture time over successes, mean formation time "
+            "(first time the encirclement angles hold) over episodes where it formed, mean path "
+            "length per pursuer, and the collision / too-far / escape / timeout rates. Episode "
+            "seed s is the same start for every policy, so results on the same seeds are "
+            "directly comparable."
         ),
     )
     evaluate.add_argument(
@@ -121,16 +127,25 @@ def build_parser() -> argparse.ArgumentParser:
         "the path of a stable-baselines3 SAC/TD3 checkpoint (.zip)",
     )
     evaluate.add_argument(
-        "--episodes", type=_positive_int, default=100, metavar="N", help="episodes to play (default: 100)"
+        "--episodes",
+        type=_positive_int,
+        default=100,
+        metavar="N",
+        help="episodes to play (default: 100)",
     )
     evaluate.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="seed of the first episode; episode i uses S+i (default: 0)"
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the first episode; episode i uses S+i (default: 0)",
     )
     evaluate.add_argument(
         "--scenarios",
         metavar="paper|random|FILE.json",
-        help="start conditions: 'paper' (Fig. 8, every episode), 'random' (seeded draws around it) "
-        "or a scenario file, indexed by seed modulo its length (default: the --config's, else random)",
+        help="start conditions: 'paper' (Fig. 8, every episode), 'random' (seeded draws around "
+        "it) or a scenario file, indexed by seed modulo its length (default: the --config's, "
+        "else random)",
     )
     evaluate.add_argument(
         "--backend",
@@ -141,19 +156,25 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--params",
         metavar="FILE.toml",
-        help="physics parameters, table [physics]; overrides the --config's physics (default: nominal)",
+        help="physics parameters, table [physics]; overrides the --config's physics "
+        "(default: nominal)",
     )
     evaluate.add_argument(
         "--config",
         metavar="TASK.toml",
-        help="task configuration, table [task] (n_pursuers, observation, reward, evader, capture, ...) "
-        "(default: the defaults of DESIGN.md)",
+        help="task configuration, table [task] (n_pursuers, observation, reward, evader, "
+        "capture, ...) (default: the defaults of DESIGN.md)",
     )
     evaluate.add_argument(
-        "--json", metavar="OUT", type=Path, help="write the results (summary, per-episode, config) as JSON"
+        "--json",
+        metavar="OUT",
+        type=Path,
+        help="write the results (summary, per-episode, config) as JSON",
     )
     evaluate.add_argument(
-        "--no-progress", action="store_true", help="no progress bar (it is also hidden when not on a terminal)"
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (it is also hidden when not on a terminal)",
     )
     evaluate.set_defaults(handler=cmd_eval)
     return parser

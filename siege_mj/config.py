@@ -86,7 +86,9 @@ class PhysicsParams:
         if self.impratio < 1:
             raise ConfigError(f"physics.impratio must be >= 1, got {self.impratio!r}")
         if self.integrator not in INTEGRATORS:
-            raise ConfigError(f"physics.integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+            raise ConfigError(
+                f"physics.integrator must be one of {INTEGRATORS}, got {self.integrator!r}"
+            )
         if self.cone not in CONES:
             raise ConfigError(f"physics.cone must be one of {CONES}, got {self.cone!r}")
         if self.vehicle_mass_kg <= 0.06:
@@ -189,7 +191,9 @@ class CaptureConfig:
 
     def __post_init__(self) -> None:
         if not 0 <= self.d_min_m < self.d_max_m:
-            raise ConfigError(f"capture needs 0 <= d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}")
+            raise ConfigError(
+                f"capture needs 0 <= d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}"
+            )
         if self.hold_steps < 1 or self.angle_tol_deg < 0:
             raise ConfigError("capture.hold_steps must be >= 1 and capture.angle_tol_deg >= 0")
 
@@ -219,7 +223,9 @@ class EvaderConfig:
 
     def __post_init__(self) -> None:
         if self.strategy not in EVADER_STRATEGIES:
-            raise ConfigError(f"evader.strategy must be one of {EVADER_STRATEGIES}, got {self.strategy!r}")
+            raise ConfigError(
+                f"evader.strategy must be one of {EVADER_STRATEGIES}, got {self.strategy!r}"
+            )
         if not 0 <= self.cruise_speed_mps <= self.evade_speed_mps < 0.5:
             raise ConfigError(
                 "evader speeds need 0 <= cruise_speed_mps <= evade_speed_mps < 0.5 (V_T < V_i); "
@@ -255,7 +261,9 @@ class RewardConfig:
         if self.kind not in REWARD_KINDS:
             raise ConfigError(f"reward.kind must be one of {REWARD_KINDS}, got {self.kind!r}")
         if self.angle_unit not in ANGLE_UNITS:
-            raise ConfigError(f"reward.angle_unit must be one of {ANGLE_UNITS}, got {self.angle_unit!r}")
+            raise ConfigError(
+                f"reward.angle_unit must be one of {ANGLE_UNITS}, got {self.angle_unit!r}"
+            )
 
 
 OBSERVATIONS = ("paper", "paper_bearing")
@@ -281,7 +289,9 @@ class TaskConfig:
         if self.n_pursuers < 3:
             raise ConfigError(f"n_pursuers must be >= 3, got {self.n_pursuers}")
         if self.observation not in OBSERVATIONS:
-            raise ConfigError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
+            raise ConfigError(
+                f"observation must be one of {OBSERVATIONS}, got {self.observation!r}"
+            )
         if self.control_dt_s <= 0 or self.max_steps < 1:
             raise ConfigError("control_dt_s must be > 0 and max_steps >= 1")
 

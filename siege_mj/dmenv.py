@@ -64,12 +64,13 @@ class SiegeDmEnv(dm_env.Environment):
     """n pursuers (one joint action) against one scripted evader, as a ``dm_env.Environment``.
 
     Observation: an ``OrderedDict`` of float32 arrays, eq. (12) split along
-    :mod:`siege_mj.observation`'s order — ``distances`` (n,) d_Pi in m, ``pair_distances`` (P,) d_ij
-    and ``pair_angles`` (P,) θ_iTj in rad for the pairs (0,1), (0,2), ..., (n-2,n-1),
-    ``speed_differences`` (n,) v_i − v_T in m/s, ``yaws`` (n+1,) pursuer yaws then the target's — plus
-    ``target_bearing`` (n, 2): per pursuer, sin and cos of the target's bearing in its own frame.
-    Concatenating the flattened values in this order gives exactly the ``paper_bearing`` vector;
-    the first five keys alone are the ``paper`` vector (eq. 12), whatever ``observation`` says.
+    :mod:`siege_mj.observation`'s order — ``distances`` (n,) d_Pi in m, ``pair_distances`` (P,)
+    d_ij and ``pair_angles`` (P,) θ_iTj in rad for the pairs (0,1), (0,2), ..., (n-2,n-1),
+    ``speed_differences`` (n,) v_i − v_T in m/s, ``yaws`` (n+1,) pursuer yaws then the target's —
+    plus ``target_bearing`` (n, 2): per pursuer, sin and cos of the target's bearing in its own
+    frame. Concatenating the flattened values in this order gives exactly the ``paper_bearing``
+    vector; the first five keys alone are the ``paper`` vector (eq. 12), whatever ``observation``
+    says.
     Each spec is a ``BoundedArray`` with :func:`siege_mj.observation.observation_bounds`.
 
     Action: ``BoundedArray`` (2n,) float32 in [-1, 1], pursuer by pursuer (v, ω), mapped as in the
@@ -98,7 +99,9 @@ class SiegeDmEnv(dm_env.Environment):
         self.config = config
         self.task = SiegeTask(config, backend)
         self.n = config.n_pursuers
-        self.seed = int(seed) if seed is not None else int(np.random.default_rng().integers(2**31 - 1))
+        self.seed = (
+            int(seed) if seed is not None else int(np.random.default_rng().integers(2**31 - 1))
+        )
         self._episodes = 0
         self.episode_seed: int | None = None
         self.info: dict[str, Any] = {}
@@ -132,10 +135,12 @@ class SiegeDmEnv(dm_env.Environment):
 
     # -- dm_control-style access -------------------------------------------------------------
     @property
-    def physics(self):  # noqa: ANN201 - dm_control.mujoco.Physics
+    def physics(self):
         """A ``dm_control.mujoco.Physics`` over the live model/data (MuJoCo backend only)."""
         if self._physics is None:
-            raise AttributeError("the kinematic backend has no MuJoCo physics; use backend='mujoco'")
+            raise AttributeError(
+                "the kinematic backend has no MuJoCo physics; use backend='mujoco'"
+            )
         return self._physics
 
     @property

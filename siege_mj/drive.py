@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from siege_mj.config import VehicleSpec
@@ -27,7 +29,9 @@ def body_to_wheel_speeds(commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHIC
     return np.stack([left, right], axis=-1)
 
 
-def wheel_to_body_speeds(wheel_speeds: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+def wheel_to_body_speeds(
+    wheel_speeds: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE
+) -> np.ndarray:
     """(..., 2) [left, right] wheel speeds in rad/s -> (..., 2) [v m/s, ω rad/s]; inverse of the above."""
     wheel_speeds = np.asarray(wheel_speeds, dtype=float)
     rim_left = wheel_speeds[..., 0] * spec.wheel_radius_m
@@ -43,20 +47,32 @@ def action_to_commands(action: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) 
     """
     action = np.asarray(action, dtype=float).reshape(-1)
     if action.size % 2:
-        raise ValueError(f"action must have an even number of values (v, ω per pursuer), got {action.size}")
-    bad = np.flatnonzero(~np.isfinite(action))
-    if bad.size:
-        i = int(bad[0])
+        raise ValueError(
+            f"action must have an even number of values (v, ω per pursuer), got {action.size}"
+        )
+    if not np.isfinite(action).all():
+        i = int(np.flatnonzero(~np.isfinite(action))[0])
         raise ValueError(
             f"action[{i}] (pursuer {i // 2} {'v' if i % 2 == 0 else 'ω'}) is {action[i]}: actions must be finite"
         )
-    a = np.clip(action, -1.0, 1.0).reshape(-1, 2)
-    v = spec.min_speed_mps + 0.5 * (a[:, 0] + 1.0) * (spec.max_speed_mps - spec.min_speed_mps)
-    return np.stack([v, a[:, 1] * spec.max_yaw_rate_radps], axis=1)
+    scale, offset = _action_map(spec)
+    # np.minimum/np.maximum: np.clip's Python wrapper costs more than the work on a few values.
+    return np.minimum(np.maximum(action, -1.0), 1.0).reshape(-1, 2) * scale + offset
+
+
+@functools.cache
+def _action_map(spec: VehicleSpec) -> tuple[np.ndarray, np.ndarray]:
+    """(scale, offset) with commands = clip(action) * scale + offset."""
+    half_range = 0.5 * (spec.max_speed_mps - spec.min_speed_mps)
+    scale = np.array([half_range, spec.max_yaw_rate_radps])
+    offset = np.array([spec.min_speed_mps + half_range, 0.0])
+    return scale, offset
 
 
 def commands_to_action(commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
     """Inverse of :func:`action_to_commands` (commands are saturated first)."""
     cmd = saturate(commands, spec)
     a_v = 2.0 * (cmd[:, 0] - spec.min_speed_mps) / (spec.max_speed_mps - spec.min_speed_mps) - 1.0
-    return np.stack([a_v, cmd[:, 1] / spec.max_yaw_rate_radps], axis=1).reshape(-1).astype(np.float32)
+    return (
+        np.stack([a_v, cmd[:, 1] / spec.max_yaw_rate_radps], axis=1).reshape(-1).astype(np.float32)
+    )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -27,7 +27,7 @@ class SiegeEnv(gym.Env):
     (``n_pursuers=4``, ``scenarios="paper"``, ``reward={"kind": "shaped"}``, ...) or a ``task``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -44,17 +44,19 @@ class SiegeEnv(gym.Env):
         low, high = observation_bounds(config.observation, n)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
         self.render_mode = render_mode
         self._renderer: Any = None
 
     @property
-    def model(self):  # noqa: ANN201 - mujoco.MjModel
+    def model(self):
         """The live ``mujoco.MjModel`` (MuJoCo backend only)."""
         return self._mujoco_backend().model
 
     @property
-    def data(self):  # noqa: ANN201 - mujoco.MjData
+    def data(self):
         """The live ``mujoco.MjData`` (MuJoCo backend only)."""
         return self._mujoco_backend().data
 

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
-from siege_mj.backends import wrap_angle
 from siege_mj.config import EvaderConfig
 
 
@@ -15,42 +17,53 @@ class Evader:
     ``evade_speed_mps`` along a blend of the direction to the endpoint (weighted by ``goal_weight``)
     and away from every close pursuer (each weighted by ``flee_weight`` × how far inside the detection
     radius it is), steering with a proportional heading law. ``straight``: keep the initial heading
-    at cruise speed. ``static``: stand still.
+    at cruise speed. ``static``: stand still. Plain floats: this runs every control step.
     """
 
-    def __init__(self, config: EvaderConfig, endpoint_xy: np.ndarray) -> None:
+    def __init__(self, config: EvaderConfig, endpoint_xy: Sequence[float]) -> None:
         self.config = config
         self.endpoint_xy = np.asarray(endpoint_xy, dtype=float)
+        self._endpoint = (float(endpoint_xy[0]), float(endpoint_xy[1]))
+        self.last_evading = False  # whether the last command fled from a pursuer
 
-    def escaped(self, target_xy: np.ndarray) -> bool:
+    def escaped(self, target_xy: Sequence[float]) -> bool:
         """Whether the target has reached its endpoint."""
-        return bool(np.linalg.norm(self.endpoint_xy - target_xy) <= self.config.endpoint_reached_m)
+        gx, gy = self._endpoint
+        return math.hypot(gx - target_xy[0], gy - target_xy[1]) <= self.config.endpoint_reached_m
 
-    def evading(self, target_pose: np.ndarray, pursuer_poses: np.ndarray) -> bool:
+    def evading(self, target_pose: Sequence[float], pursuer_poses: np.ndarray) -> bool:
         """Whether a pursuer is within the detection radius."""
-        distances = np.linalg.norm(pursuer_poses[:, :2] - target_pose[:2], axis=1)
-        return bool(np.any(distances <= self.config.detection_radius_m))
+        tx, ty = float(target_pose[0]), float(target_pose[1])
+        radius = self.config.detection_radius_m
+        return any(
+            math.hypot(x - tx, y - ty) <= radius for x, y, *_ in np.asarray(pursuer_poses).tolist()
+        )
 
-    def command(self, target_pose: np.ndarray, pursuer_poses: np.ndarray) -> np.ndarray:
+    def command(self, target_pose: Sequence[float], pursuer_poses: np.ndarray) -> np.ndarray:
         """[v m/s, ω rad/s] for the target this control step."""
         cfg = self.config
+        self.last_evading = False
         if cfg.strategy == "static":
             return np.zeros(2)
         if cfg.strategy == "straight":
             return np.array([cfg.cruise_speed_mps, 0.0])
-        to_goal = self.endpoint_xy - target_pose[:2]
-        direction = cfg.goal_weight * to_goal / max(np.linalg.norm(to_goal), 1e-9)
-        offsets = target_pose[:2] - pursuer_poses[:, :2]
-        distances = np.linalg.norm(offsets, axis=1)
-        close = distances <= cfg.detection_radius_m
+        tx, ty, yaw = (float(v) for v in target_pose[:3])
+        gx, gy = self._endpoint[0] - tx, self._endpoint[1] - ty
+        norm = max(math.hypot(gx, gy), 1e-9)
+        dx, dy = cfg.goal_weight * gx / norm, cfg.goal_weight * gy / norm
         speed = cfg.cruise_speed_mps
-        if np.any(close):
-            closeness = (cfg.detection_radius_m - distances[close]) / cfg.detection_radius_m
-            away = offsets[close] / np.maximum(distances[close], 1e-9)[:, None]
-            direction = direction + cfg.flee_weight * (closeness[:, None] * away).sum(axis=0)
-            speed = cfg.evade_speed_mps
-        heading = np.arctan2(direction[1], direction[0])
-        error = float(wrap_angle(heading - target_pose[2]))
-        yaw_rate = float(np.clip(cfg.heading_gain * error, -cfg.max_yaw_rate_radps, cfg.max_yaw_rate_radps))
+        radius = cfg.detection_radius_m
+        for x, y, *_ in np.asarray(pursuer_poses).tolist():
+            ox, oy = tx - x, ty - y
+            distance = math.hypot(ox, oy)
+            if distance <= radius:
+                push = cfg.flee_weight * (radius - distance) / radius / max(distance, 1e-9)
+                dx, dy = dx + push * ox, dy + push * oy
+                speed = cfg.evade_speed_mps
+                self.last_evading = True
+        error = (math.atan2(dy, dx) - yaw + math.pi) % (2 * math.pi) - math.pi
+        yaw_rate = min(
+            max(cfg.heading_gain * error, -cfg.max_yaw_rate_radps), cfg.max_yaw_rate_radps
+        )
         # Slow down while turning sharply, as a differential-drive vehicle would.
-        return np.array([speed * max(0.0, np.cos(error)), yaw_rate])
+        return np.array([speed * max(0.0, math.cos(error)), yaw_rate])

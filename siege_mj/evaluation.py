@@ -7,10 +7,10 @@ Metric definitions (DESIGN.md section 1; the paper gives none):
 
 - ``success_rate``: fraction of episodes ending in ``captured``, with the 95% Wilson score interval;
 - ``capture_time_s``: mean time to capture over the successful episodes;
-- ``formation_time_s``: mean, over the episodes where it occurred, of the first time the encirclement
-  holds (every neighbour angle within 360°/n ± tolerance with T inside the pursuers' polygon,
-  :func:`siege_mj.capture.encircled`) — not merely "T inside the polygon": the paper scenario
-  starts with T inside the triangle;
+- ``formation_time_s``: mean, over the episodes where it occurred, of the first time the
+  encirclement holds (every neighbour angle within 360°/n ± tolerance with T inside the
+  pursuers' polygon, :func:`siege_mj.capture.encircled`) — not merely "T inside the polygon":
+  the paper scenario starts with T inside the triangle;
 - ``path_length_m``: mean over episodes of the mean path length driven per pursuer;
 - ``collision_rate``, ``escape_rate``, ``timeout_rate``, ``too_far_rate``: fractions of episodes
   with that outcome.
@@ -91,7 +91,7 @@ class Policy(Protocol):
 
 
 class ScriptedPolicy:
-    """Adapter for a scripted controller (``.reset()``, ``.commands(state)``): ignores the observation."""
+    """Adapter for a scripted controller (``.reset()``, ``.commands(state)``); no observation."""
 
     def __init__(self, controller: Any) -> None:
         self.controller = controller
@@ -176,7 +176,9 @@ def _sb3_algorithm_hint(path: Path) -> str | None:
     return None
 
 
-def load_sb3_policy(path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec = NOMINAL_VEHICLE) -> Policy:
+def load_sb3_policy(
+    path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec = NOMINAL_VEHICLE
+) -> Policy:
     """An SB3 SAC or TD3 checkpoint as an :class:`ActionPolicy` (deterministic actions).
 
     The algorithm is read from the zip's saved attributes; if unclear, SAC then TD3 are tried. The
@@ -200,9 +202,12 @@ def load_sb3_policy(path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpe
             model = getattr(stable_baselines3, name).load(path, device="cpu")
             break
         except Exception as err:  # SB3 raises many kinds on a mismatched or corrupt file
-            errors.append(f"{name}: {type(err).__name__}: {err}")
+            first_line = (str(err).strip().splitlines() or [""])[0]
+            errors.append(f"{name}: {type(err).__name__}: {first_line}")
     if model is None:
-        raise PolicyError(f"{path}: cannot load as an SB3 {' or '.join(order)} checkpoint ({'; '.join(errors)})")
+        raise PolicyError(
+            f"{path}: cannot load as an SB3 {' or '.join(order)} checkpoint ({'; '.join(errors)})"
+        )
     n_obs = observation_size(task.observation, task.n_pursuers)
     obs_shape = tuple(model.observation_space.shape or ())
     if obs_shape != (n_obs,):
@@ -213,7 +218,8 @@ def load_sb3_policy(path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpe
     act_shape = tuple(model.action_space.shape or ())
     if act_shape != (2 * task.n_pursuers,):
         raise PolicyError(
-            f"{path}: the model acts with shape {act_shape}, the task needs ({2 * task.n_pursuers},)"
+            f"{path}: the model acts with shape {act_shape}, "
+            f"the task needs ({2 * task.n_pursuers},)"
         )
 
     return SB3Policy(model, vehicle_spec)
@@ -227,14 +233,16 @@ def resolve_policy(name_or_path: str | os.PathLike[str], task: TaskConfig) -> Po
     if text in SHIPPED_POLICIES:
         return load_sb3_policy(SHIPPED_POLICIES[text], task)
     path = Path(text)
-    for candidate in (path, path.with_name(path.name + ".zip")):
+    candidates = (path, path.with_name(path.name + ".zip")) if path.name else ()
+    for candidate in candidates:
         if candidate.is_file():
             return load_sb3_policy(candidate, task)
     known = ", ".join(known_policy_names())
     if path.suffix == ".zip" or os.sep in text:
         raise PolicyError(f"policy checkpoint {text!r} not found (known policy names: {known})")
     raise PolicyError(
-        f"unknown policy {text!r}: expected one of {known}, or a path to an SB3 SAC/TD3 .zip checkpoint"
+        f"unknown policy {text!r}: expected one of {known}, "
+        "or a path to an SB3 SAC/TD3 .zip checkpoint"
     )
 
 
@@ -313,7 +321,9 @@ def run_episode(task: SiegeTask, policy: Policy, seed: int) -> dict[str, Any]:
     while True:
         commands = np.asarray(policy.commands(task.state(), observation), dtype=float)
         if commands.shape != shape:
-            raise ValueError(f"the policy returned commands of shape {commands.shape}, expected {shape}")
+            raise ValueError(
+                f"the policy returned commands of shape {commands.shape}, expected {shape}"
+            )
         result = task.step(commands)
         observation = result.observation
         if result.terminated or result.truncated:
@@ -348,7 +358,9 @@ def run_config(
         scenario_file = Path(task_config.scenarios)
         if scenario_file.is_file():
             config["scenarios_sha256"] = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
-    config["task"] = dataclasses.asdict(task_config)  # everything else (capture band, evader speeds, ...)
+    config["task"] = dataclasses.asdict(
+        task_config
+    )  # everything else (capture band, evader speeds, ...)
     return config
 
 
@@ -401,7 +413,9 @@ def evaluate(
     task = SiegeTask(task_config, backend)
     records: list[dict[str, Any]] = []
     successes = 0
-    with tqdm(seeds, desc=f"eval {policy_name}", unit="ep", disable=None if progress else True) as bar:
+    with tqdm(
+        seeds, desc=f"eval {policy_name}", unit="ep", disable=None if progress else True
+    ) as bar:
         for seed in bar:
             record = episode_record(run_episode(task, policy, seed))
             records.append(record)
@@ -436,7 +450,9 @@ def _seconds(value: float | None) -> str:
 
 
 def format_summary(
-    summary: dict[str, Any], config: dict[str, Any], per_episode: Sequence[dict[str, Any]] | None = None
+    summary: dict[str, Any],
+    config: dict[str, Any],
+    per_episode: Sequence[dict[str, Any]] | None = None,
 ) -> str:
     """Human-readable lines for a summary, its config block and (for counts) its records."""
     n = summary["episodes"]
@@ -444,9 +460,11 @@ def format_summary(
     low, high = summary["success_rate_ci95"]
     seeds = config["seeds"]
     last = seeds["first"] + seeds["count"] - 1
-    seed_text = f"seeds {seeds['first']}..{last}" if "list" not in seeds else f"{seeds['count']} seeds"
+    seed_text = (
+        f"seeds {seeds['first']}..{last}" if "list" not in seeds else f"{seeds['count']} seeds"
+    )
     formed = (
-        f"{sum(r['formation_time_s'] is not None for r in per_episode)} of {n} episodes"
+        f"{sum(r['formation_time_s'] is not None for r in per_episode)} of {n} episode(s)"
         if per_episode is not None
         else "episodes with a formation"
     )
@@ -465,7 +483,8 @@ def format_summary(
             f"{config['backend']} backend, {seed_text}",
             f"  success        {summary['success_rate']:.1%} ({successes}/{n}), "
             f"95% CI [{low:.1%}, {high:.1%}]",
-            f"  capture time   {_seconds(summary['capture_time_s'])} (mean over {successes} successes)",
+            f"  capture time   {_seconds(summary['capture_time_s'])} "
+            f"(mean over {successes} success{'es' if successes != 1 else ''})",
             f"  formation time {_seconds(summary['formation_time_s'])} (mean over {formed})",
             f"  path length    {summary['path_length_m']:.2f} m (mean per pursuer)",
             f"  outcomes       captured {summary['success_rate']:.0%}  {rates}",

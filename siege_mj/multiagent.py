@@ -7,7 +7,7 @@ actions, observations and rewards lives here.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -24,8 +24,8 @@ from siege_mj.task import SiegeState, SiegeTask
 class SiegeParallelEnv(ParallelEnv):
     """n pursuer agents ``pursuer0..pursuer{n-1}`` against one scripted evader.
 
-    **Actions.** Each agent sends ``Box(-1, 1, (2,), float32)`` = (a_v, a_ω), mapped exactly as in the
-    Gymnasium env (:func:`siege_mj.drive.action_to_commands`): v = (a_v + 1)/2 · v_max (-1 is
+    **Actions.** Each agent sends ``Box(-1, 1, (2,), float32)`` = (a_v, a_ω), mapped exactly as in
+    the Gymnasium env (:func:`siege_mj.drive.action_to_commands`): v = (a_v + 1)/2 · v_max (-1 is
     standstill), ω = a_ω · ω_max; out-of-range values are clipped. Every live agent must act each
     step; a missing or unknown agent, a wrong shape or a NaN/inf raises ``ValueError`` naming it.
 
@@ -56,12 +56,12 @@ class SiegeParallelEnv(ParallelEnv):
     that ends the episode all agents get the flag and ``agents`` becomes empty. Stepping again
     without ``reset()`` raises ``RuntimeError``.
 
-    **Seeding.** ``reset(seed=s)`` plays scenario s (the Gymnasium env's scenario for the same seed)
-    and re-seeds the env's generator; ``reset()`` without a seed plays a scenario seed drawn from that
-    generator. ``options`` is accepted and unused.
+    **Seeding.** ``reset(seed=s)`` plays scenario s (the Gymnasium env's scenario for the same
+    seed) and re-seeds the env's generator; ``reset()`` without a seed plays a scenario seed drawn
+    from that generator. ``options`` is accepted and unused.
     """
 
-    metadata = {
+    metadata: ClassVar[dict[str, Any]] = {
         "name": "siege_mj_v0",
         "render_modes": ["rgb_array"],
         "render_fps": 10,
@@ -77,9 +77,8 @@ class SiegeParallelEnv(ParallelEnv):
     ) -> None:
         config = task_overrides(task or TaskConfig(), overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
-            )
+            modes = self.metadata["render_modes"]
+            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.config = config
         self.task = SiegeTask(config, backend)
         self.render_mode = render_mode
@@ -116,12 +115,12 @@ class SiegeParallelEnv(ParallelEnv):
 
     # -- MuJoCo access -----------------------------------------------------------------------
     @property
-    def model(self):  # noqa: ANN201 - mujoco.MjModel
+    def model(self):
         """The live ``mujoco.MjModel`` (MuJoCo backend only)."""
         return self._mujoco_backend().model
 
     @property
-    def data(self):  # noqa: ANN201 - mujoco.MjData
+    def data(self):
         """The live ``mujoco.MjData`` (MuJoCo backend only)."""
         return self._mujoco_backend().data
 
@@ -132,7 +131,7 @@ class SiegeParallelEnv(ParallelEnv):
 
     # -- observations ------------------------------------------------------------------------
     def agent_observation(self, agent: str, state: SiegeState | None = None) -> np.ndarray:
-        """Agent ``agent``'s ego-centric observation of ``state`` (default: now); see the class doc."""
+        """``agent``'s ego-centric observation of ``state`` (default: now); see the class doc."""
         s = state or self.task.state()
         i = self._index[agent]
         order = np.roll(np.arange(self.n), -i)
@@ -170,15 +169,21 @@ class SiegeParallelEnv(ParallelEnv):
     def _flat_action(self, actions: dict[str, Any]) -> np.ndarray:
         unknown = sorted(set(actions) - set(self.agents), key=str)
         if unknown:
-            raise ValueError(f"action for unknown or inactive agent {unknown[0]!r}; agents: {self.agents}")
+            raise ValueError(
+                f"action for unknown or inactive agent {unknown[0]!r}; agents: {self.agents}"
+            )
         missing = [agent for agent in self.agents if agent not in actions]
         if missing:
-            raise ValueError(f"no action for agent {missing[0]!r}: every live agent must act each step")
+            raise ValueError(
+                f"no action for agent {missing[0]!r}: every live agent must act each step"
+            )
         flat = np.empty(2 * self.n)
         for agent in self.agents:
             a = np.asarray(actions[agent], dtype=float)
             if a.shape != (2,):
-                raise ValueError(f"action of {agent!r} must have shape (2,) = (v, ω), got {a.shape}")
+                raise ValueError(
+                    f"action of {agent!r} must have shape (2,) = (v, ω), got {a.shape}"
+                )
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"action of {agent!r} is {a}: actions must be finite")
             i = self._index[agent]
@@ -198,7 +203,9 @@ class SiegeParallelEnv(ParallelEnv):
             raise RuntimeError("call reset() before step()")
         if not self.agents:
             raise RuntimeError("the episode has ended (no live agents); call reset()")
-        result = self.task.step(action_to_commands(self._flat_action(actions), self.task.vehicle_spec))
+        result = self.task.step(
+            action_to_commands(self._flat_action(actions), self.task.vehicle_spec)
+        )
         info = result.info
         individual = np.asarray(info["individual_rewards"], dtype=float)
         cooperative = float(info["cooperative_reward"])
@@ -213,7 +220,7 @@ class SiegeParallelEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame from the top-down camera (``render_mode="rgb_array"``), as the Gymnasium env."""
+        """A frame of the top-down camera (``render_mode="rgb_array"``), as the Gymnasium env."""
         if self.render_mode != "rgb_array":
             return None
         from siege_mj.rendering import PoseRenderer, make_renderer

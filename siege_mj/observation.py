@@ -14,6 +14,10 @@ frame (2n values): eq. (12) gives no direction to the target (DESIGN.md, "Two tr
 
 from __future__ import annotations
 
+import functools
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
 from siege_mj import capture
@@ -27,6 +31,7 @@ def observation_size(kind: str, n_pursuers: int) -> int:
     return size + 2 * n_pursuers if kind == "paper_bearing" else size
 
 
+@functools.cache
 def observation_bounds(kind: str, n_pursuers: int) -> tuple[np.ndarray, np.ndarray]:
     """Box bounds; observations are clipped to them (they only bind beyond any episode's range)."""
     pairs = n_pursuers * (n_pursuers - 1) // 2
@@ -36,21 +41,51 @@ def observation_bounds(kind: str, n_pursuers: int) -> tuple[np.ndarray, np.ndarr
     if kind == "paper_bearing":
         low += [-1.0] * (2 * n)
         high += [1.0] * (2 * n)
-    return np.array(low, np.float32), np.array(high, np.float32)
+    bounds = np.array(low, np.float32), np.array(high, np.float32)
+    for array in bounds:
+        array.setflags(write=False)  # cached: shared by every caller
+    return bounds
 
 
 def pair_angles_at_target(target_xy: np.ndarray, pursuers_xy: np.ndarray) -> np.ndarray:
     """Unsigned angle at the target between each pursuer pair, in ``capture.pair_indices`` order."""
-    b = capture.bearings(target_xy, pursuers_xy)
-    return np.array(
-        [abs(float(wrap_angle(b[j] - b[i]))) for i, j in capture.pair_indices(len(pursuers_xy))]
-    )
+    return np.array(capture.geometry(target_xy, pursuers_xy).pair_angles)
 
 
 def target_bearing_in_pursuer_frame(target_xy: np.ndarray, pursuer_poses: np.ndarray) -> np.ndarray:
     """(n,) bearing of the target relative to each pursuer's heading, rad."""
     offset = target_xy - pursuer_poses[:, :2]
     return wrap_angle(np.arctan2(offset[:, 1], offset[:, 0]) - pursuer_poses[:, 2])
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def observe_geometry(
+    kind: str,
+    geometry: capture.Geometry,
+    target_pose: Sequence[float],
+    pursuer_poses: Sequence[Sequence[float]],
+    target_speed_mps: float,
+    pursuer_speeds_mps: Sequence[float],
+) -> np.ndarray:
+    """The observation vector (float32) from an already computed :class:`capture.Geometry`."""
+    values = [
+        *geometry.distances,
+        *geometry.pair_distances,
+        *geometry.pair_angles,
+        *(v - target_speed_mps for v in pursuer_speeds_mps),
+        *(_wrap(p[2]) for p in pursuer_poses),
+        _wrap(target_pose[2]),
+    ]
+    if kind == "paper_bearing":
+        for (_, _, yaw), bearing in zip(pursuer_poses, geometry.bearings, strict=True):
+            # The pursuer -> target direction is the target -> pursuer bearing plus pi.
+            relative = bearing + math.pi - yaw
+            values += (math.sin(relative), math.cos(relative))
+    low, high = observation_bounds(kind, len(pursuer_poses))
+    return np.minimum(np.maximum(np.array(values, dtype=np.float32), low), high)
 
 
 def observe(
@@ -61,18 +96,14 @@ def observe(
     pursuer_speeds_mps: np.ndarray,
 ) -> np.ndarray:
     """The observation vector (float32) of ``kind`` (``paper`` or ``paper_bearing``)."""
-    target_xy = target_pose[:2]
-    pursuers_xy = pursuer_poses[:, :2]
-    parts = [
-        capture.pursuer_target_distances(target_xy, pursuers_xy),
-        capture.pursuer_pair_distances(pursuers_xy),
-        pair_angles_at_target(target_xy, pursuers_xy),
-        np.asarray(pursuer_speeds_mps) - target_speed_mps,
-        wrap_angle(pursuer_poses[:, 2]),
-        [float(wrap_angle(target_pose[2]))],
-    ]
-    if kind == "paper_bearing":
-        bearing = target_bearing_in_pursuer_frame(target_xy, pursuer_poses)
-        parts.append(np.stack([np.sin(bearing), np.cos(bearing)], axis=1).reshape(-1))
-    low, high = observation_bounds(kind, len(pursuer_poses))
-    return np.clip(np.concatenate(parts).astype(np.float32), low, high)
+    target_pose = np.asarray(target_pose, dtype=float)
+    pursuer_poses = np.asarray(pursuer_poses, dtype=float)
+    g = capture.geometry(target_pose[:2], pursuer_poses[:, :2])
+    return observe_geometry(
+        kind,
+        g,
+        target_pose.tolist(),
+        pursuer_poses.tolist(),
+        float(target_speed_mps),
+        np.asarray(pursuer_speeds_mps, dtype=float).tolist(),
+    )

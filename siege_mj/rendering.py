@@ -23,7 +23,9 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
     """A ``mujoco.Renderer``, with a clear error naming MUJOCO_GL when no context can be made."""
     try:
         return mujoco.Renderer(model, height=height, width=width)
-    except Exception as err:  # MuJoCo raises FatalError or a GL-platform error, depending on platform
+    except (
+        Exception
+    ) as err:  # MuJoCo raises FatalError or a GL-platform error, depending on platform
         platform = os.environ.get("MUJOCO_GL", "<unset>")
         raise RenderingUnavailableError(
             f"cannot create an off-screen OpenGL context with MUJOCO_GL={platform} ({err}). "

@@ -29,7 +29,9 @@ def replay_log(
     sim = make_backend(backend, names, physics)
     sim.reset(np.array([track.pose[0] for track in tracks]))
     times = np.unique(np.concatenate([track.t for track in tracks]))
-    poses_at = {name: np.empty((len(track.t), 3)) for name, track in zip(names, tracks, strict=True)}
+    poses_at = {
+        name: np.empty((len(track.t), 3)) for name, track in zip(names, tracks, strict=True)
+    }
     row = dict.fromkeys(names, 0)
     active = np.zeros((len(names), 2))
     for k, t in enumerate(times):
@@ -99,5 +101,7 @@ def kinematic_vs_physics_gap(
         start_poses = np.array([[float(i), 0.0, 0.0] for i in range(n_vehicles)])
     vehicles = [f"pursuer{i}" for i in range(n_vehicles)]
     kinematic = rollout(make_backend("kinematic", vehicles), start_poses, commands, control_dt_s)
-    physical = rollout(make_backend("mujoco", vehicles, physics), start_poses, commands, control_dt_s)
+    physical = rollout(
+        make_backend("mujoco", vehicles, physics), start_poses, commands, control_dt_s
+    )
     return trajectory_gap(kinematic, physical)

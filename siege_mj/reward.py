@@ -4,63 +4,97 @@
 dicts with the same keys and ``reward == sum(weights[k] * terms[k])``; ``individual`` (n,) and
 ``cooperative`` (scalar) are the paper's individual/cooperative split of the same reward, so that
 ``reward == individual.sum() + cooperative``.
+
+The per-pursuer terms are computed on plain floats: this runs every control step, and for a few
+pursuers numpy's per-call cost would dominate.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from siege_mj.config import CaptureConfig, RewardConfig
 
 
-def distance_reward(distances_m: np.ndarray, d_min_m: float, d_max_m: float) -> np.ndarray:
+def _distance_reward(d: float, d_min_m: float, d_max_m: float) -> float:
+    if d <= d_min_m:
+        return -(d_min_m - d)
+    if d <= d_max_m:
+        return -(d - d_min_m) * (d - d_max_m)
+    return -(math.exp(d - d_max_m) - 1.0)
+
+
+def _angle_reward(theta: float, low: float, high: float) -> float:
+    if theta < low:
+        return -((theta - low) ** 2)
+    if theta > high:
+        return -((theta - high) ** 2)
+    return 1.0
+
+
+def distance_reward(distances_m: Sequence[float], d_min_m: float, d_max_m: float) -> np.ndarray:
     """R_Pi of eq. (13) with the typo fixes of DESIGN.md (≤ 0 outside the band, a small bump inside)."""
-    d = np.asarray(distances_m, dtype=float)
-    return np.where(
-        d <= d_min_m,
-        -(d_min_m - d),
-        np.where(d <= d_max_m, -(d - d_min_m) * (d - d_max_m), -(np.exp(d - d_max_m) - 1.0)),
-    )
+    return np.array([_distance_reward(float(d), d_min_m, d_max_m) for d in np.ravel(distances_m)])
 
 
-def angle_reward(angles_rad: np.ndarray, low_deg: float, high_deg: float, unit: str) -> np.ndarray:
+def angle_reward(
+    angles_rad: Sequence[float], low_deg: float, high_deg: float, unit: str
+) -> np.ndarray:
     """R_angle_i of eq. (14): 1 inside [low, high], minus the squared excess outside, in ``unit``."""
     if unit == "degrees":
-        theta, low, high = np.degrees(angles_rad), low_deg, high_deg
-    else:
-        theta, low, high = np.asarray(angles_rad, dtype=float), np.radians(low_deg), np.radians(high_deg)
-    return np.where(theta < low, -((theta - low) ** 2), np.where(theta > high, -((theta - high) ** 2), 1.0))
+        return np.array(
+            [_angle_reward(math.degrees(a), low_deg, high_deg) for a in np.ravel(angles_rad)]
+        )
+    low, high = math.radians(low_deg), math.radians(high_deg)
+    return np.array([_angle_reward(float(a), low, high) for a in np.ravel(angles_rad)])
 
 
 def paper_parts(
-    config: RewardConfig, capture_cfg: CaptureConfig, distances_m: np.ndarray, neighbour_angles_rad: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+    config: RewardConfig,
+    capture_cfg: CaptureConfig,
+    distances_m: Sequence[float],
+    neighbour_angles_rad: Sequence[float],
+) -> tuple[list[float], list[float]]:
     """(R_Pi, R_angle_i) per pursuer; the ideal neighbour angle is 360°/n ± the capture tolerance."""
     ideal = 360.0 / len(distances_m)
-    r_distance = distance_reward(distances_m, capture_cfg.d_min_m, capture_cfg.d_max_m)
-    r_angle = angle_reward(
-        neighbour_angles_rad, ideal - capture_cfg.angle_tol_deg, ideal + capture_cfg.angle_tol_deg, config.angle_unit
-    )
+    low_deg, high_deg = ideal - capture_cfg.angle_tol_deg, ideal + capture_cfg.angle_tol_deg
+    r_distance = [
+        _distance_reward(d, capture_cfg.d_min_m, capture_cfg.d_max_m) for d in distances_m
+    ]
+    if config.angle_unit == "degrees":
+        r_angle = [_angle_reward(math.degrees(a), low_deg, high_deg) for a in neighbour_angles_rad]
+    else:
+        low, high = math.radians(low_deg), math.radians(high_deg)
+        r_angle = [_angle_reward(a, low, high) for a in neighbour_angles_rad]
     return r_distance, r_angle
 
 
 def paper_dense(
-    config: RewardConfig, capture_cfg: CaptureConfig, distances_m: np.ndarray, neighbour_angles_rad: np.ndarray
-) -> np.ndarray:
+    config: RewardConfig,
+    capture_cfg: CaptureConfig,
+    distances_m: Sequence[float],
+    neighbour_angles_rad: Sequence[float],
+) -> list[float]:
     """The paper's dense individual reward per pursuer, 0.6 R_Pi + 0.4 R_angle_i (Φ of ``shaped``)."""
     r_distance, r_angle = paper_parts(config, capture_cfg, distances_m, neighbour_angles_rad)
-    return config.distance_weight * r_distance + config.angle_weight * r_angle
+    return [
+        config.distance_weight * a + config.angle_weight * b
+        for a, b in zip(r_distance, r_angle, strict=True)
+    ]
 
 
 def reward_terms(
     config: RewardConfig,
     capture_cfg: CaptureConfig,
-    distances_m: np.ndarray,
-    neighbour_angles_rad: np.ndarray,
+    distances_m: Sequence[float],
+    neighbour_angles_rad: Sequence[float],
     captured: bool,
     collided: bool,
     too_far: bool,
-    previous_dense: np.ndarray | None = None,
+    previous_dense: Sequence[float] | None = None,
     terminal: bool = False,
 ) -> tuple[dict[str, float], dict[str, float], np.ndarray, float]:
     """Terms, weights and the individual/cooperative split of one step's reward.
@@ -75,29 +109,42 @@ def reward_terms(
         "too_far": config.too_far_penalty,
     }
     cooperative = sum(event_weights[k] * v for k, v in events.items())
-    n = len(distances_m)
     if config.kind == "traditional":
-        individual = -np.asarray(distances_m, dtype=float)
-        terms = {"distance_sum": float(-individual.sum()), **events}
+        terms = {"distance_sum": float(sum(distances_m)), **events}
         weights = {"distance_sum": -1.0, **event_weights}
-        return terms, weights, individual, cooperative
+        return terms, weights, -np.asarray(distances_m, dtype=float), cooperative
     r_distance, r_angle = paper_parts(config, capture_cfg, distances_m, neighbour_angles_rad)
-    dense = config.distance_weight * r_distance + config.angle_weight * r_angle
+    dense = [
+        config.distance_weight * a + config.angle_weight * b
+        for a, b in zip(r_distance, r_angle, strict=True)
+    ]
     if config.kind == "paper":
-        terms = {"distance": float(r_distance.sum()), "angle": float(r_angle.sum()), "time": 1.0, **events}
+        terms = {
+            "distance": float(sum(r_distance)),
+            "angle": float(sum(r_angle)),
+            "time": 1.0,
+            **events,
+        }
         weights = {
             "distance": config.distance_weight,
             "angle": config.angle_weight,
             "time": config.time_penalty,
             **event_weights,
         }
-        return terms, weights, dense, cooperative + config.time_penalty
+        return terms, weights, np.array(dense), cooperative + config.time_penalty
     # shaped: γΦ(s') − Φ(s) per pursuer with Φ the paper's dense reward; no time penalty, because a
     # constant per-step cost is exactly what makes ending the episode attractive.
-    next_potential = np.zeros(n) if terminal else dense
     if previous_dense is None:
-        raise ValueError("the shaped reward needs previous_dense, the potential of the previous state")
-    individual = config.shaping_gamma * next_potential - previous_dense
+        raise ValueError(
+            "the shaped reward needs previous_dense, the potential of the previous state"
+        )
+    gamma = config.shaping_gamma
+    individual = np.array(
+        [
+            (0.0 if terminal else gamma * now) - before
+            for now, before in zip(dense, previous_dense, strict=True)
+        ]
+    )
     terms = {"shaping": float(individual.sum()), **events}
     weights = {"shaping": 1.0, **event_weights}
     return terms, weights, individual, cooperative

@@ -46,7 +46,9 @@ class Scenario:
         }
 
 
-def default_endpoint(target_xy: np.ndarray, pursuers_xy: np.ndarray, distance_m: float) -> np.ndarray:
+def default_endpoint(
+    target_xy: np.ndarray, pursuers_xy: np.ndarray, distance_m: float
+) -> np.ndarray:
     """The point ``distance_m`` from the target, on the side away from the pursuers' centroid."""
     away = np.asarray(target_xy, float) - np.mean(pursuers_xy, axis=0)
     norm = np.linalg.norm(away)
@@ -104,7 +106,9 @@ def random_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
         headings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
         target_xy = _uniform_in_disc(rng, paper_target, RANDOM_TARGET_RADIUS_M)
         endpoint = default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m)
-        heading_offset = np.radians(rng.uniform(-RANDOM_TARGET_HEADING_DEG, RANDOM_TARGET_HEADING_DEG))
+        heading_offset = np.radians(
+            rng.uniform(-RANDOM_TARGET_HEADING_DEG, RANDOM_TARGET_HEADING_DEG)
+        )
         scenario = Scenario(
             target=np.array([*target_xy, _heading_to(target_xy, endpoint) + heading_offset]),
             pursuers=np.c_[pursuers_xy, headings],
@@ -125,11 +129,15 @@ def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.
         for j in range(i + 1, len(xy)):
             d = float(np.linalg.norm(xy[i] - xy[j]))
             if d <= limit:
-                problems.append(f"{names[i]} and {names[j]} start {d:.3f} m apart (collision at <= {limit:.3f} m)")
+                problems.append(
+                    f"{names[i]} and {names[j]} start {d:.3f} m apart (collision at <= {limit:.3f} m)"
+                )
     for i, p in enumerate(scenario.pursuers):
         d = float(np.linalg.norm(p[:2] - scenario.target[:2]))
         if d >= task.too_far_distance_m:
-            problems.append(f"pursuers[{i}] starts {d:.2f} m from the target (too far at >= {task.too_far_distance_m} m)")
+            problems.append(
+                f"pursuers[{i}] starts {d:.2f} m from the target (too far at >= {task.too_far_distance_m} m)"
+            )
     return problems
 
 
@@ -157,7 +165,11 @@ def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
         raise ScenarioError(f"{path}: file not found") from None
     except json.JSONDecodeError as err:
         raise ScenarioError(f"{path}: invalid JSON: {err}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("scenarios"), list) or not data["scenarios"]:
+    if (
+        not isinstance(data, dict)
+        or not isinstance(data.get("scenarios"), list)
+        or not data["scenarios"]
+    ):
         raise ScenarioError(f'{path}: expected {{"scenarios": [ ... ]}} with at least one scenario')
     scenarios = []
     for index, entry in enumerate(data["scenarios"]):
@@ -174,12 +186,18 @@ def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
         pursuers_raw = entry["pursuers"]
         if not isinstance(pursuers_raw, list) or len(pursuers_raw) != task.n_pursuers:
             count = len(pursuers_raw) if isinstance(pursuers_raw, list) else "no"
-            raise ScenarioError(f"{where}.pursuers: expected {task.n_pursuers} pursuers, got {count}")
-        pursuers = np.array([_pose(p, f"{where}.pursuers[{i}]") for i, p in enumerate(pursuers_raw)])
+            raise ScenarioError(
+                f"{where}.pursuers: expected {task.n_pursuers} pursuers, got {count}"
+            )
+        pursuers = np.array(
+            [_pose(p, f"{where}.pursuers[{i}]") for i, p in enumerate(pursuers_raw)]
+        )
         if "endpoint" in entry:
             endpoint = _pose(entry["endpoint"], f"{where}.endpoint", length=2)
         else:
-            endpoint = default_endpoint(target[:2], pursuers[:, :2], task.evader.endpoint_distance_m)
+            endpoint = default_endpoint(
+                target[:2], pursuers[:, :2], task.evader.endpoint_distance_m
+            )
         scenario = Scenario(target=target, pursuers=pursuers, endpoint=endpoint)
         problems = start_problems(scenario, task)
         if problems:
@@ -190,7 +208,9 @@ def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
 
 def save_scenarios(path: str | Path, scenarios: list[Scenario]) -> None:
     """Write scenarios in the format :func:`load_scenarios` reads."""
-    Path(path).write_text(json.dumps({"scenarios": [s.to_json() for s in scenarios]}, indent=1) + "\n")
+    Path(path).write_text(
+        json.dumps({"scenarios": [s.to_json() for s in scenarios]}, indent=1) + "\n"
+    )
 
 
 class ScenarioSource:

@@ -71,7 +71,9 @@ def vehicle_names(n_pursuers: int) -> tuple[str, ...]:
 def validate_vehicle_name(name: str) -> None:
     """Raise ValueError unless ``name`` is ``target`` or ``pursuer<k>``."""
     if name != TARGET and not _PURSUER_RE.fullmatch(name):
-        raise ValueError(f"unknown vehicle name {name!r}: expected 'target' or 'pursuer0', 'pursuer1', ...")
+        raise ValueError(
+            f"unknown vehicle name {name!r}: expected 'target' or 'pursuer0', 'pursuer1', ..."
+        )
 
 
 def vehicle_colour(name: str) -> tuple[float, float, float]:
@@ -103,7 +105,11 @@ def apply_physics(spec: mujoco.MjSpec, vehicles: Sequence[str], physics: Physics
     spec.option.cone = _CONE[physics.cone]
     spec.option.impratio = physics.impratio
     spec.option.noslip_iterations = physics.noslip_iterations
-    friction = [physics.wheel_friction, physics.wheel_torsional_friction_m, physics.wheel_rolling_friction]
+    friction = [
+        physics.wheel_friction,
+        physics.wheel_torsional_friction_m,
+        physics.wheel_rolling_friction,
+    ]
     for name in vehicles:
         for geom in WHEEL_CONTACT_GEOMS:
             spec.geom(f"{name}/{geom}").friction = friction
@@ -152,7 +158,9 @@ class VehicleIndex:
             wheel_qvel_adr=np.array(
                 [[joint(f"{v}/{j}").dofadr[0] for j in WHEEL_JOINTS] for v in vehicles]
             ),
-            actuator_ids=np.array([[model.actuator(f"{v}/{a}").id for a in MOTORS] for v in vehicles]),
+            actuator_ids=np.array(
+                [[model.actuator(f"{v}/{a}").id for a in MOTORS] for v in vehicles]
+            ),
             base_body_ids=np.array([model.body(f"{v}/{BASE_BODY}").id for v in vehicles]),
             chassis_geom_ids=np.array([model.geom(f"{v}/{CHASSIS_GEOM}").id for v in vehicles]),
         )

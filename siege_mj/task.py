@@ -10,6 +10,7 @@ endpoint); truncation after ``max_steps`` control steps (outcome ``timeout``).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,7 @@ from siege_mj import capture
 from siege_mj.backends import make_backend
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.evader import Evader
-from siege_mj.observation import observe
+from siege_mj.observation import observe_geometry
 from siege_mj.reward import paper_dense, reward_terms
 from siege_mj.scenarios import Scenario, ScenarioSource
 from siege_mj.scene import vehicle_names
@@ -50,7 +51,9 @@ class StepResult:
 class SiegeTask:
     """n pursuers, one scripted target, one backend (``mujoco`` or ``kinematic``)."""
 
-    def __init__(self, task: TaskConfig, backend: str = "mujoco", vehicle_spec: VehicleSpec | None = None) -> None:
+    def __init__(
+        self, task: TaskConfig, backend: str = "mujoco", vehicle_spec: VehicleSpec | None = None
+    ) -> None:
         self.config = task
         self.n = task.n_pursuers
         self.vehicle_spec = vehicle_spec or VehicleSpec()
@@ -62,10 +65,8 @@ class SiegeTask:
         self.evader: Evader | None = None
 
     # -- state -------------------------------------------------------------------------------
-    def state(self) -> SiegeState:
-        """The current full state."""
-        poses = self.backend.poses()
-        velocities = self.backend.body_velocities()
+    def _read_state(self) -> SiegeState:
+        poses, velocities = self.backend.poses_and_velocities()
         assert self.scenario is not None, "call reset() first"
         return SiegeState(
             time_s=self.backend.time_s,
@@ -76,11 +77,24 @@ class SiegeTask:
             endpoint=self.scenario.endpoint,
         )
 
+    def state(self) -> SiegeState:
+        """The current full state (cached between steps; the arrays must not be modified)."""
+        return self._state
+
     def observation(self, state: SiegeState | None = None) -> np.ndarray:
         """The configured observation (``paper`` = eq. 12) of ``state`` (default: now)."""
-        s = state or self.state()
-        return observe(
-            self.config.observation, s.target_pose, s.pursuer_poses, s.target_velocity[0], s.pursuer_velocities[:, 0]
+        s = state or self._state
+        return self._observe(s, capture.geometry(s.target_pose[:2], s.pursuer_poses[:, :2]))
+
+    def _observe(self, s: SiegeState, g: capture.Geometry) -> np.ndarray:
+        poses = s.pursuer_poses.tolist()
+        return observe_geometry(
+            self.config.observation,
+            g,
+            s.target_pose.tolist(),
+            poses,
+            float(s.target_velocity[0]),
+            s.pursuer_velocities[:, 0].tolist(),
         )
 
     # -- episode -----------------------------------------------------------------------------
@@ -92,88 +106,68 @@ class SiegeTask:
         self.backend.reset(np.vstack([self.scenario.pursuers, self.scenario.target[None]]))
         self.steps = 0
         self.hold = capture.CaptureHold(self.config.capture.hold_steps)
-        self.path_length_m = np.zeros(self.n)
+        self.path_length_m = [0.0] * self.n
         self.capture_time_s: float | None = None
         self.formation_time_s: float | None = None
         self.outcome: str | None = None
-        state = self.state()
-        self._previous_xy = state.pursuer_poses[:, :2].copy()
-        geometry = self._geometry(state)
-        self._previous_dense = self._dense(geometry)
-        info = {"scenario": self.scenario.to_json(), "seed": self.seed, **self._geometry_info(geometry)}
-        return self.observation(state), info
+        self._state = state = self._read_state()
+        g = capture.geometry(state.target_pose[:2], state.pursuer_poses[:, :2])
+        self._previous_dense = paper_dense(
+            self.config.reward, self.config.capture, g.distances, g.neighbour_angles
+        )
+        info = {"scenario": self.scenario.to_json(), "seed": self.seed, **self._geometry_info(g)}
+        return self._observe(state, g), info
 
-    def _geometry(self, state: SiegeState) -> dict[str, Any]:
-        target_xy = state.target_pose[:2]
-        pursuers_xy = state.pursuer_poses[:, :2]
+    def _geometry_info(self, g: capture.Geometry) -> dict[str, Any]:
         cap = self.config.capture
         return {
-            "state": state,
-            "distances": capture.pursuer_target_distances(target_xy, pursuers_xy),
-            "pair_distances": capture.pursuer_pair_distances(pursuers_xy),
-            "neighbour_angles": capture.neighbour_angles(target_xy, pursuers_xy),
-            "inside": capture.target_inside_polygon(target_xy, pursuers_xy),
-            "encircled": capture.encircled(target_xy, pursuers_xy, cap.angle_tol_deg),
-            "captured_now": capture.is_captured(target_xy, pursuers_xy, cap.d_min_m, cap.d_max_m, cap.angle_tol_deg),
+            "distances_m": np.array(g.distances),
+            "neighbour_angles_deg": np.degrees(g.neighbour_angles),
+            "target_inside_polygon": g.inside,
+            "encircled": g.encircled(cap.angle_tol_deg),
+            "captured_now": g.captured(cap.d_min_m, cap.d_max_m, cap.angle_tol_deg),
         }
-
-    @staticmethod
-    def _geometry_info(g: dict[str, Any]) -> dict[str, Any]:
-        return {
-            "distances_m": g["distances"],
-            "neighbour_angles_deg": np.degrees(g["neighbour_angles"]),
-            "target_inside_polygon": g["inside"],
-            "encircled": g["encircled"],
-            "captured_now": g["captured_now"],
-        }
-
-    def _dense(self, g: dict[str, Any]) -> np.ndarray:
-        """Φ(s) of the shaped reward: the paper's dense reward of a state."""
-        return paper_dense(self.config.reward, self.config.capture, g["distances"], g["neighbour_angles"])
-
-    def _reward(
-        self, g: dict[str, Any], captured: bool, collided: bool, too_far: bool, terminal: bool
-    ) -> tuple[dict[str, float], dict[str, float], np.ndarray, float]:
-        return reward_terms(
-            self.config.reward,
-            self.config.capture,
-            g["distances"],
-            g["neighbour_angles"],
-            captured,
-            collided,
-            too_far,
-            self._previous_dense,
-            terminal,
-        )
 
     def step(self, pursuer_commands: np.ndarray) -> StepResult:
         """Advance one control step with (n, 2) [v, ω] pursuer commands."""
         if self.outcome is not None:
             raise RuntimeError("the episode has ended; call reset()")
         assert self.evader is not None
-        before = self.state()
-        target_command = self.evader.command(before.target_pose, before.pursuer_poses)
-        self.backend.step(np.vstack([pursuer_commands, target_command[None]]), self.config.control_dt_s)
+        cfg = self.config
+        before = self._state
+        commands = np.empty((self.n + 1, 2))
+        commands[: self.n] = pursuer_commands
+        commands[self.n] = self.evader.command(before.target_pose, before.pursuer_poses)
+        self.backend.step(commands, cfg.control_dt_s)
         self.steps += 1
-        state = self.state()
-        g = self._geometry(state)
+        self._state = state = self._read_state()
+        g = capture.geometry(state.target_pose[:2], state.pursuer_poses[:, :2])
         now = state.time_s
 
-        pursuers_xy = state.pursuer_poses[:, :2]
-        self.path_length_m += np.linalg.norm(pursuers_xy - self._previous_xy, axis=1)
-        self._previous_xy = pursuers_xy.copy()
-        if g["encircled"] and self.formation_time_s is None:
+        for i, (new, old) in enumerate(
+            zip(state.pursuer_poses.tolist(), before.pursuer_poses.tolist(), strict=True)
+        ):
+            self.path_length_m[i] += math.hypot(new[0] - old[0], new[1] - old[1])
+        geometry_info = self._geometry_info(g)
+        if geometry_info["encircled"] and self.formation_time_s is None:
             self.formation_time_s = now
 
-        cfg = self.config
-        collided = bool(
-            np.any(g["distances"] <= cfg.collision_distance_m) or np.any(g["pair_distances"] <= cfg.collision_distance_m)
-        )
-        too_far = bool(np.any(g["distances"] >= cfg.too_far_distance_m))
-        captured = self.hold.update(g["captured_now"]) and not collided and not too_far
-        escaped = self.evader.escaped(state.target_pose[:2])
+        limit = cfg.collision_distance_m
+        collided = min(g.distances) <= limit or min(g.pair_distances) <= limit
+        too_far = max(g.distances) >= cfg.too_far_distance_m
+        captured = self.hold.update(geometry_info["captured_now"]) and not collided and not too_far
+        escaped = self.evader.escaped(state.target_pose)
         outcome = next(
-            (name for name, hit in (("collision", collided), ("too_far", too_far), ("captured", captured), ("escaped", escaped)) if hit),
+            (
+                name
+                for name, hit in (
+                    ("collision", collided),
+                    ("too_far", too_far),
+                    ("captured", captured),
+                    ("escaped", escaped),
+                )
+                if hit
+            ),
             None,
         )
         terminated = outcome is not None
@@ -183,8 +177,21 @@ class SiegeTask:
         if captured:
             self.capture_time_s = now
 
-        terms, weights, individual, cooperative = self._reward(g, captured, collided, too_far, terminated)
-        self._previous_dense = self._dense(g)
+        terms, weights, individual, cooperative = reward_terms(
+            cfg.reward,
+            cfg.capture,
+            g.distances,
+            g.neighbour_angles,
+            captured,
+            collided,
+            too_far,
+            self._previous_dense,
+            terminated,
+        )
+        if cfg.reward.kind == "shaped":
+            self._previous_dense = paper_dense(
+                cfg.reward, cfg.capture, g.distances, g.neighbour_angles
+            )
         reward = float(sum(weights[k] * terms[k] for k in terms))
 
         info: dict[str, Any] = {
@@ -193,14 +200,14 @@ class SiegeTask:
             "reward_weights": weights,
             "individual_rewards": individual,
             "cooperative_reward": cooperative,
-            "target_evading": self.evader.evading(before.target_pose, before.pursuer_poses),
-            **self._geometry_info(g),
+            "target_evading": self.evader.last_evading,
+            **geometry_info,
         }
         if outcome is not None:
             self.outcome = outcome
             info["outcome"] = outcome
             info["episode"] = self.episode_metrics()
-        return StepResult(self.observation(state), reward, terminated, truncated, info)
+        return StepResult(self._observe(state, g), reward, terminated, truncated, info)
 
     def episode_metrics(self) -> dict[str, Any]:
         """Metrics of the (ended) episode: DESIGN.md section 1's definitions."""

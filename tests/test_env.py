@@ -52,7 +52,9 @@ def rollout(env_id: str, seed: int, steps: int = 60, **kwargs):
     obs, info = env.reset(seed=seed)
     trace = [(obs, 0.0, json.dumps(info["scenario"]))]
     for _ in range(steps):
-        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        obs, reward, terminated, truncated, info = env.step(
+            rng.uniform(-1, 1, env.action_space.shape)
+        )
         trace.append((obs, reward, repr(sorted((k, repr(v)) for k, v in info.items()))))
         if terminated or truncated:
             break
@@ -73,7 +75,10 @@ def test_different_seeds_give_different_scenarios():
 
 
 def test_same_seed_gives_same_scenario_in_both_backends():
-    assert gym.make(IDS[0]).reset(seed=3)[1]["scenario"] == gym.make(IDS[1]).reset(seed=3)[1]["scenario"]
+    assert (
+        gym.make(IDS[0]).reset(seed=3)[1]["scenario"]
+        == gym.make(IDS[1]).reset(seed=3)[1]["scenario"]
+    )
 
 
 @pytest.mark.parametrize("kind", ["paper", "shaped", "traditional"])
@@ -88,7 +93,9 @@ def test_reward_is_the_weighted_sum_of_its_terms(env_id, kind):
         assert terms.keys() == weights.keys()
         assert reward == pytest.approx(sum(weights[k] * terms[k] for k in terms), abs=1e-12)
         # The individual/cooperative split adds up to the same reward.
-        assert reward == pytest.approx(info["individual_rewards"].sum() + info["cooperative_reward"], abs=1e-9)
+        assert reward == pytest.approx(
+            info["individual_rewards"].sum() + info["cooperative_reward"], abs=1e-9
+        )
         if terminated or truncated:
             break
 
@@ -110,7 +117,9 @@ def test_collision_terminates_with_penalty():
     env = gym.make(IDS[1], scenarios="paper", evader={"strategy": "static"})
     env.reset(seed=0)
     for _ in range(100):
-        _, reward, terminated, _, info = env.step(np.tile([1.0, 0.0], 3))  # full speed at the target
+        _, reward, terminated, _, info = env.step(
+            np.tile([1.0, 0.0], 3)
+        )  # full speed at the target
         if terminated:
             break
     assert info["outcome"] == "collision" and info["reward_terms"]["collision"] == 1.0
@@ -163,11 +172,20 @@ GOOD = {"target": [0.5, 0.5, 0.0], "pursuers": [[1.2, 0.5, 0.0], [0.0, 1.0, 0.0]
 @pytest.mark.parametrize(
     ("bad", "message"),
     [
-        ({"target": [0.5, 0.5, 0.0], "pursuers": GOOD["pursuers"][:2]}, r"scenarios\[1\]\.pursuers: expected 3 pursuers, got 2"),
+        (
+            {"target": [0.5, 0.5, 0.0], "pursuers": GOOD["pursuers"][:2]},
+            r"scenarios\[1\]\.pursuers: expected 3 pursuers, got 2",
+        ),
         ({"pursuers": GOOD["pursuers"]}, r"scenarios\[1\]: missing field 'target'"),
         ({**GOOD, "target": [0.5, "x", 0.0]}, r"scenarios\[1\]\.target: non-numeric"),
-        ({**GOOD, "pursuers": [[1.2, 0.5], *GOOD["pursuers"][1:]]}, r"scenarios\[1\]\.pursuers\[0\]: expected a list of 3"),
-        ({**GOOD, "pursuers": [[0.6, 0.5, 0.0], *GOOD["pursuers"][1:]]}, r"scenarios\[1\]: pursuers\[0\] and target start 0\.100 m apart"),
+        (
+            {**GOOD, "pursuers": [[1.2, 0.5], *GOOD["pursuers"][1:]]},
+            r"scenarios\[1\]\.pursuers\[0\]: expected a list of 3",
+        ),
+        (
+            {**GOOD, "pursuers": [[0.6, 0.5, 0.0], *GOOD["pursuers"][1:]]},
+            r"scenarios\[1\]: pursuers\[0\] and target start 0\.100 m apart",
+        ),
         ({**GOOD, "target": [0.5, None, 0.0]}, r"scenarios\[1\]\.target: non-numeric"),
     ],
 )

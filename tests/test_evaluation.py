@@ -1,4 +1,4 @@
-"""Evaluation: Wilson interval, metrics, the Eval JSON, `siege-mj eval`, determinism, policy loading."""
+"""Evaluation: Wilson interval, metrics, Eval JSON, `siege-mj eval`, determinism, policies."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ class StandStill:
 
 
 class WobblyPursuit:
-    """Steers at the target with a wobble that depends on the step count (state reset per episode)."""
+    """Steers at the target with a wobble that depends on the step count (reset per episode)."""
 
     def __init__(self) -> None:
         self.step = 0
@@ -161,7 +161,15 @@ def test_eval_json_has_every_key_and_round_trips(tmp_path):
     assert [r["seed"] for r in payload["per_episode"]] == [4, 5]
     assert all(r["outcome"] in ("escaped", "too_far", "timeout") for r in payload["per_episode"])
     config = payload["config"]
-    for key in ("policy", "backend", "scenarios", "seeds", "observation", "reward", "evader_strategy"):
+    for key in (
+        "policy",
+        "backend",
+        "scenarios",
+        "seeds",
+        "observation",
+        "reward",
+        "evader_strategy",
+    ):
         assert key in config
     assert config["policy"] == "still" and config["backend"] == "kinematic"
     assert config["seeds"] == {"first": 4, "count": 2}
@@ -190,7 +198,9 @@ def test_cli_eval_writes_json(tmp_path, capsys, stand_still_registered):
     payload = json.loads(out.read_text())
     assert payload["episodes"] == 3
     assert [r["seed"] for r in payload["per_episode"]] == [5, 6, 7]
-    assert payload["config"]["scenarios"] == "random" and payload["config"]["backend"] == "kinematic"
+    assert (
+        payload["config"]["scenarios"] == "random" and payload["config"]["backend"] == "kinematic"
+    )
     text = capsys.readouterr().out
     assert "success" in text and "95% CI" in text and str(out) in text
 
@@ -201,7 +211,16 @@ def test_cli_eval_config_and_params(tmp_path, stand_still_registered):
     params = tmp_path / "physics.toml"
     params.write_text("[physics]\nwheel_friction = 0.7\n")
     out = tmp_path / "eval.json"
-    argv = ["eval", "stand_still", "--episodes", "1", "--backend", "kinematic", "--config", str(config)]
+    argv = [
+        "eval",
+        "stand_still",
+        "--episodes",
+        "1",
+        "--backend",
+        "kinematic",
+        "--config",
+        str(config),
+    ]
     assert cli.main([*argv, "--params", str(params), "--json", str(out)]) == 0
     payload = json.loads(out.read_text())
     assert payload["config"]["scenarios"] == "paper"
@@ -224,7 +243,10 @@ def test_cli_unknown_policy(capsys):
 
 
 def test_cli_malformed_scenario_file(tmp_path, capsys, stand_still_registered):
-    good = {"target": [0.5, 0.5, 0.0], "pursuers": [[0.9, 1.0, 0.0], [-0.1, 0.5, 0.0], [0.0, 0.0, 0.0]]}
+    good = {
+        "target": [0.5, 0.5, 0.0],
+        "pursuers": [[0.9, 1.0, 0.0], [-0.1, 0.5, 0.0], [0.0, 0.0, 0.0]],
+    }
     bad = {"target": [0.5, 0.5, 0.0], "pursuers": [[0.9, 1.0, 0.0], [-0.1, 0.5]]}
     path = tmp_path / "scenarios.json"
     path.write_text(json.dumps({"scenarios": [good, bad]}))
@@ -288,7 +310,7 @@ def test_run_episode_rejects_bad_command_shape():
 
 
 def test_resolve_policy_errors(tmp_path):
-    with pytest.raises(PolicyError, match="'nope'.*traditional"):
+    with pytest.raises(PolicyError, match=r"'nope'.*traditional"):
         resolve_policy("nope", SHORT)
     with pytest.raises(PolicyError, match="not found"):
         resolve_policy(str(tmp_path / "missing.zip"), SHORT)
@@ -303,7 +325,7 @@ def test_shipped_names_resolve_to_checkpoints(monkeypatch, tmp_path):
     target.write_text("not a zip")
     monkeypatch.setitem(evaluation.SHIPPED_POLICIES, "demo_policy", target)
     assert "demo_policy" in evaluation.known_policy_names()
-    with pytest.raises(PolicyError, match="shipped.zip"):
+    with pytest.raises(PolicyError, match=r"shipped\.zip"):
         resolve_policy("demo_policy", SHORT)
 
 
@@ -314,7 +336,9 @@ def test_sb3_checkpoint_round_trip(tmp_path, algo):
     from siege_mj.env import SiegeEnv
 
     env = SiegeEnv(backend="kinematic", task=SHORT)
-    model = getattr(sb3, algo)("MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
+    model = getattr(sb3, algo)(
+        "MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu"
+    )
     model.save(tmp_path / "model")  # SB3 appends .zip
     assert evaluation._sb3_algorithm_hint(tmp_path / "model.zip") == algo
     policy = resolve_policy(str(tmp_path / "model"), SHORT)

@@ -14,7 +14,11 @@ DT = 0.1
 
 def drive(command, seconds, physics=None, step_s=DT, backend_cls=MujocoBackend):
     """Drive one vehicle from rest at the origin; returns poses, body velocities and rim speeds."""
-    backend = backend_cls(["pursuer0"], physics) if backend_cls is MujocoBackend else backend_cls(["pursuer0"])
+    backend = (
+        backend_cls(["pursuer0"], physics)
+        if backend_cls is MujocoBackend
+        else backend_cls(["pursuer0"])
+    )
     backend.reset(np.zeros((1, 3)))
     poses, velocities, rims = [backend.poses()[0]], [], []
     for _ in range(round(seconds / step_s)):
@@ -147,4 +151,6 @@ def test_kinematic_arc_is_exact():
     for _ in range(10):
         backend.step(np.array([[0.5, 1.0]]), 0.1)
     # After 1 s on a circle of radius 0.5 m turning left: angle 1 rad.
-    np.testing.assert_allclose(backend.poses()[0], [0.5 * np.sin(1.0), 0.5 * (1 - np.cos(1.0)), 1.0])
+    np.testing.assert_allclose(
+        backend.poses()[0], [0.5 * np.sin(1.0), 0.5 * (1 - np.cos(1.0)), 1.0]
+    )

@@ -8,7 +8,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from siege_mj.config import ConfigError, PhysicsParams, VehicleSpec, load_physics_params, physics_to_toml
+from siege_mj.config import (
+    ConfigError,
+    PhysicsParams,
+    VehicleSpec,
+    load_physics_params,
+    physics_to_toml,
+)
 from siege_mj.scene import asset_path, build_model, vehicle_names
 
 OBJECTS = {
@@ -53,24 +59,39 @@ def test_mjcf_geometry_matches_the_paper_table():
     model = build_model(["pursuer0"])
     chassis = model.geom("pursuer0/chassis")
     np.testing.assert_allclose(
-        2 * chassis.size, [spec.chassis_length_m, spec.chassis_width_m, spec.chassis_height_m], atol=1e-9
+        2 * chassis.size,
+        [spec.chassis_length_m, spec.chassis_width_m, spec.chassis_height_m],
+        atol=1e-9,
     )
     left = model.body("pursuer0/left_wheel").pos
     right = model.body("pursuer0/right_wheel").pos
     assert left[1] - right[1] == pytest.approx(spec.track_m)
     assert model.geom("pursuer0/left_wheel_contact").size[0] == pytest.approx(spec.wheel_radius_m)
     assert left[2] == pytest.approx(spec.wheel_radius_m)  # wheel centre one radius above the floor
-    mass = sum(model.body_mass[model.body(f"pursuer0/{b}").id] for b in ("base", "left_wheel", "right_wheel"))
+    mass = sum(
+        model.body_mass[model.body(f"pursuer0/{b}").id]
+        for b in ("base", "left_wheel", "right_wheel")
+    )
     assert mass == pytest.approx(PhysicsParams().vehicle_mass_kg)
 
 
 def test_default_physics_params_equal_the_mjcf_values():
     """PhysicsParams() must not silently change the model written in ugv.xml / arena.xml."""
     raw = mujoco.MjSpec.from_file(str(asset_path("arena.xml")))
-    raw.attach(mujoco.MjSpec.from_file(str(asset_path("ugv.xml"))), prefix="pursuer0/", frame=raw.worldbody.add_frame())
+    raw.attach(
+        mujoco.MjSpec.from_file(str(asset_path("ugv.xml"))),
+        prefix="pursuer0/",
+        frame=raw.worldbody.add_frame(),
+    )
     raw_model = raw.compile()
     built = build_model(["pursuer0"], PhysicsParams())
-    for field in ("geom_friction", "actuator_gainprm", "actuator_biasprm", "actuator_forcerange", "body_mass"):
+    for field in (
+        "geom_friction",
+        "actuator_gainprm",
+        "actuator_biasprm",
+        "actuator_forcerange",
+        "body_mass",
+    ):
         np.testing.assert_allclose(getattr(built, field), getattr(raw_model, field), err_msg=field)
     for option in ("timestep", "integrator", "cone", "impratio", "noslip_iterations"):
         assert getattr(built.opt, option) == getattr(raw_model.opt, option), option

@@ -1,0 +1,162 @@
+"""The paper's actor and attention critic (section 3.1, Table 1) as a stable-baselines3 SAC policy.
+
+Use as ``stable_baselines3.SAC(AttentionSACPolicy, env)``.
+
+How we read the ambiguous text (DESIGN.md section 1):
+
+- **Actor**: FC 256 → FC 128 (ReLU) trunk; mean branch FC 64 (ReLU) → FC |A|; std branch
+  FC |A| → ReLU → softplus. ``actor_std_head="paper"`` is that literal std head, which can never go
+  below softplus(0) = ln 2 ≈ 0.69 (in the pre-tanh space): exploration noise never anneals.
+  ``"sb3"`` (the default) keeps the paper's trunk and mean branch but uses SB3's clamped log-std
+  head, so that SAC's entropy tuning can shrink the noise. Both are reported in results files.
+- **Critic**: a shared trunk FC 256 → FC 128 (ReLU) on the observation. Observation path: FC 128 →
+  FC 64 (ReLU). Attention path: FC 128 → FC 64 (ReLU) → FC 16 → softmax: 16 attention weights, one
+  per group of 4 of the 64 observation-path features (64 = 16 × 4), multiplied in and rescaled by 16
+  so that uniform attention is the identity. Action path: FC 64 (ReLU) on the action. The weighted
+  observation and the action path are concatenated → FC 64 (ReLU) → FC 1 = Q(s, a).
+  :attr:`AttentionQNetwork.last_attention` keeps the weights of the last forward pass, so that what the
+  critic attends to is inspectable and testable.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor, SACPolicy
+from torch import nn
+
+ATTENTION_WEIGHTS = 16
+OBSERVATION_PATH_WIDTH = 64
+STD_HEADS = ("sb3", "paper")
+
+
+class PaperActor(Actor):
+    """SB3's squashed-Gaussian actor with the paper's layer sizes and (optionally) its std head."""
+
+    def __init__(self, *args: Any, std_head: str = "sb3", **kwargs: Any) -> None:
+        if std_head not in STD_HEADS:
+            raise ValueError(f"actor_std_head must be one of {STD_HEADS}, got {std_head!r}")
+        super().__init__(*args, **kwargs)
+        if self.use_sde:
+            raise ValueError("the paper's actor does not use gSDE")
+        action_dim = get_action_dim(self.action_space)
+        last = self.net_arch[-1] if self.net_arch else self.features_dim
+        self.std_head = std_head
+        self.mu = nn.Sequential(nn.Linear(last, 64), nn.ReLU(), nn.Linear(64, action_dim))
+        if std_head == "paper":
+            self.log_std = nn.Sequential(nn.Linear(last, action_dim), nn.ReLU(), nn.Softplus())
+
+    def get_action_dist_params(
+        self, obs: th.Tensor
+    ) -> tuple[th.Tensor, th.Tensor, dict[str, th.Tensor]]:
+        features = self.extract_features(obs, self.features_extractor)
+        latent_pi = self.latent_pi(features)
+        mean_actions = self.mu(latent_pi)
+        head = self.log_std(latent_pi)  # type: ignore[operator]
+        log_std = th.log(head) if self.std_head == "paper" else head
+        return mean_actions, th.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX), {}
+
+
+class AttentionQNetwork(nn.Module):
+    """One attention critic Q(s, a); takes ``cat([features, actions])`` as SB3's critics do."""
+
+    def __init__(self, features_dim: int, action_dim: int) -> None:
+        super().__init__()
+        self.features_dim = features_dim
+        self.trunk = nn.Sequential(
+            nn.Linear(features_dim, 256), nn.ReLU(), nn.Linear(256, 128), nn.ReLU()
+        )
+        self.observation_path = nn.Sequential(
+            nn.Linear(128, 128), nn.ReLU(), nn.Linear(128, OBSERVATION_PATH_WIDTH), nn.ReLU()
+        )
+        self.attention_path = nn.Sequential(
+            nn.Linear(128, 128),
+            nn.ReLU(),
+            nn.Linear(128, 64),
+            nn.ReLU(),
+            nn.Linear(64, ATTENTION_WEIGHTS),
+        )
+        self.action_path = nn.Sequential(nn.Linear(action_dim, 64), nn.ReLU())
+        self.head = nn.Sequential(
+            nn.Linear(OBSERVATION_PATH_WIDTH + 64, 64), nn.ReLU(), nn.Linear(64, 1)
+        )
+        self.last_attention: th.Tensor | None = None
+
+    def forward(self, features_and_actions: th.Tensor) -> th.Tensor:
+        features = features_and_actions[:, : self.features_dim]
+        actions = features_and_actions[:, self.features_dim :]
+        hidden = self.trunk(features)
+        observed = self.observation_path(hidden)
+        attention = th.softmax(self.attention_path(hidden), dim=-1)
+        self.last_attention = attention.detach()
+        group = OBSERVATION_PATH_WIDTH // ATTENTION_WEIGHTS
+        weights = attention.repeat_interleave(group, dim=-1) * ATTENTION_WEIGHTS
+        return self.head(th.cat([observed * weights, self.action_path(actions)], dim=-1))
+
+
+class AttentionCritic(ContinuousCritic):
+    """SB3's twin critic with each Q network replaced by an :class:`AttentionQNetwork`."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        net_arch: list[int],
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+        n_critics: int = 2,
+        share_features_extractor: bool = True,
+    ) -> None:
+        # Build the parent with no Q networks, then add ours (the parent's forward/q1_forward apply).
+        super().__init__(
+            observation_space,
+            action_space,
+            net_arch,
+            features_extractor,
+            features_dim,
+            activation_fn,
+            normalize_images,
+            n_critics=0,
+            share_features_extractor=share_features_extractor,
+        )
+        self.n_critics = n_critics
+        action_dim = get_action_dim(action_space)
+        for idx in range(n_critics):
+            q_net = AttentionQNetwork(features_dim, action_dim)
+            self.add_module(f"qf{idx}", q_net)
+            self.q_networks.append(q_net)
+
+
+class AttentionSACPolicy(SACPolicy):
+    """SACPolicy with the paper's actor (:class:`PaperActor`) and critic (:class:`AttentionCritic`).
+
+    ``actor_std_head``: ``"sb3"`` (default) or ``"paper"`` (see the module docstring).
+    ``net_arch`` defaults to the paper's 256-128 actor trunk; the critic's layout is fixed.
+    """
+
+    def __init__(self, *args: Any, actor_std_head: str = "sb3", **kwargs: Any) -> None:
+        self.actor_std_head = actor_std_head
+        kwargs.setdefault("net_arch", {"pi": [256, 128], "qf": [256, 128]})
+        super().__init__(*args, **kwargs)
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> PaperActor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return PaperActor(**actor_kwargs, std_head=self.actor_std_head).to(self.device)
+
+    def make_critic(
+        self, features_extractor: BaseFeaturesExtractor | None = None
+    ) -> AttentionCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return AttentionCritic(**critic_kwargs).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["actor_std_head"] = self.actor_std_head
+        return data

@@ -1,0 +1,546 @@
+"""Training of ``attn_sac``, ``sac`` and ``td3`` with stable-baselines3: checkpoints, resume, evaluation.
+
+A run folder holds:
+
+- ``config.toml``: the resolved ``[train]`` and ``[task]`` tables (a resumed run must match it);
+- ``checkpoints/step_<N>/``: ``model.zip``, ``replay_buffer.pkl`` and ``state.json`` (counters, wall
+  time, evaluation history, file checksums), written into a temporary folder and renamed, so a
+  checkpoint is either complete or absent; the last two are kept;
+- ``tb/``: TensorBoard scalars (SB3's rollout/train scalars plus ``eval/success_rate``, ...);
+- ``monitor.csv``: every training episode's reward and length; ``eval_history.json``;
+- ``best_model.zip`` (best periodic evaluation) and ``final_model.zip``.
+
+Periodic evaluation uses seeds from ``eval_seed`` on (1,000,000 by default), disjoint from the
+seeds 0..99 that reports and regression tests use, so checkpoint selection never sees the test set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import shutil
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from siege_mj.config import (
+    ConfigError,
+    TaskConfig,
+    from_mapping,
+    read_toml,
+)
+
+ALGOS = ("attn_sac", "sac", "td3")
+KEEP_CHECKPOINTS = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Learner hyperparameters (the ``[train]`` table); the task is the ``[task]`` table."""
+
+    algo: str = "attn_sac"
+    total_steps: int = 300_000
+    backend: str = "mujoco"
+    n_envs: int = 1
+    learning_rate: float = 3e-4
+    buffer_size: int = 1_000_000
+    batch_size: int = 256
+    gamma: float = 0.99
+    tau: float = 0.005
+    ent_coef: float | str = (
+        "auto"  # SAC: "auto" (tuned), "auto_0.1" (tuned from 0.1) or a fixed float
+    )
+    train_freq: int = 2  # Table 1: update every 2 env steps
+    gradient_steps: int = 1
+    learning_starts: int = 5_000
+    net_arch: tuple[int, ...] = (256, 128)
+    actor_std_head: str = "sb3"  # attn_sac only: "sb3" or "paper"
+    policy_delay: int = 2  # td3
+    action_noise_std: float = 0.1  # td3, in action units
+    demo_transitions: int = 0  # replay-buffer seeding with Traditional-controller rollouts
+    eval_every_steps: int = 20_000
+    eval_episodes: int = 50
+    eval_seed: int = 1_000_000
+    checkpoint_every_steps: int = 10_000
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ConfigError(f"train.algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.backend not in ("mujoco", "kinematic"):
+            raise ConfigError(
+                f"train.backend must be 'mujoco' or 'kinematic', got {self.backend!r}"
+            )
+        for name in (
+            "total_steps",
+            "n_envs",
+            "batch_size",
+            "train_freq",
+            "checkpoint_every_steps",
+            "torch_threads",
+        ):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
+
+
+def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
+    """Read ``[train]`` and ``[task]`` from a TOML file (unknown tables or keys are errors)."""
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"train", "task"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [train] and [task])")
+    train = from_mapping(TrainConfig, data.get("train", {}), f"{path}: [train]")
+    task = from_mapping(TaskConfig, data.get("task", {}), f"{path}: [task]")
+    return train, task
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def _toml_table(name: str, obj: Any) -> list[str]:
+    lines = [f"[{name}]"]
+    nested = []
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if dataclasses.is_dataclass(value):
+            nested.append((f"{name}.{field.name}", value))
+        else:
+            lines.append(f"{field.name} = {_toml_value(value)}")
+    for sub_name, sub in nested:
+        lines += ["", *_toml_table(sub_name, sub)]
+    return lines
+
+
+def config_to_toml(train: TrainConfig, task: TaskConfig) -> str:
+    """The resolved configuration as TOML that :func:`load_train_config` reads back."""
+    return "\n".join([*_toml_table("train", train), "", *_toml_table("task", task)]) + "\n"
+
+
+# -- model construction ----------------------------------------------------------------------
+
+
+def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path | None) -> Any:
+    """``n_envs`` Gymnasium siege envs in a DummyVecEnv (one process: the learner needs the other core)."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from siege_mj.env import SiegeEnv
+
+    def factory(rank: int) -> Any:
+        def make() -> Any:
+            env = SiegeEnv(train.backend, task=task)
+            monitor_file = str(run_dir / f"monitor_{rank}") if run_dir is not None else None
+            env = Monitor(env, monitor_file, info_keywords=("outcome",))
+            env.reset(seed=seed + rank)
+            return env
+
+        return make
+
+    vec_env = DummyVecEnv([factory(rank) for rank in range(train.n_envs)])
+    vec_env.seed(seed)
+    return vec_env
+
+
+def build_model(train: TrainConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None) -> Any:
+    """A fresh SB3 model of ``train.algo``."""
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    common = {
+        "learning_rate": train.learning_rate,
+        "buffer_size": train.buffer_size,
+        "batch_size": train.batch_size,
+        "gamma": train.gamma,
+        "tau": train.tau,
+        "train_freq": train.train_freq,
+        "gradient_steps": train.gradient_steps,
+        "learning_starts": train.learning_starts,
+        "seed": seed,
+        "verbose": 0,
+        "device": "cpu",
+        "tensorboard_log": str(tensorboard_dir) if tensorboard_dir else None,
+    }
+    arch = list(train.net_arch)
+    if train.algo == "td3":
+        n_actions = vec_env.action_space.shape[0]
+        noise = NormalActionNoise(np.zeros(n_actions), train.action_noise_std * np.ones(n_actions))
+        return TD3(
+            "MlpPolicy",
+            vec_env,
+            action_noise=noise,
+            policy_delay=train.policy_delay,
+            policy_kwargs={"net_arch": arch},
+            **common,
+        )
+    if train.algo == "sac":
+        return SAC(
+            "MlpPolicy",
+            vec_env,
+            ent_coef=train.ent_coef,
+            policy_kwargs={"net_arch": arch},
+            **common,
+        )
+    from siege_mj.policies import AttentionSACPolicy
+
+    return SAC(
+        AttentionSACPolicy,
+        vec_env,
+        ent_coef=train.ent_coef,
+        policy_kwargs={
+            "net_arch": {"pi": arch, "qf": arch},
+            "actor_std_head": train.actor_std_head,
+        },
+        **common,
+    )
+
+
+def algorithm_class(algo: str) -> Any:
+    from stable_baselines3 import SAC, TD3
+
+    return TD3 if algo == "td3" else SAC
+
+
+# -- demonstrations --------------------------------------------------------------------------
+
+
+def add_demonstrations(
+    model: Any, train: TrainConfig, task: TaskConfig, n_transitions: int, seed: int
+) -> dict:
+    """Fill the replay buffer with ``n_transitions`` of the Traditional controller's rollouts.
+
+    The controller's commands are stored as the env actions that produce them
+    (:func:`siege_mj.drive.commands_to_action`), with the env's own rewards and terminations.
+    """
+    from siege_mj.controllers import TraditionalController
+    from siege_mj.drive import commands_to_action
+    from siege_mj.env import SiegeEnv
+
+    n_envs = train.n_envs
+    envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
+    controllers = [TraditionalController(task) for _ in range(n_envs)]
+    rng = np.random.default_rng(seed)
+    observations = []
+    for env, controller in zip(envs, controllers, strict=True):
+        observations.append(env.reset(seed=int(rng.integers(2**31 - 1)))[0])
+        controller.reset()
+    outcomes: dict[str, int] = {}
+    added = 0
+    while added < n_transitions:
+        batch = {"obs": [], "next_obs": [], "action": [], "reward": [], "done": [], "infos": []}
+        for i, (env, controller) in enumerate(zip(envs, controllers, strict=True)):
+            action = commands_to_action(
+                controller.commands(env.task.state()), env.task.vehicle_spec
+            )
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            batch["obs"].append(observations[i])
+            batch["next_obs"].append(next_obs)
+            batch["action"].append(action)
+            batch["reward"].append(reward)
+            batch["done"].append(terminated or truncated)
+            batch["infos"].append({"TimeLimit.truncated": truncated and not terminated})
+            if terminated or truncated:
+                outcomes[info["outcome"]] = outcomes.get(info["outcome"], 0) + 1
+                next_obs = env.reset(seed=int(rng.integers(2**31 - 1)))[0]
+                controller.reset()
+            observations[i] = next_obs
+        model.replay_buffer.add(
+            np.array(batch["obs"]),
+            np.array(batch["next_obs"]),
+            np.array(batch["action"]),
+            np.array(batch["reward"], dtype=np.float32),
+            np.array(batch["done"]),
+            batch["infos"],
+        )
+        added += n_envs
+    return {"transitions": added, "episode_outcomes": outcomes}
+
+
+# -- checkpoints -----------------------------------------------------------------------------
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint is missing, truncated or corrupt."""
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def write_checkpoint(run_dir: Path, model: Any, state: dict[str, Any]) -> Path:
+    """Write model, replay buffer and state into ``checkpoints/step_<N>`` atomically."""
+    step = int(model.num_timesteps)
+    root = run_dir / "checkpoints"
+    final = root / f"step_{step:09d}"
+    tmp = root / f".tmp_step_{step:09d}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    model.save(tmp / "model.zip")
+    model.save_replay_buffer(tmp / "replay_buffer.pkl")
+    state = {**state, "num_timesteps": step}
+    state["sha256"] = {name: _sha256(tmp / name) for name in ("model.zip", "replay_buffer.pkl")}
+    (tmp / "state.json").write_text(json.dumps(state, indent=1))
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(tmp, final)
+    for old in sorted(root.glob("step_*"))[:-KEEP_CHECKPOINTS]:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def verify_checkpoint(path: Path) -> dict[str, Any]:
+    """The checkpoint's state, after checking that its files exist and match their checksums."""
+    try:
+        state = json.loads((path / "state.json").read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise CheckpointError(f"{path}: state.json is missing or unreadable ({err})") from None
+    for name, digest in state.get("sha256", {}).items():
+        file = path / name
+        if not file.exists():
+            raise CheckpointError(f"{path}: {name} is missing")
+        if _sha256(file) != digest:
+            raise CheckpointError(f"{path}: {name} is truncated or corrupt (checksum mismatch)")
+    return state
+
+
+def latest_valid_checkpoint(run_dir: Path, warn: Any = print) -> tuple[Path, dict[str, Any]] | None:
+    """The newest checkpoint that verifies; a corrupt newer one is reported through ``warn``."""
+    for path in sorted((run_dir / "checkpoints").glob("step_*"), reverse=True):
+        try:
+            return path, verify_checkpoint(path)
+        except CheckpointError as err:
+            warn(f"warning: skipping checkpoint: {err}")
+    return None
+
+
+# -- the run ---------------------------------------------------------------------------------
+
+
+def _callback_class() -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RunCallback(BaseCallback):
+        """Progress bar, periodic evaluation, best model and checkpoints."""
+
+        def __init__(self, run: TrainingRun) -> None:
+            super().__init__()
+            self.run = run
+
+        def _on_training_start(self) -> None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=self.run.train.total_steps,
+                initial=self.model.num_timesteps,
+                unit="step",
+                desc=f"train {self.run.train.algo}",
+                disable=None if self.run.progress else True,
+                smoothing=0.05,
+            )
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            self.bar.update(n - self.bar.n)
+            train = self.run.train
+            if n - self.run.last_eval_step >= train.eval_every_steps:
+                self.run.evaluate(self.model, self.logger)
+            if n - self.run.last_checkpoint_step >= train.checkpoint_every_steps:
+                self.run.checkpoint(self.model)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return RunCallback
+
+
+class TrainingRun:
+    """One run folder: fresh start or resume, learning, evaluation and checkpoints."""
+
+    def __init__(
+        self,
+        train: TrainConfig,
+        task: TaskConfig,
+        run_dir: Path,
+        seed: int,
+        progress: bool = True,
+        log: Any = print,
+    ) -> None:
+        self.train, self.task, self.run_dir, self.seed = train, task, Path(run_dir), seed
+        self.progress, self.log = progress, log
+        self.eval_history: list[dict[str, Any]] = []
+        self.best_success = -1.0
+        self.last_eval_step = 0
+        self.last_checkpoint_step = 0
+        self.wall_s_before = 0.0
+        self.demo_info: dict[str, Any] | None = None
+        self._started = time.monotonic()
+
+    def wall_s(self) -> float:
+        return self.wall_s_before + time.monotonic() - self._started
+
+    def _state(self) -> dict[str, Any]:
+        return {
+            "seed": self.seed,
+            "wall_s": self.wall_s(),
+            "eval_history": self.eval_history,
+            "best_success": self.best_success,
+            "last_eval_step": self.last_eval_step,
+            "demonstrations": self.demo_info,
+        }
+
+    def checkpoint(self, model: Any) -> Path:
+        path = write_checkpoint(self.run_dir, model, self._state())
+        self.last_checkpoint_step = int(model.num_timesteps)
+        return path
+
+    def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
+        from siege_mj.evaluation import SB3Policy, evaluate
+
+        seeds = range(self.train.eval_seed, self.train.eval_seed + self.train.eval_episodes)
+        result = evaluate(
+            SB3Policy(model),
+            self.task,
+            self.train.backend,
+            seeds,
+            progress=False,
+            policy_name="training",
+        )
+        summary = result.summary
+        point = {
+            "step": int(model.num_timesteps),
+            "wall_s": self.wall_s(),
+            **{k: v for k, v in summary.items() if k != "per_episode"},
+        }
+        self.eval_history.append(point)
+        self.last_eval_step = int(model.num_timesteps)
+        for key in (
+            "success_rate",
+            "capture_time_s",
+            "collision_rate",
+            "escape_rate",
+            "timeout_rate",
+        ):
+            if summary.get(key) is not None:
+                logger.record(f"eval/{key}", summary[key])
+        logger.dump(model.num_timesteps)
+        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
+        if summary["success_rate"] > self.best_success:
+            self.best_success = summary["success_rate"]
+            tmp = self.run_dir / ".best_model.zip"
+            model.save(tmp)
+            os.replace(tmp, self.run_dir / "best_model.zip")
+        self.log(
+            f"step {point['step']}: eval success {summary['success_rate']:.0%} "
+            f"(best {self.best_success:.0%}), wall {point['wall_s'] / 60:.1f} min"
+        )
+        return point
+
+    def _check_config(self) -> None:
+        path = self.run_dir / "config.toml"
+        text = config_to_toml(self.train, self.task)
+        if path.exists():
+            if path.read_text() != text:
+                raise ConfigError(
+                    f"{path} differs from this run's configuration; resume with the same --config "
+                    "(and --steps), or use a new --out folder"
+                )
+        else:
+            path.write_text(text)
+
+    def run(self, resume: bool) -> Any:
+        """Train to ``total_steps``; returns the model. Ctrl-C writes a checkpoint first."""
+        import torch
+
+        torch.set_num_threads(self.train.torch_threads)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        found = latest_valid_checkpoint(self.run_dir, self.log) if resume else None
+        if resume and found is None:
+            raise CheckpointError(
+                f"--resume: no valid checkpoint under {self.run_dir / 'checkpoints'}"
+            )
+        if not resume and any((self.run_dir / "checkpoints").glob("step_*")):
+            raise ConfigError(
+                f"{self.run_dir} already holds a run; pass --resume to continue it or choose a new --out"
+            )
+        self._check_config()
+        vec_env = make_vec_env(self.train, self.task, self.seed, self.run_dir)
+        if found is None:
+            model = build_model(self.train, vec_env, self.seed, self.run_dir / "tb")
+            if self.train.demo_transitions:
+                self.demo_info = add_demonstrations(
+                    model, self.train, self.task, self.train.demo_transitions, self.seed
+                )
+                self.log(
+                    f"replay buffer seeded with {self.demo_info['transitions']} demonstration transitions "
+                    f"({self.demo_info['episode_outcomes']})"
+                )
+            reset = True
+        else:
+            path, state = found
+            model = algorithm_class(self.train.algo).load(
+                path / "model.zip",
+                env=vec_env,
+                device="cpu",
+                tensorboard_log=str(self.run_dir / "tb"),
+            )
+            model.load_replay_buffer(path / "replay_buffer.pkl")
+            self.eval_history = state["eval_history"]
+            self.best_success = state["best_success"]
+            self.last_eval_step = state["last_eval_step"]
+            self.wall_s_before = state["wall_s"]
+            self.demo_info = state.get("demonstrations")
+            self.last_checkpoint_step = int(model.num_timesteps)
+            self.log(f"resumed from {path} at step {model.num_timesteps}")
+            reset = False
+        remaining = self.train.total_steps - int(model.num_timesteps)
+        if remaining > 0:
+            callback = _callback_class()(self)
+            previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+            try:
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=callback,
+                    reset_num_timesteps=reset,
+                    tb_log_name="run",
+                    log_interval=10,
+                )
+            except KeyboardInterrupt:
+                path = self.checkpoint(model)
+                self.log(
+                    f"interrupted at step {model.num_timesteps}: checkpoint {path}; continue with --resume"
+                )
+                raise
+            finally:
+                signal.signal(signal.SIGTERM, previous)
+        self.checkpoint(model)
+        tmp = self.run_dir / ".final_model.zip"
+        model.save(tmp)
+        os.replace(tmp, self.run_dir / "final_model.zip")
+        summary = {
+            "algo": self.train.algo,
+            "num_timesteps": int(model.num_timesteps),
+            "wall_s": self.wall_s(),
+            "best_eval_success": self.best_success,
+            "seed": self.seed,
+        }
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+        self.log(
+            f"done: {summary['num_timesteps']} steps in {summary['wall_s'] / 60:.1f} min -> {self.run_dir}"
+        )
+        return model

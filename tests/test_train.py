@@ -1,0 +1,122 @@
+"""Training runs: checkpoints are atomic and verified, --resume continues counters, TB scalars exist."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from siege_mj import train as train_module
+from siege_mj.config import ConfigError, TaskConfig
+from siege_mj.train import TrainConfig, TrainingRun, config_to_toml, load_train_config
+
+TINY = TrainConfig(
+    algo="attn_sac",
+    total_steps=400,
+    backend="kinematic",
+    learning_starts=50,
+    batch_size=32,
+    eval_every_steps=200,
+    eval_episodes=2,
+    checkpoint_every_steps=100,
+)
+TASK = TaskConfig(observation="paper_bearing")
+
+
+def quiet(*_args):
+    pass
+
+
+def run(run_dir: Path, config: TrainConfig = TINY, resume: bool = False):
+    return TrainingRun(config, TASK, run_dir, seed=3, progress=False, log=quiet).run(resume=resume)
+
+
+def interrupt_at(monkeypatch, step: int) -> None:
+    original = train_module._callback_class
+
+    def patched():
+        cls = original()
+
+        class Interrupting(cls):
+            def _on_step(self):
+                if self.model.num_timesteps >= step:
+                    raise KeyboardInterrupt
+                return super()._on_step()
+
+        return Interrupting
+
+    monkeypatch.setattr(train_module, "_callback_class", patched)
+
+
+@pytest.mark.parametrize("algo", ["attn_sac", "sac", "td3"])
+def test_uninterrupted_run_reaches_its_budget(tmp_path, algo):
+    config = dataclasses.replace(TINY, algo=algo, total_steps=200)
+    model = run(tmp_path / algo, config)
+    assert model.num_timesteps == 200
+    summary = json.loads((tmp_path / algo / "summary.json").read_text())
+    assert summary["num_timesteps"] == 200 and (tmp_path / algo / "final_model.zip").exists()
+
+
+def test_interrupted_then_resumed_run_ends_like_an_uninterrupted_one(tmp_path, monkeypatch):
+    reference = run(tmp_path / "straight")
+    with monkeypatch.context() as patch:
+        interrupt_at(patch, 250)
+        with pytest.raises(KeyboardInterrupt):
+            run(tmp_path / "broken")
+    state = json.loads(
+        sorted((tmp_path / "broken" / "checkpoints").glob("step_*"))[-1]
+        .joinpath("state.json")
+        .read_text()
+    )
+    assert state["num_timesteps"] == 250  # the interrupt wrote a checkpoint at the step it stopped
+    resumed = run(tmp_path / "broken", resume=True)
+    assert resumed.num_timesteps == reference.num_timesteps == TINY.total_steps
+    history = json.loads((tmp_path / "broken" / "eval_history.json").read_text())
+    assert [p["step"] for p in history] == [200, 400]  # the schedule continued, not restarted
+
+
+def test_corrupt_latest_checkpoint_falls_back_to_the_previous(tmp_path):
+    run(tmp_path / "r")
+    checkpoints = sorted((tmp_path / "r" / "checkpoints").glob("step_*"))
+    assert len(checkpoints) == 2
+    model_zip = checkpoints[-1] / "model.zip"
+    model_zip.write_bytes(model_zip.read_bytes()[:100])  # truncated
+    messages = []
+    found = train_module.latest_valid_checkpoint(tmp_path / "r", messages.append)
+    assert found is not None and found[0] == checkpoints[0]
+    assert "truncated or corrupt" in messages[0] and str(checkpoints[-1].name) in messages[0]
+
+
+def test_resume_without_checkpoint_and_fresh_start_over_a_run_are_errors(tmp_path):
+    with pytest.raises(train_module.CheckpointError, match="no valid checkpoint"):
+        run(tmp_path / "empty", resume=True)
+    run(tmp_path / "r", dataclasses.replace(TINY, total_steps=100))
+    with pytest.raises(ConfigError, match="--resume"):
+        run(tmp_path / "r", dataclasses.replace(TINY, total_steps=100))
+    with pytest.raises(ConfigError, match="differs"):
+        run(tmp_path / "r", dataclasses.replace(TINY, total_steps=300), resume=True)
+
+
+def test_tensorboard_has_episode_reward_and_eval_success(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run(tmp_path / "r", dataclasses.replace(TINY, total_steps=400, eval_every_steps=100))
+    event_dir = next((tmp_path / "r" / "tb").iterdir())
+    accumulator = EventAccumulator(str(event_dir))
+    accumulator.Reload()
+    tags = set(accumulator.Tags()["scalars"])
+    assert "eval/success_rate" in tags
+    assert "rollout/ep_rew_mean" in tags
+
+
+def test_config_toml_round_trip_and_unknown_key(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(config_to_toml(TINY, TASK))
+    assert load_train_config(path) == (TINY, TASK)
+    path.write_text("[train]\nalgo = 'sac'\nlearnig_rate = 1e-3\n")
+    with pytest.raises(ConfigError, match="'learnig_rate'"):
+        load_train_config(path)
