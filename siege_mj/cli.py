@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from siege_mj.config import ConfigError, PhysicsParams, load_physics_params
+from siege_mj.train import CheckpointError  # train.py imports torch and SB3 only when training
 
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
 
@@ -76,6 +77,26 @@ def cmd_eval(args: argparse.Namespace) -> None:
     if args.json:
         result.write_json(args.json)
         print(f"wrote {args.json}")
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    import dataclasses
+
+    from siege_mj.train import ALGOS, TrainingRun, baseline_config_path, load_train_config
+
+    if args.algo not in ALGOS:
+        raise UsageError(f"unknown algorithm {args.algo!r}: expected one of {', '.join(ALGOS)}")
+    config_path = Path(args.config) if args.config else baseline_config_path(args.algo)
+    train, task = load_train_config(config_path)
+    if train.algo != args.algo:
+        raise UsageError(f"{config_path} configures algo {train.algo!r}, not {args.algo!r}")
+    if args.steps is not None:
+        train = dataclasses.replace(train, total_steps=args.steps)
+    if args.params:
+        task = dataclasses.replace(task, physics=load_physics_params(args.params))
+    out = Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
+    print(f"training {args.algo} ({config_path}) for {train.total_steps} steps -> {out}")
+    TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(resume=args.resume)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -177,6 +198,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="no progress bar (it is also hidden when not on a terminal)",
     )
     evaluate.set_defaults(handler=cmd_eval)
+
+    train = sub.add_parser(
+        "train",
+        help="train attn_sac, sac or td3 (stable-baselines3) with checkpoints and --resume",
+        description=(
+            "Train ALGO on the siege task. The configuration (tables [train] and [task]) defaults "
+            "to baselines/ALGO.toml. The run folder gets config.toml, TensorBoard scalars (tb/), "
+            "periodic evaluations (eval_history.json), atomic checkpoints with the replay buffer "
+            "(checkpoints/), best_model.zip and final_model.zip. Ctrl-C writes a checkpoint; "
+            "--resume continues from the newest valid one with the same counters and schedules."
+        ),
+    )
+    train.add_argument("algo", metavar="ALGO", help="attn_sac, sac or td3")
+    train.add_argument("--config", metavar="FILE.toml", help="[train] and [task] tables (default: baselines/ALGO.toml)")
+    train.add_argument("--steps", type=_positive_int, help="total environment steps (overrides the config)")
+    train.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    train.add_argument("--params", metavar="FILE.toml", help="physics parameters, table [physics]")
+    train.add_argument("--out", metavar="DIR", help="run folder (default ~/siege-runs/ALGO_seedS)")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its newest valid checkpoint")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.set_defaults(handler=cmd_train)
     return parser
 
 
@@ -187,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler: Callable[[argparse.Namespace], None] = args.handler
     try:
         handler(args)
-    except (ConfigError, UsageError, ValueError, FileNotFoundError) as err:
+    except (ConfigError, UsageError, ValueError, FileNotFoundError, CheckpointError) as err:
         print(f"siege-mj {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

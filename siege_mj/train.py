@@ -37,6 +37,15 @@ from siege_mj.config import (
 
 ALGOS = ("attn_sac", "sac", "td3")
 KEEP_CHECKPOINTS = 2
+BASELINES_DIR = Path(__file__).resolve().parents[1] / "baselines"
+
+
+def baseline_config_path(algo: str) -> Path:
+    """``baselines/<algo>.toml`` of a source checkout (the hyperparameter file behind each checkpoint)."""
+    path = BASELINES_DIR / f"{algo}.toml"
+    if not path.exists():
+        raise ConfigError(f"{path} not found: pass --config FILE.toml (baselines/ ships with the source tree)")
+    return path
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,6 +72,9 @@ class TrainConfig:
     policy_delay: int = 2  # td3
     action_noise_std: float = 0.1  # td3, in action units
     demo_transitions: int = 0  # replay-buffer seeding with Traditional-controller rollouts
+    # The controller's gradual shrink (0.1 m/s) captures 99% of random starts instead of its default
+    # 65% (controllers.py), so the demonstrations show mostly successes.
+    demo_shrink_speed_mps: float = 0.1
     eval_every_steps: int = 20_000
     eval_episodes: int = 50
     eval_seed: int = 1_000_000
@@ -229,7 +241,7 @@ def add_demonstrations(
 
     n_envs = train.n_envs
     envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
-    controllers = [TraditionalController(task) for _ in range(n_envs)]
+    controllers = [TraditionalController(task, shrink_speed_mps=train.demo_shrink_speed_mps) for _ in range(n_envs)]
     rng = np.random.default_rng(seed)
     observations = []
     for env, controller in zip(envs, controllers, strict=True):

@@ -14,12 +14,14 @@ How we read the ambiguous text (DESIGN.md section 1):
   per group of 4 of the 64 observation-path features (64 = 16 × 4), multiplied in and rescaled by 16
   so that uniform attention is the identity. Action path: FC 64 (ReLU) on the action. The weighted
   observation and the action path are concatenated → FC 64 (ReLU) → FC 1 = Q(s, a).
-  :attr:`AttentionQNetwork.last_attention` keeps the weights of the last forward pass, so that what the
-  critic attends to is inspectable and testable.
+  :attr:`AttentionQEnsemble.last_attention` keeps the weights of the last forward pass, so that what
+  the critic attends to is inspectable and testable. The twin critics are evaluated as one
+  ensemble (batched matmuls), which is numerically the same as two separate networks.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import torch as th
@@ -62,45 +64,62 @@ class PaperActor(Actor):
         return mean_actions, th.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX), {}
 
 
-class AttentionQNetwork(nn.Module):
-    """One attention critic Q(s, a); takes ``cat([features, actions])`` as SB3's critics do."""
+class EnsembleLinear(nn.Module):
+    """``members`` independent linear layers applied in one batched matmul.
 
-    def __init__(self, features_dim: int, action_dim: int) -> None:
+    Input (members, batch, in) -> (members, batch, out). Evaluating SAC's twin critics this way
+    halves the number of kernels per update, which is what costs time at these layer sizes on a CPU.
+    """
+
+    def __init__(self, members: int, in_features: int, out_features: int) -> None:
         super().__init__()
-        self.features_dim = features_dim
-        self.trunk = nn.Sequential(
-            nn.Linear(features_dim, 256), nn.ReLU(), nn.Linear(256, 128), nn.ReLU()
-        )
-        self.observation_path = nn.Sequential(
-            nn.Linear(128, 128), nn.ReLU(), nn.Linear(128, OBSERVATION_PATH_WIDTH), nn.ReLU()
-        )
-        self.attention_path = nn.Sequential(
-            nn.Linear(128, 128),
-            nn.ReLU(),
-            nn.Linear(128, 64),
-            nn.ReLU(),
-            nn.Linear(64, ATTENTION_WEIGHTS),
-        )
-        self.action_path = nn.Sequential(nn.Linear(action_dim, 64), nn.ReLU())
-        self.head = nn.Sequential(
-            nn.Linear(OBSERVATION_PATH_WIDTH + 64, 64), nn.ReLU(), nn.Linear(64, 1)
-        )
-        self.last_attention: th.Tensor | None = None
+        self.weight = nn.Parameter(th.empty(members, in_features, out_features))
+        self.bias = nn.Parameter(th.empty(members, 1, out_features))
+        bound = 1.0 / math.sqrt(in_features)  # nn.Linear's default initialisation, per member
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
 
-    def forward(self, features_and_actions: th.Tensor) -> th.Tensor:
-        features = features_and_actions[:, : self.features_dim]
-        actions = features_and_actions[:, self.features_dim :]
-        hidden = self.trunk(features)
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return th.baddbmm(self.bias, x, self.weight)
+
+
+class AttentionQEnsemble(nn.Module):
+    """``members`` attention critics Q(s, a) (the layout in the module docstring), evaluated together."""
+
+    def __init__(self, members: int, features_dim: int, action_dim: int) -> None:
+        super().__init__()
+        self.members = members
+
+        def mlp(*sizes: int, last_relu: bool = True) -> nn.Sequential:
+            layers: list[nn.Module] = []
+            for i, (a, b) in enumerate(zip(sizes, sizes[1:], strict=False)):
+                layers.append(EnsembleLinear(members, a, b))
+                if last_relu or i < len(sizes) - 2:
+                    layers.append(nn.ReLU())
+            return nn.Sequential(*layers)
+
+        self.trunk = mlp(features_dim, 256, 128)
+        self.observation_path = mlp(128, 128, OBSERVATION_PATH_WIDTH)
+        self.attention_path = mlp(128, 128, 64, ATTENTION_WEIGHTS, last_relu=False)
+        self.action_path = mlp(action_dim, 64)
+        self.head = mlp(OBSERVATION_PATH_WIDTH + 64, 64, 1, last_relu=False)
+        self.last_attention: th.Tensor | None = None  # (members, batch, 16) of the last forward
+
+    def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Q values, shape (members, batch, 1)."""
+        batch = features.shape[0]
+        hidden = self.trunk(features.unsqueeze(0).expand(self.members, batch, -1))
         observed = self.observation_path(hidden)
         attention = th.softmax(self.attention_path(hidden), dim=-1)
         self.last_attention = attention.detach()
         group = OBSERVATION_PATH_WIDTH // ATTENTION_WEIGHTS
         weights = attention.repeat_interleave(group, dim=-1) * ATTENTION_WEIGHTS
-        return self.head(th.cat([observed * weights, self.action_path(actions)], dim=-1))
+        acted = self.action_path(actions.unsqueeze(0).expand(self.members, batch, -1))
+        return self.head(th.cat([observed * weights, acted], dim=-1))
 
 
 class AttentionCritic(ContinuousCritic):
-    """SB3's twin critic with each Q network replaced by an :class:`AttentionQNetwork`."""
+    """SB3's twin critic, its Q networks replaced by an :class:`AttentionQEnsemble`."""
 
     def __init__(
         self,
@@ -114,7 +133,6 @@ class AttentionCritic(ContinuousCritic):
         n_critics: int = 2,
         share_features_extractor: bool = True,
     ) -> None:
-        # Build the parent with no Q networks, then add ours (the parent's forward/q1_forward apply).
         super().__init__(
             observation_space,
             action_space,
@@ -123,15 +141,22 @@ class AttentionCritic(ContinuousCritic):
             features_dim,
             activation_fn,
             normalize_images,
-            n_critics=0,
+            n_critics=0,  # the parent's MLP critics are replaced by the ensemble below
             share_features_extractor=share_features_extractor,
         )
         self.n_critics = n_critics
-        action_dim = get_action_dim(action_space)
-        for idx in range(n_critics):
-            q_net = AttentionQNetwork(features_dim, action_dim)
-            self.add_module(f"qf{idx}", q_net)
-            self.q_networks.append(q_net)
+        self.q_ensemble = AttentionQEnsemble(n_critics, features_dim, get_action_dim(action_space))
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        # As in SB3: a shared features extractor is trained by the actor's loss only.
+        with th.set_grad_enabled(not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)
+        return tuple(self.q_ensemble(features, actions).unbind(0))
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        with th.no_grad():
+            features = self.extract_features(obs, self.features_extractor)
+        return self.q_ensemble(features, actions)[0]
 
 
 class AttentionSACPolicy(SACPolicy):
