@@ -20,7 +20,7 @@ import numpy as np
 
 from siege_mj import drive
 from siege_mj.config import PhysicsParams, VehicleSpec
-from siege_mj.scene import VehicleIndex, build_model, validate_vehicle_name
+from siege_mj.scene import VehicleIndex, apply_vehicle_physics, build_model, validate_vehicle_name
 
 BACKENDS = ("mujoco", "kinematic")
 SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
@@ -176,6 +176,17 @@ class MujocoBackend:
     @property
     def time_s(self) -> float:
         return self._clock_s
+
+    def set_vehicle_physics(
+        self, physics: Sequence[PhysicsParams], actuation_latency_s: float
+    ) -> None:
+        """Per-vehicle physics (domain randomization) and the latency; takes effect at the next reset.
+
+        Only the fields :func:`siege_mj.scene.apply_vehicle_physics` writes are per vehicle; the
+        timestep, integrator and cone stay those of the model the backend was built with.
+        """
+        apply_vehicle_physics(self.model, self.vehicles, physics)
+        self._latency_steps = round(actuation_latency_s / self._dt)
 
     @property
     def substep_s(self) -> float:

@@ -6,6 +6,7 @@ Heavy modules are imported inside each command, so ``--help`` is fast.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -14,6 +15,16 @@ from siege_mj.config import ConfigError, PhysicsParams, load_physics_params
 from siege_mj.train import CheckpointError  # train.py imports torch and SB3 only when training
 
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
+
+# Commands defined in their own modules: each module has ``add_parser(subparsers)``, which adds
+# its sub-parser with ``set_defaults(handler=...)``, and keeps heavy imports inside the handler.
+COMMAND_MODULES: tuple[str, ...] = ("siege_mj.video", "siege_mj.calibrate", "siege_mj.gap")
+
+
+RANDOMIZE_HELP = (
+    "domain randomization: per-episode wheel friction, rolling friction, servo gain, torque limit, "
+    "mass and latency draws, and pose measurement noise (ranges: [task.randomization] of the config)"
+)
 
 
 class UsageError(Exception):
@@ -59,6 +70,8 @@ def _eval_task(args: argparse.Namespace):
         changes["scenarios"] = str(args.scenarios)
     if args.params:
         changes["physics"] = load_physics_params(args.params)
+    if args.randomize:
+        changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
     return dataclasses.replace(task, **changes) if changes else task
 
 
@@ -94,9 +107,17 @@ def cmd_train(args: argparse.Namespace) -> None:
         train = dataclasses.replace(train, total_steps=args.steps)
     if args.params:
         task = dataclasses.replace(task, physics=load_physics_params(args.params))
-    out = Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
+    if args.randomize:
+        task = dataclasses.replace(
+            task, randomization=dataclasses.replace(task.randomization, enabled=True)
+        )
+    out = (
+        Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
+    )
     print(f"training {args.algo} ({config_path}) for {train.total_steps} steps -> {out}")
-    TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(resume=args.resume)
+    TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(
+        resume=args.resume
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -197,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="no progress bar (it is also hidden when not on a terminal)",
     )
+    evaluate.add_argument("--randomize", action="store_true", help=RANDOMIZE_HELP)
     evaluate.set_defaults(handler=cmd_eval)
 
     train = sub.add_parser(
@@ -211,14 +233,28 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     train.add_argument("algo", metavar="ALGO", help="attn_sac, sac or td3")
-    train.add_argument("--config", metavar="FILE.toml", help="[train] and [task] tables (default: baselines/ALGO.toml)")
-    train.add_argument("--steps", type=_positive_int, help="total environment steps (overrides the config)")
+    train.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="[train] and [task] tables (default: baselines/ALGO.toml)",
+    )
+    train.add_argument(
+        "--steps", type=_positive_int, help="total environment steps (overrides the config)"
+    )
     train.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     train.add_argument("--params", metavar="FILE.toml", help="physics parameters, table [physics]")
     train.add_argument("--out", metavar="DIR", help="run folder (default ~/siege-runs/ALGO_seedS)")
-    train.add_argument("--resume", action="store_true", help="continue the run in --out from its newest valid checkpoint")
+    train.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its newest valid checkpoint",
+    )
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.add_argument("--randomize", action="store_true", help=RANDOMIZE_HELP)
     train.set_defaults(handler=cmd_train)
+
+    for module_name in COMMAND_MODULES:
+        importlib.import_module(module_name).add_parser(sub)
     return parser
 
 

@@ -270,6 +270,37 @@ OBSERVATIONS = ("paper", "paper_bearing")
 
 
 @dataclasses.dataclass(frozen=True)
+class RandomizationConfig:
+    """Per-episode domain randomization (sim-to-real), drawn from its own seeded generator.
+
+    Each vehicle gets its own draw of the physical parameters (robots differ); the latency is one
+    draw per episode. Ranges are [low, high], uniform (log-uniform for the rolling friction).
+    Pose measurement noise is added to what policies and controllers observe, never to the state
+    that decides capture, collisions or the reward.
+    """
+
+    enabled: bool = False
+    wheel_friction: tuple[float, float] = (0.3, 1.2)
+    wheel_rolling_friction: tuple[float, float] = (1e-4, 1e-3)
+    actuator_kv: tuple[float, float] = (0.05, 0.2)
+    wheel_torque_limit_nm: tuple[float, float] = (0.07, 0.13)
+    vehicle_mass_kg: tuple[float, float] = (0.4, 0.65)
+    actuation_latency_s: tuple[float, float] = (0.0, 0.05)
+    position_noise_m: float = 0.005  # std of the measured x, y (a motion-capture/camera system)
+    yaw_noise_rad: float = 0.01
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, tuple) and not (len(value) == 2 and 0 <= value[0] <= value[1]):
+                raise ConfigError(
+                    f"randomization.{field.name} must be [low, high] with 0 <= low <= high, got {value}"
+                )
+        if self.position_noise_m < 0 or self.yaw_noise_rad < 0:
+            raise ConfigError("randomization noise levels must be >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
 class TaskConfig:
     """One siege task: vehicles, episode, termination distances, evader, reward and observation."""
 
@@ -284,6 +315,7 @@ class TaskConfig:
     evader: EvaderConfig = EvaderConfig()
     reward: RewardConfig = RewardConfig()
     physics: PhysicsParams = PhysicsParams()
+    randomization: RandomizationConfig = RandomizationConfig()
 
     def __post_init__(self) -> None:
         if self.n_pursuers < 3:

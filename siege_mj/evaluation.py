@@ -36,7 +36,7 @@ import numpy as np
 from siege_mj import __version__
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.drive import NOMINAL_VEHICLE, action_to_commands
-from siege_mj.observation import observation_size
+from siege_mj.observation import observation_size, observe
 from siege_mj.task import SiegeState, SiegeTask
 
 Z_95 = 1.959963984540054  # two-sided 95% standard-normal quantile
@@ -129,11 +129,32 @@ class ActionPolicy:
 
 
 class SB3Policy(ActionPolicy):
-    """A loaded SB3 model (``.model``) acting deterministically: ``model.predict(obs, True)[0]``."""
+    """A loaded SB3 model (``.model``) acting deterministically: ``model.predict(obs, True)[0]``.
 
-    def __init__(self, model: Any, vehicle_spec: VehicleSpec = NOMINAL_VEHICLE) -> None:
+    ``observation_kind`` is the observation the model was trained on; when given, the policy builds
+    it from the state itself, so that it can run in a task configured with another observation.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        vehicle_spec: VehicleSpec = NOMINAL_VEHICLE,
+        observation_kind: str | None = None,
+    ) -> None:
         super().__init__(lambda obs: model.predict(obs, deterministic=True)[0], vehicle_spec)
         self.model = model
+        self.observation_kind = observation_kind
+
+    def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
+        if self.observation_kind is not None:
+            observation = observe(
+                self.observation_kind,
+                state.target_pose,
+                state.pursuer_poses,
+                float(state.target_velocity[0]),
+                state.pursuer_velocities[:, 0],
+            )
+        return super().commands(state, observation)
 
 
 def _traditional(task: TaskConfig) -> Policy:
@@ -147,10 +168,31 @@ def _traditional(task: TaskConfig) -> Policy:
 # Built-in policies: name -> factory(task). Tests and plugins may add entries.
 POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {"traditional": _traditional}
 
-# Shipped learned policies: name -> SB3 checkpoint (.zip), e.g.
-# {"attn_sac": Path(__file__).parent / "checkpoints" / "attn_sac.zip"}. None are shipped yet; a name
-# added here resolves like a checkpoint path (so `siege-mj eval attn_sac` works).
-SHIPPED_POLICIES: dict[str, Path] = {}
+# Shipped learned policies: baselines/checkpoints/<name>.zip, each with <name>.toml beside it (the
+# training run's config.toml: the observation it was trained on). SIEGE_MJ_CHECKPOINTS overrides the
+# folder (e.g. for an installed wheel, which does not carry baselines/).
+CHECKPOINT_DIR = Path(
+    os.environ.get(
+        "SIEGE_MJ_CHECKPOINTS", Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
+    )
+)
+SHIPPED_POLICIES: dict[str, Path] = {p.stem: p for p in sorted(CHECKPOINT_DIR.glob("*.zip"))}
+
+
+def training_config_of(checkpoint: Path) -> Path | None:
+    """The training configuration that produced ``checkpoint``, if it can be found.
+
+    Looked for as ``<stem>.toml`` beside it (shipped checkpoints), then ``config.toml`` in its folder
+    or up to two folders above (a run folder's best/final models and its checkpoints/step_N/model.zip).
+    """
+    sidecar = checkpoint.with_suffix(".toml")
+    if sidecar.exists():
+        return sidecar
+    for folder in (checkpoint.parent, *list(checkpoint.parents)[1:3]):
+        if (folder / "config.toml").exists():
+            return folder / "config.toml"
+    return None
+
 
 SB3_ALGORITHMS = ("SAC", "TD3")
 
@@ -208,11 +250,23 @@ def load_sb3_policy(
         raise PolicyError(
             f"{path}: cannot load as an SB3 {' or '.join(order)} checkpoint ({'; '.join(errors)})"
         )
-    n_obs = observation_size(task.observation, task.n_pursuers)
+    observation_kind = task.observation
+    config_path = training_config_of(path)
+    if config_path is not None:
+        from siege_mj.train import load_train_config
+
+        trained_task = load_train_config(config_path)[1]
+        if trained_task.n_pursuers != task.n_pursuers:
+            raise PolicyError(
+                f"{path} was trained with {trained_task.n_pursuers} pursuers ({config_path}); "
+                f"the task has {task.n_pursuers}"
+            )
+        observation_kind = trained_task.observation
+    n_obs = observation_size(observation_kind, task.n_pursuers)
     obs_shape = tuple(model.observation_space.shape or ())
     if obs_shape != (n_obs,):
         raise PolicyError(
-            f"{path}: the model observes shape {obs_shape}, but the task's {task.observation!r} "
+            f"{path}: the model observes shape {obs_shape}, but the {observation_kind!r} "
             f"observation with {task.n_pursuers} pursuers has shape ({n_obs},)"
         )
     act_shape = tuple(model.action_space.shape or ())
@@ -222,7 +276,7 @@ def load_sb3_policy(
             f"the task needs ({2 * task.n_pursuers},)"
         )
 
-    return SB3Policy(model, vehicle_spec)
+    return SB3Policy(model, vehicle_spec, observation_kind=observation_kind)
 
 
 def resolve_policy(name_or_path: str | os.PathLike[str], task: TaskConfig) -> Policy:

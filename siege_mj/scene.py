@@ -122,6 +122,34 @@ def apply_physics(spec: mujoco.MjSpec, vehicles: Sequence[str], physics: Physics
             actuator.forcerange = [-physics.wheel_torque_limit_nm, physics.wheel_torque_limit_nm]
 
 
+def apply_vehicle_physics(
+    model: mujoco.MjModel, vehicles: Sequence[str], physics: Sequence[PhysicsParams]
+) -> None:
+    """Write each vehicle's friction, servo gain, torque limit and mass into a compiled model.
+
+    The per-episode path of domain randomization (no recompilation). It writes the same fields as
+    :func:`apply_physics` does in the spec; ``tests/test_randomization.py`` checks the two agree.
+    Option-level fields (timestep, integrator, cone) are not per vehicle and are left alone.
+    """
+    for name, params in zip(vehicles, physics, strict=True):
+        for geom in WHEEL_CONTACT_GEOMS:
+            model.geom(f"{name}/{geom}").friction[:] = [
+                params.wheel_friction,
+                params.wheel_torsional_friction_m,
+                params.wheel_rolling_friction,
+            ]
+        for motor in MOTORS:
+            actuator = model.actuator(f"{name}/{motor}")
+            actuator.gainprm[0] = params.actuator_kv
+            actuator.biasprm[2] = -params.actuator_kv
+            actuator.forcerange[:] = [-params.wheel_torque_limit_nm, params.wheel_torque_limit_nm]
+        body = model.body(f"{name}/{BASE_BODY}")
+        chassis_mass = params.vehicle_mass_kg - 2 * WHEEL_MASS_KG
+        body.inertia[:] *= chassis_mass / body.mass[0]  # a uniform box: inertia scales with mass
+        body.mass[0] = chassis_mass
+    mujoco.mj_setConst(model, mujoco.MjData(model))  # derived quantities (subtree masses, ...)
+
+
 def build_model(vehicles: Sequence[str], physics: PhysicsParams | None = None) -> mujoco.MjModel:
     """Compile the scene for ``vehicles`` with ``physics`` applied."""
     return build_spec(vehicles, physics).compile()

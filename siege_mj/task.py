@@ -20,6 +20,7 @@ from siege_mj.backends import make_backend
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.evader import Evader
 from siege_mj.observation import observe_geometry
+from siege_mj.randomization import episode_rng, noisy_poses, sample_physics
 from siege_mj.reward import paper_dense, reward_terms
 from siege_mj.scenarios import Scenario, ScenarioSource
 from siege_mj.scene import vehicle_names
@@ -78,12 +79,35 @@ class SiegeTask:
         )
 
     def state(self) -> SiegeState:
-        """The current full state (cached between steps; the arrays must not be modified)."""
-        return self._state
+        """The state as measured (with pose noise when randomization is on; cached between steps,
+        so the arrays must not be modified). Capture, collisions and the reward use the true state.
+        """
+        return self._measured
+
+    def _measure(self, state: SiegeState) -> SiegeState:
+        randomization = self.config.randomization
+        if not randomization.enabled or (
+            randomization.position_noise_m == 0 and randomization.yaw_noise_rad == 0
+        ):
+            return state
+        poses = noisy_poses(
+            np.vstack([state.pursuer_poses, state.target_pose[None]]),
+            randomization,
+            self._noise_rng,
+        )
+        return dataclasses.replace(state, target_pose=poses[-1], pursuer_poses=poses[:-1])
+
+    def _observe_measured(self, g_true: capture.Geometry) -> np.ndarray:
+        measured = self._measured
+        if measured is self._state:
+            return self._observe(measured, g_true)
+        return self._observe(
+            measured, capture.geometry(measured.target_pose[:2], measured.pursuer_poses[:, :2])
+        )
 
     def observation(self, state: SiegeState | None = None) -> np.ndarray:
         """The configured observation (``paper`` = eq. 12) of ``state`` (default: now)."""
-        s = state or self._state
+        s = state or self._measured
         return self._observe(s, capture.geometry(s.target_pose[:2], s.pursuer_poses[:, :2]))
 
     def _observe(self, s: SiegeState, g: capture.Geometry) -> np.ndarray:
@@ -103,6 +127,22 @@ class SiegeTask:
         self.seed = int(seed)
         self.scenario = self.scenarios.get(self.seed)
         self.evader = Evader(self.config.evader, self.scenario.endpoint)
+        self.episode_physics: dict[str, Any] | None = None
+        if self.config.randomization.enabled:
+            rng = episode_rng(self.seed)
+            draws, latency = sample_physics(
+                self.config.randomization, self.config.physics, len(self.vehicles), rng
+            )
+            if hasattr(self.backend, "set_vehicle_physics"):
+                self.backend.set_vehicle_physics(draws, latency)
+            self.episode_physics = {
+                "actuation_latency_s": latency,
+                "vehicles": {
+                    name: dataclasses.asdict(p)
+                    for name, p in zip(self.vehicles, draws, strict=True)
+                },
+            }
+            self._noise_rng = rng
         self.backend.reset(np.vstack([self.scenario.pursuers, self.scenario.target[None]]))
         self.steps = 0
         self.hold = capture.CaptureHold(self.config.capture.hold_steps)
@@ -111,12 +151,15 @@ class SiegeTask:
         self.formation_time_s: float | None = None
         self.outcome: str | None = None
         self._state = state = self._read_state()
+        self._measured = self._measure(state)
         g = capture.geometry(state.target_pose[:2], state.pursuer_poses[:, :2])
         self._previous_dense = paper_dense(
             self.config.reward, self.config.capture, g.distances, g.neighbour_angles
         )
         info = {"scenario": self.scenario.to_json(), "seed": self.seed, **self._geometry_info(g)}
-        return self._observe(state, g), info
+        if self.episode_physics is not None:
+            info["randomized_physics"] = self.episode_physics
+        return self._observe_measured(g), info
 
     def _geometry_info(self, g: capture.Geometry) -> dict[str, Any]:
         cap = self.config.capture
@@ -141,6 +184,7 @@ class SiegeTask:
         self.backend.step(commands, cfg.control_dt_s)
         self.steps += 1
         self._state = state = self._read_state()
+        self._measured = self._measure(state)
         g = capture.geometry(state.target_pose[:2], state.pursuer_poses[:, :2])
         now = state.time_s
 
@@ -207,7 +251,7 @@ class SiegeTask:
             self.outcome = outcome
             info["outcome"] = outcome
             info["episode"] = self.episode_metrics()
-        return StepResult(self._observe(state, g), reward, terminated, truncated, info)
+        return StepResult(self._observe_measured(g), reward, terminated, truncated, info)
 
     def episode_metrics(self) -> dict[str, Any]:
         """Metrics of the (ended) episode: DESIGN.md section 1's definitions."""

@@ -1,0 +1,437 @@
+"""Fit physics parameters to a logged trajectory (``siege-mj calibrate``).
+
+Replaying the log's commands (:func:`siege_mj.replay.replay_log`) with candidate parameters must
+reproduce the logged poses. The fit is a box-constrained Gauss-Newton least-squares problem solved
+with MuJoCo's own ``mujoco.minimize.least_squares``, over finite-differenced rollouts. (We use it
+rather than ``mujoco.sysid``: sysid's residuals are built around sensor time series of one MjModel,
+while ours include the backend's command latency and settle logic, which only our replay applies;
+sysid also needs the optional ``mujoco[sysid]`` dependencies.)
+
+- Positive parameters are fitted in log space (a relative step is what matters for a friction).
+- ``actuation_latency_s`` moves the command arrival by whole physics steps, which makes the residual
+  piecewise constant in it: it is fitted by a scan over whole timesteps around the others' fit.
+- The residual is not convex in friction (above the slip threshold it is flat), so a coarse log
+  grid across the bounds is scanned first and Gauss-Newton refines its best few points.
+- Uncertainty: the formal 1σ from the covariance σ²(JᵀJ)⁻¹, with J a central difference over
+  ±10 % and σ² from the final residual. Residuals along a trajectory are correlated, so treat it
+  as a lower bound.
+- A parameter is **not identifiable** when its 1σ exceeds ``IDENTIFIABLE_REL_STD`` of its value (or
+  the log does not move the residual at all when it changes); its fitted number is not written out,
+  the initial value is kept, and the report says why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import itertools
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from siege_mj.backends import wrap_angle
+from siege_mj.config import PhysicsParams
+from siege_mj.logio import TrajectoryLog
+from siege_mj.replay import replay_log
+
+# name -> (lower bound, upper bound, fitted in log space)
+BOUNDS: dict[str, tuple[float, float, bool]] = {
+    "wheel_friction": (0.02, 3.0, True),
+    "wheel_rolling_friction": (1e-5, 1e-2, True),
+    "actuator_kv": (0.005, 2.0, True),
+    "wheel_torque_limit_nm": (0.005, 1.0, True),
+    "vehicle_mass_kg": (0.1, 5.0, True),
+    "actuation_latency_s": (0.0, 0.25, False),
+}
+CALIBRATABLE = tuple(BOUNDS)
+YAW_WEIGHT_M_PER_RAD = 0.1  # 1 rad of heading error weighs as much as 10 cm of position error
+IDENTIFIABLE_REL_STD = 0.1  # a parameter is reported only if the log pins it to 10 %
+MIN_ROWS_PER_VEHICLE = 10
+# Contacts make the residual jagged at small scales, so derivatives use wide steps (in the fit's
+# log coordinates: 1 % for the Gauss-Newton steps, a central difference over ±10 % for the
+# uncertainty).
+FINITE_DIFFERENCE_STEP = 1e-2
+UNCERTAINTY_STEP = math.log(1.1)
+GRID_POINTS = 9  # coarse log-spaced scan per parameter before Gauss-Newton (the fit is not convex)
+MULTI_STARTS = 3  # Gauss-Newton runs from the best grid points
+
+
+@dataclasses.dataclass(frozen=True)
+class Fit:
+    """One parameter's result."""
+
+    name: str
+    initial: float
+    value: float
+    std: float | None
+    identifiable: bool
+    note: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class CalibrationResult:
+    """Fitted parameters, the physics to write out, and the gap before and after."""
+
+    fits: list[Fit]
+    physics: PhysicsParams
+    position_rmse_before_m: float
+    position_rmse_after_m: float
+    heading_rmse_before_rad: float
+    heading_rmse_after_rad: float
+    evaluations: int
+    before: TrajectoryLog
+    after: TrajectoryLog
+
+    def summary(self) -> str:
+        """A human-readable table."""
+        out = io.StringIO()
+        out.write(f"{'parameter':24s} {'initial':>10s} {'fitted':>10s} {'1 sigma':>10s}  note\n")
+        for fit in self.fits:
+            std = f"{fit.std:.3g}" if fit.std is not None else "-"
+            value = f"{fit.value:.4g}" if fit.identifiable else "(kept)"
+            out.write(f"{fit.name:24s} {fit.initial:10.4g} {value:>10s} {std:>10s}  {fit.note}\n")
+        ratio = self.position_rmse_before_m / max(self.position_rmse_after_m, 1e-12)
+        out.write(
+            f"position RMSE {self.position_rmse_before_m * 1e3:.1f} mm -> {self.position_rmse_after_m * 1e3:.1f} mm "
+            f"({ratio:.1f}x), heading RMSE {math.degrees(self.heading_rmse_before_rad):.2f} deg -> "
+            f"{math.degrees(self.heading_rmse_after_rad):.2f} deg, {self.evaluations} rollouts\n"
+        )
+        return out.getvalue()
+
+
+def _rows(log: TrajectoryLog) -> tuple[np.ndarray, list[str]]:
+    poses = np.concatenate([log.track(name).pose[1:] for name in log.vehicles])
+    return poses, list(log.vehicles)
+
+
+def pose_errors(
+    reference: TrajectoryLog, simulated: TrajectoryLog
+) -> tuple[np.ndarray, np.ndarray]:
+    """Position error (m) and wrapped heading error (rad) at every row after each vehicle's first."""
+    ref, _ = _rows(reference)
+    sim, _ = _rows(simulated)
+    return np.linalg.norm(sim[:, :2] - ref[:, :2], axis=1), wrap_angle(sim[:, 2] - ref[:, 2])
+
+
+def _rmse(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+class _Problem:
+    """Maps the fit's coordinates z to PhysicsParams and evaluates the residual by replay."""
+
+    def __init__(
+        self, log: TrajectoryLog, names: Sequence[str], initial: PhysicsParams, backend: str
+    ) -> None:
+        self.log, self.names, self.initial, self.backend = log, list(names), initial, backend
+        self.evaluations = 0
+        self.reference, _ = _rows(log)
+
+    def to_params(self, z: np.ndarray, latency_s: float | None = None) -> PhysicsParams:
+        changes: dict[str, float] = {}
+        for name, value in zip(self.names, z, strict=True):
+            low, high, log_space = BOUNDS[name]
+            changes[name] = float(np.clip(math.exp(value) if log_space else value, low, high))
+        if latency_s is not None:
+            changes["actuation_latency_s"] = latency_s
+        return dataclasses.replace(self.initial, **changes)
+
+    def to_z(self, params: PhysicsParams) -> np.ndarray:
+        return np.array(
+            [
+                math.log(getattr(params, n)) if BOUNDS[n][2] else getattr(params, n)
+                for n in self.names
+            ]
+        )
+
+    def z_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        low = [math.log(BOUNDS[n][0]) if BOUNDS[n][2] else BOUNDS[n][0] for n in self.names]
+        high = [math.log(BOUNDS[n][1]) if BOUNDS[n][2] else BOUNDS[n][1] for n in self.names]
+        return np.array(low), np.array(high)
+
+    def simulate(self, params: PhysicsParams) -> TrajectoryLog:
+        self.evaluations += 1
+        return replay_log(self.log, backend=self.backend, physics=params)
+
+    def residual_of(self, params: PhysicsParams) -> np.ndarray:
+        simulated, _ = _rows(self.simulate(params))
+        d = simulated - self.reference
+        return np.concatenate([d[:, 0], d[:, 1], YAW_WEIGHT_M_PER_RAD * wrap_angle(d[:, 2])])
+
+
+def calibrate(
+    log: TrajectoryLog,
+    params: Sequence[str],
+    backend: str = "mujoco",
+    initial: PhysicsParams | None = None,
+    max_iter: int = 30,
+) -> CalibrationResult:
+    """Fit ``params`` (names from :data:`CALIBRATABLE`) so that replaying ``log`` reproduces it."""
+    from mujoco import minimize
+
+    unknown = [p for p in params if p not in BOUNDS]
+    if unknown:
+        raise ValueError(
+            f"cannot calibrate {unknown[0]!r}: calibratable parameters are {', '.join(CALIBRATABLE)}"
+        )
+    if not params:
+        raise ValueError("name at least one parameter to calibrate")
+    if backend != "mujoco":
+        raise ValueError("only the mujoco backend has physics parameters to calibrate")
+    short = [name for name in log.vehicles if len(log.track(name).t) < MIN_ROWS_PER_VEHICLE]
+    if short:
+        raise ValueError(
+            f"vehicle {short[0]!r} has {len(log.track(short[0]).t)} rows: a log needs at least "
+            f"{MIN_ROWS_PER_VEHICLE} rows per vehicle to fit physics"
+        )
+    initial = initial or PhysicsParams()
+    continuous = [p for p in params if p != "actuation_latency_s"]
+    problem = _Problem(log, continuous, initial, backend)
+    before = problem.simulate(initial)
+
+    def fit_continuous(base: PhysicsParams) -> tuple[np.ndarray, PhysicsParams]:
+        problem.initial = base
+        if not continuous:
+            return np.zeros(0), base
+        low, high = problem.z_bounds()
+        starts = _grid_starts(problem, problem.to_z(base), low, high)
+
+        def residual(z: np.ndarray) -> np.ndarray:
+            z = np.atleast_2d(z.T).T  # (n, k): minimize evaluates one or several points
+            return np.stack([problem.residual_of(problem.to_params(col)) for col in z.T], axis=1)
+
+        best: tuple[float, np.ndarray] | None = None
+        for z0 in starts:
+            z, _ = minimize.least_squares(
+                z0,
+                residual,
+                bounds=(low, high),
+                eps=FINITE_DIFFERENCE_STEP,
+                max_iter=max_iter,
+                verbose=0,
+            )
+            cost = float(np.sum(problem.residual_of(problem.to_params(z)) ** 2))
+            if best is None or cost < best[0]:
+                best = (cost, z)
+        assert best is not None
+        return best[1], problem.to_params(best[1])
+
+    if "actuation_latency_s" in params:
+        dt = initial.timestep_s
+        best: tuple[float, np.ndarray, PhysicsParams] | None = None
+        for steps in range(round(BOUNDS["actuation_latency_s"][1] / dt) + 1):
+            candidate = dataclasses.replace(initial, actuation_latency_s=steps * dt)
+            cost = float(np.sum(problem.residual_of(candidate) ** 2))
+            if best is None or cost < best[0]:
+                best = (cost, np.zeros(0), candidate)
+        assert best is not None
+        z, fitted = fit_continuous(best[2])
+    else:
+        z, fitted = fit_continuous(initial)
+
+    final_residual = problem.residual_of(fitted)
+    fits = _uncertainty(problem, z, fitted, final_residual, initial, params)
+    # Parameters the log does not pin down keep their initial value in the written physics.
+    kept = {f.name: getattr(initial, f.name) for f in fits if not f.identifiable}
+    physics = dataclasses.replace(fitted, **kept)
+    after = problem.simulate(physics)
+    position_before, heading_before = pose_errors(log, before)
+    position_after, heading_after = pose_errors(log, after)
+    return CalibrationResult(
+        fits=fits,
+        physics=physics,
+        position_rmse_before_m=_rmse(position_before),
+        position_rmse_after_m=_rmse(position_after),
+        heading_rmse_before_rad=_rmse(heading_before),
+        heading_rmse_after_rad=_rmse(heading_after),
+        evaluations=problem.evaluations,
+        before=before,
+        after=after,
+    )
+
+
+def _grid_starts(
+    problem: _Problem, z_initial: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> list[np.ndarray]:
+    """The best few points of a coarse scan across the bounds: starting points for Gauss-Newton.
+
+    A full grid for up to two parameters; coordinate-wise scans (twice) for more.
+    """
+    n = len(z_initial)
+    axes = [np.linspace(low[i], high[i], GRID_POINTS) for i in range(n)]
+    scored: list[tuple[float, np.ndarray]] = []
+
+    def score(z: np.ndarray) -> float:
+        cost = float(np.sum(problem.residual_of(problem.to_params(z)) ** 2))
+        scored.append((cost, z))
+        return cost
+
+    score(z_initial)
+    if n <= 2:
+        for point in itertools.product(*axes):
+            score(np.array(point))
+    else:
+        current = z_initial.copy()
+        for _ in range(2):
+            for i in range(n):
+                costs = []
+                for value in axes[i]:
+                    candidate = current.copy()
+                    candidate[i] = value
+                    costs.append((score(candidate), candidate))
+                current = min(costs, key=lambda item: item[0])[1]
+    scored.sort(key=lambda item: item[0])
+    return [z for _, z in scored[:MULTI_STARTS]]
+
+
+def _uncertainty(
+    problem: _Problem,
+    z: np.ndarray,
+    fitted: PhysicsParams,
+    residual: np.ndarray,
+    initial: PhysicsParams,
+    names: Sequence[str],
+) -> list[Fit]:
+    fits: list[Fit] = []
+    n = len(problem.names)
+    if n:
+        problem.initial = fitted
+        jacobian = np.empty((len(residual), n))
+        for i in range(n):
+            step = np.zeros(n)
+            step[i] = UNCERTAINTY_STEP
+            plus = problem.residual_of(problem.to_params(z + step))
+            minus = problem.residual_of(problem.to_params(z - step))
+            jacobian[:, i] = (plus - minus) / (2 * UNCERTAINTY_STEP)
+        dof = max(len(residual) - n, 1)
+        sigma2 = float(residual @ residual) / dof
+        information = jacobian.T @ jacobian
+        try:
+            covariance = sigma2 * np.linalg.inv(information)
+            z_std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        except np.linalg.LinAlgError:
+            z_std = np.full(n, np.inf)
+        column_norms = np.linalg.norm(jacobian, axis=0)
+        for i, name in enumerate(problem.names):
+            value = float(getattr(fitted, name))
+            log_space = BOUNDS[name][2]
+            std = float(value * z_std[i]) if log_space else float(z_std[i])
+            relative = std / max(abs(value), 1e-12)
+            identifiable = bool(
+                np.isfinite(std) and column_norms[i] > 1e-9 and relative <= IDENTIFIABLE_REL_STD
+            )
+            note = (
+                ""
+                if identifiable
+                else (
+                    "not identifiable: the log does not excite it"
+                    + (
+                        " (the residual does not change with it)"
+                        if column_norms[i] <= 1e-9
+                        else f" (1 sigma = {relative:.0%})"
+                    )
+                )
+            )
+            fits.append(
+                Fit(
+                    name,
+                    float(getattr(initial, name)),
+                    value,
+                    std if np.isfinite(std) else None,
+                    identifiable,
+                    note,
+                )
+            )
+    if "actuation_latency_s" in names:
+        fits.append(
+            Fit(
+                "actuation_latency_s",
+                initial.actuation_latency_s,
+                fitted.actuation_latency_s,
+                initial.timestep_s / 2,
+                True,
+                "scanned over whole physics timesteps",
+            )
+        )
+    return fits
+
+
+def plot_fit(log: TrajectoryLog, result: CalibrationResult, path: str | Path) -> Path:
+    """Logged vs simulated (before and after) paths of every vehicle, and the position error over time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_path, ax_error) = plt.subplots(1, 2, figsize=(11, 4.5))
+    for name in log.vehicles:
+        logged = log.track(name).pose
+        ax_path.plot(logged[:, 0], logged[:, 1], "k.", ms=2, label=f"{name} logged")
+        ax_path.plot(*result.before.track(name).pose[:, :2].T, "--", lw=1, label=f"{name} before")
+        ax_path.plot(*result.after.track(name).pose[:, :2].T, "-", lw=1.5, label=f"{name} after")
+        t = log.track(name).t
+        for label, sim in (("before", result.before), ("after", result.after)):
+            error = np.linalg.norm(sim.track(name).pose[:, :2] - logged[:, :2], axis=1)
+            ax_error.plot(
+                t, error * 1e3, "--" if label == "before" else "-", label=f"{name} {label}"
+            )
+    ax_path.set(xlabel="x / m", ylabel="y / m", title="trajectories", aspect="equal")
+    ax_error.set(xlabel="t / s", ylabel="position error / mm", title="replay error")
+    ax_path.legend(fontsize=7)
+    ax_error.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def add_parser(subparsers: Any) -> None:
+    """The ``calibrate`` sub-command."""
+    parser = subparsers.add_parser(
+        "calibrate",
+        help="fit physics parameters to a logged trajectory",
+        description=(
+            "Fit the named physics parameters so that replaying LOG.csv's commands reproduces its "
+            "poses (box-constrained Gauss-Newton over rollouts, mujoco.minimize). Prints the fitted "
+            "values with their formal 1-sigma, flags parameters the log cannot identify, the "
+            "position/heading RMSE before and after, and writes FITTED.toml (a [physics] table for "
+            "--params of replay, eval, bench and train) and a plot of logged vs simulated paths."
+        ),
+    )
+    parser.add_argument("log", metavar="LOG.csv", type=Path)
+    parser.add_argument(
+        "--params",
+        default="wheel_friction,wheel_torque_limit_nm",
+        help=f"comma-separated names from: {', '.join(CALIBRATABLE)} (default: wheel_friction,wheel_torque_limit_nm)",
+    )
+    parser.add_argument("--backend", choices=("mujoco",), default="mujoco")
+    parser.add_argument(
+        "--initial",
+        metavar="FILE.toml",
+        help="starting physics, table [physics] (default: nominal)",
+    )
+    parser.add_argument("--out", metavar="FITTED.toml", type=Path, required=True)
+    parser.add_argument(
+        "--plot", metavar="FILE.png", type=Path, help="default: FITTED_fit.png beside --out"
+    )
+    parser.set_defaults(handler=_run)
+
+
+def _run(args: Any) -> None:
+    from siege_mj.config import load_physics_params, physics_to_toml
+    from siege_mj.logio import read_log
+
+    log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
+    names = [name.strip() for name in args.params.split(",") if name.strip()]
+    initial = load_physics_params(args.initial) if args.initial else PhysicsParams()
+    result = calibrate(log, names, backend=args.backend, initial=initial)
+    print(result.summary(), end="")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(physics_to_toml(result.physics))
+    plot = plot_fit(log, result, args.plot or args.out.with_name(args.out.stem + "_fit.png"))
+    print(f"wrote {args.out} and {plot}")
