@@ -105,3 +105,38 @@ def kinematic_vs_physics_gap(
         make_backend("mujoco", vehicles, physics), start_poses, commands, control_dt_s
     )
     return trajectory_gap(kinematic, physical)
+
+
+@dataclasses.dataclass(frozen=True)
+class Manoeuvre:
+    """One vehicle driven from rest at the origin under a constant command."""
+
+    poses: np.ndarray  # (K+1, 3)
+    velocities: np.ndarray  # (K, 2) forward speed, yaw rate after each step
+    rim_speeds: np.ndarray  # (K, 2) left/right wheel rim speed after each step
+
+
+def drive_from_rest(
+    command: tuple[float, float],
+    seconds: float,
+    physics: PhysicsParams | None = None,
+    step_s: float = 0.1,
+    backend: str = "mujoco",
+) -> Manoeuvre:
+    """Hold ``command`` = (v, ω) for ``seconds`` on one vehicle starting at rest at the origin."""
+    sim = make_backend(backend, ["pursuer0"], physics)
+    sim.reset(np.zeros((1, 3)))
+    poses, velocities, rims = [sim.poses()[0]], [], []
+    for _ in range(round(seconds / step_s)):
+        sim.step(np.array([command], dtype=float), step_s)
+        poses.append(sim.poses()[0])
+        velocities.append(sim.body_velocities()[0])
+        rims.append(sim.wheel_rim_speeds()[0])
+    return Manoeuvre(np.array(poses), np.array(velocities), np.array(rims))
+
+
+def fit_circle_radius(xy: np.ndarray) -> float:
+    """Radius of the least-squares (Kasa) circle through points (k, 2)."""
+    a = np.c_[2 * xy, np.ones(len(xy))]
+    cx, cy, c = np.linalg.lstsq(a, (xy**2).sum(axis=1), rcond=None)[0]
+    return float(np.sqrt(c + cx**2 + cy**2))

@@ -7,33 +7,15 @@ import pytest
 
 from siege_mj.backends import KinematicBackend, MujocoBackend, PhysicsDivergenceError
 from siege_mj.config import PhysicsParams
-from siege_mj.replay import kinematic_vs_physics_gap
+from siege_mj.replay import drive_from_rest, fit_circle_radius, kinematic_vs_physics_gap
 
 DT = 0.1
 
 
-def drive(command, seconds, physics=None, step_s=DT, backend_cls=MujocoBackend):
+def drive(command, seconds, physics=None, step_s=DT, backend="mujoco"):
     """Drive one vehicle from rest at the origin; returns poses, body velocities and rim speeds."""
-    backend = (
-        backend_cls(["pursuer0"], physics)
-        if backend_cls is MujocoBackend
-        else backend_cls(["pursuer0"])
-    )
-    backend.reset(np.zeros((1, 3)))
-    poses, velocities, rims = [backend.poses()[0]], [], []
-    for _ in range(round(seconds / step_s)):
-        backend.step(np.array([command]), step_s)
-        poses.append(backend.poses()[0])
-        velocities.append(backend.body_velocities()[0])
-        rims.append(backend.wheel_rim_speeds()[0])
-    return np.array(poses), np.array(velocities), np.array(rims)
-
-
-def fit_circle_radius(xy: np.ndarray) -> float:
-    """Least-squares (Kasa) circle fit."""
-    a = np.c_[2 * xy, np.ones(len(xy))]
-    cx, cy, c = np.linalg.lstsq(a, (xy**2).sum(axis=1), rcond=None)[0]
-    return float(np.sqrt(c + cx**2 + cy**2))
+    run = drive_from_rest(tuple(command), seconds, physics, step_s, backend)
+    return run.poses, run.velocities, run.rim_speeds
 
 
 def test_straight_line_speed_and_drift():
@@ -65,7 +47,7 @@ def test_low_friction_step_slips_then_reaches_steady_state():
     assert np.max(rim_speed[transient] - body_speed[transient]) > 0.1  # slip: rim outruns body
     assert abs(body_speed[-10:].mean() - 0.5) / 0.5 < 0.03
     # The kinematic twin has no slip by construction: rims equal body speed at every step.
-    _, kin_velocities, kin_rims = drive([0.5, 0.0], 2.0, step_s=0.01, backend_cls=KinematicBackend)
+    _, kin_velocities, kin_rims = drive([0.5, 0.0], 2.0, step_s=0.01, backend="kinematic")
     np.testing.assert_allclose(kin_rims.mean(axis=1), kin_velocities[:, 0], atol=1e-12)
 
 
