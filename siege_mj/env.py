@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
-from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.config import CaptureConfig, TaskConfig, task_overrides
 from siege_mj.drive import action_to_commands
 from siege_mj.observation import observation_bounds
 from siege_mj.task import SiegeTask
@@ -65,6 +66,11 @@ class SiegeEnv(gym.Env):
         if not hasattr(backend, "model"):
             raise AttributeError("the kinematic backend has no MuJoCo model; use siege_mj/Siege-v0")
         return backend
+
+    def set_capture(self, capture: CaptureConfig) -> None:
+        """Change the capture condition from the next step on (a training curriculum uses this)."""
+        self.config = dataclasses.replace(self.config, capture=capture)
+        self.task.config = self.config
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -37,6 +37,7 @@ from siege_mj.config import (
 
 ALGOS = ("attn_sac", "sac", "td3")
 KEEP_CHECKPOINTS = 2
+CURRICULUM_UPDATE_STEPS = 1_000
 BASELINES_DIR = Path(__file__).resolve().parents[1] / "baselines"
 
 
@@ -44,7 +45,9 @@ def baseline_config_path(algo: str) -> Path:
     """``baselines/<algo>.toml`` of a source checkout (the hyperparameter file behind each checkpoint)."""
     path = BASELINES_DIR / f"{algo}.toml"
     if not path.exists():
-        raise ConfigError(f"{path} not found: pass --config FILE.toml (baselines/ ships with the source tree)")
+        raise ConfigError(
+            f"{path} not found: pass --config FILE.toml (baselines/ ships with the source tree)"
+        )
     return path
 
 
@@ -75,6 +78,11 @@ class TrainConfig:
     # The controller's gradual shrink (0.1 m/s) captures 99% of random starts instead of its default
     # 65% (controllers.py), so the demonstrations show mostly successes.
     demo_shrink_speed_mps: float = 0.1
+    # Learning aids (issue 7), each off by default:
+    pretrain_kinematic_steps: int = 0  # the first N steps on the kinematic twin, then `backend`
+    curriculum_steps: int = 0  # capture tolerance shrinks linearly to the task's over N steps
+    curriculum_start_d_max_m: float = 0.5  # capture band [d_min, this] at step 0
+    curriculum_start_angle_tol_deg: float = 30.0
     eval_every_steps: int = 20_000
     eval_episodes: int = 50
     eval_seed: int = 1_000_000
@@ -153,8 +161,11 @@ def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path 
     def factory(rank: int) -> Any:
         def make() -> Any:
             env = SiegeEnv(train.backend, task=task)
-            monitor_file = str(run_dir / f"monitor_{rank}") if run_dir is not None else None
-            env = Monitor(env, monitor_file, info_keywords=("outcome",))
+            # One file per backend and env, appended to on --resume.
+            monitor_file = (
+                str(run_dir / f"monitor_{train.backend}_{rank}") if run_dir is not None else None
+            )
+            env = Monitor(env, monitor_file, info_keywords=("outcome",), override_existing=False)
             env.reset(seed=seed + rank)
             return env
 
@@ -241,7 +252,10 @@ def add_demonstrations(
 
     n_envs = train.n_envs
     envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
-    controllers = [TraditionalController(task, shrink_speed_mps=train.demo_shrink_speed_mps) for _ in range(n_envs)]
+    controllers = [
+        TraditionalController(task, shrink_speed_mps=train.demo_shrink_speed_mps)
+        for _ in range(n_envs)
+    ]
     rng = np.random.default_rng(seed)
     observations = []
     for env, controller in zip(envs, controllers, strict=True):
@@ -373,6 +387,15 @@ def _callback_class() -> Any:
                 self.run.evaluate(self.model, self.logger)
             if n - self.run.last_checkpoint_step >= train.checkpoint_every_steps:
                 self.run.checkpoint(self.model)
+            if (
+                train.curriculum_steps
+                and n % CURRICULUM_UPDATE_STEPS == 0
+                and n <= train.curriculum_steps
+            ):
+                capture = self.run.curriculum_task(n).capture
+                self.training_env.env_method("set_capture", capture)
+                self.logger.record("curriculum/d_max_m", capture.d_max_m)
+                self.logger.record("curriculum/angle_tol_deg", capture.angle_tol_deg)
             return True
 
         def _on_training_end(self) -> None:
@@ -475,6 +498,50 @@ class TrainingRun:
         else:
             path.write_text(text)
 
+    def phases(self) -> list[tuple[str, int]]:
+        """(backend, end step) of each training phase: kinematic pre-training, then the task backend."""
+        pretrain = min(self.train.pretrain_kinematic_steps, self.train.total_steps)
+        phases = [("kinematic", pretrain)] if pretrain else []
+        return [*phases, (self.train.backend, self.train.total_steps)]
+
+    def curriculum_task(self, step: int) -> TaskConfig:
+        """The task at ``step``: the capture band and angle tolerance shrink linearly to the task's."""
+        steps = self.train.curriculum_steps
+        if steps <= 0 or step >= steps:
+            return self.task
+        capture = self.task.capture
+        left = 1.0 - step / steps
+        return dataclasses.replace(
+            self.task,
+            capture=dataclasses.replace(
+                capture,
+                d_max_m=capture.d_max_m
+                + left * (self.train.curriculum_start_d_max_m - capture.d_max_m),
+                angle_tol_deg=capture.angle_tol_deg
+                + left * (self.train.curriculum_start_angle_tol_deg - capture.angle_tol_deg),
+            ),
+        )
+
+    def _learn(self, model: Any, steps: int, reset: bool) -> None:
+        callback = _callback_class()(self)
+        previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+        try:
+            model.learn(
+                total_timesteps=steps,
+                callback=callback,
+                reset_num_timesteps=reset,
+                tb_log_name="run",
+                log_interval=10,
+            )
+        except KeyboardInterrupt:
+            path = self.checkpoint(model)
+            self.log(
+                f"interrupted at step {model.num_timesteps}: checkpoint {path}; continue with --resume"
+            )
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
     def run(self, resume: bool) -> Any:
         """Train to ``total_steps``; returns the model. Ctrl-C writes a checkpoint first."""
         import torch
@@ -491,12 +558,24 @@ class TrainingRun:
                 f"{self.run_dir} already holds a run; pass --resume to continue it or choose a new --out"
             )
         self._check_config()
-        vec_env = make_vec_env(self.train, self.task, self.seed, self.run_dir)
+        phases = self.phases()
+        start = int(found[1]["num_timesteps"]) if found else 0
+        backend, _ = next((b, end) for b, end in phases if end > start or end == phases[-1][1])
+        vec_env = make_vec_env(
+            dataclasses.replace(self.train, backend=backend),
+            self.curriculum_task(start),
+            self.seed,
+            self.run_dir,
+        )
         if found is None:
             model = build_model(self.train, vec_env, self.seed, self.run_dir / "tb")
             if self.train.demo_transitions:
                 self.demo_info = add_demonstrations(
-                    model, self.train, self.task, self.train.demo_transitions, self.seed
+                    model,
+                    dataclasses.replace(self.train, backend=backend),
+                    self.curriculum_task(0),
+                    self.train.demo_transitions,
+                    self.seed,
                 )
                 self.log(
                     f"replay buffer seeded with {self.demo_info['transitions']} demonstration transitions "
@@ -520,26 +599,25 @@ class TrainingRun:
             self.last_checkpoint_step = int(model.num_timesteps)
             self.log(f"resumed from {path} at step {model.num_timesteps}")
             reset = False
-        remaining = self.train.total_steps - int(model.num_timesteps)
-        if remaining > 0:
-            callback = _callback_class()(self)
-            previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
-            try:
-                model.learn(
-                    total_timesteps=remaining,
-                    callback=callback,
-                    reset_num_timesteps=reset,
-                    tb_log_name="run",
-                    log_interval=10,
-                )
-            except KeyboardInterrupt:
-                path = self.checkpoint(model)
+        for phase_backend, end in phases:
+            remaining = end - int(model.num_timesteps)
+            if remaining <= 0:
+                continue
+            if phase_backend != backend:
+                backend = phase_backend
                 self.log(
-                    f"interrupted at step {model.num_timesteps}: checkpoint {path}; continue with --resume"
+                    f"step {model.num_timesteps}: switching the training env to the {backend} backend"
                 )
-                raise
-            finally:
-                signal.signal(signal.SIGTERM, previous)
+                model.set_env(
+                    make_vec_env(
+                        dataclasses.replace(self.train, backend=backend),
+                        self.curriculum_task(int(model.num_timesteps)),
+                        self.seed + int(model.num_timesteps),
+                        self.run_dir,
+                    )
+                )
+            self._learn(model, remaining, reset)
+            reset = False
         self.checkpoint(model)
         tmp = self.run_dir / ".final_model.zip"
         model.save(tmp)

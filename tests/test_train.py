@@ -120,3 +120,36 @@ def test_config_toml_round_trip_and_unknown_key(tmp_path):
     path.write_text("[train]\nalgo = 'sac'\nlearnig_rate = 1e-3\n")
     with pytest.raises(ConfigError, match="'learnig_rate'"):
         load_train_config(path)
+
+
+def test_kinematic_pretraining_then_mujoco(tmp_path):
+    messages = []
+    config = dataclasses.replace(
+        TINY, backend="mujoco", total_steps=200, pretrain_kinematic_steps=100, eval_every_steps=1000
+    )
+    model = TrainingRun(
+        config, TASK, tmp_path / "r", seed=0, progress=False, log=messages.append
+    ).run(resume=False)
+    assert model.num_timesteps == 200
+    assert any(
+        "switching the training env to the mujoco backend" in m and "step 100" in m
+        for m in messages
+    )
+    assert (tmp_path / "r" / "monitor_kinematic_0.monitor.csv").exists()
+    assert (tmp_path / "r" / "monitor_mujoco_0.monitor.csv").exists()
+
+
+def test_curriculum_shrinks_the_capture_tolerance_to_the_task(tmp_path):
+    config = dataclasses.replace(
+        TINY,
+        total_steps=3000,
+        curriculum_steps=2000,
+        eval_every_steps=10**6,
+        checkpoint_every_steps=10**6,
+    )
+    run_ = TrainingRun(config, TASK, tmp_path / "r", seed=0, progress=False, log=quiet)
+    assert run_.curriculum_task(0).capture.d_max_m == pytest.approx(0.5)
+    assert run_.curriculum_task(1000).capture.angle_tol_deg == pytest.approx(20.0)
+    assert run_.curriculum_task(2000) == TASK
+    model = run_.run(resume=False)
+    assert [env.unwrapped.task.config.capture for env in model.get_env().envs] == [TASK.capture]
