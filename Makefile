@@ -7,7 +7,7 @@ $(VENV)/.installed: pyproject.toml scripts/setup.sh
 
 .PHONY: demo test lint
 demo: $(VENV)/.installed
-	$(VENV)/bin/siege-mj replay siege_mj/assets/examples/commands.csv --backend mujoco --out out/replay.csv
+	$(VENV)/bin/siege-mj demo --out reports/demo
 
 test: $(VENV)/.installed
 	$(VENV)/bin/python -m pytest -q

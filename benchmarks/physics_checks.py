@@ -1,6 +1,6 @@
 """The issue-2 physics acceptance numbers at nominal parameters (tests/test_physics.py asserts them).
 
-    python benchmarks/physics_checks.py
+python benchmarks/physics_checks.py
 """
 
 from __future__ import annotations

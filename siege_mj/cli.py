@@ -11,6 +11,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from siege_mj.cli_args import positive_int
 from siege_mj.config import ConfigError, PhysicsParams, load_physics_params
 from siege_mj.train import CheckpointError  # train.py imports torch and SB3 only when training
 
@@ -18,7 +19,13 @@ EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI th
 
 # Commands defined in their own modules: each module has ``add_parser(subparsers)``, which adds
 # its sub-parser with ``set_defaults(handler=...)``, and keeps heavy imports inside the handler.
-COMMAND_MODULES: tuple[str, ...] = ("siege_mj.video", "siege_mj.calibrate", "siege_mj.gap")
+COMMAND_MODULES: tuple[str, ...] = (
+    "siege_mj.video",
+    "siege_mj.calibrate",
+    "siege_mj.gap",
+    "siege_mj.bench",
+    "siege_mj.demo",
+)
 
 
 RANDOMIZE_HELP = (
@@ -47,16 +54,6 @@ def cmd_replay(args: argparse.Namespace) -> None:
         f"replayed {len(trajectory.vehicles)} vehicle(s) ({', '.join(trajectory.vehicles)}) "
         f"on the {args.backend} backend: {n_rows} rows -> {args.out}"
     )
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def _eval_task(args: argparse.Namespace):
@@ -170,7 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument(
         "--episodes",
-        type=_positive_int,
+        type=positive_int,
         default=100,
         metavar="N",
         help="episodes to play (default: 100)",
@@ -239,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="[train] and [task] tables (default: baselines/ALGO.toml)",
     )
     train.add_argument(
-        "--steps", type=_positive_int, help="total environment steps (overrides the config)"
+        "--steps", type=positive_int, help="total environment steps (overrides the config)"
     )
     train.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     train.add_argument("--params", metavar="FILE.toml", help="physics parameters, table [physics]")

@@ -87,17 +87,11 @@ class SiegeEnv(gym.Env):
         """An RGB frame from the top-down camera (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        from siege_mj.rendering import PoseRenderer, make_renderer
-
-        if hasattr(self.task.backend, "model"):
-            if self._renderer is None:
-                self._renderer = make_renderer(self.model, 480, 640)
-            self._renderer.update_scene(self.data, camera="top")
-            return self._renderer.render()
-        # The kinematic backend has no MuJoCo state: draw its poses in a model of their own.
         if self._renderer is None:
-            self._renderer = PoseRenderer(self.task.vehicles)
-        return self._renderer.render(self.task.backend.poses())
+            from siege_mj.rendering import TaskFrameRenderer
+
+            self._renderer = TaskFrameRenderer(self.task)
+        return self._renderer.render()
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -367,11 +367,18 @@ def summarize(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
 # -- running ---------------------------------------------------------------------------------
 
 
-def run_episode(task: SiegeTask, policy: Policy, seed: int) -> dict[str, Any]:
-    """Play episode ``seed`` on ``task`` with ``policy``; returns the task's episode metrics."""
+def run_episode(
+    task: SiegeTask, policy: Policy, seed: int, on_step: Callable[[], None] | None = None
+) -> dict[str, Any]:
+    """Play episode ``seed`` on ``task`` with ``policy``; returns the task's episode metrics.
+
+    ``on_step`` (if given) is called after the reset and after every step, e.g. to record frames.
+    """
     policy.reset()
     observation, _ = task.reset(seed)
     shape = (task.n, 2)
+    if on_step is not None:
+        on_step()
     while True:
         commands = np.asarray(policy.commands(task.state(), observation), dtype=float)
         if commands.shape != shape:
@@ -380,6 +387,8 @@ def run_episode(task: SiegeTask, policy: Policy, seed: int) -> dict[str, Any]:
             )
         result = task.step(commands)
         observation = result.observation
+        if on_step is not None:
+            on_step()
         if result.terminated or result.truncated:
             return result.info["episode"]
 
@@ -412,9 +421,8 @@ def run_config(
         scenario_file = Path(task_config.scenarios)
         if scenario_file.is_file():
             config["scenarios_sha256"] = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
-    config["task"] = dataclasses.asdict(
-        task_config
-    )  # everything else (capture band, evader speeds, ...)
+    # Everything else (capture band, evader speeds, randomization ranges, ...), as JSON-native values.
+    config["task"] = json.loads(json.dumps(dataclasses.asdict(task_config)))
     return config
 
 
@@ -492,6 +500,7 @@ def write_json_atomic(path: str | Path, payload: Any) -> Path:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; results files are for everyone to read
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

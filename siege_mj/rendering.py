@@ -56,3 +56,29 @@ class PoseRenderer:
 
     def close(self) -> None:
         self.renderer.close()
+
+
+class TaskFrameRenderer:
+    """Frames of a task's top-down camera: the live MuJoCo state, or kinematic poses drawn."""
+
+    def __init__(self, task: object, height: int = 480, width: int = 640) -> None:
+        self.task = task
+        self.height, self.width = height, width
+        self._renderer: mujoco.Renderer | PoseRenderer | None = None
+
+    def render(self) -> np.ndarray:
+        backend = self.task.backend  # type: ignore[attr-defined]
+        if hasattr(backend, "model"):
+            if self._renderer is None:
+                self._renderer = make_renderer(backend.model, self.height, self.width)
+            self._renderer.update_scene(backend.data, camera="top")  # type: ignore[union-attr]
+            return self._renderer.render()  # type: ignore[union-attr]
+        # The kinematic backend has no MuJoCo state: draw its poses in a model of their own.
+        if self._renderer is None:
+            self._renderer = PoseRenderer(self.task.vehicles, self.height, self.width)  # type: ignore[attr-defined]
+        return self._renderer.render(backend.poses())  # type: ignore[union-attr]
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

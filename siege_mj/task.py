@@ -30,7 +30,10 @@ OUTCOMES = ("captured", "collision", "too_far", "escaped", "timeout")
 
 @dataclasses.dataclass(frozen=True)
 class SiegeState:
-    """Everything a scripted controller may look at (the full, noise-free state)."""
+    """Everything a scripted controller may look at: poses and velocities of every vehicle.
+
+    Exact, unless domain randomization adds pose measurement noise (see :meth:`SiegeTask.state`).
+    """
 
     time_s: float
     target_pose: np.ndarray  # [x, y, yaw]
@@ -42,6 +45,8 @@ class SiegeState:
 
 @dataclasses.dataclass(frozen=True)
 class StepResult:
+    """One control step's outcome, as the Gymnasium env returns it."""
+
     observation: np.ndarray
     reward: float
     terminated: bool

@@ -72,6 +72,9 @@ class TrainConfig:
     learning_starts: int = 5_000
     net_arch: tuple[int, ...] = (256, 128)
     actor_std_head: str = "sb3"  # attn_sac only: "sb3" or "paper"
+    critic: str = (
+        "paper"  # attn_sac only: the paper's attention critic, or "entity" (MAAC-style tokens)
+    )
     policy_delay: int = 2  # td3
     action_noise_std: float = 0.1  # td3, in action units
     demo_transitions: int = 0  # replay-buffer seeding with Traditional-controller rollouts
@@ -92,6 +95,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ConfigError(f"train.algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.critic not in ("paper", "entity"):
+            raise ConfigError(f"train.critic must be 'paper' or 'entity', got {self.critic!r}")
         if self.backend not in ("mujoco", "kinematic"):
             raise ConfigError(
                 f"train.backend must be 'mujoco' or 'kinematic', got {self.backend!r}"
@@ -215,10 +220,10 @@ def build_model(train: TrainConfig, vec_env: Any, seed: int, tensorboard_dir: Pa
             policy_kwargs={"net_arch": arch},
             **common,
         )
-    from siege_mj.policies import AttentionSACPolicy
+    from siege_mj.policies import AttentionSACPolicy, EntityAttentionSACPolicy
 
     return SAC(
-        AttentionSACPolicy,
+        EntityAttentionSACPolicy if train.critic == "entity" else AttentionSACPolicy,
         vec_env,
         ent_coef=train.ent_coef,
         policy_kwargs={

@@ -29,6 +29,10 @@ def test_success_rate_floor(name, monkeypatch):
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")  # nothing may come from the network
     entry = FLOORS[name]
     assert entry["floor"] <= entry["measured"]
-    result = evaluate(name, TaskConfig(scenarios="random"), "mujoco", range(EPISODES), progress=False)
+    result = evaluate(
+        name, TaskConfig(scenarios="random"), "mujoco", range(EPISODES), progress=False
+    )
     success = result.summary["success_rate"]
-    assert success >= entry["floor"], f"{name}: success {success:.0%} < floor {entry['floor']:.0%} (measured {entry['measured']:.0%})"
+    assert success >= entry["floor"], (
+        f"{name}: success {success:.0%} < floor {entry['floor']:.0%} (measured {entry['measured']:.0%})"
+    )

@@ -21,6 +21,7 @@ How we read the ambiguous text (DESIGN.md section 1):
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -92,7 +93,7 @@ class AttentionQEnsemble(nn.Module):
 
         def mlp(*sizes: int, last_relu: bool = True) -> nn.Sequential:
             layers: list[nn.Module] = []
-            for i, (a, b) in enumerate(zip(sizes, sizes[1:], strict=False)):
+            for i, (a, b) in enumerate(itertools.pairwise(sizes)):
                 layers.append(EnsembleLinear(members, a, b))
                 if last_relu or i < len(sizes) - 2:
                     layers.append(nn.ReLU())

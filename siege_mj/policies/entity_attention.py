@@ -1,0 +1,175 @@
+"""An entity-attention critic (MAAC-style, eqs. (3)-(5) of the paper): one token per vehicle.
+
+Every pursuer's token (its distance to the target, speed difference, heading, the target's bearing in
+its frame when observed, and its own action) goes through one shared encoder: the parameters are
+shared across pursuers, so the critic is permutation-equivariant and does not grow with n. Each
+pursuer attends over the other pursuers and the target (query/key/value, scaled dot product):
+x_i = Σ_j α_ij v_j with α_ij ∝ exp(k_jᵀ q_i / √d). Q(s, a) = head(mean_i [e_i, x_i]).
+
+The token layout is read from the flat observation of :mod:`siege_mj.observation` (``paper`` or
+``paper_bearing``), with n = |A| / 2.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.sac.policies import SACPolicy
+from torch import nn
+
+from siege_mj.observation import observation_size
+from siege_mj.policies.attention_sac import PaperActor
+
+EMBEDDING = 64
+
+
+class ObservationLayout:
+    """Index ranges of the flat observation (see siege_mj.observation's documented order)."""
+
+    def __init__(self, observation_dim: int, n_pursuers: int) -> None:
+        n, pairs = n_pursuers, n_pursuers * (n_pursuers - 1) // 2
+        if observation_dim == observation_size("paper_bearing", n):
+            self.has_bearing = True
+        elif observation_dim == observation_size("paper", n):
+            self.has_bearing = False
+        else:
+            raise ValueError(
+                f"observation of size {observation_dim} is neither 'paper' nor 'paper_bearing' for {n} pursuers"
+            )
+        self.n = n
+        self.distances = slice(0, n)
+        self.speeds = slice(n + 2 * pairs, 2 * n + 2 * pairs)
+        self.yaws = slice(2 * n + 2 * pairs, 3 * n + 2 * pairs)
+        self.target_yaw = 3 * n + 2 * pairs
+        self.bearings = slice(3 * n + 2 * pairs + 1, 5 * n + 2 * pairs + 1)
+        self.pursuer_features = 4 + (2 if self.has_bearing else 0) + 2  # + the pursuer's action
+
+    def tokens(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """Pursuer tokens (batch, n, features) and the target token (batch, 1, 2)."""
+        batch = obs.shape[0]
+        yaw = obs[:, self.yaws]
+        parts = [
+            obs[:, self.distances, None],
+            obs[:, self.speeds, None],
+            th.sin(yaw)[..., None],
+            th.cos(yaw)[..., None],
+        ]
+        if self.has_bearing:
+            parts.append(obs[:, self.bearings].reshape(batch, self.n, 2))
+        parts.append(actions.reshape(batch, self.n, 2))
+        target_yaw = obs[:, self.target_yaw]
+        target = th.stack([th.sin(target_yaw), th.cos(target_yaw)], dim=-1)[:, None, :]
+        return th.cat(parts, dim=-1), target
+
+
+class EntityAttentionQ(nn.Module):
+    """One Q(s, a) over vehicle tokens."""
+
+    def __init__(self, layout: ObservationLayout) -> None:
+        super().__init__()
+        self.layout = layout
+        self.pursuer_encoder = nn.Sequential(
+            nn.Linear(layout.pursuer_features, EMBEDDING), nn.ReLU()
+        )
+        self.target_encoder = nn.Sequential(nn.Linear(2, EMBEDDING), nn.ReLU())
+        self.query = nn.Linear(EMBEDDING, EMBEDDING, bias=False)
+        self.key = nn.Linear(EMBEDDING, EMBEDDING, bias=False)
+        self.value = nn.Sequential(nn.Linear(EMBEDDING, EMBEDDING), nn.ReLU())
+        self.head = nn.Sequential(
+            nn.Linear(2 * EMBEDDING, 128),
+            nn.ReLU(),
+            nn.Linear(128, 64),
+            nn.ReLU(),
+            nn.Linear(64, 1),
+        )
+        self.last_attention: th.Tensor | None = None  # (batch, n, n + 1)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        pursuer_tokens, target_token = self.layout.tokens(obs, actions)
+        e = self.pursuer_encoder(pursuer_tokens)  # (B, n, d)
+        entities = th.cat([e, self.target_encoder(target_token)], dim=1)  # (B, n + 1, d)
+        scores = (
+            self.query(e) @ self.key(entities).transpose(1, 2) / math.sqrt(EMBEDDING)
+        )  # (B, n, n + 1)
+        n = e.shape[1]
+        self_mask = th.eye(
+            n, n + 1, dtype=th.bool, device=obs.device
+        )  # a pursuer attends to the others
+        attention = th.softmax(scores.masked_fill(self_mask, float("-inf")), dim=-1)
+        self.last_attention = attention.detach()
+        context = attention @ self.value(entities)  # (B, n, d)
+        return self.head(th.cat([e, context], dim=-1).mean(dim=1))
+
+
+class EntityAttentionCritic(ContinuousCritic):
+    """SB3's twin critic with :class:`EntityAttentionQ` networks (they read the raw observation)."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        net_arch: list[int],
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+        n_critics: int = 2,
+        share_features_extractor: bool = True,
+    ) -> None:
+        super().__init__(
+            observation_space,
+            action_space,
+            net_arch,
+            features_extractor,
+            features_dim,
+            activation_fn,
+            normalize_images,
+            n_critics=0,
+            share_features_extractor=share_features_extractor,
+        )
+        self.n_critics = n_critics
+        layout = ObservationLayout(features_dim, get_action_dim(action_space) // 2)
+        for idx in range(n_critics):
+            q_net = EntityAttentionQ(layout)
+            self.add_module(f"qf{idx}", q_net)
+            self.q_networks.append(q_net)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        with th.set_grad_enabled(not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)
+        return tuple(q(features, actions) for q in self.q_networks)
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        with th.no_grad():
+            features = self.extract_features(obs, self.features_extractor)
+        return self.q_networks[0](features, actions)
+
+
+class EntityAttentionSACPolicy(SACPolicy):
+    """The paper's actor with the entity-attention critic; ``SAC(EntityAttentionSACPolicy, env)``."""
+
+    def __init__(self, *args: Any, actor_std_head: str = "sb3", **kwargs: Any) -> None:
+        self.actor_std_head = actor_std_head
+        kwargs.setdefault("net_arch", {"pi": [256, 128], "qf": [256, 128]})
+        super().__init__(*args, **kwargs)
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> PaperActor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return PaperActor(**actor_kwargs, std_head=self.actor_std_head).to(self.device)
+
+    def make_critic(
+        self, features_extractor: BaseFeaturesExtractor | None = None
+    ) -> EntityAttentionCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return EntityAttentionCritic(**critic_kwargs).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["actor_std_head"] = self.actor_std_head
+        return data
