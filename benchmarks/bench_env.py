@@ -332,6 +332,52 @@ def main() -> None:
     print(
         f"  (uninstrumented overhead measured above: {env_med - bare_med:.1f} µs per control step)"
     )
+    print_cache_experiment(args.pursuers)
+
+
+def print_cache_experiment(n_pursuers: int, steps: int = 1000, rounds: int = 3) -> None:
+    """The same Python step path with mj_step replaced by (a) nothing, (b) a sweep over 3 MB of
+    memory, which evicts the interpreter's working set from this CPU's 1 MB L2 as the 20 physics
+    substeps do. If (b) costs like the in-situ overhead, that overhead is cache eviction."""
+    import types
+
+    from siege_mj import backends
+
+    env = SiegeEnv(
+        backend="mujoco", n_pursuers=n_pursuers, evader={"strategy": "static"}, max_steps=10**9
+    )
+    env.reset(seed=0)
+    action = np.full(2 * n_pursuers, -1.0, np.float32)  # stand still: no collisions, no resets
+    sweep = np.zeros(3 * 2**20 // 8)
+    spent = [0.0]
+
+    def thrash(model: object, data: object, nstep: int = 1) -> None:
+        start = time.perf_counter()
+        sweep[::8] += 1.0  # one write per 64-byte cache line
+        spent[0] += time.perf_counter() - start
+
+    variants = {
+        "physics stubbed out": lambda model, data, nstep=1: None,
+        "3 MB memory sweep": thrash,
+    }
+    results: dict[str, list[float]] = {name: [] for name in variants}
+    original = backends.mujoco
+    try:
+        for _ in range(rounds):
+            for name, fn in variants.items():
+                backends.mujoco = types.SimpleNamespace(**{**vars(mujoco), "mj_step": fn})
+                spent[0] = 0.0
+                start = time.perf_counter()
+                for _ in range(steps):
+                    env.step(action)
+                results[name].append(((time.perf_counter() - start) - spent[0]) / steps * 1e6)
+    finally:
+        backends.mujoco = original
+    print(
+        "\nPython overhead per control step, physics replaced (median µs, excluding the replacement):"
+    )
+    for name, values in results.items():
+        print(f"  {name:24s} {statistics.median(values):8.1f}")
 
 
 if __name__ == "__main__":
