@@ -560,19 +560,9 @@ def write_bench_report(
 
 
 def bench_command(args: argparse.Namespace) -> dict[str, Any]:
-    import dataclasses as dc
+    from siege_mj.cli_args import task_from_args
 
-    from siege_mj.config import TaskConfig, load_physics_params, load_task_config
-
-    task = load_task_config(args.config) if args.config else TaskConfig()
-    changes: dict[str, Any] = {}
-    if args.scenarios is not None:
-        changes["scenarios"] = str(args.scenarios)
-    if args.params:
-        changes["physics"] = load_physics_params(args.params)
-    if args.randomize:
-        changes["randomization"] = dc.replace(task.randomization, enabled=True)
-    task = dc.replace(task, **changes) if changes else task
+    task = task_from_args(args)
     algos = None if args.algos is None else [a for a in args.algos.split(",") if a.strip()]
     results = run_bench(
         args.out,

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from siege_mj.cli_args import positive_int
+from siege_mj.cli_args import positive_int, task_from_args
 from siege_mj.config import ConfigError, PhysicsParams, load_physics_params
 from siege_mj.train import CheckpointError  # train.py imports torch and SB3 only when training
 
@@ -56,27 +56,11 @@ def cmd_replay(args: argparse.Namespace) -> None:
     )
 
 
-def _eval_task(args: argparse.Namespace):
-    import dataclasses
-
-    from siege_mj.config import TaskConfig, load_task_config
-
-    task = load_task_config(args.config) if args.config else TaskConfig()
-    changes = {}
-    if args.scenarios is not None:
-        changes["scenarios"] = str(args.scenarios)
-    if args.params:
-        changes["physics"] = load_physics_params(args.params)
-    if args.randomize:
-        changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
-    return dataclasses.replace(task, **changes) if changes else task
-
-
 def cmd_eval(args: argparse.Namespace) -> None:
     from siege_mj.evaluation import evaluate, resolve_policy
     from siege_mj.scenarios import ScenarioSource
 
-    task = _eval_task(args)
+    task = task_from_args(args)
     ScenarioSource(task)  # a malformed scenario file fails here, before a policy is loaded
     policy = resolve_policy(args.policy, task)
     seeds = range(args.seed, args.seed + args.episodes)

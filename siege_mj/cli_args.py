@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from siege_mj.config import TaskConfig
 
 
 def non_negative_int(text: str) -> int:
@@ -22,3 +27,19 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
+
+
+def task_from_args(args: argparse.Namespace) -> TaskConfig:
+    """The TaskConfig of ``--config`` (default: the defaults) with ``--scenarios``, ``--params`` and
+    ``--randomize`` applied, for the commands that have those options."""
+    from siege_mj.config import TaskConfig, load_physics_params, load_task_config
+
+    task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
+    changes: dict[str, Any] = {}
+    if getattr(args, "scenarios", None) is not None:
+        changes["scenarios"] = str(args.scenarios)
+    if getattr(args, "params", None):
+        changes["physics"] = load_physics_params(args.params)
+    if getattr(args, "randomize", False):
+        changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
+    return dataclasses.replace(task, **changes) if changes else task

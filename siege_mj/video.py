@@ -786,10 +786,9 @@ def _safe_name(text: str) -> str:
 
 def render_command(args: argparse.Namespace) -> Path:
     """``siege-mj render``: record, draw and write the video; prints what it wrote."""
-    import dataclasses as dc
     import time
 
-    from siege_mj.config import TaskConfig, load_physics_params, load_task_config
+    from siege_mj.cli_args import task_from_args
     from siege_mj.scenarios import ScenarioSource
 
     started = time.perf_counter()
@@ -797,11 +796,7 @@ def render_command(args: argparse.Namespace) -> Path:
     if not names:
         raise VideoError("POLICY is empty")
     width, height = parse_size(args.size)
-    task = load_task_config(args.config) if args.config else TaskConfig()
-    changes: dict[str, Any] = {"scenarios": str(args.scenarios)}
-    if args.params:
-        changes["physics"] = load_physics_params(args.params)
-    task = dc.replace(task, **changes)
+    task = task_from_args(args)
     ScenarioSource(task)  # a malformed scenario file fails before a policy is loaded
     recordings = record_policies(names, args.seed, task, args.backend)
     if len(recordings) > 1 and args.tile_size:
