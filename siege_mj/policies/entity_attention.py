@@ -13,18 +13,16 @@ The token layout is read from the flat observation of :mod:`siege_mj.observation
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 
 from siege_mj.observation import observation_size
-from siege_mj.policies.attention_sac import PaperActor
+from siege_mj.policies.attention_sac import AttentionSACPolicy
 
 EMBEDDING = 64
 
@@ -151,25 +149,11 @@ class EntityAttentionCritic(ContinuousCritic):
         return self.q_networks[0](features, actions)
 
 
-class EntityAttentionSACPolicy(SACPolicy):
+class EntityAttentionSACPolicy(AttentionSACPolicy):
     """The paper's actor with the entity-attention critic; ``SAC(EntityAttentionSACPolicy, env)``."""
-
-    def __init__(self, *args: Any, actor_std_head: str = "sb3", **kwargs: Any) -> None:
-        self.actor_std_head = actor_std_head
-        kwargs.setdefault("net_arch", {"pi": [256, 128], "qf": [256, 128]})
-        super().__init__(*args, **kwargs)
-
-    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> PaperActor:
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return PaperActor(**actor_kwargs, std_head=self.actor_std_head).to(self.device)
 
     def make_critic(
         self, features_extractor: BaseFeaturesExtractor | None = None
     ) -> EntityAttentionCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
         return EntityAttentionCritic(**critic_kwargs).to(self.device)
-
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data["actor_std_head"] = self.actor_std_head
-        return data
