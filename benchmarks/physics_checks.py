@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from siege_mj.backends import MujocoBackend
 from siege_mj.config import PhysicsParams
 from siege_mj.replay import drive_from_rest, fit_circle_radius
+from siege_mj.scene import vehicle_names
 
 
 def main() -> None:
@@ -32,6 +34,30 @@ def main() -> None:
     print(
         f"friction 0.1, step to 0.5 m/s: max rim-minus-body speed {excess:.3f} m/s in the first 0.3 s; "
         f"steady {slip.velocities[-10:, 0].mean():.4f} m/s"
+    )
+
+    push = MujocoBackend(["pursuer0", "pursuer1"])
+    push.reset(np.array([[0.0, 0.0, 0.0], [0.4, 0.0, np.pi]]))
+    chassis = set(push.index.chassis_geom_ids.tolist())
+    deepest = 0.0
+    for _ in range(60):
+        push.step(np.array([[0.5, 0.0], [0.2, 0.0]]), 0.1)
+        for contact in push.data.contact[: push.data.ncon]:
+            if {contact.geom1, contact.geom2} == chassis:
+                deepest = min(deepest, contact.dist)
+    print(
+        f"head-on push (0.5 vs 0.2 m/s, 6 s): deepest chassis interpenetration {-deepest * 1e3:.2f} mm; "
+        f"the slower vehicle ends at x = {push.poses()[1, 0]:.2f} m (started at 0.40 m)"
+    )
+    rng = np.random.default_rng(0)
+    crowd = MujocoBackend(vehicle_names(3))
+    crowd.reset(np.array([[0, 0, 0], [0.3, 0, 1], [0, 0.3, 2], [0.3, 0.3, 3.0]]))
+    for _ in range(6000):
+        crowd.step(np.c_[rng.uniform(0, 0.5, 4), rng.uniform(-1, 1, 4)], 0.1)
+    finite = np.all(np.isfinite(crowd.data.qpos)) and np.all(np.isfinite(crowd.data.qvel))
+    warnings = int(crowd.data.warning.number.sum())
+    print(
+        f"4 vehicles, 600 s of random driving: {warnings} MuJoCo warnings, state finite: {finite}"
     )
 
 
