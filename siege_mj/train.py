@@ -82,6 +82,10 @@ class TrainConfig:
     # 65% (controllers.py), so the demonstrations show mostly successes.
     demo_shrink_speed_mps: float = 0.1
     # Learning aids (issue 7), each off by default:
+    bc_pretrain_steps: int = 0  # behaviour cloning of the actor on the demonstrations, before RL
+    critic_warmup_steps: int = (
+        0  # then critic-only updates (actor frozen) so Q fits the cloned actor
+    )
     pretrain_kinematic_steps: int = 0  # the first N steps on the kinematic twin, then `backend`
     curriculum_steps: int = 0  # capture tolerance shrinks linearly to the task's over N steps
     curriculum_start_d_max_m: float = 0.5  # capture band [d_min, this] at step 0
@@ -298,6 +302,52 @@ def add_demonstrations(
     return {"transitions": added, "episode_outcomes": outcomes}
 
 
+def pretrain_from_demonstrations(
+    model: Any, bc_steps: int, critic_steps: int, batch_size: int
+) -> dict:
+    """Behaviour cloning of the actor on the replay buffer (the demonstrations), then critic-only
+    updates with the cloned actor frozen, so that the first actor updates of RL follow a critic that
+    already values the demonstrated behaviour instead of a random one."""
+    import torch as th
+
+    losses = []
+    for _ in range(bc_steps):
+        batch = model.replay_buffer.sample(batch_size)
+        if hasattr(
+            model.actor, "get_action_dist_params"
+        ):  # SAC: the squashed Gaussian's mean action
+            mean, _, _ = model.actor.get_action_dist_params(batch.observations)
+            predicted = th.tanh(mean)
+        else:  # TD3: a deterministic tanh actor
+            predicted = model.actor(batch.observations)
+        loss = th.mean((predicted - batch.actions) ** 2)
+        model.actor.optimizer.zero_grad()
+        loss.backward()
+        model.actor.optimizer.step()
+        losses.append(float(loss.detach()))
+    if hasattr(model, "actor_target"):  # TD3 keeps a target actor: start it at the clone
+        model.actor_target.load_state_dict(model.actor.state_dict())
+    if critic_steps:
+        from stable_baselines3.common.logger import configure
+
+        # SB3's train() logs; before learn() there is no logger. Use a silent one for the warm-up,
+        # and let learn() set up the run's own (TensorBoard) logger as usual afterwards.
+        model.set_logger(configure(None, []))
+        model._custom_logger = False
+        step = model.actor.optimizer.step
+        model.actor.optimizer.step = lambda *args, **kwargs: None  # freeze the actor
+        try:
+            model.train(gradient_steps=critic_steps, batch_size=batch_size)
+        finally:
+            model.actor.optimizer.step = step
+    return {
+        "bc_steps": bc_steps,
+        "bc_loss_first": losses[0] if losses else None,
+        "bc_loss_last": losses[-1] if losses else None,
+        "critic_warmup_steps": critic_steps,
+    }
+
+
 # -- checkpoints -----------------------------------------------------------------------------
 
 
@@ -383,6 +433,13 @@ def _callback_class() -> Any:
                 disable=None if self.run.progress else True,
                 smoothing=0.05,
             )
+            if (
+                self.model.num_timesteps == 0
+                and self.run.train.eval_every_steps < self.run.train.total_steps
+            ):
+                self.run.evaluate(
+                    self.model, self.logger
+                )  # the starting point (after any pretraining)
 
         def _on_step(self) -> bool:
             n = self.model.num_timesteps
@@ -586,6 +643,14 @@ class TrainingRun:
                     f"replay buffer seeded with {self.demo_info['transitions']} demonstration transitions "
                     f"({self.demo_info['episode_outcomes']})"
                 )
+                if self.train.bc_pretrain_steps or self.train.critic_warmup_steps:
+                    self.demo_info["pretraining"] = pretrain_from_demonstrations(
+                        model,
+                        self.train.bc_pretrain_steps,
+                        self.train.critic_warmup_steps,
+                        self.train.batch_size,
+                    )
+                    self.log(f"pretrained from the demonstrations: {self.demo_info['pretraining']}")
             reset = True
         else:
             path, state = found

@@ -76,7 +76,7 @@ def test_interrupted_then_resumed_run_ends_like_an_uninterrupted_one(tmp_path, m
     resumed = run(tmp_path / "broken", resume=True)
     assert resumed.num_timesteps == reference.num_timesteps == TINY.total_steps
     history = json.loads((tmp_path / "broken" / "eval_history.json").read_text())
-    assert [p["step"] for p in history] == [200, 400]  # the schedule continued, not restarted
+    assert [p["step"] for p in history] == [0, 200, 400]  # the schedule continued, not restarted
 
 
 def test_corrupt_latest_checkpoint_falls_back_to_the_previous(tmp_path):
@@ -153,3 +153,26 @@ def test_curriculum_shrinks_the_capture_tolerance_to_the_task(tmp_path):
     assert run_.curriculum_task(2000) == TASK
     model = run_.run(resume=False)
     assert [env.unwrapped.task.config.capture for env in model.get_env().envs] == [TASK.capture]
+
+
+def test_behaviour_cloning_fits_the_demonstrated_actions(tmp_path):
+    config = dataclasses.replace(
+        TINY,
+        total_steps=100,
+        demo_transitions=600,
+        bc_pretrain_steps=300,
+        critic_warmup_steps=20,
+        eval_every_steps=1000,
+    )
+    messages = []
+    TrainingRun(config, TASK, tmp_path / "r", seed=0, progress=False, log=messages.append).run(
+        resume=False
+    )
+    state = json.loads(
+        sorted((tmp_path / "r" / "checkpoints").glob("step_*"))[-1]
+        .joinpath("state.json")
+        .read_text()
+    )
+    pretraining = state["demonstrations"]["pretraining"]
+    assert pretraining["bc_loss_last"] < 0.5 * pretraining["bc_loss_first"]
+    assert pretraining["critic_warmup_steps"] == 20
