@@ -83,9 +83,10 @@ class TrainConfig:
     demo_shrink_speed_mps: float = 0.1
     # Learning aids (issue 7), each off by default:
     bc_pretrain_steps: int = 0  # behaviour cloning of the actor on the demonstrations, before RL
-    critic_warmup_steps: int = (
-        0  # then critic-only updates (actor frozen) so Q fits the cloned actor
-    )
+    # then critic-only updates (actor frozen), so that Q fits the cloned actor before RL moves it
+    critic_warmup_steps: int = 0
+    # during RL, also descend bc_weight * MSE(actor, demonstrated action) (TD3+BC-style)
+    bc_weight: float = 0.0
     pretrain_kinematic_steps: int = 0  # the first N steps on the kinematic twin, then `backend`
     curriculum_steps: int = 0  # capture tolerance shrinks linearly to the task's over N steps
     curriculum_start_d_max_m: float = 0.5  # capture band [d_min, this] at step 0
@@ -346,6 +347,38 @@ def pretrain_from_demonstrations(
         "bc_loss_last": losses[-1] if losses else None,
         "critic_warmup_steps": critic_steps,
     }
+
+
+def _actor_actions(model: Any, observations: Any) -> Any:
+    """The actor's deterministic action (SAC: tanh of the Gaussian mean; TD3: its output)."""
+    import torch as th
+
+    if hasattr(model.actor, "get_action_dist_params"):
+        return th.tanh(model.actor.get_action_dist_params(observations)[0])
+    return model.actor(observations)
+
+
+def install_bc_regularizer(model: Any, n_demonstrations: int, weight: float, seed: int) -> None:
+    """Keep the actor near the demonstrations during RL (as TD3+BC does): each actor update also
+    descends ``weight * MSE(actor(s), a)`` on a batch of demonstration transitions.
+
+    The demonstrations are the first ``n_demonstrations`` entries of the replay buffer (it is larger
+    than the run, so they are never overwritten). The extra gradient is added just before SB3's own
+    actor optimizer step, after SB3 has back-propagated its actor loss: SB3's update is unchanged.
+    """
+    import torch as th
+
+    optimizer = model.actor.optimizer
+    sb3_step = optimizer.step
+    rng = np.random.default_rng(seed)
+
+    def step_with_bc(*args: Any, **kwargs: Any) -> Any:
+        demo = model.replay_buffer._get_samples(rng.integers(0, n_demonstrations, model.batch_size))
+        loss = weight * th.mean((_actor_actions(model, demo.observations) - demo.actions) ** 2)
+        loss.backward()
+        return sb3_step(*args, **kwargs)
+
+    optimizer.step = step_with_bc
 
 
 # -- checkpoints -----------------------------------------------------------------------------
@@ -669,6 +702,10 @@ class TrainingRun:
             self.last_checkpoint_step = int(model.num_timesteps)
             self.log(f"resumed from {path} at step {model.num_timesteps}")
             reset = False
+        if self.train.bc_weight > 0 and self.train.demo_transitions:
+            install_bc_regularizer(
+                model, self.train.demo_transitions, self.train.bc_weight, self.seed
+            )
         for phase_backend, end in phases:
             remaining = end - int(model.num_timesteps)
             if remaining <= 0:
