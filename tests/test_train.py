@@ -6,6 +6,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
@@ -176,3 +177,27 @@ def test_behaviour_cloning_fits_the_demonstrated_actions(tmp_path):
     pretraining = state["demonstrations"]["pretraining"]
     assert pretraining["bc_loss_last"] < 0.5 * pretraining["bc_loss_first"]
     assert pretraining["critic_warmup_steps"] == 20
+
+
+def test_bc_regularizer_pulls_rl_updates_toward_the_demonstrations():
+    import torch as th
+    from stable_baselines3.common.logger import configure
+
+    config = dataclasses.replace(TINY, algo="sac", learning_starts=0)
+    model = train_module.build_model(
+        config, train_module.make_vec_env(config, TASK, 0, None), 0, None
+    )
+    train_module.add_demonstrations(model, config, TASK, 400, seed=0)
+    model.set_logger(configure(None, []))
+
+    def demo_mse() -> float:
+        demo = model.replay_buffer._get_samples(np.arange(400))
+        with th.no_grad():
+            return float(
+                th.mean((train_module._actor_actions(model, demo.observations) - demo.actions) ** 2)
+            )
+
+    before = demo_mse()
+    train_module.install_bc_regularizer(model, 400, weight=50.0, seed=0)
+    model.train(gradient_steps=150, batch_size=32)
+    assert demo_mse() < 0.5 * before
