@@ -175,7 +175,9 @@ def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path 
             monitor_file = (
                 str(run_dir / f"monitor_{train.backend}_{rank}") if run_dir is not None else None
             )
-            env = Monitor(env, monitor_file, info_keywords=("outcome",), override_existing=False)
+            # SB3 writes the header only when it overrides, so override exactly when the file is new.
+            is_new = monitor_file is None or not Path(monitor_file + ".monitor.csv").exists()
+            env = Monitor(env, monitor_file, info_keywords=("outcome",), override_existing=is_new)
             env.reset(seed=seed + rank)
             return env
 

@@ -78,6 +78,13 @@ def test_interrupted_then_resumed_run_ends_like_an_uninterrupted_one(tmp_path, m
     assert resumed.num_timesteps == reference.num_timesteps == TINY.total_steps
     history = json.loads((tmp_path / "broken" / "eval_history.json").read_text())
     assert [p["step"] for p in history] == [0, 200, 400]  # the schedule continued, not restarted
+    from siege_mj.plots import load_run_curve
+
+    # The monitor file was appended to on resume and still reads as one curve.
+    monitor = (tmp_path / "broken" / "monitor_kinematic_0.monitor.csv").read_text()
+    assert monitor.count("r,l,t") == 1
+    curve = load_run_curve(tmp_path / "broken")
+    assert curve["episode_reward"] and curve["steps"] == [0, 200, 400]
 
 
 def test_corrupt_latest_checkpoint_falls_back_to_the_previous(tmp_path):
