@@ -26,7 +26,6 @@ import math
 from typing import Any
 
 import torch as th
-from gymnasium import spaces
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -122,31 +121,13 @@ class AttentionQEnsemble(nn.Module):
 class AttentionCritic(ContinuousCritic):
     """SB3's twin critic, its Q networks replaced by an :class:`AttentionQEnsemble`."""
 
-    def __init__(
-        self,
-        observation_space: spaces.Space,
-        action_space: spaces.Box,
-        net_arch: list[int],
-        features_extractor: BaseFeaturesExtractor,
-        features_dim: int,
-        activation_fn: type[nn.Module] = nn.ReLU,
-        normalize_images: bool = True,
-        n_critics: int = 2,
-        share_features_extractor: bool = True,
-    ) -> None:
-        super().__init__(
-            observation_space,
-            action_space,
-            net_arch,
-            features_extractor,
-            features_dim,
-            activation_fn,
-            normalize_images,
-            n_critics=0,  # the parent's MLP critics are replaced by the ensemble below
-            share_features_extractor=share_features_extractor,
-        )
+    def __init__(self, *args: Any, n_critics: int = 2, **kwargs: Any) -> None:
+        # SB3 passes ContinuousCritic's arguments; its MLP critics are replaced by ours (n_critics=0).
+        super().__init__(*args, n_critics=0, **kwargs)
         self.n_critics = n_critics
-        self.q_ensemble = AttentionQEnsemble(n_critics, features_dim, get_action_dim(action_space))
+        self.q_ensemble = AttentionQEnsemble(
+            n_critics, self.features_extractor.features_dim, get_action_dim(self.action_space)
+        )
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
         # As in SB3: a shared features extractor is trained by the actor's loss only.

@@ -13,9 +13,9 @@ The token layout is read from the flat observation of :mod:`siege_mj.observation
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch as th
-from gymnasium import spaces
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -108,31 +108,13 @@ class EntityAttentionQ(nn.Module):
 class EntityAttentionCritic(ContinuousCritic):
     """SB3's twin critic with :class:`EntityAttentionQ` networks (they read the raw observation)."""
 
-    def __init__(
-        self,
-        observation_space: spaces.Space,
-        action_space: spaces.Box,
-        net_arch: list[int],
-        features_extractor: BaseFeaturesExtractor,
-        features_dim: int,
-        activation_fn: type[nn.Module] = nn.ReLU,
-        normalize_images: bool = True,
-        n_critics: int = 2,
-        share_features_extractor: bool = True,
-    ) -> None:
-        super().__init__(
-            observation_space,
-            action_space,
-            net_arch,
-            features_extractor,
-            features_dim,
-            activation_fn,
-            normalize_images,
-            n_critics=0,
-            share_features_extractor=share_features_extractor,
-        )
+    def __init__(self, *args: Any, n_critics: int = 2, **kwargs: Any) -> None:
+        # SB3 passes ContinuousCritic's arguments; its MLP critics are replaced by ours (n_critics=0).
+        super().__init__(*args, n_critics=0, **kwargs)
         self.n_critics = n_critics
-        layout = ObservationLayout(features_dim, get_action_dim(action_space) // 2)
+        layout = ObservationLayout(
+            self.features_extractor.features_dim, get_action_dim(self.action_space) // 2
+        )
         for idx in range(n_critics):
             q_net = EntityAttentionQ(layout)
             self.add_module(f"qf{idx}", q_net)
