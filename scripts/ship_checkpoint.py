@@ -26,7 +26,9 @@ def main() -> None:
     parser.add_argument("algo")
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--model", choices=("best", "final"), default="best")
-    parser.add_argument("--command", help="the command that trained the run (recorded in the budget file)")
+    parser.add_argument(
+        "--command", help="the command that trained the run (recorded in the budget file)"
+    )
     args = parser.parse_args()
     run = args.run_dir
     model = run / f"{args.model}_model.zip"
@@ -37,7 +39,11 @@ def main() -> None:
         raise SystemExit(f"{run}: no valid checkpoint to read the budget from")
     _, state = found
     history = state["eval_history"]
-    selected = max(history, key=lambda p: p["success_rate"]) if args.model == "best" and history else (history[-1] if history else None)
+    selected = (
+        max(history, key=lambda p: p["success_rate"])
+        if args.model == "best" and history
+        else (history[-1] if history else None)
+    )
     CHECKPOINTS.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, CHECKPOINTS / f"{args.algo}.zip")
     shutil.copyfile(run / "config.toml", CHECKPOINTS / f"{args.algo}.toml")
@@ -48,13 +54,17 @@ def main() -> None:
         "trained_steps": state["num_timesteps"],
         "wall_s": round(state["wall_s"], 1),
         "selected_at_step": selected["step"] if selected else None,
-        "selection_eval": {k: selected[k] for k in ("success_rate", "capture_time_s", "episodes")} if selected else None,
+        "selection_eval": {k: selected[k] for k in ("success_rate", "capture_time_s", "episodes")}
+        if selected
+        else None,
         "seed": state["seed"],
         "command": args.command or f"siege-mj train {args.algo} --seed {state['seed']} --out {run}",
     }
     (CHECKPOINTS / f"{args.algo}_budget.json").write_text(json.dumps(budget, indent=1) + "\n")
     size_kb = (CHECKPOINTS / f"{args.algo}.zip").stat().st_size / 1024
-    print(f"shipped {args.algo}: {model} ({size_kb:.0f} KB), {budget['trained_steps']} steps, {budget['wall_s'] / 60:.1f} min")
+    print(
+        f"shipped {args.algo}: {model} ({size_kb:.0f} KB), {budget['trained_steps']} steps, {budget['wall_s'] / 60:.1f} min"
+    )
 
 
 if __name__ == "__main__":

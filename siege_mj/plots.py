@@ -64,7 +64,9 @@ def read_monitor_csvs(paths: Sequence[str | Path]) -> tuple[list[int], list[floa
         body = [line for line in lines if not line.startswith("#")]
         # SB3's Monitor leaves out the header when it appends to a file (resumed runs before 0.1.1).
         fieldnames = None if body and body[0].startswith("r,") else ["r", "l", "t"]
-        for row_number, row in enumerate(csv.DictReader(body, fieldnames=fieldnames, restkey="extra"), start=2):
+        for row_number, row in enumerate(
+            csv.DictReader(body, fieldnames=fieldnames, restkey="extra"), start=2
+        ):
             try:
                 episodes.append((float(row["t"]), int(row["l"]), float(row["r"])))
             except (KeyError, TypeError, ValueError):
