@@ -138,7 +138,28 @@ def display_path(path: str | Path) -> str:
 
 
 def _checkpoint_source(kind: str, path: Path) -> dict[str, Any]:
-    return {"kind": kind, "path": display_path(path), "sha256": _sha256(path)}
+    from siege_mj.evaluation import training_config_of
+
+    source: dict[str, Any] = {"kind": kind, "path": display_path(path), "sha256": _sha256(path)}
+    config = training_config_of(path)
+    if config is not None:  # a learned policy acts on the observation it was trained on
+        from siege_mj.train import load_train_config
+
+        trained = load_train_config(config)[1]
+        source["trained_on"] = {"observation": trained.observation, "reward": trained.reward.kind}
+    return source
+
+
+def trained_on_lines(results: dict[str, Any]) -> list[str]:
+    """One line per learned policy: the observation and reward it was trained with."""
+    lines = []
+    for name, entry in results["algorithms"].items():
+        trained = entry.get("source", {}).get("trained_on")
+        if trained:
+            lines.append(
+                f"{name} acts on the `{trained['observation']}` observation (trained with the `{trained['reward']}` reward)"
+            )
+    return lines
 
 
 def select_algorithms(
@@ -415,6 +436,7 @@ def bench_markdown(results: dict[str, Any]) -> str:
         parts += [f"- `{name}`: {reason}" for name, reason in results["skipped"].items()]
     parts += ["", "## Metrics", "", markdown_definitions(), "", "## Configuration", ""]
     parts += [f"- {line}" for line in config_lines(results["config"])]
+    parts += [f"- {line}" for line in trained_on_lines(results)]
     parts += [
         f"- scenario fingerprint (sha256 of every start): `{results['scenarios_sha256'][:16]}…`"
     ]
@@ -505,7 +527,10 @@ def bench_html(results: dict[str, Any]) -> str:
         html_definitions(),
         "<h2>Configuration</h2>",
         "<ul>"
-        + "".join(f"<li>{html.escape(line)}</li>" for line in config_lines(results["config"]))
+        + "".join(
+            f"<li>{html.escape(line)}</li>"
+            for line in [*config_lines(results["config"]), *trained_on_lines(results)]
+        )
         + "</ul>",
         f"<p>Scenario fingerprint (sha256 of every start): <code>{results['scenarios_sha256']}</code></p>",
         "<p>Reproduce with:</p>",
