@@ -5,6 +5,9 @@ python benchmarks/physics_checks.py
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
+
 import numpy as np
 
 from siege_mj.backends import MujocoBackend
@@ -14,29 +17,36 @@ from siege_mj.scene import vehicle_names
 
 
 def main() -> None:
-    straight = drive_from_rest((0.3, 0.0), 5.0)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--impratio", type=float, help="override PhysicsParams.impratio")
+    args = parser.parse_args()
+    nominal = PhysicsParams() if args.impratio is None else PhysicsParams(impratio=args.impratio)
+    print(f"impratio {nominal.impratio:g}")
+    straight = drive_from_rest((0.3, 0.0), 5.0, nominal)
     speed = straight.velocities[-10:, 0].mean()
     print(
         f"v=0.3 w=0, 5 s: steady speed {speed:.4f} m/s ({(speed - 0.3) / 0.3:+.2%}), lateral drift "
         f"{abs(straight.poses[-1, 1]):.2e} m, yaw drift {abs(np.degrees(straight.poses[-1, 2])):.2e} deg"
     )
-    spin = drive_from_rest((0.0, 1.0), 5.0)
+    spin = drive_from_rest((0.0, 1.0), 5.0, nominal)
     rate = spin.velocities[-10:, 1].mean()
     print(
         f"v=0 w=1, 5 s: steady yaw rate {rate:.4f} rad/s ({rate - 1:+.2%}), centre drift "
         f"{np.hypot(*spin.poses[-1, :2]):.2e} m"
     )
-    arc = drive_from_rest((0.5, 1.0), 8.0)
+    arc = drive_from_rest((0.5, 1.0), 8.0, nominal)
     radius = fit_circle_radius(arc.poses[20:, :2])
     print(f"v=0.5 w=1: turn radius {radius:.4f} m ({(radius - 0.5) / 0.5:+.2%})")
-    slip = drive_from_rest((0.5, 0.0), 2.0, PhysicsParams(wheel_friction=0.1), step_s=0.01)
+    slip = drive_from_rest(
+        (0.5, 0.0), 2.0, dataclasses.replace(nominal, wheel_friction=0.1), step_s=0.01
+    )
     excess = np.max(slip.rim_speeds.mean(axis=1)[:30] - slip.velocities[:30, 0])
     print(
         f"friction 0.1, step to 0.5 m/s: max rim-minus-body speed {excess:.3f} m/s in the first 0.3 s; "
         f"steady {slip.velocities[-10:, 0].mean():.4f} m/s"
     )
 
-    push = MujocoBackend(["pursuer0", "pursuer1"])
+    push = MujocoBackend(["pursuer0", "pursuer1"], nominal)
     push.reset(np.array([[0.0, 0.0, 0.0], [0.4, 0.0, np.pi]]))
     chassis = set(push.index.chassis_geom_ids.tolist())
     deepest = 0.0
@@ -50,7 +60,7 @@ def main() -> None:
         f"the slower vehicle ends at x = {push.poses()[1, 0]:.2f} m (started at 0.40 m)"
     )
     rng = np.random.default_rng(0)
-    crowd = MujocoBackend(vehicle_names(3))
+    crowd = MujocoBackend(vehicle_names(3), nominal)
     crowd.reset(np.array([[0, 0, 0], [0.3, 0, 1], [0, 0.3, 2], [0.3, 0.3, 3.0]]))
     for _ in range(6000):
         crowd.step(np.c_[rng.uniform(0, 0.5, 4), rng.uniform(-1, 1, 4)], 0.1)

@@ -61,8 +61,8 @@ class PhysicsParams:
     timestep_s: float = 0.005  # physics timestep: 20 substeps per 0.1 s control step
     integrator: str = "implicitfast"  # velocity servos are only stable with implicit(fast)
     cone: str = "elliptic"  # elliptic: isotropic friction, fewer constraint rows than pyramidal
-    # impratio 10 cost 35% more per step and changed none of the slip/creep checks by more than
-    # 0.5% (benchmarks/bench_physics.py, tests/test_physics.py); raise it to stiffen friction.
+    # impratio 10 costs 19% more per step (benchmarks/bench_physics.py) and moves no check of
+    # benchmarks/physics_checks.py by more than 0.4 points; raise it to stiffen friction.
     impratio: float = 1.0
     noslip_iterations: int = 0
 

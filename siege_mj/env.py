@@ -11,6 +11,7 @@ import numpy as np
 from siege_mj.config import CaptureConfig, TaskConfig, task_overrides
 from siege_mj.drive import action_to_commands
 from siege_mj.observation import observation_bounds
+from siege_mj.rendering import TaskFrameRenderer
 from siege_mj.task import SiegeTask
 
 
@@ -49,7 +50,8 @@ class SiegeEnv(gym.Env):
                 f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self._renderer: Any = None
+        # Frames are drawn lazily: no OpenGL context is made until the first render().
+        self._renderer = TaskFrameRenderer(self.task) if render_mode == "rgb_array" else None
 
     @property
     def model(self):
@@ -85,15 +87,8 @@ class SiegeEnv(gym.Env):
 
     def render(self) -> np.ndarray | None:
         """An RGB frame from the top-down camera (``render_mode="rgb_array"``)."""
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            from siege_mj.rendering import TaskFrameRenderer
-
-            self._renderer = TaskFrameRenderer(self.task)
-        return self._renderer.render()
+        return self._renderer.render() if self._renderer is not None else None
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None

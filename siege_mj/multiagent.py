@@ -17,6 +17,7 @@ from pettingzoo import ParallelEnv
 from siege_mj.config import TaskConfig, task_overrides
 from siege_mj.drive import action_to_commands
 from siege_mj.observation import observation_bounds, observation_size, observe
+from siege_mj.rendering import TaskFrameRenderer
 from siege_mj.scene import pursuer_name
 from siege_mj.task import SiegeState, SiegeTask
 
@@ -103,7 +104,8 @@ class SiegeParallelEnv(ParallelEnv):
         state_low, state_high = observation_bounds(config.observation, self.n)
         self.state_space = gym.spaces.Box(state_low, state_high, dtype=np.float32)
         self._np_random, _ = seeding.np_random()
-        self._renderer: Any = None
+        # Frames are drawn lazily: no OpenGL context is made until the first render().
+        self._renderer = TaskFrameRenderer(self.task) if render_mode == "rgb_array" else None
         self._started = False
 
     # -- spaces ------------------------------------------------------------------------------
@@ -221,15 +223,8 @@ class SiegeParallelEnv(ParallelEnv):
 
     def render(self) -> np.ndarray | None:
         """A frame of the top-down camera (``render_mode="rgb_array"``), as the Gymnasium env."""
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            from siege_mj.rendering import TaskFrameRenderer
-
-            self._renderer = TaskFrameRenderer(self.task)
-        return self._renderer.render()
+        return self._renderer.render() if self._renderer is not None else None
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None
