@@ -1,0 +1,262 @@
+"""The ablation study of issue 7: results/ablation/{summary.json, results.md, ablation.png}.
+
+Reads the run folders written by `bash benchmarks/ablation_runs.sh` (and the shipped-configuration
+seed runs of the first session), evaluates each run's selected model (best_model.zip: best periodic
+evaluation on seeds >= 1,000,000) on the 100 test episodes (seeds 0-99, random starts, MuJoCo) and
+on the 100 held-out starts (results/heldout_scenarios.json), and writes
+
+- summary.json: per run, its training curve (success rate on 100 evaluation episodes against env
+  steps and wall time), the test and held-out results of its selected model, and the seed statistics
+  of the final attention-SAC and plain-SAC configurations (mean and 95% t-interval over seeds, and
+  the attention critic's effect as the difference of means with a Welch interval);
+- results.md: the same as tables;
+- ablation.png: success against env steps and against wall time for the chain, and the seeds.
+
+Evaluations are cached in results/ablation/runs/FOLDER/ (delete one to redo it).
+
+    python benchmarks/ablation_report.py [--runs ~/siege-runs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from siege_mj.config import TaskConfig
+from siege_mj.evaluation import evaluate, write_json_atomic
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "results" / "ablation"
+HELDOUT = ROOT / "results" / "heldout_scenarios.json"
+TEST_SEEDS = range(100)
+
+# (name, run folder relative to --runs, label); the chain in order, then the aids tried on top.
+CHAIN = [
+    (
+        "01_paper_literal",
+        "ablation/01_paper_literal",
+        "paper as printed (eq. 12 obs, paper reward)",
+    ),
+    ("02_bearing", "ablation/02_bearing", "+ bearing observation"),
+    ("03_reward_fix", "ablation/03_reward_fix", "+ shaped reward"),
+    ("04_demos", "ablation/04_demos", "+ 40k demonstrations in the buffer"),
+    ("05_bc", "ablation/05_bc", "+ behaviour cloning and critic warm-up"),
+    ("06_final", "ablation/attn_sac_seed0", "+ BC term in RL = final attn_sac"),
+    ("07_curriculum", "ablation/07_curriculum", "final + capture-tolerance curriculum"),
+    ("08_kinematic", "ablation/08_kinematic", "final + 30k steps on the kinematic twin"),
+    ("09_entity", "ablation/09_entity", "final + shared-parameter entity critic"),
+]
+# The final configurations over training seeds (baselines/attn_sac.toml and baselines/sac.toml).
+SEEDS = {
+    "attn_sac": ["ablation/attn_sac_seed0", "attn_sac_bcreg50_seed1", "attn_sac_bcreg50_seed2"],
+    "sac": ["sac_bcreg50_seed0", "ablation/sac_seed1", "ablation/sac_seed2"],
+}
+
+
+def _summary(result: dict) -> dict:
+    keys = ("episodes", "success_rate", "success_rate_ci95", "capture_time_s", "collision_rate")
+    return {k: result[k] for k in keys}
+
+
+def evaluate_run(run_dir: Path) -> dict | None:
+    """Cache the run's files under results/ablation/runs/FOLDER and evaluate its selected model."""
+    name = run_dir.name
+    history = run_dir / "eval_history.json"
+    if not history.exists():
+        print(f"{name}: {run_dir} has no eval_history.json yet, skipped")
+        return None
+    cache = OUT / "runs" / name
+    cache.mkdir(parents=True, exist_ok=True)
+    for file in ("eval_history.json", "config.toml", "summary.json"):
+        if (run_dir / file).exists():
+            shutil.copyfile(run_dir / file, cache / file)
+    finished = (run_dir / "summary.json").exists()
+    record: dict = {
+        "run": str(run_dir),
+        "finished": finished,
+        "curve": json.loads(history.read_text()),
+    }
+    if finished:
+        record["training"] = json.loads((run_dir / "summary.json").read_text())
+        task = TaskConfig()  # the policy acts on its own observation (config.toml beside it)
+        for split, task_config in (
+            ("test", task),
+            ("heldout", dataclasses.replace(task, scenarios=str(HELDOUT))),
+        ):
+            path = cache / f"{split}.json"
+            if not path.exists():
+                result = evaluate(
+                    run_dir / "best_model.zip", task_config, seeds=TEST_SEEDS, policy_name=name
+                )
+                write_json_atomic(path, _summary(result.to_json()))
+            record[split] = json.loads(path.read_text())
+    return record
+
+
+def seed_statistics(values: list[float]) -> dict:
+    """Mean and 95% t-interval over training seeds."""
+    a = np.asarray(values, float)
+    half = stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / np.sqrt(len(a))
+    return {"values": values, "mean": a.mean(), "ci95": [a.mean() - half, a.mean() + half]}
+
+
+def welch_difference(a: list[float], b: list[float]) -> dict:
+    """Difference of means a - b with its 95% Welch interval."""
+    a_, b_ = np.asarray(a, float), np.asarray(b, float)
+    va, vb = a_.var(ddof=1) / len(a_), b_.var(ddof=1) / len(b_)
+    se = np.sqrt(va + vb)
+    dof = (va + vb) ** 2 / (va**2 / (len(a_) - 1) + vb**2 / (len(b_) - 1)) if se > 0 else 1.0
+    diff = a_.mean() - b_.mean()
+    half = stats.t.ppf(0.975, dof) * se
+    return {"difference": diff, "ci95": [diff - half, diff + half], "welch_dof": dof}
+
+
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.0f} %"
+
+
+def _ci(ci: list[float]) -> str:
+    return f"[{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+
+
+def write_markdown(summary: dict) -> str:
+    lines = [
+        "# Ablation results",
+        "",
+        "Generated by `python benchmarks/ablation_report.py` from the runs of "
+        "`bash benchmarks/ablation_runs.sh`. Selected model: best periodic evaluation (100 episodes "
+        "on seeds ≥ 1,000,000). Test: seeds 0–99, random starts, MuJoCo. Held-out: "
+        "results/heldout_scenarios.json.",
+        "",
+        "## The chain (training seed 0, 100k env steps each)",
+        "",
+        "| step | success during training (0, 20k, …, 100k steps) | selected: test (95% CI) "
+        "| capture time | held-out | wall time |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, label in ((n, lab) for n, _, lab in CHAIN):
+        run = summary["runs"].get(name)
+        if run is None:
+            lines.append(f"| {name}: {label} | not run | | | | |")
+            continue
+        curve = " / ".join(f"{100 * e['success_rate']:.0f}" for e in run["curve"])
+        if run["finished"]:
+            test, held = run["test"], run["heldout"]
+            ct = test["capture_time_s"]
+            lines.append(
+                f"| {name}: {label} | {curve} | {_pct(test['success_rate'])} "
+                f"{_ci(test['success_rate_ci95'])} | {'–' if ct is None else f'{ct:.2f} s'} "
+                f"| {_pct(held['success_rate'])} | {run['training']['wall_s'] / 60:.1f} min |"
+            )
+        else:
+            lines.append(f"| {name}: {label} | {curve} (running) | | | | |")
+    lines += ["", "## Final configurations over training seeds (test episodes)", ""]
+    lines += [
+        "| algorithm | per seed | mean (95% t-interval) | held-out mean |",
+        "|---|---|---|---|",
+    ]
+    for algo, block in summary["seeds"].items():
+        if "test" not in block:
+            lines.append(f"| {algo} | incomplete | | |")
+            continue
+        t, h = block["test"], block["heldout"]
+        per_seed = ", ".join(_pct(v) for v in t["values"])
+        lines.append(
+            f"| {algo} | {per_seed} | {_pct(t['mean'])} {_ci(t['ci95'])} | {_pct(h['mean'])} |"
+        )
+    if "attention_effect" in summary:
+        e = summary["attention_effect"]
+        lines += [
+            "",
+            f"Attention critic minus plain SAC critic (test success, mean over seeds): "
+            f"{100 * e['difference']:+.1f} points, 95% Welch interval "
+            f"[{100 * e['ci95'][0]:+.1f}, {100 * e['ci95'][1]:+.1f}].",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def plot(summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8), width_ratios=[1, 1, 0.6])
+    for name, _, label in CHAIN:
+        run = summary["runs"].get(name)
+        if run is None:
+            continue
+        steps = [e["step"] / 1000 for e in run["curve"]]
+        minutes = [e["wall_s"] / 60 for e in run["curve"]]
+        success = [100 * e["success_rate"] for e in run["curve"]]
+        style = "-o" if name < "07" else "--s"
+        axes[0].plot(steps, success, style, ms=4, label=f"{name[:2]} {label}")
+        axes[1].plot(minutes, success, style, ms=4)
+    axes[0].set(xlabel="env steps (thousands)", ylabel="success, 100 eval episodes (%)")
+    axes[1].set(xlabel="wall time (min, 2 runs sharing 2 cores)")
+    axes[0].legend(fontsize=7, loc="center right")
+    for ax in axes[:2]:
+        ax.set_ylim(-3, 103)
+        ax.grid(alpha=0.3)
+    ax = axes[2]
+    for i, block in enumerate(summary["seeds"].values()):
+        if "test" not in block:
+            continue
+        t = block["test"]
+        ax.scatter([i] * len(t["values"]), [100 * v for v in t["values"]], color="0.5", zorder=3)
+        low, high = (100 * v for v in t["ci95"])
+        ax.errorbar(
+            [i + 0.15],
+            [100 * t["mean"]],
+            yerr=[[100 * t["mean"] - low], [high - 100 * t["mean"]]],
+            fmt="o",
+            capsize=5,
+        )
+    ax.set_xticks(range(len(summary["seeds"])), list(summary["seeds"]))
+    ax.set(ylabel="test success (%)", title="seeds: values, mean ± 95% t-interval")
+    ax.set_xlim(-0.5, len(summary["seeds"]) - 0.5)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=Path.home() / "siege-runs")
+    args = parser.parse_args()
+    runs: dict[str, dict] = {}
+    folders = {f for _, f, _ in CHAIN} | {f for fs in SEEDS.values() for f in fs}
+    records = {f: evaluate_run(args.runs / f) for f in sorted(folders)}
+    for name, folder, _ in CHAIN:
+        if records[folder] is not None:
+            runs[name] = records[folder]
+    seeds: dict[str, dict] = {}
+    for algo, folders_of_algo in SEEDS.items():
+        seed_records = [records[f] for f in folders_of_algo]
+        block: dict = {"runs": folders_of_algo}
+        if all(r is not None and r["finished"] for r in seed_records):
+            for split in ("test", "heldout"):
+                block[split] = seed_statistics([r[split]["success_rate"] for r in seed_records])
+            block["capture_time_s"] = [r["test"]["capture_time_s"] for r in seed_records]
+        seeds[algo] = block
+    summary: dict = {"test_seeds": "0-99", "heldout": str(HELDOUT.relative_to(ROOT))}
+    summary.update(runs=runs, seeds=seeds)
+    if all("test" in b for b in seeds.values()):
+        summary["attention_effect"] = welch_difference(
+            seeds["attn_sac"]["test"]["values"], seeds["sac"]["test"]["values"]
+        )
+    write_json_atomic(OUT / "summary.json", summary)
+    text = write_markdown(summary)
+    (OUT / "results.md").write_text(text)
+    plot(summary, OUT / "ablation.png")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
