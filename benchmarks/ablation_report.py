@@ -51,6 +51,7 @@ CHAIN = [
     ("07_curriculum", "ablation/07_curriculum", "final + capture-tolerance curriculum"),
     ("08_kinematic", "ablation/08_kinematic", "final + 30k steps on the kinematic twin"),
     ("09_entity", "ablation/09_entity", "final + shared-parameter entity critic"),
+    ("10_wide_starts", "ablation/10_wide_starts", "final, trained on 'wide' starts"),
 ]
 # The final configurations over training seeds (baselines/attn_sac.toml and baselines/sac.toml).
 SEEDS = {

@@ -675,7 +675,7 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--scenarios",
-        metavar="paper|random|FILE.json",
+        metavar="paper|random|wide|FILE.json",
         help="start conditions (default: the --config's, else random)",
     )
     p.add_argument("--backend", choices=("mujoco", "kinematic"), default="mujoco")

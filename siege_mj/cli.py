@@ -165,9 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument(
         "--scenarios",
-        metavar="paper|random|FILE.json",
+        metavar="paper|random|wide|FILE.json",
         help="start conditions: 'paper' (Fig. 8, every episode), 'random' (seeded draws around "
-        "it) or a scenario file, indexed by seed modulo its length (default: the --config's, "
+        "it), 'wide' (half 'random', half pursuers all around the target) or a scenario file, indexed by seed modulo its length (default: the --config's, "
         "else random)",
     )
     evaluate.add_argument(

@@ -309,7 +309,7 @@ class TaskConfig:
     max_steps: int = 300  # 300 control steps of 0.1 s = the paper's 30 s round
     collision_distance_m: float = 0.232
     too_far_distance_m: float = 2.0
-    scenarios: str = "random"  # "paper", "random" or a path to a JSON scenario file
+    scenarios: str = "random"  # "paper", "random", "wide" or a path to a JSON scenario file
     observation: str = "paper"
     capture: CaptureConfig = CaptureConfig()
     evader: EvaderConfig = EvaderConfig()

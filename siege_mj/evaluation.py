@@ -37,6 +37,7 @@ from siege_mj import __version__
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.drive import NOMINAL_VEHICLE, action_to_commands
 from siege_mj.observation import observation_size, observe
+from siege_mj.scenarios import BUILTIN_SCENARIOS
 from siege_mj.task import SiegeState, SiegeTask
 
 Z_95 = 1.959963984540054  # two-sided 95% standard-normal quantile
@@ -417,7 +418,7 @@ def run_config(
         "physics": dataclasses.asdict(task_config.physics),
         "siege_mj_version": __version__,
     }
-    if task_config.scenarios not in ("paper", "random"):
+    if task_config.scenarios not in BUILTIN_SCENARIOS:
         scenario_file = Path(task_config.scenarios)
         if scenario_file.is_file():
             config["scenarios_sha256"] = hashlib.sha256(scenario_file.read_bytes()).hexdigest()

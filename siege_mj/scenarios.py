@@ -23,6 +23,10 @@ RANDOM_PURSUER_RADIUS_M = 0.3
 RANDOM_TARGET_RADIUS_M = 0.2
 RANDOM_TARGET_HEADING_DEG = 30.0
 START_CLEARANCE_M = 0.05  # random starts keep every pair this much beyond the collision distance
+# "wide" (issue 7, for training beyond the paper's layout): half the draws are "random", half put
+# the pursuers at uniform bearings all around the target at these ranges, every heading uniform.
+WIDE_PURSUER_RANGE_M = (0.35, 0.9)
+BUILTIN_SCENARIOS = ("paper", "random", "wide")
 
 
 class ScenarioError(ValueError):
@@ -117,6 +121,31 @@ def random_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
         if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
             return scenario
     raise RuntimeError("could not draw a collision-free random scenario in 1000 tries")
+
+
+def surround_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
+    """Pursuers at uniform bearings around a target near the paper's, at WIDE_PURSUER_RANGE_M."""
+    paper_target = np.array(PAPER_TARGET_XY)
+    for _ in range(1000):
+        target_xy = _uniform_in_disc(rng, paper_target, RANDOM_TARGET_RADIUS_M)
+        bearings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
+        ranges = rng.uniform(*WIDE_PURSUER_RANGE_M, task.n_pursuers)
+        pursuers_xy = target_xy + ranges[:, None] * np.c_[np.cos(bearings), np.sin(bearings)]
+        scenario = Scenario(
+            target=np.array([*target_xy, rng.uniform(-np.pi, np.pi)]),
+            pursuers=np.c_[pursuers_xy, rng.uniform(-np.pi, np.pi, task.n_pursuers)],
+            endpoint=default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m),
+        )
+        if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
+            return scenario
+    raise RuntimeError("could not draw a collision-free surround scenario in 1000 tries")
+
+
+def wide_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
+    """A "random" start or a :func:`surround_scenario`, with equal probability."""
+    if rng.uniform() < 0.5:
+        return random_scenario(task, rng)
+    return surround_scenario(task, rng)
 
 
 def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.0) -> list[str]:
@@ -214,9 +243,9 @@ def save_scenarios(path: str | Path, scenarios: list[Scenario]) -> None:
 
 
 class ScenarioSource:
-    """Scenario for an episode seed: ``paper`` (always the same), ``random`` or a JSON file.
+    """Scenario for an episode seed: ``paper`` (always the same), ``random``, ``wide`` or a JSON file.
 
-    ``random`` draws from ``np.random.default_rng(seed)``, so episode seed s is the same start for
+    ``random`` and ``wide`` draw from ``np.random.default_rng(seed)``, so episode seed s is the same start for
     every algorithm; a file is indexed by seed modulo its length.
     """
 
@@ -224,11 +253,11 @@ class ScenarioSource:
         self.task = task
         self.kind = task.scenarios
         self._file: list[Scenario] | None = None
-        if self.kind not in ("paper", "random"):
+        if self.kind not in BUILTIN_SCENARIOS:
             self._file = load_scenarios(self.kind, task)
 
     def __len__(self) -> int:
-        """Number of distinct scenarios (0 for the unbounded random distribution)."""
+        """Number of distinct scenarios (0 for the unbounded random distributions)."""
         return len(self._file) if self._file is not None else (1 if self.kind == "paper" else 0)
 
     def get(self, seed: int) -> Scenario:
@@ -237,4 +266,5 @@ class ScenarioSource:
             return self._file[seed % len(self._file)]
         if self.kind == "paper":
             return paper_scenario(self.task)
-        return random_scenario(self.task, np.random.default_rng(seed))
+        draw = wide_scenario if self.kind == "wide" else random_scenario
+        return draw(self.task, np.random.default_rng(seed))

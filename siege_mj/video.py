@@ -847,7 +847,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--scenarios",
         default="paper",
-        metavar="paper|random|FILE.json",
+        metavar="paper|random|wide|FILE.json",
         help="start conditions (default: paper, the Fig. 8 start)",
     )
     p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed (default 0)")

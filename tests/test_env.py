@@ -200,3 +200,26 @@ def test_scenario_file_is_played_by_seed(tmp_path):
     env = gym.make(IDS[1], scenarios=write_scenarios(tmp_path, [GOOD, other]))
     assert env.reset(seed=1)[1]["scenario"]["target"] == [0.6, 0.4, 1.0]
     assert env.reset(seed=2)[1]["scenario"]["target"] == [0.5, 0.5, 0.0]
+
+
+def test_wide_scenarios_mix_random_and_surround_starts_deterministically():
+    from siege_mj.scenarios import WIDE_PURSUER_RANGE_M, ScenarioSource, start_problems
+
+    task = TaskConfig(scenarios="wide")
+    source = ScenarioSource(task)
+    surround = 0
+    for seed in range(200):
+        scenario = source.get(seed)
+        np.testing.assert_array_equal(scenario.pursuers, source.get(seed).pursuers)
+        assert not start_problems(scenario, task)
+        ranges = np.linalg.norm(scenario.pursuers[:, :2] - scenario.target[:2], axis=1)
+        # a "random" start keeps every pursuer within 0.3 m of its paper position
+        paper_offsets = np.linalg.norm(
+            scenario.pursuers[:, :2] - paper_scenario(task).pursuers[:, :2], axis=1
+        )
+        if np.any(paper_offsets > 0.3 + 1e-9):
+            surround += 1
+            assert np.all((ranges >= WIDE_PURSUER_RANGE_M[0]) & (ranges <= WIDE_PURSUER_RANGE_M[1]))
+    assert 75 <= surround <= 125  # about half (a few surround starts look "random")
+    env = gym.make(IDS[1], scenarios="wide")
+    assert env.reset(seed=3)[1]["scenario"]["target"] == [float(v) for v in source.get(3).target]

@@ -65,6 +65,12 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
         {},
         {},
     ),
+    "10_wide_starts": (
+        "final, trained (and its periodic evaluation) on the 'wide' start distribution",
+        {},
+        {"scenarios": "wide"},
+        {},
+    ),
 }
 
 
