@@ -1,15 +1,21 @@
-"""Writes results/heldout_scenarios.json: 100 start poses outside the training distribution.
+"""Writes the held-out start sets: 100 start poses each, outside the training distributions.
 
-Training and the standard evaluation draw starts around the paper's Fig. 8 layout (pursuers on one
-side of the target, within 0.3 m of their paper positions). The held-out set places the target
-anywhere in a 2 m square with any heading, and the pursuers at random bearings all around it, at
-0.6-1.2 m, with random headings; every pair starts at least 0.35 m apart.
+Training and the standard evaluation draw starts around the paper's Fig. 8 layout ("random":
+pursuers on one side of the target, within 0.3 m of their paper positions). Both sets place the
+target anywhere in a 2 m square with any heading and the pursuers at random bearings all around it
+with random headings; every pair starts at least 0.35 m apart.
 
-    python examples/make_heldout_scenarios.py
+- results/heldout_scenarios.json: pursuers at 0.6-1.2 m from the target. Outside "random"; the
+  "wide" training distribution (half its starts all around the target at 0.35-0.9 m) covers
+  its nearer part.
+- results/heldout_far_scenarios.json (--far): pursuers at 1.0-1.5 m, outside both.
+
+    python examples/make_heldout_scenarios.py [--far]
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -17,19 +23,27 @@ import numpy as np
 from siege_mj.config import TaskConfig
 from siege_mj.scenarios import Scenario, default_endpoint, save_scenarios, start_problems
 
-OUT = Path(__file__).resolve().parents[1] / "results" / "heldout_scenarios.json"
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 COUNT = 100
 SEED = 2026
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--far", action="store_true", help="pursuers at 1.0-1.5 m instead")
+    args = parser.parse_args()
+    ranges_m, out = (
+        ((1.0, 1.5), RESULTS / "heldout_far_scenarios.json")
+        if args.far
+        else ((0.6, 1.2), RESULTS / "heldout_scenarios.json")
+    )
     task = TaskConfig()
     rng = np.random.default_rng(SEED)
     scenarios: list[Scenario] = []
     while len(scenarios) < COUNT:
         target_xy = rng.uniform(-1.0, 1.0, 2)
         bearings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
-        ranges = rng.uniform(0.6, 1.2, task.n_pursuers)
+        ranges = rng.uniform(*ranges_m, task.n_pursuers)
         pursuers_xy = target_xy + ranges[:, None] * np.c_[np.cos(bearings), np.sin(bearings)]
         scenario = Scenario(
             target=np.array([*target_xy, rng.uniform(-np.pi, np.pi)]),
@@ -38,9 +52,9 @@ def main() -> None:
         )
         if not start_problems(scenario, task, clearance_m=0.35 - task.collision_distance_m):
             scenarios.append(scenario)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    save_scenarios(OUT, scenarios)
-    print(f"wrote {len(scenarios)} scenarios to {OUT}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_scenarios(out, scenarios)
+    print(f"wrote {len(scenarios)} scenarios to {out}")
 
 
 if __name__ == "__main__":
