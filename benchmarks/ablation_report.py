@@ -55,6 +55,7 @@ CHAIN = [
     ("08_kinematic", "ablation/08_kinematic", "final + 30k steps on the kinematic twin"),
     ("09_entity", "ablation/09_entity", "final + shared-parameter entity critic"),
     ("10_wide_starts", "ablation/10_wide_starts", "final, trained on 'wide' starts"),
+    ("11_noisy_demos", "ablation/11_noisy_demos", "final, demonstrations with action noise"),
 ]
 # The final configurations over training seeds (baselines/attn_sac.toml and baselines/sac.toml).
 SEEDS = {

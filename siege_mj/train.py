@@ -81,6 +81,11 @@ class TrainConfig:
     # The controller's gradual shrink (0.1 m/s) captures 99% of random starts instead of its default
     # 65% (controllers.py), so the demonstrations show mostly successes.
     demo_shrink_speed_mps: float = 0.1
+    # Gaussian noise (std, action units) on the executed demonstration actions: the rollouts then
+    # also visit states beside the controller's path and their outcomes (collisions included), so
+    # the critic has seen what deviating costs before RL moves the actor. The noisy action is what
+    # the buffer stores; cloning it still recovers the controller's (zero-mean noise).
+    demo_action_noise_std: float = 0.0
     # Learning aids (issue 7), each off by default:
     bc_pretrain_steps: int = 0  # behaviour cloning of the actor on the demonstrations, before RL
     # then critic-only updates (actor frozen), so that Q fits the cloned actor before RL moves it
@@ -256,7 +261,8 @@ def add_demonstrations(
     """Fill the replay buffer with ``n_transitions`` of the Traditional controller's rollouts.
 
     The controller's commands are stored as the env actions that produce them
-    (:func:`siege_mj.drive.commands_to_action`), with the env's own rewards and terminations.
+    (:func:`siege_mj.drive.commands_to_action`), plus ``train.demo_action_noise_std`` Gaussian
+    noise where set, with the env's own rewards and terminations.
     """
     from siege_mj.controllers import TraditionalController
     from siege_mj.drive import commands_to_action
@@ -269,6 +275,7 @@ def add_demonstrations(
         for _ in range(n_envs)
     ]
     rng = np.random.default_rng(seed)
+    noise_rng = np.random.default_rng([seed, 1])  # episode seeds do not depend on the noise
     observations = []
     for env, controller in zip(envs, controllers, strict=True):
         observations.append(env.reset(seed=int(rng.integers(2**31 - 1)))[0])
@@ -281,6 +288,9 @@ def add_demonstrations(
             action = commands_to_action(
                 controller.commands(env.task.state()), env.task.vehicle_spec
             )
+            if train.demo_action_noise_std > 0:
+                noise = noise_rng.normal(0.0, train.demo_action_noise_std, action.shape)
+                action = np.clip(action + noise, -1.0, 1.0).astype(action.dtype)
             next_obs, reward, terminated, truncated, info = env.step(action)
             batch["obs"].append(observations[i])
             batch["next_obs"].append(next_obs)

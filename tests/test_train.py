@@ -186,6 +186,23 @@ def test_behaviour_cloning_fits_the_demonstrated_actions(tmp_path):
     assert pretraining["critic_warmup_steps"] == 20
 
 
+def test_demonstration_noise_changes_the_actions_not_the_episode_seeds():
+    def demo_actions(noise_std: float) -> np.ndarray:
+        config = dataclasses.replace(TINY, algo="sac", demo_action_noise_std=noise_std)
+        model = train_module.build_model(
+            config, train_module.make_vec_env(config, TASK, 0, None), 0, None
+        )
+        train_module.add_demonstrations(model, config, TASK, 60, seed=0)
+        return model.replay_buffer._get_samples(np.arange(60))
+
+    clean, noisy = demo_actions(0.0), demo_actions(0.3)
+    # the first observation is the same start; the actions differ by about the noise
+    np.testing.assert_allclose(clean.observations[0].numpy(), noisy.observations[0].numpy())
+    difference = (noisy.actions - clean.actions)[0].numpy()
+    assert 0.05 < np.std(difference) < 0.5
+    assert float(noisy.actions.abs().max()) <= 1.0
+
+
 def test_bc_regularizer_pulls_rl_updates_toward_the_demonstrations():
     import torch as th
     from stable_baselines3.common.logger import configure

@@ -65,6 +65,12 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
         {},
         {},
     ),
+    "11_noisy_demos": (
+        "final, demonstrations executed with Gaussian action noise (std 0.3)",
+        {"demo_action_noise_std": 0.3},
+        {},
+        {},
+    ),
     "10_wide_starts": (
         "final, trained (and its periodic evaluation) on the 'wide' start distribution",
         {},
