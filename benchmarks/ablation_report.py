@@ -125,7 +125,9 @@ def _pct(x: float | None) -> str:
 
 
 def _ci(ci: list[float]) -> str:
-    return f"[{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+    """A success-rate interval in percent; t-intervals over 3 seeds can pass 0 or 100: clipped."""
+    low, high = (min(max(v, 0.0), 1.0) for v in ci)
+    return f"[{100 * low:.0f}, {100 * high:.0f}]"
 
 
 def write_markdown(summary: dict) -> str:
@@ -164,7 +166,8 @@ def write_markdown(summary: dict) -> str:
             lines.append(f"| {name}: {label} | {curve} (running) | | | | | |")
     lines += ["", "## Final configurations over training seeds (test episodes)", ""]
     lines += [
-        "| algorithm | test, per seed | test mean (95% t-interval) | held-out mean | far mean |",
+        "| algorithm | test, per seed | test mean (95% t-interval, clipped to 0–100) "
+        "| held-out mean | far mean |",
         "|---|---|---|---|---|",
     ]
     for algo, block in summary["seeds"].items():
@@ -218,7 +221,7 @@ def plot(summary: dict, path: Path) -> None:
             continue
         t = block["test"]
         ax.scatter([i] * len(t["values"]), [100 * v for v in t["values"]], color="0.5", zorder=3)
-        low, high = (100 * v for v in t["ci95"])
+        low, high = (100 * min(max(v, 0.0), 1.0) for v in t["ci95"])
         ax.errorbar(
             [i + 0.15],
             [100 * t["mean"]],

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from siege_mj.config import TaskConfig
-from siege_mj.scenarios import Scenario, default_endpoint, save_scenarios, start_problems
+from siege_mj.scenarios import Scenario, save_scenarios, scenario_around, start_problems
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 COUNT = 100
@@ -41,15 +41,7 @@ def main() -> None:
     rng = np.random.default_rng(SEED)
     scenarios: list[Scenario] = []
     while len(scenarios) < COUNT:
-        target_xy = rng.uniform(-1.0, 1.0, 2)
-        bearings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
-        ranges = rng.uniform(*ranges_m, task.n_pursuers)
-        pursuers_xy = target_xy + ranges[:, None] * np.c_[np.cos(bearings), np.sin(bearings)]
-        scenario = Scenario(
-            target=np.array([*target_xy, rng.uniform(-np.pi, np.pi)]),
-            pursuers=np.c_[pursuers_xy, rng.uniform(-np.pi, np.pi, task.n_pursuers)],
-            endpoint=default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m),
-        )
+        scenario = scenario_around(task, rng, rng.uniform(-1.0, 1.0, 2), ranges_m)
         if not start_problems(scenario, task, clearance_m=0.35 - task.collision_distance_m):
             scenarios.append(scenario)
     out.parent.mkdir(parents=True, exist_ok=True)

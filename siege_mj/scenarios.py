@@ -123,19 +123,27 @@ def random_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
     raise RuntimeError("could not draw a collision-free random scenario in 1000 tries")
 
 
+def scenario_around(
+    task: TaskConfig, rng: np.random.Generator, target_xy: np.ndarray, ranges_m: tuple[float, float]
+) -> Scenario:
+    """Pursuers at uniform bearings and ranges in ``ranges_m`` around ``target_xy``; all headings
+    uniform. Not checked for collisions (see :func:`start_problems`)."""
+    bearings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
+    ranges = rng.uniform(*ranges_m, task.n_pursuers)
+    pursuers_xy = target_xy + ranges[:, None] * np.c_[np.cos(bearings), np.sin(bearings)]
+    return Scenario(
+        target=np.array([*target_xy, rng.uniform(-np.pi, np.pi)]),
+        pursuers=np.c_[pursuers_xy, rng.uniform(-np.pi, np.pi, task.n_pursuers)],
+        endpoint=default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m),
+    )
+
+
 def surround_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
     """Pursuers at uniform bearings around a target near the paper's, at WIDE_PURSUER_RANGE_M."""
     paper_target = np.array(PAPER_TARGET_XY)
     for _ in range(1000):
         target_xy = _uniform_in_disc(rng, paper_target, RANDOM_TARGET_RADIUS_M)
-        bearings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
-        ranges = rng.uniform(*WIDE_PURSUER_RANGE_M, task.n_pursuers)
-        pursuers_xy = target_xy + ranges[:, None] * np.c_[np.cos(bearings), np.sin(bearings)]
-        scenario = Scenario(
-            target=np.array([*target_xy, rng.uniform(-np.pi, np.pi)]),
-            pursuers=np.c_[pursuers_xy, rng.uniform(-np.pi, np.pi, task.n_pursuers)],
-            endpoint=default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m),
-        )
+        scenario = scenario_around(task, rng, target_xy, WIDE_PURSUER_RANGE_M)
         if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
             return scenario
     raise RuntimeError("could not draw a collision-free surround scenario in 1000 tries")
