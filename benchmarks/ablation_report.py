@@ -56,6 +56,7 @@ CHAIN = [
     ("09_entity", "ablation/09_entity", "final + shared-parameter entity critic"),
     ("10_wide_starts", "ablation/10_wide_starts", "final, trained on 'wide' starts"),
     ("11_noisy_demos", "ablation/11_noisy_demos", "final, demonstrations with action noise"),
+    ("11_noisy_demos_seed1", "ablation/11_noisy_demos_seed1", "the same, training seed 1"),
 ]
 # The final configurations over training seeds (baselines/attn_sac.toml and baselines/sac.toml).
 SEEDS = {
@@ -140,7 +141,7 @@ def write_markdown(summary: dict) -> str:
         "all around the target at 0.6–1.2 m) and far (1.0–1.5 m): "
         "results/heldout_scenarios.json, results/heldout_far_scenarios.json.",
         "",
-        "## The chain (training seed 0, 100k env steps each)",
+        "## The chain and the aids (training seed 0 unless named, 100k env steps each)",
         "",
         "| step | success during training (0, 20k, …, 100k steps) | selected: test (95% CI) "
         "| capture time | held-out | far | wall time |",
@@ -197,7 +198,7 @@ def plot(summary: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8), width_ratios=[1, 1, 0.6])
+    fig, axes = plt.subplots(1, 3, figsize=(16, 6.2), width_ratios=[1, 1, 0.6])
     for name, _, label in CHAIN:
         run = summary["runs"].get(name)
         if run is None:
@@ -205,13 +206,13 @@ def plot(summary: dict, path: Path) -> None:
         steps = [e["step"] / 1000 for e in run["curve"]]
         minutes = [e["wall_s"] / 60 for e in run["curve"]]
         success = [100 * e["success_rate"] for e in run["curve"]]
-        style = "-o" if name < "07" else "--s"
+        style = "-o" if name < "07" else ":^" if name.startswith("11") else "--s"
         axes[0].plot(steps, success, style, ms=4, label=f"{name[:2]} {label}")
         axes[1].plot(minutes, success, style, ms=4)
     axes[0].set(xlabel="env steps (thousands)", ylabel="success, 100 eval episodes (%)")
     axes[1].set(xlabel="wall time (min, 2 runs sharing 2 cores)")
-    if axes[0].lines:
-        axes[0].legend(fontsize=7, loc="center right")
+    if axes[0].lines:  # below the plots: the curves fill the axes
+        fig.legend(fontsize=8, loc="lower center", ncol=4, frameon=False)
     for ax in axes[:2]:
         ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3)
@@ -233,7 +234,7 @@ def plot(summary: dict, path: Path) -> None:
     ax.set(ylabel="test success (%)", title="seeds: values, mean ± 95% t-interval")
     ax.set_xlim(-0.5, len(summary["seeds"]) - 0.5)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     fig.savefig(path, dpi=110)
 
 

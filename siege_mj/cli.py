@@ -167,8 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenarios",
         metavar="paper|random|wide|FILE.json",
         help="start conditions: 'paper' (Fig. 8, every episode), 'random' (seeded draws around "
-        "it), 'wide' (half 'random', half pursuers all around the target) or a scenario file, indexed by seed modulo its length (default: the --config's, "
-        "else random)",
+        "it), 'wide' (half 'random', half pursuers all around the target) or a scenario file, "
+        "indexed by seed modulo its length (default: the --config's, else random)",
     )
     evaluate.add_argument(
         "--backend",

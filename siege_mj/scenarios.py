@@ -253,8 +253,8 @@ def save_scenarios(path: str | Path, scenarios: list[Scenario]) -> None:
 class ScenarioSource:
     """Scenario for an episode seed: ``paper`` (always the same), ``random``, ``wide`` or a JSON file.
 
-    ``random`` and ``wide`` draw from ``np.random.default_rng(seed)``, so episode seed s is the same start for
-    every algorithm; a file is indexed by seed modulo its length.
+    ``random`` and ``wide`` draw from ``np.random.default_rng(seed)``, so episode seed s is the same
+    start for every algorithm; a file is indexed by seed modulo its length.
     """
 
     def __init__(self, task: TaskConfig) -> None:
