@@ -57,6 +57,8 @@ CHAIN = [
     ("10_wide_starts", "ablation/10_wide_starts", "final, trained on 'wide' starts"),
     ("11_noisy_demos", "ablation/11_noisy_demos", "final, demonstrations with action noise"),
     ("11_noisy_demos_seed1", "ablation/11_noisy_demos_seed1", "the same, training seed 1"),
+    ("11_noisy_demos_seed2", "ablation/11_noisy_demos_seed2", "the same, training seed 2"),
+    ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "plain SAC, noisy demonstrations"),
 ]
 # The final configurations over training seeds (baselines/attn_sac.toml and baselines/sac.toml).
 SEEDS = {
