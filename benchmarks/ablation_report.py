@@ -12,7 +12,8 @@ on the two held-out sets of examples/make_heldout_scenarios.py, and writes
 - results.md: the same as tables;
 - ablation.png: success against env steps and against wall time for the chain, and the seeds.
 
-Evaluations are cached in results/ablation/runs/FOLDER/ (delete one to redo it).
+Evaluations are cached in results/ablation/runs/FOLDER/ (delete one to redo it); with the cache
+alone (no run folders) the script rewrites the same files.
 
     python benchmarks/ablation_report.py [--runs ~/siege-runs]
 """
@@ -73,25 +74,28 @@ def _summary(result: dict) -> dict:
 
 
 def evaluate_run(run_dir: Path) -> dict | None:
-    """Cache the run's files under results/ablation/runs/FOLDER and evaluate its selected model."""
+    """Cache the run's files under results/ablation/runs/FOLDER and evaluate its selected model.
+
+    Without the run folder (another machine), the committed cache stands in for it.
+    """
     name = run_dir.name
-    history = run_dir / "eval_history.json"
-    if not history.exists():
-        print(f"{name}: {run_dir} has no eval_history.json yet, skipped")
-        return None
     cache = OUT / "runs" / name
-    cache.mkdir(parents=True, exist_ok=True)
-    for file in ("eval_history.json", "config.toml", "summary.json"):
-        if (run_dir / file).exists():
-            shutil.copyfile(run_dir / file, cache / file)
-    finished = (run_dir / "summary.json").exists()
+    if (run_dir / "eval_history.json").exists():
+        cache.mkdir(parents=True, exist_ok=True)
+        for file in ("eval_history.json", "config.toml", "summary.json"):
+            if (run_dir / file).exists():
+                shutil.copyfile(run_dir / file, cache / file)
+    elif not (cache / "eval_history.json").exists():
+        print(f"{name}: neither {run_dir} nor {cache} has an eval_history.json yet, skipped")
+        return None
+    finished = (cache / "summary.json").exists()
     record: dict = {
         "run": str(run_dir),
         "finished": finished,
-        "curve": json.loads(history.read_text()),
+        "curve": json.loads((cache / "eval_history.json").read_text()),
     }
     if finished:
-        record["training"] = json.loads((run_dir / "summary.json").read_text())
+        record["training"] = json.loads((cache / "summary.json").read_text())
         for split, scenarios in SPLITS.items():
             path = cache / f"{split}.json"
             if not path.exists():
