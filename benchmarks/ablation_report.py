@@ -21,8 +21,10 @@ alone (no run folders) the script rewrites the same files.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import shutil
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +75,15 @@ def _summary(result: dict) -> dict:
     return {k: result[k] for k in keys}
 
 
+def policy_sha256(path: Path) -> str:
+    """Digest of a checkpoint's network weights (``policy.pth`` inside the SB3 zip).
+
+    ``path`` is a .zip or a run folder (its best_model.zip)."""
+    model = path / "best_model.zip" if path.is_dir() else path
+    with zipfile.ZipFile(model) as archive:
+        return hashlib.sha256(archive.read("policy.pth")).hexdigest()
+
+
 def evaluate_run(run_dir: Path) -> dict | None:
     """Cache the run's files under results/ablation/runs/FOLDER and evaluate its selected model.
 
@@ -85,6 +96,12 @@ def evaluate_run(run_dir: Path) -> dict | None:
         for file in ("eval_history.json", "config.toml", "summary.json"):
             if (run_dir / file).exists():
                 shutil.copyfile(run_dir / file, cache / file)
+        states = sorted(run_dir.glob("checkpoints/step_*/state.json"))
+        if states:  # demonstration outcomes and cloning losses, for the README's figures
+            demos = json.loads(states[-1].read_text()).get("demonstrations")
+            write_json_atomic(cache / "demonstrations.json", demos)
+        if (run_dir / "best_model.zip").exists():
+            write_json_atomic(cache / "model.json", {"policy_sha256": policy_sha256(run_dir)})
     elif not (cache / "eval_history.json").exists():
         print(f"{name}: neither {run_dir} nor {cache} has an eval_history.json yet, skipped")
         return None
@@ -94,6 +111,9 @@ def evaluate_run(run_dir: Path) -> dict | None:
         "finished": finished,
         "curve": json.loads((cache / "eval_history.json").read_text()),
     }
+    for file, key in (("demonstrations.json", "demonstrations"), ("model.json", "model")):
+        if (cache / file).exists():
+            record[key] = json.loads((cache / file).read_text())
     if finished:
         record["training"] = json.loads((cache / "summary.json").read_text())
         for split, scenarios in SPLITS.items():
@@ -111,30 +131,33 @@ def evaluate_run(run_dir: Path) -> dict | None:
 
 def seed_statistics(values: list[float]) -> dict:
     """Mean and 95% t-interval over training seeds."""
-    a = np.asarray(values, float)
-    half = stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / np.sqrt(len(a))
-    return {"values": values, "mean": a.mean(), "ci95": [a.mean() - half, a.mean() + half]}
+    interval = stats.ttest_1samp(values, 0.0).confidence_interval(0.95)
+    return {"values": values, "mean": float(np.mean(values)), "ci95": list(interval)}
 
 
 def welch_difference(a: list[float], b: list[float]) -> dict:
     """Difference of means a - b with its 95% Welch interval."""
-    a_, b_ = np.asarray(a, float), np.asarray(b, float)
-    va, vb = a_.var(ddof=1) / len(a_), b_.var(ddof=1) / len(b_)
-    se = np.sqrt(va + vb)
-    dof = (va + vb) ** 2 / (va**2 / (len(a_) - 1) + vb**2 / (len(b_) - 1)) if se > 0 else 1.0
-    diff = a_.mean() - b_.mean()
-    half = stats.t.ppf(0.975, dof) * se
-    return {"difference": diff, "ci95": [diff - half, diff + half], "welch_dof": dof}
+    test = stats.ttest_ind(a, b, equal_var=False)
+    return {
+        "difference": float(np.mean(a) - np.mean(b)),
+        "ci95": list(test.confidence_interval(0.95)),
+        "welch_dof": float(test.df),
+    }
 
 
 def _pct(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.0f} %"
 
 
-def _ci(ci: list[float]) -> str:
+def _clipped_percent(ci: list[float]) -> tuple[float, float]:
     """A success-rate interval in percent; t-intervals over 3 seeds can pass 0 or 100: clipped."""
-    low, high = (min(max(v, 0.0), 1.0) for v in ci)
-    return f"[{100 * low:.0f}, {100 * high:.0f}]"
+    low, high = (100 * min(max(v, 0.0), 1.0) for v in ci)
+    return low, high
+
+
+def _ci(ci: list[float]) -> str:
+    low, high = _clipped_percent(ci)
+    return f"[{low:.0f}, {high:.0f}]"
 
 
 def write_markdown(summary: dict) -> str:
@@ -187,6 +210,14 @@ def write_markdown(summary: dict) -> str:
             f"| {algo} | {per_seed} | {_pct(t['mean'])} {_ci(t['ci95'])} "
             f"| {_pct(block['heldout']['mean'])} | {_pct(block['heldout_far']['mean'])} |"
         )
+    if "shipped_attn_sac_is_rerun" in summary:
+        same = summary["shipped_attn_sac_is_rerun"]
+        lines += [
+            "",
+            "The selected model of `attn_sac_seed0` (the shipped command re-run) "
+            f"{'has the same' if same else 'does NOT have the same'} network weights (sha256 of "
+            "policy.pth) as baselines/checkpoints/attn_sac.zip.",
+        ]
     if "attention_effect" in summary:
         e = summary["attention_effect"]
         lines += [
@@ -228,7 +259,7 @@ def plot(summary: dict, path: Path) -> None:
             continue
         t = block["test"]
         ax.scatter([i] * len(t["values"]), [100 * v for v in t["values"]], color="0.5", zorder=3)
-        low, high = (100 * min(max(v, 0.0), 1.0) for v in t["ci95"])
+        low, high = _clipped_percent(t["ci95"])
         ax.errorbar(
             [i + 0.15],
             [100 * t["mean"]],
@@ -270,6 +301,10 @@ def main() -> None:
         },
     }
     summary.update(runs=runs, seeds=seeds)
+    rerun = records["ablation/attn_sac_seed0"]
+    if rerun is not None and "model" in rerun:
+        shipped = policy_sha256(ROOT / "baselines" / "checkpoints" / "attn_sac.zip")
+        summary["shipped_attn_sac_is_rerun"] = rerun["model"]["policy_sha256"] == shipped
     if all("test" in b for b in seeds.values()):
         summary["attention_effect"] = welch_difference(
             seeds["attn_sac"]["test"]["values"], seeds["sac"]["test"]["values"]
