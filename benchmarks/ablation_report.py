@@ -42,7 +42,7 @@ SPLITS = {  # name -> scenarios of the 100 episodes (seeds 0-99)
 }
 TEST_SEEDS = range(100)
 
-# (name, run folder relative to --runs, label); the chain in order, then the aids tried on top.
+# (name, run folder relative to --runs, label); the chain in order, then the aids tried on top of 06.
 CHAIN = [
     (
         "01_paper_literal",
@@ -53,20 +53,47 @@ CHAIN = [
     ("03_reward_fix", "ablation/03_reward_fix", "+ shaped reward"),
     ("04_demos", "ablation/04_demos", "+ 40k demonstrations in the buffer"),
     ("05_bc", "ablation/05_bc", "+ behaviour cloning and critic warm-up"),
-    ("06_final", "ablation/attn_sac_seed0", "+ BC term in RL = final attn_sac"),
-    ("07_curriculum", "ablation/07_curriculum", "final + capture-tolerance curriculum"),
-    ("08_kinematic", "ablation/08_kinematic", "final + 30k steps on the kinematic twin"),
-    ("09_entity", "ablation/09_entity", "final + shared-parameter entity critic"),
-    ("10_wide_starts", "ablation/10_wide_starts", "final, trained on 'wide' starts"),
-    ("11_noisy_demos", "ablation/11_noisy_demos", "final, demonstrations with action noise"),
+    ("06_bc_term", "ablation/attn_sac_seed0", "+ BC term in RL"),
+    ("07_curriculum", "ablation/07_curriculum", "06 + capture-tolerance curriculum"),
+    ("08_kinematic", "ablation/08_kinematic", "06 + 30k steps on the kinematic twin"),
+    ("09_entity", "ablation/09_entity", "06 + shared-parameter entity critic"),
+    ("10_wide_starts", "ablation/10_wide_starts", "06, trained on 'wide' starts"),
+    ("11_noisy_demos", "ablation/11_noisy_demos", "06 + noisy demonstrations = final attn_sac"),
     ("11_noisy_demos_seed1", "ablation/11_noisy_demos_seed1", "the same, training seed 1"),
     ("11_noisy_demos_seed2", "ablation/11_noisy_demos_seed2", "the same, training seed 2"),
-    ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "plain SAC, noisy demonstrations"),
+    ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "final plain SAC (noisy demonstrations)"),
 ]
-# The final configurations over training seeds (baselines/attn_sac.toml and baselines/sac.toml).
+# Configurations over training seeds: the final ones (baselines/attn_sac.toml, baselines/sac.toml)
+# and step 06's (clean demonstrations; what was shipped before noisy demonstrations).
 SEEDS = {
-    "attn_sac": ["ablation/attn_sac_seed0", "attn_sac_bcreg50_seed1", "attn_sac_bcreg50_seed2"],
-    "sac": ["sac_bcreg50_seed0", "ablation/sac_seed1", "ablation/sac_seed2"],
+    "attn_sac": [
+        "ablation/11_noisy_demos",
+        "ablation/11_noisy_demos_seed1",
+        "ablation/11_noisy_demos_seed2",
+    ],
+    "sac": [
+        "ablation/sac_11_noisy_demos",
+        "ablation/sac_11_noisy_demos_seed1",
+        "ablation/sac_11_noisy_demos_seed2",
+    ],
+    "attn_sac_06": [
+        "ablation/attn_sac_seed0",
+        "attn_sac_bcreg50_seed1",
+        "attn_sac_bcreg50_seed2",
+    ],
+    "sac_06": ["sac_bcreg50_seed0", "ablation/sac_seed1", "ablation/sac_seed2"],
+}
+# The attention critic's effect: (attention configuration, plain-SAC configuration) in SEEDS.
+COMPARISONS = {
+    "final (noisy demonstrations)": ("attn_sac", "sac"),
+    "step 06 (clean demonstrations)": ("attn_sac_06", "sac_06"),
+}
+# Shipped checkpoint -> runs of its committed command (the shipped_* runs) and of the same
+# configuration and seed in the chain: each should hold the same weights (training is deterministic).
+SHIPPED_RERUNS = {
+    "attn_sac": ["ablation/shipped_attn_sac", "ablation/11_noisy_demos"],
+    "sac": ["ablation/shipped_sac", "ablation/sac_11_noisy_demos"],
+    "td3": ["ablation/shipped_td3"],
 }
 
 
@@ -82,6 +109,15 @@ def policy_sha256(path: Path) -> str:
     model = path / "best_model.zip" if path.is_dir() else path
     with zipfile.ZipFile(model) as archive:
         return hashlib.sha256(archive.read("policy.pth")).hexdigest()
+
+
+def cached_policy_sha256(run_dir: Path) -> str | None:
+    """The run's best_model digest, cached in results/ablation/runs/FOLDER/model.json."""
+    cache = OUT / "runs" / run_dir.name
+    if (run_dir / "best_model.zip").exists():
+        write_json_atomic(cache / "model.json", {"policy_sha256": policy_sha256(run_dir)})
+    path = cache / "model.json"
+    return json.loads(path.read_text())["policy_sha256"] if path.exists() else None
 
 
 def evaluate_run(run_dir: Path) -> dict | None:
@@ -100,8 +136,7 @@ def evaluate_run(run_dir: Path) -> dict | None:
         if states:  # demonstration outcomes and cloning losses, for the README's figures
             demos = json.loads(states[-1].read_text()).get("demonstrations")
             write_json_atomic(cache / "demonstrations.json", demos)
-        if (run_dir / "best_model.zip").exists():
-            write_json_atomic(cache / "model.json", {"policy_sha256": policy_sha256(run_dir)})
+        cached_policy_sha256(run_dir)
     elif not (cache / "eval_history.json").exists():
         print(f"{name}: neither {run_dir} nor {cache} has an eval_history.json yet, skipped")
         return None
@@ -194,9 +229,9 @@ def write_markdown(summary: dict) -> str:
             )
         else:
             lines.append(f"| {name}: {label} | {curve} (running) | | | | | |")
-    lines += ["", "## Final configurations over training seeds (test episodes)", ""]
+    lines += ["", "## Configurations over training seeds (test episodes)", ""]
     lines += [
-        "| algorithm | test, per seed | test mean (95% t-interval, clipped to 0–100) "
+        "| configuration | test, per seed | test mean (95% t-interval, clipped to 0–100) "
         "| held-out mean | far mean |",
         "|---|---|---|---|---|",
     ]
@@ -210,22 +245,24 @@ def write_markdown(summary: dict) -> str:
             f"| {algo} | {per_seed} | {_pct(t['mean'])} {_ci(t['ci95'])} "
             f"| {_pct(block['heldout']['mean'])} | {_pct(block['heldout_far']['mean'])} |"
         )
-    if "shipped_attn_sac_is_rerun" in summary:
-        same = summary["shipped_attn_sac_is_rerun"]
+    for label, e in summary.get("attention_effect", {}).items():
         lines += [
             "",
-            "The selected model of `attn_sac_seed0` (the shipped command re-run) "
-            f"{'has the same' if same else 'does NOT have the same'} network weights (sha256 of "
-            "policy.pth) as baselines/checkpoints/attn_sac.zip.",
-        ]
-    if "attention_effect" in summary:
-        e = summary["attention_effect"]
-        lines += [
-            "",
-            f"Attention critic minus plain SAC critic (test success, mean over seeds): "
+            f"Attention critic minus plain SAC critic, {label} (test success, mean over seeds): "
             f"{100 * e['difference']:+.1f} points, 95% Welch interval "
             f"[{100 * e['ci95'][0]:+.1f}, {100 * e['ci95'][1]:+.1f}].",
         ]
+    if summary.get("shipped_reruns"):
+        lines += ["", "## Shipped checkpoints and their re-runs", ""]
+    for algo, checks in summary.get("shipped_reruns", {}).items():
+        for folder, same in checks.items():
+            verdict = (
+                "no model yet" if same is None else "the same" if same else "DIFFERENT weights"
+            )
+            lines.append(
+                f"- baselines/checkpoints/{algo}.zip and the selected model of `{folder}`: "
+                f"{verdict} (sha256 of policy.pth)"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -301,14 +338,19 @@ def main() -> None:
         },
     }
     summary.update(runs=runs, seeds=seeds)
-    rerun = records["ablation/attn_sac_seed0"]
-    if rerun is not None and "model" in rerun:
-        shipped = policy_sha256(ROOT / "baselines" / "checkpoints" / "attn_sac.zip")
-        summary["shipped_attn_sac_is_rerun"] = rerun["model"]["policy_sha256"] == shipped
-    if all("test" in b for b in seeds.values()):
-        summary["attention_effect"] = welch_difference(
-            seeds["attn_sac"]["test"]["values"], seeds["sac"]["test"]["values"]
-        )
+    shipped_reruns: dict[str, dict] = {}
+    for algo, folders_of_algo in SHIPPED_RERUNS.items():
+        shipped = policy_sha256(ROOT / "baselines" / "checkpoints" / f"{algo}.zip")
+        shipped_reruns[algo] = {}
+        for folder in folders_of_algo:
+            digest = cached_policy_sha256(args.runs / folder)
+            shipped_reruns[algo][folder] = None if digest is None else digest == shipped
+    summary["shipped_reruns"] = shipped_reruns
+    summary["attention_effect"] = {
+        label: welch_difference(seeds[a]["test"]["values"], seeds[b]["test"]["values"])
+        for label, (a, b) in COMPARISONS.items()
+        if "test" in seeds[a] and "test" in seeds[b]
+    }
     write_json_atomic(OUT / "summary.json", summary)
     text = write_markdown(summary)
     (OUT / "results.md").write_text(text)

@@ -14,11 +14,14 @@ HERE = Path(__file__).resolve().parent
 FINAL = HERE.parent / "attn_sac.toml"
 PLAIN_SAC = HERE.parent / "sac.toml"
 
+# Steps 01-10 were run before noisy demonstrations became part of the final configuration.
+CLEAN_DEMOS = {"demo_action_noise_std": 0.0}
 NO_AIDS = {
     "demo_transitions": 0,
     "bc_pretrain_steps": 0,
     "critic_warmup_steps": 0,
     "bc_weight": 0.0,
+    **CLEAN_DEMOS,
 }
 
 # name -> (one-line description, [train] changes, [task] changes, [task.reward] changes)
@@ -38,37 +41,49 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
     "03_reward_fix": ("+ the shaped reward (potential-based progress terms)", NO_AIDS, {}, {}),
     "04_demos": (
         "+ 40k Traditional-controller transitions in the replay buffer",
-        {"bc_pretrain_steps": 0, "critic_warmup_steps": 0, "bc_weight": 0.0},
+        {"bc_pretrain_steps": 0, "critic_warmup_steps": 0, "bc_weight": 0.0, **CLEAN_DEMOS},
         {},
         {},
     ),
     "05_bc": (
         "+ behaviour cloning (10k steps) and critic warm-up (5k steps) before RL",
-        {"bc_weight": 0.0},
+        {"bc_weight": 0.0, **CLEAN_DEMOS},
         {},
         {},
     ),
-    # 06 is baselines/attn_sac.toml itself: + the TD3+BC-style term (weight 50) during RL.
+    "06_bc_term": (
+        "+ the TD3+BC-style term (weight 50) on the actor during RL",
+        CLEAN_DEMOS,
+        {},
+        {},
+    ),
+    "sac_06_bc_term": (
+        "plain SAC with step 06's aids (clean demonstrations)",
+        CLEAN_DEMOS,
+        {},
+        {},
+    ),
     "07_curriculum": (
-        "final + capture-tolerance curriculum over the first 50k steps",
-        {"curriculum_steps": 50000},
+        "06 + capture-tolerance curriculum over the first 50k steps",
+        {"curriculum_steps": 50000, **CLEAN_DEMOS},
         {},
         {},
     ),
     "08_kinematic": (
-        "final + the first 30k steps on the kinematic twin",
-        {"pretrain_kinematic_steps": 30000},
+        "06 + the first 30k steps on the kinematic twin",
+        {"pretrain_kinematic_steps": 30000, **CLEAN_DEMOS},
         {},
         {},
     ),
     "09_entity": (
-        "final + parameter sharing in the critic (one token per vehicle)",
-        {"critic": "entity"},
+        "06 + parameter sharing in the critic (one token per vehicle)",
+        {"critic": "entity", **CLEAN_DEMOS},
         {},
         {},
     ),
+    # 11 is baselines/attn_sac.toml itself, and sac_11 is baselines/sac.toml.
     "11_noisy_demos": (
-        "final, demonstrations executed with Gaussian action noise (std 0.3)",
+        "06, demonstrations executed with Gaussian action noise (std 0.3): the final configuration",
         {"demo_action_noise_std": 0.3},
         {},
         {},
@@ -80,8 +95,8 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
         {},
     ),
     "10_wide_starts": (
-        "final, trained (and its periodic evaluation) on the 'wide' start distribution",
-        {},
+        "06, trained (and its periodic evaluation) on the 'wide' start distribution",
+        CLEAN_DEMOS,
         {"scenarios": "wide"},
         {},
     ),
