@@ -62,6 +62,12 @@ CHAIN = [
     ("11_noisy_demos_seed1", "ablation/11_noisy_demos_seed1", "the same, training seed 1"),
     ("11_noisy_demos_seed2", "ablation/11_noisy_demos_seed2", "the same, training seed 2"),
     ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "final plain SAC (noisy demonstrations)"),
+    ("12_relative_obs", "ablation/12_relative_obs", "final, 'relative' observation"),
+    (
+        "13_relative_wide",
+        "ablation/13_relative_wide",
+        "final, 'relative' observation, 'wide' starts",
+    ),
 ]
 # Configurations over training seeds: the final ones (baselines/attn_sac.toml, baselines/sac.toml)
 # and step 06's (clean demonstrations; what was shipped before noisy demonstrations).

@@ -266,7 +266,7 @@ class RewardConfig:
             )
 
 
-OBSERVATIONS = ("paper", "paper_bearing")
+OBSERVATIONS = ("paper", "paper_bearing", "relative")
 
 
 @dataclasses.dataclass(frozen=True)

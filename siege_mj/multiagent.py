@@ -88,6 +88,11 @@ class SiegeParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
 
+        if config.observation not in ("paper", "paper_bearing"):
+            raise ValueError(
+                "the multi-agent env's ego-centric observations are built from 'paper' or "
+                f"'paper_bearing', got observation={config.observation!r}"
+            )
         # Per-agent observation: the ego-ordered paper_bearing vector, cut after the own bearing
         # for the plain ``paper`` observation.
         full_low, full_high = observation_bounds("paper_bearing", self.n)

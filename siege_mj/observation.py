@@ -10,6 +10,12 @@ Order (n = 3 gives the paper's 16 values):
 
 ``paper_bearing`` appends, per pursuer, sin and cos of the target's bearing in that pursuer's own
 frame (2n values): eq. (12) gives no direction to the target (DESIGN.md, "Two traps").
+
+``relative`` is invariant to rotating and translating the whole scene: blocks 1-4, then per pursuer
+sin and cos of its bearing to the target in its own frame (as ``paper_bearing``), then per pursuer
+sin and cos of where it stands around the target, measured from the target's heading (its side,
+which the unsigned block 3 does not tell). Block 5's world-frame yaws are left out: a policy that
+reads them has to relearn the task for every direction the scene can face.
 """
 
 from __future__ import annotations
@@ -27,7 +33,10 @@ from siege_mj.backends import wrap_angle
 def observation_size(kind: str, n_pursuers: int) -> int:
     """Length of the observation vector."""
     pairs = n_pursuers * (n_pursuers - 1) // 2
-    size = n_pursuers + 2 * pairs + 2 * n_pursuers + 1
+    core = n_pursuers + 2 * pairs + n_pursuers  # blocks 1-4
+    if kind == "relative":
+        return core + 4 * n_pursuers
+    size = core + n_pursuers + 1
     return size + 2 * n_pursuers if kind == "paper_bearing" else size
 
 
@@ -36,8 +45,14 @@ def observation_bounds(kind: str, n_pursuers: int) -> tuple[np.ndarray, np.ndarr
     """Box bounds; observations are clipped to them (they only bind beyond any episode's range)."""
     pairs = n_pursuers * (n_pursuers - 1) // 2
     n = n_pursuers
-    low = [0.0] * (n + pairs) + [0.0] * pairs + [-2.0] * n + [-np.pi] * (n + 1)
-    high = [10.0] * (n + pairs) + [np.pi] * pairs + [2.0] * n + [np.pi] * (n + 1)
+    low = [0.0] * (n + pairs) + [0.0] * pairs + [-2.0] * n
+    high = [10.0] * (n + pairs) + [np.pi] * pairs + [2.0] * n
+    if kind == "relative":
+        low += [-1.0] * (4 * n)
+        high += [1.0] * (4 * n)
+    else:
+        low += [-np.pi] * (n + 1)
+        high += [np.pi] * (n + 1)
     if kind == "paper_bearing":
         low += [-1.0] * (2 * n)
         high += [1.0] * (2 * n)
@@ -76,14 +91,18 @@ def observe_geometry(
         *geometry.pair_distances,
         *geometry.pair_angles,
         *(v - target_speed_mps for v in pursuer_speeds_mps),
-        *(_wrap(p[2]) for p in pursuer_poses),
-        _wrap(target_pose[2]),
     ]
-    if kind == "paper_bearing":
+    if kind != "relative":
+        values += (*(_wrap(p[2]) for p in pursuer_poses), _wrap(target_pose[2]))
+    if kind != "paper":
         for (_, _, yaw), bearing in zip(pursuer_poses, geometry.bearings, strict=True):
             # The pursuer -> target direction is the target -> pursuer bearing plus pi.
             relative = bearing + math.pi - yaw
             values += (math.sin(relative), math.cos(relative))
+    if kind == "relative":
+        for bearing in geometry.bearings:
+            side = bearing - target_pose[2]
+            values += (math.sin(side), math.cos(side))
     low, high = observation_bounds(kind, len(pursuer_poses))
     return np.minimum(np.maximum(np.array(values, dtype=np.float32), low), high)
 
@@ -95,7 +114,7 @@ def observe(
     target_speed_mps: float,
     pursuer_speeds_mps: np.ndarray,
 ) -> np.ndarray:
-    """The observation vector (float32) of ``kind`` (``paper`` or ``paper_bearing``)."""
+    """The observation vector (float32) of ``kind`` (``paper``, ``paper_bearing`` or ``relative``)."""
     target_pose = np.asarray(target_pose, dtype=float)
     pursuer_poses = np.asarray(pursuer_poses, dtype=float)
     g = capture.geometry(target_pose[:2], pursuer_poses[:, :2])

@@ -94,6 +94,18 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
         {},
         {},
     ),
+    "12_relative_obs": (
+        "final, observation 'relative' (no world yaws; each pursuer's side of the target)",
+        {},
+        {"observation": "relative"},
+        {},
+    ),
+    "13_relative_wide": (
+        "final, observation 'relative', trained on the 'wide' start distribution",
+        {},
+        {"observation": "relative", "scenarios": "wide"},
+        {},
+    ),
     "10_wide_starts": (
         "06, trained (and its periodic evaluation) on the 'wide' start distribution",
         CLEAN_DEMOS,
