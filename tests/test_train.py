@@ -130,6 +130,24 @@ def test_config_toml_round_trip_and_unknown_key(tmp_path):
         load_train_config(path)
 
 
+BASELINES = Path(__file__).resolve().parents[1] / "baselines"
+
+
+@pytest.mark.parametrize(
+    "path",
+    [p for p in sorted(BASELINES.glob("*.toml")) if p.name != "regression_floors.toml"]
+    + sorted(BASELINES.glob("ablation/*.toml")),
+    ids=lambda p: str(p.relative_to(BASELINES)),
+)
+def test_committed_configs_load(path):
+    train, task = load_train_config(path)
+    assert train.algo in ("attn_sac", "sac", "td3")
+    assert task.observation in ("paper", "paper_bearing", "relative")
+    # The final configurations, and the chain steps named after them, use noisy demonstrations.
+    noisy = path.parent == BASELINES or path.stem.startswith(("11_", "sac_11_", "12_", "13_"))
+    assert (train.demo_action_noise_std > 0) == noisy
+
+
 def test_kinematic_pretraining_then_mujoco(tmp_path):
     messages = []
     config = dataclasses.replace(
