@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -144,7 +145,7 @@ def test_committed_configs_load(path):
     assert train.algo in ("attn_sac", "sac", "td3")
     assert task.observation in ("paper", "paper_bearing", "relative")
     # The final configurations, and the chain steps named after them, use noisy demonstrations.
-    noisy = path.parent == BASELINES or path.stem.startswith(("11_", "sac_11_", "12_", "13_"))
+    noisy = path.parent == BASELINES or re.match(r"((sac|td3)_)?1[123]_", path.stem) is not None
     assert (train.demo_action_noise_std > 0) == noisy
 
 

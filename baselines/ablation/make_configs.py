@@ -1,5 +1,5 @@
 """Write the ablation chain's configs: each is baselines/attn_sac.toml (or, for names that start
-with "sac_", baselines/sac.toml) with the stated changes.
+with "sac_" or "td3_", baselines/sac.toml or baselines/td3.toml) with the stated changes.
 
 Run `python baselines/ablation/make_configs.py` after editing the final configuration, so that every
 step of the chain differs from it only in what its name says (hyperparameters stay identical).
@@ -13,9 +13,12 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 FINAL = HERE.parent / "attn_sac.toml"
 PLAIN_SAC = HERE.parent / "sac.toml"
+TD3 = HERE.parent / "td3.toml"
 
-# Steps 01-10 were run before noisy demonstrations became part of the final configuration.
+# Steps 01-10 were run before noisy demonstrations became part of the final configuration, and
+# 02-11 before the "relative" observation did.
 CLEAN_DEMOS = {"demo_action_noise_std": 0.0}
+BEARING = {"observation": "paper_bearing"}
 NO_AIDS = {
     "demo_transitions": 0,
     "bc_pretrain_steps": 0,
@@ -35,81 +38,93 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
     "02_bearing": (
         "+ bearing to the target in each pursuer's frame (observation paper_bearing)",
         NO_AIDS,
-        {},
+        BEARING,
         {"kind": "paper"},
     ),
-    "03_reward_fix": ("+ the shaped reward (potential-based progress terms)", NO_AIDS, {}, {}),
+    "03_reward_fix": ("+ the shaped reward (potential-based progress terms)", NO_AIDS, BEARING, {}),
     "04_demos": (
         "+ 40k Traditional-controller transitions in the replay buffer",
         {"bc_pretrain_steps": 0, "critic_warmup_steps": 0, "bc_weight": 0.0, **CLEAN_DEMOS},
-        {},
+        BEARING,
         {},
     ),
     "05_bc": (
         "+ behaviour cloning (10k steps) and critic warm-up (5k steps) before RL",
         {"bc_weight": 0.0, **CLEAN_DEMOS},
-        {},
+        BEARING,
         {},
     ),
     "06_bc_term": (
         "+ the TD3+BC-style term (weight 50) on the actor during RL",
         CLEAN_DEMOS,
-        {},
+        BEARING,
         {},
     ),
     "sac_06_bc_term": (
         "plain SAC with step 06's aids (clean demonstrations)",
         CLEAN_DEMOS,
-        {},
+        BEARING,
         {},
     ),
     "07_curriculum": (
         "06 + capture-tolerance curriculum over the first 50k steps",
         {"curriculum_steps": 50000, **CLEAN_DEMOS},
-        {},
+        BEARING,
         {},
     ),
     "08_kinematic": (
         "06 + the first 30k steps on the kinematic twin",
         {"pretrain_kinematic_steps": 30000, **CLEAN_DEMOS},
-        {},
+        BEARING,
         {},
     ),
     "09_entity": (
         "06 + parameter sharing in the critic (one token per vehicle)",
         {"critic": "entity", **CLEAN_DEMOS},
-        {},
+        BEARING,
         {},
     ),
-    # 11 is baselines/attn_sac.toml itself, and sac_11 is baselines/sac.toml.
     "11_noisy_demos": (
-        "06, demonstrations executed with Gaussian action noise (std 0.3): the final configuration",
+        "06, demonstrations executed with Gaussian action noise (std 0.3)",
         {"demo_action_noise_std": 0.3},
-        {},
+        BEARING,
         {},
     ),
     "sac_11_noisy_demos": (
         "plain SAC's final configuration, demonstrations with Gaussian action noise (std 0.3)",
         {"demo_action_noise_std": 0.3},
-        {},
+        BEARING,
         {},
     ),
+    "td3_11_noisy_demos": (
+        "TD3 (traditional reward) with noisy demonstrations and the paper_bearing observation",
+        {},
+        BEARING,
+        {},
+    ),
+    # 12 is baselines/attn_sac.toml itself, and sac_12 is baselines/sac.toml.
     "12_relative_obs": (
-        "final, observation 'relative' (no world yaws; each pursuer's side of the target)",
+        "11, observation 'relative' (no world yaws; each pursuer's side of the target): final",
         {},
         {"observation": "relative"},
         {},
     ),
-    "13_relative_wide": (
-        "final, observation 'relative', trained on the 'wide' start distribution",
+    "sac_12_relative_obs": (
+        "plain SAC's final configuration (noisy demonstrations, observation 'relative')",
         {},
-        {"observation": "relative", "scenarios": "wide"},
+        {},
+        {},
+    ),
+    "13_relative_wide": (
+        "final, trained on the 'wide' start distribution",
+        {},
+        {"scenarios": "wide"},
         {},
     ),
     "10_wide_starts": (
         "06, trained (and its periodic evaluation) on the 'wide' start distribution",
         CLEAN_DEMOS,
-        {"scenarios": "wide"},
+        {**BEARING, "scenarios": "wide"},
         {},
     ),
 }
@@ -134,7 +149,7 @@ def _table(name: str, items: dict) -> list[str]:
 
 def main() -> None:
     for name, (description, train, task, reward) in CHAIN.items():
-        base = PLAIN_SAC if name.startswith("sac_") else FINAL
+        base = {"sac": PLAIN_SAC, "td3": TD3}.get(name.split("_")[0], FINAL)
         final = tomllib.loads(base.read_text())
         task_table = {**final["task"], **task}
         lines = [
