@@ -58,26 +58,36 @@ CHAIN = [
     ("08_kinematic", "ablation/08_kinematic", "06 + 30k steps on the kinematic twin"),
     ("09_entity", "ablation/09_entity", "06 + shared-parameter entity critic"),
     ("10_wide_starts", "ablation/10_wide_starts", "06, trained on 'wide' starts"),
-    ("11_noisy_demos", "ablation/11_noisy_demos", "06 + noisy demonstrations = final attn_sac"),
+    ("11_noisy_demos", "ablation/11_noisy_demos", "06 + noisy demonstrations"),
     ("11_noisy_demos_seed1", "ablation/11_noisy_demos_seed1", "the same, training seed 1"),
     ("11_noisy_demos_seed2", "ablation/11_noisy_demos_seed2", "the same, training seed 2"),
-    ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "final plain SAC (noisy demonstrations)"),
-    ("12_relative_obs", "ablation/12_relative_obs", "final, 'relative' observation"),
-    (
-        "13_relative_wide",
-        "ablation/13_relative_wide",
-        "final, 'relative' observation, 'wide' starts",
-    ),
+    ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "plain SAC with 11's aids"),
+    ("td3_11_noisy_demos", "ablation/td3_11_noisy_demos", "TD3 with 11's aids"),
+    ("12_relative_obs", "ablation/12_relative_obs", "11 + 'relative' observation = final attn_sac"),
+    ("13_relative_wide", "ablation/13_relative_wide", "12, trained on 'wide' starts"),
+    ("sac_12_relative_obs", "ablation/shipped_sac", "final plain SAC = shipped sac"),
+    ("td3_12_relative_obs", "ablation/shipped_td3", "final TD3 = shipped td3"),
 ]
-# Configurations over training seeds: the final ones (baselines/attn_sac.toml, baselines/sac.toml)
-# and step 06's (clean demonstrations; what was shipped before noisy demonstrations).
+MAIN_LINE = ("01", "02", "03", "04", "05", "06", "11", "12")  # solid in the plot; aids dashed
+# Configurations over training seeds: the final ones (baselines/attn_sac.toml, baselines/sac.toml),
+# step 11's (noisy demonstrations, paper_bearing observation) and step 06's (clean demonstrations).
 SEEDS = {
     "attn_sac": [
+        "ablation/12_relative_obs",
+        "ablation/12_relative_obs_seed1",
+        "ablation/12_relative_obs_seed2",
+    ],
+    "sac": [
+        "ablation/shipped_sac",
+        "ablation/sac_12_relative_obs_seed1",
+        "ablation/sac_12_relative_obs_seed2",
+    ],
+    "attn_sac_11": [
         "ablation/11_noisy_demos",
         "ablation/11_noisy_demos_seed1",
         "ablation/11_noisy_demos_seed2",
     ],
-    "sac": [
+    "sac_11": [
         "ablation/sac_11_noisy_demos",
         "ablation/sac_11_noisy_demos_seed1",
         "ablation/sac_11_noisy_demos_seed2",
@@ -91,14 +101,16 @@ SEEDS = {
 }
 # The attention critic's effect: (attention configuration, plain-SAC configuration) in SEEDS.
 COMPARISONS = {
-    "final (noisy demonstrations)": ("attn_sac", "sac"),
-    "step 06 (clean demonstrations)": ("attn_sac_06", "sac_06"),
+    "final (relative observation, noisy demonstrations)": ("attn_sac", "sac"),
+    "step 11 (paper_bearing observation, noisy demonstrations)": ("attn_sac_11", "sac_11"),
+    "step 06 (paper_bearing observation, clean demonstrations)": ("attn_sac_06", "sac_06"),
 }
-# Shipped checkpoint -> runs of its committed command (the shipped_* runs) and of the same
-# configuration and seed in the chain: each should hold the same weights (training is deterministic).
+# Shipped checkpoint -> runs of its configuration and seed: the run it was copied from, and for
+# attn_sac a re-run of its committed command; all should hold the same weights (training is
+# deterministic for a seed on this CPU with one torch thread).
 SHIPPED_RERUNS = {
-    "attn_sac": ["ablation/shipped_attn_sac", "ablation/11_noisy_demos"],
-    "sac": ["ablation/shipped_sac", "ablation/sac_11_noisy_demos"],
+    "attn_sac": ["ablation/12_relative_obs", "ablation/shipped_attn_sac"],
+    "sac": ["ablation/shipped_sac"],
     "td3": ["ablation/shipped_td3"],
 }
 
@@ -278,7 +290,7 @@ def plot(summary: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 6.2), width_ratios=[1, 1, 0.6])
+    fig, axes = plt.subplots(1, 3, figsize=(18, 6.5), width_ratios=[1, 1, 0.9])
     for name, _, label in CHAIN:
         run = summary["runs"].get(name)
         if run is None:
@@ -286,7 +298,13 @@ def plot(summary: dict, path: Path) -> None:
         steps = [e["step"] / 1000 for e in run["curve"]]
         minutes = [e["wall_s"] / 60 for e in run["curve"]]
         success = [100 * e["success_rate"] for e in run["curve"]]
-        style = "-o" if name < "07" else ":^" if name.startswith("11") else "--s"
+        style = (
+            "-o"
+            if name[:2] in MAIN_LINE
+            else ":"
+            if name[:2] in ("sa", "td") or "seed" in name
+            else "--s"
+        )
         axes[0].plot(steps, success, style, ms=4, label=f"{name[:2]} {label}")
         axes[1].plot(minutes, success, style, ms=4)
     axes[0].set(xlabel="env steps (thousands)", ylabel="success, 100 eval episodes (%)")
@@ -310,7 +328,7 @@ def plot(summary: dict, path: Path) -> None:
             fmt="o",
             capsize=5,
         )
-    ax.set_xticks(range(len(summary["seeds"])), list(summary["seeds"]))
+    ax.set_xticks(range(len(summary["seeds"])), list(summary["seeds"]), rotation=30)
     ax.set(ylabel="test success (%)", title="seeds: values, mean ± 95% t-interval")
     ax.set_xlim(-0.5, len(summary["seeds"]) - 0.5)
     ax.grid(alpha=0.3)

@@ -15,10 +15,11 @@ FINAL = HERE.parent / "attn_sac.toml"
 PLAIN_SAC = HERE.parent / "sac.toml"
 TD3 = HERE.parent / "td3.toml"
 
-# Steps 01-10 were run before noisy demonstrations became part of the final configuration, and
-# 02-11 before the "relative" observation did.
+# Steps 01-10 were run before noisy demonstrations became part of the final configuration, 02-11
+# before the "relative" observation did, and 01-12 before the "wide" start distribution did.
 CLEAN_DEMOS = {"demo_action_noise_std": 0.0}
-BEARING = {"observation": "paper_bearing"}
+BEARING = {"observation": "paper_bearing", "scenarios": "random"}
+RANDOM_STARTS = {"scenarios": "random"}
 NO_AIDS = {
     "demo_transitions": 0,
     "bc_pretrain_steps": 0,
@@ -32,7 +33,7 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
     "01_paper_literal": (
         "the paper as printed: eq. (12) observation, paper reward, no learning aids",
         NO_AIDS,
-        {"observation": "paper"},
+        {"observation": "paper", **RANDOM_STARTS},
         {"kind": "paper"},
     ),
     "02_bearing": (
@@ -102,29 +103,20 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
         BEARING,
         {},
     ),
-    # 12 is baselines/attn_sac.toml itself, and sac_12 is baselines/sac.toml.
     "12_relative_obs": (
-        "11, observation 'relative' (no world yaws; each pursuer's side of the target): final",
+        "11, observation 'relative' (no world yaws; each pursuer's side of the target)",
         {},
-        {"observation": "relative"},
-        {},
-    ),
-    "sac_12_relative_obs": (
-        "plain SAC's final configuration (noisy demonstrations, observation 'relative')",
-        {},
-        {},
+        RANDOM_STARTS,
         {},
     ),
-    "13_relative_wide": (
-        "final, trained on the 'wide' start distribution",
-        {},
-        {"scenarios": "wide"},
-        {},
-    ),
+    "sac_12_relative_obs": ("plain SAC with 12's aids", {}, RANDOM_STARTS, {}),
+    "td3_12_relative_obs": ("TD3 with 12's aids", {}, RANDOM_STARTS, {}),
+    # 13 is baselines/attn_sac.toml itself (and sac_13, td3_13 baselines/sac.toml, baselines/td3.toml).
+    "13_relative_wide": ("12, trained on the 'wide' start distribution: final", {}, {}, {}),
     "10_wide_starts": (
         "06, trained (and its periodic evaluation) on the 'wide' start distribution",
         CLEAN_DEMOS,
-        {**BEARING, "scenarios": "wide"},
+        {**BEARING, "scenarios": "wide"},  # wide starts with the paper_bearing observation
         {},
     ),
 }
