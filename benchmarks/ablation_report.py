@@ -1,14 +1,15 @@
 """The ablation study of issue 7: results/ablation/{summary.json, results.md, ablation.png}.
 
-Reads the run folders written by `bash benchmarks/ablation_runs.sh` (and the shipped-configuration
-seed runs of the first session), evaluates each run's selected model (best_model.zip: best periodic
+Reads the run folders written by `bash benchmarks/ablation_runs.sh` (and the first session's seed
+runs of step 06's configuration), evaluates each run's selected model (best_model.zip: best periodic
 evaluation on seeds >= 1,000,000) on the 100 test episodes (seeds 0-99, random starts, MuJoCo) and
 on the two held-out sets of examples/make_heldout_scenarios.py, and writes
 
 - summary.json: per run, its training curve (success rate on 100 evaluation episodes against env
   steps and wall time), the test and held-out results of its selected model, and the seed statistics
-  of the final attention-SAC and plain-SAC configurations (mean and 95% t-interval over seeds, and
-  the attention critic's effect as the difference of means with a Welch interval);
+  of the attention-SAC and plain-SAC configurations run with three seeds (mean and 95% t-interval
+  over seeds, and the attention critic's effect as the difference of means with a Welch interval),
+  and whether each shipped checkpoint holds the weights of the run it came from;
 - results.md: the same as tables;
 - ablation.png: success against env steps and against wall time for the chain, and the seeds.
 
@@ -63,24 +64,29 @@ CHAIN = [
     ("11_noisy_demos_seed2", "ablation/11_noisy_demos_seed2", "the same, training seed 2"),
     ("sac_11_noisy_demos", "ablation/sac_11_noisy_demos", "plain SAC with 11's aids"),
     ("td3_11_noisy_demos", "ablation/td3_11_noisy_demos", "TD3 with 11's aids"),
-    ("12_relative_obs", "ablation/12_relative_obs", "11 + 'relative' observation = final attn_sac"),
-    ("13_relative_wide", "ablation/13_relative_wide", "12, trained on 'wide' starts"),
-    ("sac_12_relative_obs", "ablation/shipped_sac", "final plain SAC = shipped sac"),
-    ("td3_12_relative_obs", "ablation/shipped_td3", "final TD3 = shipped td3"),
+    ("12_relative_obs", "ablation/12_relative_obs", "11 + 'relative' observation"),
+    ("td3_12_relative_obs", "ablation/td3_12_relative_obs", "TD3 with 12's aids"),
+    ("13_relative_wide", "ablation/13_relative_wide", "12, 'wide' starts = final attn_sac"),
+    ("13_relative_wide_seed1", "ablation/13_relative_wide_seed1", "the same, training seed 1"),
+    ("13_relative_wide_seed2", "ablation/13_relative_wide_seed2", "the same, training seed 2"),
+    ("sac_13_relative_wide", "ablation/shipped_sac", "final plain SAC = shipped sac"),
+    ("sac_13_relative_wide_seed1", "ablation/sac_13_relative_wide_seed1", "the same, seed 1"),
+    ("sac_13_relative_wide_seed2", "ablation/sac_13_relative_wide_seed2", "the same, seed 2"),
+    ("td3_13_relative_wide", "ablation/shipped_td3", "final TD3 = shipped td3"),
 ]
-MAIN_LINE = ("01", "02", "03", "04", "05", "06", "11", "12")  # solid in the plot; aids dashed
+MAIN_LINE = ("01", "02", "03", "04", "05", "06", "11", "12", "13")  # solid in the plot; aids dashed
 # Configurations over training seeds: the final ones (baselines/attn_sac.toml, baselines/sac.toml),
 # step 11's (noisy demonstrations, paper_bearing observation) and step 06's (clean demonstrations).
 SEEDS = {
     "attn_sac": [
-        "ablation/12_relative_obs",
-        "ablation/12_relative_obs_seed1",
-        "ablation/12_relative_obs_seed2",
+        "ablation/13_relative_wide",
+        "ablation/13_relative_wide_seed1",
+        "ablation/13_relative_wide_seed2",
     ],
     "sac": [
         "ablation/shipped_sac",
-        "ablation/sac_12_relative_obs_seed1",
-        "ablation/sac_12_relative_obs_seed2",
+        "ablation/sac_13_relative_wide_seed1",
+        "ablation/sac_13_relative_wide_seed2",
     ],
     "attn_sac_11": [
         "ablation/11_noisy_demos",
@@ -101,18 +107,20 @@ SEEDS = {
 }
 # The attention critic's effect: (attention configuration, plain-SAC configuration) in SEEDS.
 COMPARISONS = {
-    "final (relative observation, noisy demonstrations)": ("attn_sac", "sac"),
+    "final (relative observation, wide starts, noisy demonstrations)": ("attn_sac", "sac"),
     "step 11 (paper_bearing observation, noisy demonstrations)": ("attn_sac_11", "sac_11"),
     "step 06 (paper_bearing observation, clean demonstrations)": ("attn_sac_06", "sac_06"),
 }
-# Shipped checkpoint -> runs of its configuration and seed: the run it was copied from, and for
-# attn_sac a re-run of its committed command; all should hold the same weights (training is
-# deterministic for a seed on this CPU with one torch thread).
-SHIPPED_RERUNS = {
-    "attn_sac": ["ablation/12_relative_obs", "ablation/shipped_attn_sac"],
-    "sac": ["ablation/shipped_sac"],
-    "td3": ["ablation/shipped_td3"],
-}
+# Pairs that should hold the same network weights: each shipped checkpoint and the run it was
+# copied from, and re-runs of one configuration and seed (training is deterministic for a seed on
+# this CPU with one torch thread). Paths under baselines/ are files; the others are run folders.
+SAME_WEIGHTS = [
+    ("baselines/checkpoints/attn_sac.zip", "ablation/13_relative_wide"),
+    ("baselines/checkpoints/sac.zip", "ablation/shipped_sac"),
+    ("baselines/checkpoints/td3.zip", "ablation/shipped_td3"),
+    ("ablation/12_relative_obs", "ablation/12_relative_obs_rerun"),
+    ("ablation/attn_sac_seed0", "attn_sac_bcreg50_seed0"),
+]
 
 
 def _summary(result: dict) -> dict:
@@ -136,6 +144,19 @@ def cached_policy_sha256(run_dir: Path) -> str | None:
         write_json_atomic(cache / "model.json", {"policy_sha256": policy_sha256(run_dir)})
     path = cache / "model.json"
     return json.loads(path.read_text())["policy_sha256"] if path.exists() else None
+
+
+def _digest(path: str, runs: Path) -> str | None:
+    """A shipped file's weights digest, or a run folder's (cached) one."""
+    return (
+        policy_sha256(ROOT / path)
+        if path.startswith("baselines/")
+        else cached_policy_sha256(runs / path)
+    )
+
+
+def _same_weights(a: str | None, b: str | None) -> bool | None:
+    return None if a is None or b is None else a == b
 
 
 def evaluate_run(run_dir: Path) -> dict | None:
@@ -270,17 +291,15 @@ def write_markdown(summary: dict) -> str:
             f"{100 * e['difference']:+.1f} points, 95% Welch interval "
             f"[{100 * e['ci95'][0]:+.1f}, {100 * e['ci95'][1]:+.1f}].",
         ]
-    if summary.get("shipped_reruns"):
-        lines += ["", "## Shipped checkpoints and their re-runs", ""]
-    for algo, checks in summary.get("shipped_reruns", {}).items():
-        for folder, same in checks.items():
-            verdict = (
-                "no model yet" if same is None else "the same" if same else "DIFFERENT weights"
-            )
-            lines.append(
-                f"- baselines/checkpoints/{algo}.zip and the selected model of `{folder}`: "
-                f"{verdict} (sha256 of policy.pth)"
-            )
+    if summary.get("same_weights"):
+        lines += ["", "## Shipped checkpoints and re-runs: same network weights?", ""]
+    for check in summary.get("same_weights", []):
+        same = check["same"]
+        verdict = "no model yet" if same is None else "the same" if same else "DIFFERENT"
+        lines.append(
+            f"- `{check['a']}` and `{check['b']}`: {verdict} (sha256 of policy.pth; a run folder "
+            "stands for its selected model)"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -362,14 +381,10 @@ def main() -> None:
         },
     }
     summary.update(runs=runs, seeds=seeds)
-    shipped_reruns: dict[str, dict] = {}
-    for algo, folders_of_algo in SHIPPED_RERUNS.items():
-        shipped = policy_sha256(ROOT / "baselines" / "checkpoints" / f"{algo}.zip")
-        shipped_reruns[algo] = {}
-        for folder in folders_of_algo:
-            digest = cached_policy_sha256(args.runs / folder)
-            shipped_reruns[algo][folder] = None if digest is None else digest == shipped
-    summary["shipped_reruns"] = shipped_reruns
+    summary["same_weights"] = [
+        {"a": a, "b": b, "same": _same_weights(_digest(a, args.runs), _digest(b, args.runs))}
+        for a, b in SAME_WEIGHTS
+    ]
     summary["attention_effect"] = {
         label: welch_difference(seeds[a]["test"]["values"], seeds[b]["test"]["values"])
         for label, (a, b) in COMPARISONS.items()
