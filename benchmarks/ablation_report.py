@@ -292,14 +292,17 @@ def write_markdown(summary: dict) -> str:
             f"[{100 * e['ci95'][0]:+.1f}, {100 * e['ci95'][1]:+.1f}].",
         ]
     if summary.get("same_weights"):
-        lines += ["", "## Shipped checkpoints and re-runs: same network weights?", ""]
+        lines += [
+            "",
+            "## Shipped checkpoints and re-runs: same network weights?",
+            "",
+            "sha256 of policy.pth; a run folder stands for its selected model.",
+            "",
+        ]
     for check in summary.get("same_weights", []):
         same = check["same"]
         verdict = "no model yet" if same is None else "the same" if same else "DIFFERENT"
-        lines.append(
-            f"- `{check['a']}` and `{check['b']}`: {verdict} (sha256 of policy.pth; a run folder "
-            "stands for its selected model)"
-        )
+        lines.append(f"- `{check['a']}` and `{check['b']}`: {verdict}")
     return "\n".join(lines) + "\n"
 
 
