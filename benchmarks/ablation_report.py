@@ -284,13 +284,22 @@ def write_markdown(summary: dict) -> str:
             f"| {algo} | {per_seed} | {_pct(t['mean'])} {_ci(t['ci95'])} "
             f"| {_pct(block['heldout']['mean'])} | {_pct(block['heldout_far']['mean'])} |"
         )
-    for label, e in summary.get("attention_effect", {}).items():
+    if summary.get("attention_effect"):
         lines += [
             "",
-            f"Attention critic minus plain SAC critic, {label} (test success, mean over seeds): "
-            f"{100 * e['difference']:+.1f} points, 95% Welch interval "
-            f"[{100 * e['ci95'][0]:+.1f}, {100 * e['ci95'][1]:+.1f}].",
+            "## The attention critic's effect (attention SAC minus plain SAC, mean over seeds)",
+            "",
+            "Points of success, with the 95% Welch interval.",
+            "",
+            "| aids | test | held-out | far |",
+            "|---|---|---|---|",
         ]
+    for label, effects in summary.get("attention_effect", {}).items():
+        cells = " | ".join(
+            f"{100 * e['difference']:+.1f} [{100 * e['ci95'][0]:+.1f}, {100 * e['ci95'][1]:+.1f}]"
+            for e in (effects[split] for split in SPLITS)
+        )
+        lines.append(f"| {label} | {cells} |")
     if summary.get("same_weights"):
         lines += [
             "",
@@ -389,7 +398,10 @@ def main() -> None:
         for a, b in SAME_WEIGHTS
     ]
     summary["attention_effect"] = {
-        label: welch_difference(seeds[a]["test"]["values"], seeds[b]["test"]["values"])
+        label: {
+            split: welch_difference(seeds[a][split]["values"], seeds[b][split]["values"])
+            for split in SPLITS
+        }
         for label, (a, b) in COMPARISONS.items()
         if "test" in seeds[a] and "test" in seeds[b]
     }
