@@ -322,22 +322,21 @@ def plot(summary: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(18, 6.5), width_ratios=[1, 1, 0.9])
-    for name, _, label in CHAIN:
-        run = summary["runs"].get(name)
-        if run is None:
-            continue
+    # Seed 0 of each configuration; the other seeds are in the right-hand panel.
+    curves = [(n, lab) for n, _, lab in CHAIN if "seed" not in n and n in summary["runs"]]
+    colours = plt.colormaps["tab20"].resampled(len(curves))
+    for i, (name, label) in enumerate(curves):
+        run = summary["runs"][name]
         steps = [e["step"] / 1000 for e in run["curve"]]
         minutes = [e["wall_s"] / 60 for e in run["curve"]]
         success = [100 * e["success_rate"] for e in run["curve"]]
-        style = (
-            "-o"
-            if name[:2] in MAIN_LINE
-            else ":"
-            if name[:2] in ("sa", "td") or "seed" in name
-            else "--s"
-        )
-        axes[0].plot(steps, success, style, ms=4, label=f"{name[:2]} {label}")
-        axes[1].plot(minutes, success, style, ms=4)
+        short = name.split("_")[0]
+        if short in ("sac", "td3"):
+            short = "_".join(name.split("_")[:2])
+        style = "-o" if short in MAIN_LINE else ":^" if "_" in short else "--s"
+        kwargs = {"color": colours(i), "ms": 4}
+        axes[0].plot(steps, success, style, label=f"{short} {label}", **kwargs)
+        axes[1].plot(minutes, success, style, **kwargs)
     axes[0].set(xlabel="env steps (thousands)", ylabel="success, 100 eval episodes (%)")
     axes[1].set(xlabel="wall time (min, 2 runs sharing 2 cores)")
     if axes[0].lines:  # below the plots: the curves fill the axes
