@@ -92,7 +92,7 @@ CHAIN: dict[str, tuple[str, dict, dict, dict]] = {
         {},
     ),
     "sac_11_noisy_demos": (
-        "plain SAC's final configuration, demonstrations with Gaussian action noise (std 0.3)",
+        "plain SAC with 11's aids (noisy demonstrations, paper_bearing observation)",
         {"demo_action_noise_std": 0.3},
         BEARING,
         {},
