@@ -32,7 +32,7 @@ import numpy as np
 from scipy import stats
 
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import evaluate, write_json_atomic
+from siege_mj.evaluation.runner import evaluate, write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results" / "ablation"

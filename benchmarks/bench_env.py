@@ -31,7 +31,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from siege_mj.env import SiegeEnv
+from siege_mj.envs.gym_env import SiegeEnv
 
 TARGET_RATIO = 1.10
 
@@ -174,10 +174,10 @@ def instrumented_breakdown(
     env: SiegeEnv, actions: np.ndarray
 ) -> list[tuple[str, int, float, float]]:
     """(label, depth, calls/step, µs/step) measured inside real env steps (resets excluded)."""
-    from siege_mj import capture as capture_module
-    from siege_mj import env as env_module
-    from siege_mj import evader as evader_module
-    from siege_mj import task as task_module
+    from siege_mj.envs import gym_env as env_module
+    from siege_mj.task import capture as capture_module
+    from siege_mj.task import evader as evader_module
+    from siege_mj.task import task as task_module
 
     task = env.unwrapped.task
     backend = task.backend
@@ -341,7 +341,7 @@ def print_cache_experiment(n_pursuers: int, steps: int = 1000, rounds: int = 3) 
     substeps do. If (b) costs like the in-situ overhead, that overhead is cache eviction."""
     import types
 
-    from siege_mj import backends
+    from siege_mj.sim import backends
 
     env = SiegeEnv(
         backend="mujoco", n_pursuers=n_pursuers, evader={"strategy": "static"}, max_steps=10**9

@@ -16,7 +16,7 @@ import os
 import time
 
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import SHIPPED_POLICIES, evaluate, resolve_policy
+from siege_mj.evaluation.runner import SHIPPED_POLICIES, evaluate, resolve_policy
 
 TARGET_S = 30.0
 

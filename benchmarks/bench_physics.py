@@ -21,9 +21,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco
 import numpy as np
 
-from siege_mj.backends import MujocoBackend
 from siege_mj.config import PhysicsParams
-from siege_mj.scene import vehicle_names
+from siege_mj.sim.backends import MujocoBackend
+from siege_mj.sim.scene import vehicle_names
 
 CONTROL_DT_S = 0.1
 VARIANTS = {

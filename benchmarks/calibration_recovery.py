@@ -16,10 +16,10 @@ import time
 
 import numpy as np
 
-from siege_mj.calibrate import calibrate
 from siege_mj.config import PhysicsParams
-from siege_mj.logio import TrajectoryLog, VehicleTrack
-from siege_mj.replay import replay_log
+from siege_mj.sim2real.calibrate import calibrate
+from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
+from siege_mj.sim2real.replay import replay_log
 
 RATE_HZ = 10
 POSITION_NOISE_M = 0.005

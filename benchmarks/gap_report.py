@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from siege_mj.config import PhysicsParams
-from siege_mj.replay import kinematic_vs_physics_gap
+from siege_mj.sim2real.replay import kinematic_vs_physics_gap
 
 STEPS = 50  # 5 s at 0.1 s
 

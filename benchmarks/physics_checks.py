@@ -10,10 +10,10 @@ import dataclasses
 
 import numpy as np
 
-from siege_mj.backends import MujocoBackend
 from siege_mj.config import PhysicsParams
-from siege_mj.replay import drive_from_rest, fit_circle_radius
-from siege_mj.scene import vehicle_names
+from siege_mj.sim.backends import MujocoBackend
+from siege_mj.sim.scene import vehicle_names
+from siege_mj.sim2real.replay import drive_from_rest, fit_circle_radius
 
 
 def main() -> None:

@@ -23,8 +23,8 @@ import time
 import numpy as np
 
 from siege_mj.config import TaskConfig, task_overrides
-from siege_mj.controllers import TraditionalController
-from siege_mj.task import OUTCOMES, SiegeTask
+from siege_mj.control.traditional import TraditionalController
+from siege_mj.task.task import OUTCOMES, SiegeTask
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from siege_mj.logio import VehicleTrack, write_log
+from siege_mj.sim2real.logio import VehicleTrack, write_log
 
 OUT = Path(__file__).resolve().parents[1] / "siege_mj" / "assets" / "examples" / "commands.csv"
 

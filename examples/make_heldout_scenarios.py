@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from siege_mj.config import TaskConfig
-from siege_mj.scenarios import Scenario, save_scenarios, scenario_around, start_problems
+from siege_mj.task.scenarios import Scenario, save_scenarios, scenario_around, start_problems
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 COUNT = 100

@@ -15,8 +15,8 @@ import json
 import shutil
 from pathlib import Path
 
-from siege_mj.plots import load_run_curve
-from siege_mj.train import latest_valid_checkpoint
+from siege_mj.reporting.plots import load_run_curve
+from siege_mj.training.run import latest_valid_checkpoint
 
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
 

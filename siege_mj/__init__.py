@@ -13,10 +13,14 @@ from gymnasium.envs.registration import register
 __version__ = "0.1.0"
 
 # Registered ids never change behaviour; a changed default gets a new id (-v1).
-register(id="siege_mj/Siege-v0", entry_point="siege_mj.env:SiegeEnv", kwargs={"backend": "mujoco"})
+register(
+    id="siege_mj/Siege-v0",
+    entry_point="siege_mj.envs.gym_env:SiegeEnv",
+    kwargs={"backend": "mujoco"},
+)
 register(
     id="siege_mj/SiegeKinematic-v0",
-    entry_point="siege_mj.env:SiegeEnv",
+    entry_point="siege_mj.envs.gym_env:SiegeEnv",
     kwargs={"backend": "kinematic"},
 )
 
@@ -24,10 +28,10 @@ register(
 def parallel_env(backend: str = "mujoco", task=None, **task_overrides):
     """The siege task as a PettingZoo ``ParallelEnv``, one agent per pursuer.
 
-    See :class:`siege_mj.multiagent.SiegeParallelEnv`; ``render_mode`` and task options
+    See :class:`siege_mj.envs.pettingzoo_env.SiegeParallelEnv`; ``render_mode`` and task options
     (``n_pursuers=4``, ``scenarios="paper"``, ...) are keyword arguments.
     """
-    from siege_mj.multiagent import SiegeParallelEnv
+    from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
 
     return SiegeParallelEnv(backend=backend, task=task, **task_overrides)
 
@@ -35,8 +39,8 @@ def parallel_env(backend: str = "mujoco", task=None, **task_overrides):
 def dm_env(backend: str = "mujoco", task=None, **task_overrides):
     """The siege task as a ``dm_env.Environment`` in dm_control's style.
 
-    See :class:`siege_mj.dmenv.SiegeDmEnv`; ``seed`` and task options are keyword arguments.
+    See :class:`siege_mj.envs.dmenv.SiegeDmEnv`; ``seed`` and task options are keyword arguments.
     """
-    from siege_mj.dmenv import SiegeDmEnv
+    from siege_mj.envs.dmenv import SiegeDmEnv
 
     return SiegeDmEnv(backend=backend, task=task, **task_overrides)

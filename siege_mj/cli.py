@@ -13,18 +13,20 @@ from pathlib import Path
 
 from siege_mj.cli_args import positive_int, task_from_args
 from siege_mj.config import ConfigError, PhysicsParams, load_physics_params
-from siege_mj.train import CheckpointError  # train.py imports torch and SB3 only when training
+from siege_mj.training.run import (
+    CheckpointError,  # train.py imports torch and SB3 only when training
+)
 
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
 
 # Commands defined in their own modules: each module has ``add_parser(subparsers)``, which adds
 # its sub-parser with ``set_defaults(handler=...)``, and keeps heavy imports inside the handler.
 COMMAND_MODULES: tuple[str, ...] = (
-    "siege_mj.video",
-    "siege_mj.calibrate",
-    "siege_mj.gap",
-    "siege_mj.bench",
-    "siege_mj.demo",
+    "siege_mj.reporting.video",
+    "siege_mj.sim2real.calibrate",
+    "siege_mj.sim2real.gap",
+    "siege_mj.reporting.bench",
+    "siege_mj.reporting.demo",
 )
 
 
@@ -43,8 +45,8 @@ def _physics(path: str | None) -> PhysicsParams:
 
 
 def cmd_replay(args: argparse.Namespace) -> None:
-    from siege_mj.logio import read_log, write_log
-    from siege_mj.replay import replay_log
+    from siege_mj.sim2real.logio import read_log, write_log
+    from siege_mj.sim2real.replay import replay_log
 
     commands = read_log(args.commands, min_rows_per_vehicle=1)
     trajectory = replay_log(commands, backend=args.backend, physics=_physics(args.params))
@@ -57,8 +59,8 @@ def cmd_replay(args: argparse.Namespace) -> None:
 
 
 def cmd_eval(args: argparse.Namespace) -> None:
-    from siege_mj.evaluation import evaluate, resolve_policy
-    from siege_mj.scenarios import ScenarioSource
+    from siege_mj.evaluation.runner import evaluate, resolve_policy
+    from siege_mj.task.scenarios import ScenarioSource
 
     task = task_from_args(args)
     ScenarioSource(task)  # a malformed scenario file fails here, before a policy is loaded
@@ -76,7 +78,7 @@ def cmd_eval(args: argparse.Namespace) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     import dataclasses
 
-    from siege_mj.train import ALGOS, TrainingRun, baseline_config_path, load_train_config
+    from siege_mj.training.run import ALGOS, TrainingRun, baseline_config_path, load_train_config
 
     if args.algo not in ALGOS:
         raise UsageError(f"unknown algorithm {args.algo!r}: expected one of {', '.join(ALGOS)}")

@@ -8,8 +8,10 @@ import re
 import numpy as np
 import pytest
 
-from siege_mj import evaluation
-from siege_mj.bench import (
+from siege_mj.cli import main
+from siege_mj.config import TaskConfig
+from siege_mj.evaluation import runner as evaluation
+from siege_mj.reporting.bench import (
     METRIC_KEYS,
     algorithm_metrics,
     bootstrap_ci,
@@ -17,17 +19,15 @@ from siege_mj.bench import (
     scenario_fingerprint,
     select_algorithms,
 )
-from siege_mj.cli import main
-from siege_mj.config import TaskConfig
-from siege_mj.demo import run_demo
-from siege_mj.plots import (
+from siege_mj.reporting.demo import run_demo
+from siege_mj.reporting.plots import (
     CurveError,
     load_curve_file,
     load_run_curve,
     load_training_curve,
     training_curve_figure,
 )
-from siege_mj.video import read_video
+from siege_mj.reporting.video import read_video
 
 
 class StartRecorder:

@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from siege_mj.calibrate import calibrate
 from siege_mj.cli import main
 from siege_mj.config import PhysicsParams, load_physics_params
-from siege_mj.logio import TrajectoryLog, VehicleTrack, read_log, write_log
-from siege_mj.replay import replay_log
+from siege_mj.sim2real.calibrate import calibrate
+from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log, write_log
+from siege_mj.sim2real.replay import replay_log
 
 RATE_HZ = 10
 

@@ -1,4 +1,4 @@
-"""Tests for siege_mj.capture: the capture condition (eq. 2) and its geometry helpers."""
+"""Tests for siege_mj.task.capture: the capture condition (eq. 2) and its geometry helpers."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from siege_mj.capture import (
+from siege_mj.task.capture import (
     CaptureHold,
     bearing_order,
     bearings,
@@ -429,7 +429,7 @@ def test_other_functions_validate_inputs():
 
 
 def test_encircled_ignores_the_distance_band_but_not_the_angles():
-    from siege_mj.capture import encircled
+    from siege_mj.task.capture import encircled
 
     far = ideal_capture_positions([0.0, 0.0], 1.0, 3, 0.3)
     assert encircled([0.0, 0.0], far) and not is_captured([0.0, 0.0], far)

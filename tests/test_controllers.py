@@ -1,4 +1,4 @@
-"""Tests for siege_mj.controllers: the Traditional encirclement baseline."""
+"""Tests for siege_mj.control.traditional: the Traditional encirclement baseline."""
 
 from __future__ import annotations
 
@@ -8,10 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from siege_mj import capture, drive
 from siege_mj.config import TaskConfig, VehicleSpec
-from siege_mj.controllers import TraditionalController, TraditionalGains, default_capture_radius
-from siege_mj.task import SiegeState, SiegeTask
+from siege_mj.control.traditional import (
+    TraditionalController,
+    TraditionalGains,
+    default_capture_radius,
+)
+from siege_mj.sim import drive
+from siege_mj.task import capture
+from siege_mj.task.task import SiegeState, SiegeTask
 
 SPEC = VehicleSpec()
 

@@ -10,10 +10,10 @@ import pytest
 from dm_env import specs, test_utils
 
 import siege_mj
-from siege_mj.dmenv import OBSERVATION_KEYS, SiegeDmEnv
-from siege_mj.drive import action_to_commands
-from siege_mj.env import SiegeEnv
-from siege_mj.observation import observation_size, observe
+from siege_mj.envs.dmenv import OBSERVATION_KEYS, SiegeDmEnv
+from siege_mj.envs.gym_env import SiegeEnv
+from siege_mj.sim.drive import action_to_commands
+from siege_mj.task.observation import observation_size, observe
 
 
 def kinematic(**kwargs):

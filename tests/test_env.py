@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import siege_mj  # noqa: F401 - registers the ids
 from siege_mj.config import TaskConfig
-from siege_mj.scenarios import ScenarioError, paper_scenario
+from siege_mj.task.scenarios import ScenarioError, paper_scenario
 
 IDS = ["siege_mj/Siege-v0", "siege_mj/SiegeKinematic-v0"]
 
@@ -203,7 +203,7 @@ def test_scenario_file_is_played_by_seed(tmp_path):
 
 
 def test_wide_scenarios_mix_random_and_surround_starts_deterministically():
-    from siege_mj.scenarios import WIDE_PURSUER_RANGE_M, ScenarioSource, start_problems
+    from siege_mj.task.scenarios import WIDE_PURSUER_RANGE_M, ScenarioSource, start_problems
 
     task = TaskConfig(scenarios="wide")
     source = ScenarioSource(task)

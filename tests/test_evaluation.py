@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from siege_mj import cli, evaluation
+from siege_mj import cli
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import (
+from siege_mj.evaluation import runner as evaluation
+from siege_mj.evaluation.runner import (
     PER_EPISODE_KEYS,
     SUMMARY_KEYS,
     ActionPolicy,
@@ -22,7 +23,7 @@ from siege_mj.evaluation import (
     summarize,
     wilson_interval,
 )
-from siege_mj.task import SiegeTask
+from siege_mj.task.task import SiegeTask
 
 SHORT = dataclasses.replace(TaskConfig(), max_steps=40)
 
@@ -333,7 +334,7 @@ def test_shipped_names_resolve_to_checkpoints(monkeypatch, tmp_path):
 @pytest.mark.parametrize("algo", ["SAC", "TD3"])
 def test_sb3_checkpoint_round_trip(tmp_path, algo):
     sb3 = pytest.importorskip("stable_baselines3")
-    from siege_mj.env import SiegeEnv
+    from siege_mj.envs.gym_env import SiegeEnv
 
     env = SiegeEnv(backend="kinematic", task=SHORT)
     model = getattr(sb3, algo)(
@@ -354,7 +355,7 @@ def test_sb3_checkpoint_round_trip(tmp_path, algo):
 
 
 def test_traditional_captures_on_the_paper_scenario():
-    pytest.importorskip("siege_mj.controllers")
+    pytest.importorskip("siege_mj.control.traditional")
     task = dataclasses.replace(TaskConfig(), scenarios="paper")
     result = evaluate("traditional", task, "kinematic", [0], progress=False)
     record = result.per_episode[0]

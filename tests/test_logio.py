@@ -1,4 +1,4 @@
-"""Tests for siege_mj.logio: the CSV log format of DESIGN.md §2."""
+"""Tests for siege_mj.sim2real.logio: the CSV log format of DESIGN.md §2."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import os
 import numpy as np
 import pytest
 
-from siege_mj.logio import (
+from siege_mj.sim.scene import validate_vehicle_name
+from siege_mj.sim2real.logio import (
     COLUMNS,
     LogFormatError,
     TrajectoryLog,
@@ -16,7 +17,6 @@ from siege_mj.logio import (
     read_log,
     write_log,
 )
-from siege_mj.scene import validate_vehicle_name
 
 HEADER = "t,vehicle,x,y,yaw,cmd_v,cmd_w"
 

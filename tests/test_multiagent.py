@@ -10,10 +10,10 @@ import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 import siege_mj
-from siege_mj.drive import action_to_commands
-from siege_mj.env import SiegeEnv
-from siege_mj.multiagent import SiegeParallelEnv
-from siege_mj.observation import observation_size, observe, target_bearing_in_pursuer_frame
+from siege_mj.envs.gym_env import SiegeEnv
+from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
+from siege_mj.sim.drive import action_to_commands
+from siege_mj.task.observation import observation_size, observe, target_bearing_in_pursuer_frame
 
 
 def kinematic(**overrides):
@@ -234,7 +234,7 @@ def test_aec_conversion_passes_the_aec_api_test():
 
 @pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
 def test_rgb_array_render(backend):
-    from siege_mj.rendering import RenderingUnavailableError
+    from siege_mj.sim.rendering import RenderingUnavailableError
 
     env = siege_mj.parallel_env(backend=backend, render_mode="rgb_array")
     env.reset(seed=0)

@@ -11,8 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 import siege_mj  # noqa: F401 - registers the ids
 from siege_mj.config import ConfigError, TaskConfig
-from siege_mj.multiagent import SiegeParallelEnv
-from siege_mj.observation import observation_bounds, observation_size, observe
+from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
+from siege_mj.task.observation import observation_bounds, observation_size, observe
 
 TARGET = np.array([0.5, 0.4, 0.3])
 PURSUERS = np.array([[1.2, 0.9, -2.0], [-0.3, 0.6, 1.0], [0.2, -0.5, 2.9]])

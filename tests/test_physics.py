@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from siege_mj.backends import KinematicBackend, MujocoBackend, PhysicsDivergenceError
 from siege_mj.config import PhysicsParams
-from siege_mj.replay import drive_from_rest, fit_circle_radius, kinematic_vs_physics_gap
+from siege_mj.sim.backends import KinematicBackend, MujocoBackend, PhysicsDivergenceError
+from siege_mj.sim2real.replay import drive_from_rest, fit_circle_radius, kinematic_vs_physics_gap
 
 DT = 0.1
 

@@ -7,11 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from siege_mj import capture
 from siege_mj.config import PhysicsParams, RandomizationConfig, TaskConfig
-from siege_mj.randomization import episode_rng, sample_physics
-from siege_mj.scene import apply_vehicle_physics, build_model, vehicle_names
-from siege_mj.task import SiegeTask
+from siege_mj.sim.randomization import episode_rng, sample_physics
+from siege_mj.sim.scene import apply_vehicle_physics, build_model, vehicle_names
+from siege_mj.task import capture
+from siege_mj.task.task import SiegeTask
 
 RANDOMIZED = TaskConfig(randomization=RandomizationConfig(enabled=True))
 

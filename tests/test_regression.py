@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import SHIPPED_POLICIES, evaluate
+from siege_mj.evaluation.runner import SHIPPED_POLICIES, evaluate
 
 FLOORS_FILE = Path(__file__).resolve().parents[1] / "baselines" / "regression_floors.toml"
 FLOORS = tomllib.loads(FLOORS_FILE.read_text())

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from siege_mj.cli import main
-from siege_mj.logio import TrajectoryLog, VehicleTrack, read_log
-from siege_mj.replay import replay_log
+from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log
+from siege_mj.sim2real.replay import replay_log
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "siege_mj" / "assets" / "examples" / "commands.csv"
 

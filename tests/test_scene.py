@@ -15,7 +15,7 @@ from siege_mj.config import (
     load_physics_params,
     physics_to_toml,
 )
-from siege_mj.scene import asset_path, build_model, vehicle_names
+from siege_mj.sim.scene import asset_path, build_model, vehicle_names
 
 OBJECTS = {
     "body": lambda m: m.nbody,

@@ -12,9 +12,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from siege_mj import train as train_module
 from siege_mj.config import ConfigError, TaskConfig
-from siege_mj.train import TrainConfig, TrainingRun, config_to_toml, load_train_config
+from siege_mj.training import run as train_module
+from siege_mj.training.run import TrainConfig, TrainingRun, config_to_toml, load_train_config
 
 TINY = TrainConfig(
     algo="attn_sac",
@@ -79,7 +79,7 @@ def test_interrupted_then_resumed_run_ends_like_an_uninterrupted_one(tmp_path, m
     assert resumed.num_timesteps == reference.num_timesteps == TINY.total_steps
     history = json.loads((tmp_path / "broken" / "eval_history.json").read_text())
     assert [p["step"] for p in history] == [0, 200, 400]  # the schedule continued, not restarted
-    from siege_mj.plots import load_run_curve
+    from siege_mj.reporting.plots import load_run_curve
 
     # The monitor file was appended to on resume and still reads as one curve.
     monitor = (tmp_path / "broken" / "monitor_kinematic_0.monitor.csv").read_text()

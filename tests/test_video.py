@@ -7,10 +7,8 @@ import pytest
 
 from siege_mj.cli import main
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import evaluate
-from siege_mj.rendering import RenderingUnavailableError
-from siege_mj.scene import TARGET_COLOUR, vehicle_colour
-from siege_mj.video import (
+from siege_mj.evaluation.runner import evaluate
+from siege_mj.reporting.video import (
     SceneRenderer,
     VideoError,
     camera_track,
@@ -22,6 +20,8 @@ from siege_mj.video import (
     tile_frames,
     write_video,
 )
+from siege_mj.sim.rendering import RenderingUnavailableError
+from siege_mj.sim.scene import TARGET_COLOUR, vehicle_colour
 
 PAPER = TaskConfig(scenarios="paper")
 SIZE = (240, 180)

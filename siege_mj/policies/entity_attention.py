@@ -6,7 +6,7 @@ shared across pursuers, so the critic is permutation-equivariant and does not gr
 pursuer attends over the other pursuers and the target (query/key/value, scaled dot product):
 x_i = Σ_j α_ij v_j with α_ij ∝ exp(k_jᵀ q_i / √d). Q(s, a) = head(mean_i [e_i, x_i]).
 
-The token layout is read from the flat observation of :mod:`siege_mj.observation` (``paper`` or
+The token layout is read from the flat observation of :mod:`siege_mj.task.observation` (``paper`` or
 ``paper_bearing``), with n = |A| / 2.
 """
 
@@ -21,14 +21,14 @@ from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from siege_mj.observation import observation_size
 from siege_mj.policies.attention_sac import AttentionSACPolicy
+from siege_mj.task.observation import observation_size
 
 EMBEDDING = 64
 
 
 class ObservationLayout:
-    """Index ranges of the flat observation (see siege_mj.observation's documented order)."""
+    """Index ranges of the flat observation (see siege_mj.task.observation's documented order)."""
 
     def __init__(self, observation_dim: int, n_pursuers: int) -> None:
         n, pairs = n_pursuers, n_pursuers * (n_pursuers - 1) // 2

@@ -9,7 +9,7 @@ Metric definitions (DESIGN.md section 1; the paper gives none):
 - ``capture_time_s``: mean time to capture over the successful episodes;
 - ``formation_time_s``: mean, over the episodes where it occurred, of the first time the
   encirclement holds (every neighbour angle within 360°/n ± tolerance with T inside the
-  pursuers' polygon, :func:`siege_mj.capture.encircled`) — not merely "T inside the polygon":
+  pursuers' polygon, :func:`siege_mj.task.capture.encircled`) — not merely "T inside the polygon":
   the paper scenario starts with T inside the triangle;
 - ``path_length_m``: mean over episodes of the mean path length driven per pursuer;
 - ``collision_rate``, ``escape_rate``, ``timeout_rate``, ``too_far_rate``: fractions of episodes
@@ -35,10 +35,10 @@ import numpy as np
 
 from siege_mj import __version__
 from siege_mj.config import TaskConfig, VehicleSpec
-from siege_mj.drive import NOMINAL_VEHICLE, action_to_commands
-from siege_mj.observation import observation_size, observe
-from siege_mj.scenarios import BUILTIN_SCENARIOS
-from siege_mj.task import SiegeState, SiegeTask
+from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands
+from siege_mj.task.observation import observation_size, observe
+from siege_mj.task.scenarios import BUILTIN_SCENARIOS
+from siege_mj.task.task import SiegeState, SiegeTask
 
 Z_95 = 1.959963984540054  # two-sided 95% standard-normal quantile
 
@@ -108,7 +108,7 @@ class ActionPolicy:
     """Adapter for ``fn(observation) -> flat action`` in [-1, 1]^(2n), as the Gymnasium env takes.
 
     Example: ``ActionPolicy(lambda obs: model.predict(obs, deterministic=True)[0])`` for an SB3
-    model. Actions map to commands with :func:`siege_mj.drive.action_to_commands` (the env's map).
+    model. Actions map to commands with :func:`siege_mj.sim.drive.action_to_commands` (the env's map).
     """
 
     def __init__(
@@ -160,7 +160,7 @@ class SB3Policy(ActionPolicy):
 
 def _traditional(task: TaskConfig) -> Policy:
     try:
-        from siege_mj.controllers import TraditionalController
+        from siege_mj.control.traditional import TraditionalController
     except ImportError as err:
         raise PolicyError(f"the traditional controller is unavailable ({err})") from None
     return ScriptedPolicy(TraditionalController(task))
@@ -174,7 +174,7 @@ POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {"traditional": _t
 # folder (e.g. for an installed wheel, which does not carry baselines/).
 CHECKPOINT_DIR = Path(
     os.environ.get(
-        "SIEGE_MJ_CHECKPOINTS", Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
+        "SIEGE_MJ_CHECKPOINTS", Path(__file__).resolve().parents[2] / "baselines" / "checkpoints"
     )
 )
 SHIPPED_POLICIES: dict[str, Path] = {p.stem: p for p in sorted(CHECKPOINT_DIR.glob("*.zip"))}
@@ -254,7 +254,7 @@ def load_sb3_policy(
     observation_kind = task.observation
     config_path = training_config_of(path)
     if config_path is not None:
-        from siege_mj.train import load_train_config
+        from siege_mj.training.run import load_train_config
 
         trained_task = load_train_config(config_path)[1]
         if trained_task.n_pursuers != task.n_pursuers:

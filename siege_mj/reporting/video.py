@@ -1,7 +1,7 @@
 """Headless video of siege episodes, and the ``siege-mj render`` command.
 
 An episode is first *recorded* (:func:`record_episode`: poses, MuJoCo state, capture geometry per
-control step, exactly the loop of :func:`siege_mj.evaluation.run_episode`), then *drawn*
+control step, exactly the loop of :func:`siege_mj.evaluation.runner.run_episode`), then *drawn*
 (:class:`SceneRenderer`) with MuJoCo's off-screen ``Renderer``:
 
 - a top-down free camera placed on the group's centroid every frame, with a zoom that keeps every
@@ -14,7 +14,7 @@ control step, exactly the loop of :func:`siege_mj.evaluation.run_episode`), then
   (green inside the band / tolerance), the episode's status and vehicle labels.
 
 Both backends render the same way: a MuJoCo episode replays its full ``qpos``; a kinematic one
-places the vehicles of a fresh scene at the recorded poses (as :class:`siege_mj.rendering.PoseRenderer`
+places the vehicles of a fresh scene at the recorded poses (as :class:`siege_mj.sim.rendering.PoseRenderer`
 does). :func:`render_grid` puts several policies side by side on the same episode (same seed);
 episodes that end earlier hold their last frame. Videos are mp4 (H.264) through mediapy with the
 ffmpeg binary of imageio-ffmpeg.
@@ -46,8 +46,8 @@ from siege_mj.cli_args import positive_int
 
 if TYPE_CHECKING:
     from siege_mj.config import CaptureConfig, TaskConfig
-    from siege_mj.evaluation import Policy
-    from siege_mj.task import SiegeTask
+    from siege_mj.evaluation.runner import Policy
+    from siege_mj.task.task import SiegeTask
 
 DEFAULT_SIZE = (480, 360)  # width, height
 DEFAULT_FPS = 10
@@ -92,7 +92,7 @@ class EpisodeRecording:
     capture: CaptureConfig
     record: dict[
         str, Any
-    ]  # the Eval JSON's per-episode record (siege_mj.evaluation.episode_record)
+    ]  # the Eval JSON's per-episode record (siege_mj.evaluation.runner.episode_record)
 
     @property
     def n_pursuers(self) -> int:
@@ -118,9 +118,9 @@ class EpisodeRecording:
 def record_episode(
     task: SiegeTask, policy: Policy, seed: int, policy_name: str = "policy"
 ) -> EpisodeRecording:
-    """Play episode ``seed`` like :func:`siege_mj.evaluation.run_episode`, recording every step."""
-    from siege_mj import capture
-    from siege_mj.evaluation import episode_record, run_episode
+    """Play episode ``seed`` like :func:`siege_mj.evaluation.runner.run_episode`, recording every step."""
+    from siege_mj.evaluation.runner import episode_record, run_episode
+    from siege_mj.task import capture
 
     backend_data = getattr(task.backend, "data", None)
     times, poses, qpos, geometries = [], [], [], []
@@ -168,9 +168,9 @@ def record_policies(
 ) -> list[EpisodeRecording]:
     """Record episode ``seed`` of every policy on one task (identical start and physics)."""
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation import resolve_policy
-    from siege_mj.report import policy_label
-    from siege_mj.task import SiegeTask
+    from siege_mj.evaluation.runner import resolve_policy
+    from siege_mj.reporting.report import policy_label
+    from siege_mj.task.task import SiegeTask
 
     task_config = task_config or TaskConfig(scenarios="paper")
     resolved = []
@@ -244,8 +244,8 @@ def gl_platform() -> str:
 
 
 def open_renderer(model: Any, height: int, width: int) -> Any:
-    """:func:`siege_mj.rendering.make_renderer`, explaining a platform chosen by import order."""
-    from siege_mj.rendering import RenderingUnavailableError, make_renderer
+    """:func:`siege_mj.sim.rendering.make_renderer`, explaining a platform chosen by import order."""
+    from siege_mj.sim.rendering import RenderingUnavailableError, make_renderer
 
     try:
         return make_renderer(model, height, width)
@@ -309,7 +309,7 @@ class SceneRenderer:
     ) -> None:
         import mujoco
 
-        from siege_mj.scene import VehicleIndex, build_model, vehicle_colour
+        from siege_mj.sim.scene import VehicleIndex, build_model, vehicle_colour
 
         check_size(width, height)
         self.vehicles = tuple(vehicles)
@@ -765,7 +765,7 @@ def reexec_with_osmesa(err: Exception) -> None:
 
 def run_rendering_command(command: str, fn: Any, *args: Any) -> Any:
     """Call ``fn(*args)``; a missing OpenGL context tries OSMesa, else exits 2 naming MUJOCO_GL."""
-    from siege_mj.rendering import RenderingUnavailableError
+    from siege_mj.sim.rendering import RenderingUnavailableError
 
     try:
         return fn(*args)
@@ -779,7 +779,7 @@ def run_rendering_command(command: str, fn: Any, *args: Any) -> Any:
 
 
 def _safe_name(text: str) -> str:
-    from siege_mj.report import policy_label
+    from siege_mj.reporting.report import policy_label
 
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in policy_label(text)) or "policy"
 
@@ -789,7 +789,7 @@ def render_command(args: argparse.Namespace) -> Path:
     import time
 
     from siege_mj.cli_args import task_from_args
-    from siege_mj.scenarios import ScenarioSource
+    from siege_mj.task.scenarios import ScenarioSource
 
     started = time.perf_counter()
     names = [p.strip() for p in args.policy.split(",") if p.strip()]

@@ -1,6 +1,6 @@
 """Open-loop replay of logged commands, and the kinematic-vs-physics gap.
 
-A command file is a trajectory log (``siege_mj.logio``): each vehicle's first row is its start pose,
+A command file is a trajectory log (``siege_mj.sim2real.logio``): each vehicle's first row is its start pose,
 and its command ``(cmd_v, cmd_w)`` is held from that row's time until its next row. Later poses in a
 command file are ignored. The simulated log has a row at each command time of each vehicle.
 """
@@ -11,9 +11,9 @@ import dataclasses
 
 import numpy as np
 
-from siege_mj.backends import Backend, make_backend, wrap_angle
 from siege_mj.config import PhysicsParams
-from siege_mj.logio import TrajectoryLog, VehicleTrack
+from siege_mj.sim.backends import Backend, make_backend, wrap_angle
+from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
 
 def replay_log(

@@ -38,7 +38,7 @@ from siege_mj.config import (
 ALGOS = ("attn_sac", "sac", "td3")
 KEEP_CHECKPOINTS = 2
 CURRICULUM_UPDATE_STEPS = 1_000
-BASELINES_DIR = Path(__file__).resolve().parents[1] / "baselines"
+BASELINES_DIR = Path(__file__).resolve().parents[2] / "baselines"
 
 
 def baseline_config_path(algo: str) -> Path:
@@ -171,7 +171,7 @@ def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path 
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from siege_mj.env import SiegeEnv
+    from siege_mj.envs.gym_env import SiegeEnv
 
     def factory(rank: int) -> Any:
         def make() -> Any:
@@ -261,12 +261,12 @@ def add_demonstrations(
     """Fill the replay buffer with ``n_transitions`` of the Traditional controller's rollouts.
 
     The controller's commands are stored as the env actions that produce them
-    (:func:`siege_mj.drive.commands_to_action`), plus ``train.demo_action_noise_std`` Gaussian
+    (:func:`siege_mj.sim.drive.commands_to_action`), plus ``train.demo_action_noise_std`` Gaussian
     noise where set, with the env's own rewards and terminations.
     """
-    from siege_mj.controllers import TraditionalController
-    from siege_mj.drive import commands_to_action
-    from siege_mj.env import SiegeEnv
+    from siege_mj.control.traditional import TraditionalController
+    from siege_mj.envs.gym_env import SiegeEnv
+    from siege_mj.sim.drive import commands_to_action
 
     n_envs = train.n_envs
     envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
@@ -552,7 +552,7 @@ class TrainingRun:
         return path
 
     def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
-        from siege_mj.evaluation import SB3Policy, evaluate
+        from siege_mj.evaluation.runner import SB3Policy, evaluate
 
         seeds = range(self.train.eval_seed, self.train.eval_seed + self.train.eval_episodes)
         result = evaluate(

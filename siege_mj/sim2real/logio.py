@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from siege_mj.scene import TARGET, validate_vehicle_name
+from siege_mj.sim.scene import TARGET, validate_vehicle_name
 
 COLUMNS: tuple[str, ...] = ("t", "vehicle", "x", "y", "yaw", "cmd_v", "cmd_w")
 """The canonical header, in the order :func:`write_log` writes it."""

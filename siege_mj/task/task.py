@@ -15,15 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from siege_mj import capture
-from siege_mj.backends import make_backend
 from siege_mj.config import TaskConfig, VehicleSpec
-from siege_mj.evader import Evader
-from siege_mj.observation import observe_geometry
-from siege_mj.randomization import episode_rng, noisy_poses, sample_physics
-from siege_mj.reward import paper_dense, reward_terms
-from siege_mj.scenarios import Scenario, ScenarioSource
-from siege_mj.scene import vehicle_names
+from siege_mj.sim.backends import make_backend
+from siege_mj.sim.randomization import episode_rng, noisy_poses, sample_physics
+from siege_mj.sim.scene import vehicle_names
+from siege_mj.task import capture
+from siege_mj.task.evader import Evader
+from siege_mj.task.observation import observe_geometry
+from siege_mj.task.reward import paper_dense, reward_terms
+from siege_mj.task.scenarios import Scenario, ScenarioSource
 
 OUTCOMES = ("captured", "collision", "too_far", "escaped", "timeout")
 

@@ -1,6 +1,6 @@
 """Fit physics parameters to a logged trajectory (``siege-mj calibrate``).
 
-Replaying the log's commands (:func:`siege_mj.replay.replay_log`) with candidate parameters must
+Replaying the log's commands (:func:`siege_mj.sim2real.replay.replay_log`) with candidate parameters must
 reproduce the logged poses. The fit is a box-constrained Gauss-Newton least-squares problem solved
 with MuJoCo's own ``mujoco.minimize.least_squares``, over finite-differenced rollouts. (We use it
 rather than ``mujoco.sysid``: sysid's residuals are built around sensor time series of one MjModel,
@@ -32,10 +32,10 @@ from typing import Any
 
 import numpy as np
 
-from siege_mj.backends import wrap_angle
 from siege_mj.config import PhysicsParams
-from siege_mj.logio import TrajectoryLog
-from siege_mj.replay import replay_log
+from siege_mj.sim.backends import wrap_angle
+from siege_mj.sim2real.logio import TrajectoryLog
+from siege_mj.sim2real.replay import replay_log
 
 # name -> (lower bound, upper bound, fitted in log space)
 BOUNDS: dict[str, tuple[float, float, bool]] = {
@@ -424,7 +424,7 @@ def add_parser(subparsers: Any) -> None:
 
 def _run(args: Any) -> None:
     from siege_mj.config import load_physics_params, physics_to_toml
-    from siege_mj.logio import read_log
+    from siege_mj.sim2real.logio import read_log
 
     log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
     names = [name.strip() for name in args.params.split(",") if name.strip()]

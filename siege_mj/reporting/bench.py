@@ -1,7 +1,7 @@
 """``siege-mj bench``: every algorithm on the identical episodes, compared with 95% intervals.
 
 Every algorithm plays the same episode seeds S..S+N-1 on one task configuration, backend and
-physics (episode seed s is the same start for every policy, :mod:`siege_mj.evaluation`). Per
+physics (episode seed s is the same start for every policy, :mod:`siege_mj.evaluation.runner`). Per
 algorithm: Table 2's metrics (average path length per pursuer, capture time, formation time,
 success rate) and the collision, escape, timeout and too-far rates; rates get the Wilson score
 interval, mean times and lengths a seeded percentile bootstrap (:func:`bootstrap_ci`).
@@ -85,7 +85,7 @@ def bootstrap_ci(
 
 def algorithm_metrics(per_episode: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The Eval JSON summary of ``per_episode`` plus a 95% interval ``<key>_ci95`` per metric."""
-    from siege_mj.evaluation import RATE_OUTCOMES, summarize, wilson_interval
+    from siege_mj.evaluation.runner import RATE_OUTCOMES, summarize, wilson_interval
 
     metrics = summarize(per_episode)
     n = metrics["episodes"]
@@ -138,12 +138,12 @@ def display_path(path: str | Path) -> str:
 
 
 def _checkpoint_source(kind: str, path: Path) -> dict[str, Any]:
-    from siege_mj.evaluation import training_config_of
+    from siege_mj.evaluation.runner import training_config_of
 
     source: dict[str, Any] = {"kind": kind, "path": display_path(path), "sha256": _sha256(path)}
     config = training_config_of(path)
     if config is not None:  # a learned policy acts on the observation it was trained on
-        from siege_mj.train import load_train_config
+        from siege_mj.training.run import load_train_config
 
         trained = load_train_config(config)[1]
         source["trained_on"] = {"observation": trained.observation, "reward": trained.reward.kind}
@@ -171,7 +171,7 @@ def select_algorithms(
     order, then any other shipped names; the learned algorithms without a checkpoint are skipped.
     Named algorithms must be built-in, shipped or a checkpoint path (reported under its file stem).
     """
-    from siege_mj.evaluation import CHECKPOINT_DIR, POLICY_FACTORIES, SHIPPED_POLICIES
+    from siege_mj.evaluation.runner import CHECKPOINT_DIR, POLICY_FACTORIES, SHIPPED_POLICIES
 
     skipped: dict[str, str] = {}
     algorithms: list[Algorithm] = []
@@ -198,7 +198,7 @@ def select_algorithms(
             candidates = [path, path.with_name(path.name + ".zip")] if path.name else []
             found = next((c for c in candidates if c.is_file()), None)
             if found is not None:
-                from siege_mj.report import policy_label
+                from siege_mj.reporting.report import policy_label
 
                 algorithm = Algorithm(
                     policy_label(str(found)), str(found), _checkpoint_source("checkpoint", found)
@@ -228,7 +228,7 @@ def select_algorithms(
 
 def scenario_fingerprint(task: TaskConfig, seeds: Sequence[int]) -> str:
     """sha256 of the start conditions of every seed: identical for identical episodes."""
-    from siege_mj.scenarios import ScenarioSource
+    from siege_mj.task.scenarios import ScenarioSource
 
     source = ScenarioSource(task)
     text = json.dumps([source.get(int(s)).to_json() for s in seeds], sort_keys=True)
@@ -291,7 +291,7 @@ def run_bench(
     algorithm, 320x240 each for several).
     """
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation import evaluate, resolve_policy, run_config, write_json_atomic
+    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config, write_json_atomic
 
     if episodes < 1:
         raise BenchError(f"episodes must be >= 1, got {episodes}")
@@ -376,7 +376,7 @@ def make_readable(path: Path) -> Path:
 
 
 def _paper_table() -> dict[str, Any]:
-    from siege_mj.report import PAPER_TABLE2
+    from siege_mj.reporting.report import PAPER_TABLE2
 
     return {k: dict(v) for k, v in PAPER_TABLE2.items()}
 
@@ -404,7 +404,7 @@ def format_console_table(results: dict[str, Any]) -> str:
 
 def bench_markdown(results: dict[str, Any]) -> str:
     """results.md: the comparison table, the paper's Table 2 beside it, notes and the command."""
-    from siege_mj.report import (
+    from siege_mj.reporting.report import (
         config_lines,
         markdown_definitions,
         markdown_table,
@@ -476,7 +476,7 @@ def bench_html(results: dict[str, Any]) -> str:
     """index.html of a bench run (files it names are in the same folder)."""
     import html
 
-    from siege_mj.report import (
+    from siege_mj.reporting.report import (
         config_lines,
         html_definitions,
         html_image,
@@ -553,13 +553,13 @@ def write_bench_report(
     video_tile: tuple[int, int],
 ) -> dict[str, str]:
     """Write results.md, the figure, the video and index.html; returns {role: file name}."""
-    from siege_mj.plots import bench_figure, save_figure
+    from siege_mj.reporting.plots import bench_figure, save_figure
 
     files: dict[str, str] = {}
     save_figure(bench_figure(results), out_dir / "bench.png")
     files["figure"] = "bench.png"
     if video:
-        from siege_mj.video import (
+        from siege_mj.reporting.video import (
             DEFAULT_FPS,
             hold_last,
             record_policies,
@@ -619,7 +619,7 @@ def add_gap_sections(
     """Append each algorithm's robustness table (siege-mj gap) to results.md and index.html."""
     import html as html_lib
 
-    from siege_mj import gap
+    from siege_mj.sim2real import gap
 
     markdown, sections = [], []
     for name in names:
@@ -641,7 +641,7 @@ def add_gap_sections(
 
 
 def _cmd_bench(args: argparse.Namespace) -> None:
-    from siege_mj.video import run_rendering_command
+    from siege_mj.reporting.video import run_rendering_command
 
     run_rendering_command("bench", bench_command, args)
 

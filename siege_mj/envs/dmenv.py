@@ -4,7 +4,7 @@ Why not ``dm_control.rl.control.Environment`` + a ``suite.base.Task``: ``control
 owns the stepping. Its ``step()`` is ``task.before_step`` → ``physics.step(n_sub_steps)`` →
 ``task.after_step``, with one fixed control for all ``n_sub_steps``, its own step-count time
 limit and ``physics.reset_context()`` (``mj_resetData`` + ``mj_forward``) around the episode
-initialisation. :class:`siege_mj.task.SiegeTask` already owns all of that: the MuJoCo backend
+initialisation. :class:`siege_mj.task.task.SiegeTask` already owns all of that: the MuJoCo backend
 steps in segments so that commands reach the wheels ``actuation_latency_s`` late (the control
 changes *between* substeps of one control step, which ``physics.step(n)`` with one ``set_control``
 cannot express), the scripted evader acts before every step, contacts are settled after a reset,
@@ -31,13 +31,13 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-from siege_mj.capture import pair_indices
 from siege_mj.config import TaskConfig, task_overrides
-from siege_mj.drive import action_to_commands
-from siege_mj.observation import observation_bounds, observe
-from siege_mj.task import SiegeTask
+from siege_mj.sim.drive import action_to_commands
+from siege_mj.task.capture import pair_indices
+from siege_mj.task.observation import observation_bounds, observe
+from siege_mj.task.task import SiegeTask
 
-# Parts of the eq. (12) vector in siege_mj.observation's documented order, then the bearing.
+# Parts of the eq. (12) vector in siege_mj.task.observation's documented order, then the bearing.
 OBSERVATION_KEYS = (
     "distances",
     "pair_distances",
@@ -64,17 +64,17 @@ class SiegeDmEnv(dm_env.Environment):
     """n pursuers (one joint action) against one scripted evader, as a ``dm_env.Environment``.
 
     Observation: an ``OrderedDict`` of float32 arrays, eq. (12) split along
-    :mod:`siege_mj.observation`'s order — ``distances`` (n,) d_Pi in m, ``pair_distances`` (P,)
+    :mod:`siege_mj.task.observation`'s order — ``distances`` (n,) d_Pi in m, ``pair_distances`` (P,)
     d_ij and ``pair_angles`` (P,) θ_iTj in rad for the pairs (0,1), (0,2), ..., (n-2,n-1),
     ``speed_differences`` (n,) v_i − v_T in m/s, ``yaws`` (n+1,) pursuer yaws then the target's —
     plus ``target_bearing`` (n, 2): per pursuer, sin and cos of the target's bearing in its own
     frame. Concatenating the flattened values in this order gives exactly the ``paper_bearing``
     vector; the first five keys alone are the ``paper`` vector (eq. 12), whatever ``observation``
     says.
-    Each spec is a ``BoundedArray`` with :func:`siege_mj.observation.observation_bounds`.
+    Each spec is a ``BoundedArray`` with :func:`siege_mj.task.observation.observation_bounds`.
 
     Action: ``BoundedArray`` (2n,) float32 in [-1, 1], pursuer by pursuer (v, ω), mapped as in the
-    Gymnasium env (:func:`siege_mj.drive.action_to_commands`). Reward: the team reward (float64,
+    Gymnasium env (:func:`siege_mj.sim.drive.action_to_commands`). Reward: the team reward (float64,
     the Gymnasium env's). Discount: 1.0 on MID steps; a truncation (``timeout``) is a LAST step with
     discount 1.0, a termination (capture, collision, too far, escape) a LAST step with discount 0.0.
     The last step's task info (reward terms, ``outcome``, ``episode`` metrics) is in :attr:`info`.

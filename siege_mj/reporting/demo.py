@@ -51,17 +51,23 @@ def run_demo(
     """
     import dataclasses
 
-    from siege_mj.bench import algorithm_metrics, make_readable, select_algorithms
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation import evaluate, resolve_policy, run_config, write_json_atomic
-    from siege_mj.plots import (
+    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config, write_json_atomic
+    from siege_mj.reporting.bench import algorithm_metrics, make_readable, select_algorithms
+    from siege_mj.reporting.plots import (
         distance_angle_figure,
         save_figure,
         shipped_curves,
         training_curve_figure,
         trajectory_snapshots_figure,
     )
-    from siege_mj.video import hold_last, record_policies, render_recordings, write_png, write_video
+    from siege_mj.reporting.video import (
+        hold_last,
+        record_policies,
+        render_recordings,
+        write_png,
+        write_video,
+    )
 
     started = time.perf_counter()
     out_dir = Path(out_dir)
@@ -166,7 +172,7 @@ def demo_html(payload: dict[str, Any]) -> str:
     """index.html of a demo run."""
     import html
 
-    from siege_mj.report import (
+    from siege_mj.reporting.report import (
         config_lines,
         fmt_value,
         html_definitions,
@@ -252,7 +258,7 @@ def demo_html(payload: dict[str, Any]) -> str:
 
 
 def _cmd_demo(args: argparse.Namespace) -> None:
-    from siege_mj.video import run_rendering_command
+    from siege_mj.reporting.video import run_rendering_command
 
     run_rendering_command(
         "demo",

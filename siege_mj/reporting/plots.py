@@ -2,7 +2,7 @@
 
 - :func:`training_curve_figure`: episode reward and evaluation success rate against environment
   steps (Fig. 9), from training run folders (:func:`load_run_curve`: ``eval_history.json`` and the
-  ``monitor_*.csv`` files of :mod:`siege_mj.train`) or committed curve files
+  ``monitor_*.csv`` files of :mod:`siege_mj.training.run`) or committed curve files
   (``baselines/checkpoints/<algo>_curve.json``, :func:`load_curve_file`);
 - :func:`trajectory_snapshots_figure`: the paths of every vehicle up to t1 < t2 < t3 with the
   capture polygon at each time (Figs. 10/11);
@@ -28,7 +28,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from siege_mj.video import EpisodeRecording
+    from siege_mj.reporting.video import EpisodeRecording
 
 CURVE_KEYS = ("steps", "success_rate", "episode_reward_steps", "episode_reward")
 OUTCOME_COLOURS = {
@@ -141,7 +141,7 @@ def check_curve(curve: Mapping[str, Sequence[float]], where: str = "curve") -> N
 def shipped_curves(names: Sequence[str], folder: str | Path | None = None) -> dict[str, dict]:
     """``<folder>/<name>_curve.json`` of each name that has one (default: the checkpoint folder)."""
     if folder is None:
-        from siege_mj.evaluation import CHECKPOINT_DIR
+        from siege_mj.evaluation.runner import CHECKPOINT_DIR
 
         folder = CHECKPOINT_DIR
     curves = {}
@@ -225,8 +225,8 @@ def _frame_at(recording: EpisodeRecording, t: float) -> int:
 
 
 def _vehicle_style(recording: EpisodeRecording) -> list[tuple[str, tuple[float, float, float]]]:
-    from siege_mj.scene import vehicle_colour
-    from siege_mj.video import vehicle_label
+    from siege_mj.reporting.video import vehicle_label
+    from siege_mj.sim.scene import vehicle_colour
 
     return [(vehicle_label(v), vehicle_colour(v)) for v in recording.vehicles]
 

@@ -4,7 +4,7 @@
 - :class:`KinematicBackend`: exactly eq. (1) of the paper; a command held over a step is an exact arc.
 
 Both take commands as an (m, 2) array of [v m/s, ω rad/s] per vehicle, clip them to the vehicle's
-envelope (:func:`siege_mj.drive.saturate`), hold them for ``duration_s`` and report poses as an
+envelope (:func:`siege_mj.sim.drive.saturate`), hold them for ``duration_s`` and report poses as an
 (m, 3) array of [x m, y m, yaw rad] with yaw wrapped to [-π, π).
 """
 
@@ -18,9 +18,14 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from siege_mj import drive
 from siege_mj.config import PhysicsParams, VehicleSpec
-from siege_mj.scene import VehicleIndex, apply_vehicle_physics, build_model, validate_vehicle_name
+from siege_mj.sim import drive
+from siege_mj.sim.scene import (
+    VehicleIndex,
+    apply_vehicle_physics,
+    build_model,
+    validate_vehicle_name,
+)
 
 BACKENDS = ("mujoco", "kinematic")
 SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
@@ -182,7 +187,7 @@ class MujocoBackend:
     ) -> None:
         """Per-vehicle physics (domain randomization) and the latency; takes effect at the next reset.
 
-        Only the fields :func:`siege_mj.scene.apply_vehicle_physics` writes are per vehicle; the
+        Only the fields :func:`siege_mj.sim.scene.apply_vehicle_physics` writes are per vehicle; the
         timestep, integrator and cone stay those of the model the backend was built with.
         """
         apply_vehicle_physics(self.model, self.vehicles, physics)

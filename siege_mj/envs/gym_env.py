@@ -9,10 +9,10 @@ import gymnasium as gym
 import numpy as np
 
 from siege_mj.config import CaptureConfig, TaskConfig, task_overrides
-from siege_mj.drive import action_to_commands
-from siege_mj.observation import observation_bounds
-from siege_mj.rendering import TaskFrameRenderer
-from siege_mj.task import SiegeTask
+from siege_mj.sim.drive import action_to_commands
+from siege_mj.sim.rendering import TaskFrameRenderer
+from siege_mj.task.observation import observation_bounds
+from siege_mj.task.task import SiegeTask
 
 
 class SiegeEnv(gym.Env):
@@ -20,7 +20,7 @@ class SiegeEnv(gym.Env):
 
     Action: 2n values in [-1, 1], pursuer by pursuer (v, ω), mapped to v ∈ [0, 0.5] m/s and
     ω ∈ [-1, 1] rad/s; out-of-range values are clipped, NaN/inf raises ValueError naming the entry.
-    Observation: eq. (12), see :mod:`siege_mj.observation`. Reward: :mod:`siege_mj.reward`; its terms
+    Observation: eq. (12), see :mod:`siege_mj.task.observation`. Reward: :mod:`siege_mj.task.reward`; its terms
     are in ``info["reward_terms"]`` and ``info["reward_weights"]``. The final step's info carries
     ``outcome`` and the ``episode`` metrics.
 

@@ -1,10 +1,10 @@
 """The paper's "Traditional" baseline: a rule-based encirclement controller.
 
-Design (no learning; it reads the full state, :class:`siege_mj.task.SiegeState`, once per step):
+Design (no learning; it reads the full state, :class:`siege_mj.task.task.SiegeState`, once per step):
 
 1. **Slots on the ideal capture circle.** Seen from the target, the pursuers are sorted
    counter-clockwise by bearing and the k-th of them gets slot k of n evenly spaced slots
-   (:func:`siege_mj.capture.ideal_capture_positions`). Keeping the bearing order means paths never
+   (:func:`siege_mj.task.capture.ideal_capture_positions`). Keeping the bearing order means paths never
    cross; the slot set's rotation is the circular mean of ``bearing_k - 2πk/n``, which minimises the
    pursuers' summed (1 - cos) angular travel. Slots are recomputed every step.
 2. **Standoff, then shrink together.** While the pursuers are not yet at their slot bearings, the
@@ -46,10 +46,11 @@ import math
 
 import numpy as np
 
-from siege_mj import capture, drive
-from siege_mj.backends import wrap_angle
 from siege_mj.config import TaskConfig, VehicleSpec
-from siege_mj.task import SiegeState
+from siege_mj.sim import drive
+from siege_mj.sim.backends import wrap_angle
+from siege_mj.task import capture
+from siege_mj.task.task import SiegeState
 
 __all__ = ["TraditionalController", "TraditionalGains", "default_capture_radius"]
 

@@ -1,6 +1,6 @@
 """PettingZoo ``ParallelEnv`` of the siege task: one agent per pursuer (``siege_mj.parallel_env``).
 
-The environment is a thin layer over :class:`siege_mj.task.SiegeTask`, the same core the Gymnasium
+The environment is a thin layer over :class:`siege_mj.task.task.SiegeTask`, the same core the Gymnasium
 env uses, so physics, evader, terminations and reward are identical; only the per-agent split of
 actions, observations and rewards lives here.
 """
@@ -15,18 +15,18 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from siege_mj.config import TaskConfig, task_overrides
-from siege_mj.drive import action_to_commands
-from siege_mj.observation import observation_bounds, observation_size, observe
-from siege_mj.rendering import TaskFrameRenderer
-from siege_mj.scene import pursuer_name
-from siege_mj.task import SiegeState, SiegeTask
+from siege_mj.sim.drive import action_to_commands
+from siege_mj.sim.rendering import TaskFrameRenderer
+from siege_mj.sim.scene import pursuer_name
+from siege_mj.task.observation import observation_bounds, observation_size, observe
+from siege_mj.task.task import SiegeState, SiegeTask
 
 
 class SiegeParallelEnv(ParallelEnv):
     """n pursuer agents ``pursuer0..pursuer{n-1}`` against one scripted evader.
 
     **Actions.** Each agent sends ``Box(-1, 1, (2,), float32)`` = (a_v, a_ω), mapped exactly as in
-    the Gymnasium env (:func:`siege_mj.drive.action_to_commands`): v = (a_v + 1)/2 · v_max (-1 is
+    the Gymnasium env (:func:`siege_mj.sim.drive.action_to_commands`): v = (a_v + 1)/2 · v_max (-1 is
     standstill), ω = a_ω · ω_max; out-of-range values are clipped. Every live agent must act each
     step; a missing or unknown agent, a wrong shape or a NaN/inf raises ``ValueError`` naming it.
 
@@ -35,7 +35,7 @@ class SiegeParallelEnv(ParallelEnv):
     order (i, i+1, ..., n-1, 0, ..., i-1). Its first distance is its own, its first n-1 pair
     entries are its pairs with the others, its first yaw its own (the target's yaw stays last).
     Then follow sin and cos of the target's bearing in agent i's own frame
-    (:func:`siege_mj.observation.target_bearing_in_pursuer_frame`), which eq. (12) lacks. With
+    (:func:`siege_mj.task.observation.target_bearing_in_pursuer_frame`), which eq. (12) lacks. With
     ``observation="paper_bearing"`` the other pursuers' bearings follow in the same cyclic order
     (that vector already ends with every pursuer's bearing). Agent 0's observation therefore starts
     with the global vector itself. The rotation keeps the layout identical for every agent, so one

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from siege_mj.scene import VehicleIndex, build_model
+from siege_mj.sim.scene import VehicleIndex, build_model
 
 
 class RenderingUnavailableError(RuntimeError):

@@ -26,8 +26,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from siege_mj import capture
-from siege_mj.backends import wrap_angle
+from siege_mj.sim.backends import wrap_angle
+from siege_mj.task import capture
 
 
 def observation_size(kind: str, n_pursuers: int) -> int:

@@ -44,7 +44,7 @@ def robustness(
     progress: bool = True,
 ) -> list[GapRow]:
     """Rows for: each friction (MuJoCo, no latency), each latency (nominal friction), the kinematic twin."""
-    from siege_mj.evaluation import evaluate, resolve_policy
+    from siege_mj.evaluation.runner import evaluate, resolve_policy
 
     seeds = range(seed, seed + episodes)
     nominal = task.physics

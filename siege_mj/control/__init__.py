@@ -1,0 +1,1 @@
+"""Scripted controllers that drive the pursuers from the task state (the Traditional baseline)."""

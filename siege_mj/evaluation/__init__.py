@@ -1,0 +1,1 @@
+"""Evaluation: policy resolution, the seeded episode runner, metrics and their statistics."""

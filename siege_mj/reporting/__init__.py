@@ -1,0 +1,1 @@
+"""Reports: bench and demo pages, Markdown/HTML tables, plots and video."""

@@ -1,0 +1,1 @@
+"""Sim-to-real tools: trajectory logs, open-loop replay, calibration and the robustness gap."""
