@@ -17,7 +17,8 @@ from pathlib import Path
 
 import torch
 
-from siege_mj.training.run import build_model, load_train_config, make_vec_env
+from siege_mj.config import load_train_config
+from siege_mj.training.run import build_model, make_vec_env
 
 BASELINES = Path(__file__).resolve().parents[1] / "baselines"
 

@@ -78,7 +78,8 @@ def cmd_eval(args: argparse.Namespace) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     import dataclasses
 
-    from siege_mj.training.run import ALGOS, TrainingRun, baseline_config_path, load_train_config
+    from siege_mj.config import load_train_config
+    from siege_mj.training.run import ALGOS, TrainingRun, baseline_config_path
 
     if args.algo not in ALGOS:
         raise UsageError(f"unknown algorithm {args.algo!r}: expected one of {', '.join(ALGOS)}")

@@ -7,6 +7,7 @@ mapping (TOML) rejects unknown keys and wrong types with a message that names th
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tomllib
 import types
@@ -172,12 +173,7 @@ def load_physics_params(path: str | Path) -> PhysicsParams:
 
 def physics_to_toml(params: PhysicsParams) -> str:
     """Serialize ``params`` as a ``[physics]`` TOML table that :func:`load_physics_params` reads back."""
-    lines = ["[physics]"]
-    for field in dataclasses.fields(params):
-        value = getattr(params, field.name)
-        text = f'"{value}"' if isinstance(value, str) else repr(value)
-        lines.append(f"{field.name} = {text}")
-    return "\n".join(lines) + "\n"
+    return to_toml({"physics": params})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -349,3 +345,120 @@ def task_overrides(task: TaskConfig, overrides: dict[str, Any]) -> TaskConfig:
             value = dataclasses.replace(current, **value)
         changes[key] = value
     return dataclasses.replace(task, **changes)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Learner hyperparameters (the ``[train]`` table); the task is the ``[task]`` table."""
+
+    algo: str = "attn_sac"
+    total_steps: int = 300_000
+    backend: str = "mujoco"
+    n_envs: int = 1
+    learning_rate: float = 3e-4
+    buffer_size: int = 1_000_000
+    batch_size: int = 256
+    gamma: float = 0.99
+    tau: float = 0.005
+    ent_coef: float | str = (
+        "auto"  # SAC: "auto" (tuned), "auto_0.1" (tuned from 0.1) or a fixed float
+    )
+    train_freq: int = 2  # Table 1: update every 2 env steps
+    gradient_steps: int = 1
+    learning_starts: int = 5_000
+    net_arch: tuple[int, ...] = (256, 128)
+    actor_std_head: str = "sb3"  # attn_sac only: "sb3" or "paper"
+    critic: str = (
+        "paper"  # attn_sac only: the paper's attention critic, or "entity" (MAAC-style tokens)
+    )
+    policy_delay: int = 2  # td3
+    action_noise_std: float = 0.1  # td3, in action units
+    demo_transitions: int = 0  # replay-buffer seeding with Traditional-controller rollouts
+    # The controller's gradual shrink (0.1 m/s) captures 99% of random starts instead of its default
+    # 65% (controllers.py), so the demonstrations show mostly successes.
+    demo_shrink_speed_mps: float = 0.1
+    # Gaussian noise (std, action units) on the executed demonstration actions: the rollouts then
+    # also visit states beside the controller's path and their outcomes (collisions included), so
+    # the critic has seen what deviating costs before RL moves the actor. The noisy action is what
+    # the buffer stores; cloning it still recovers the controller's (zero-mean noise).
+    demo_action_noise_std: float = 0.0
+    # Learning aids (issue 7), each off by default:
+    bc_pretrain_steps: int = 0  # behaviour cloning of the actor on the demonstrations, before RL
+    # then critic-only updates (actor frozen), so that Q fits the cloned actor before RL moves it
+    critic_warmup_steps: int = 0
+    # during RL, also descend bc_weight * MSE(actor, demonstrated action) (TD3+BC-style)
+    bc_weight: float = 0.0
+    pretrain_kinematic_steps: int = 0  # the first N steps on the kinematic twin, then `backend`
+    curriculum_steps: int = 0  # capture tolerance shrinks linearly to the task's over N steps
+    curriculum_start_d_max_m: float = 0.5  # capture band [d_min, this] at step 0
+    curriculum_start_angle_tol_deg: float = 30.0
+    eval_every_steps: int = 20_000
+    eval_episodes: int = 50
+    eval_seed: int = 1_000_000
+    checkpoint_every_steps: int = 10_000
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        if self.critic not in ("paper", "entity"):
+            raise ConfigError(f"train.critic must be 'paper' or 'entity', got {self.critic!r}")
+        if self.backend not in ("mujoco", "kinematic"):
+            raise ConfigError(
+                f"train.backend must be 'mujoco' or 'kinematic', got {self.backend!r}"
+            )
+        for name in (
+            "total_steps",
+            "n_envs",
+            "batch_size",
+            "train_freq",
+            "checkpoint_every_steps",
+            "torch_threads",
+        ):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
+
+
+def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
+    """Read ``[train]`` and ``[task]`` from a TOML file (unknown tables or keys are errors)."""
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"train", "task"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [train] and [task])")
+    train = from_mapping(TrainConfig, data.get("train", {}), f"{path}: [train]")
+    task = from_mapping(TaskConfig, data.get("task", {}), f"{path}: [task]")
+    return train, task
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def _toml_table(name: str, obj: Any) -> list[str]:
+    lines = [f"[{name}]"]
+    nested = []
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if dataclasses.is_dataclass(value):
+            nested.append((f"{name}.{field.name}", value))
+        else:
+            lines.append(f"{field.name} = {_toml_value(value)}")
+    for sub_name, sub in nested:
+        lines += ["", *_toml_table(sub_name, sub)]
+    return lines
+
+
+def to_toml(tables: dict[str, Any]) -> str:
+    """Frozen configs as TOML tables (``{"physics": params}`` -> ``[physics]``), nested configs as
+    sub-tables; the loaders of this module read the text back to equal configs."""
+    blocks = ["\n".join(_toml_table(name, obj)) for name, obj in tables.items()]
+    return "\n\n".join(blocks) + "\n"
+
+
+def config_to_toml(train: TrainConfig, task: TaskConfig) -> str:
+    """The resolved training configuration as TOML that :func:`load_train_config` reads back."""
+    return to_toml({"train": train, "task": task})

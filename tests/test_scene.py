@@ -15,7 +15,8 @@ from siege_mj.config import (
     load_physics_params,
     physics_to_toml,
 )
-from siege_mj.sim.scene import asset_path, build_model, vehicle_names
+from siege_mj.resources import asset_path
+from siege_mj.sim.scene import build_model, vehicle_names
 
 OBJECTS = {
     "body": lambda m: m.nbody,

@@ -12,9 +12,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from siege_mj.config import ConfigError, TaskConfig
+from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml, load_train_config
 from siege_mj.training import run as train_module
-from siege_mj.training.run import TrainConfig, TrainingRun, config_to_toml, load_train_config
+from siege_mj.training.run import TrainingRun
 
 TINY = TrainConfig(
     algo="attn_sac",

@@ -47,8 +47,8 @@ import math
 import numpy as np
 
 from siege_mj.config import TaskConfig, VehicleSpec
+from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
-from siege_mj.sim.backends import wrap_angle
 from siege_mj.task import capture
 from siege_mj.task.task import SiegeState
 

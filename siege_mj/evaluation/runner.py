@@ -21,11 +21,9 @@ A time with no data (no success, no formation) is ``None`` (``null`` in JSON).
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 import os
-import tempfile
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -35,6 +33,8 @@ import numpy as np
 
 from siege_mj import __version__
 from siege_mj.config import TaskConfig, VehicleSpec
+from siege_mj.files import sha256_file, write_json_atomic
+from siege_mj.resources import checkpoint_dir
 from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands
 from siege_mj.task.observation import observation_size, observe
 from siege_mj.task.scenarios import BUILTIN_SCENARIOS
@@ -172,11 +172,7 @@ POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {"traditional": _t
 # Shipped learned policies: baselines/checkpoints/<name>.zip, each with <name>.toml beside it (the
 # training run's config.toml: the observation it was trained on). SIEGE_MJ_CHECKPOINTS overrides the
 # folder (e.g. for an installed wheel, which does not carry baselines/).
-CHECKPOINT_DIR = Path(
-    os.environ.get(
-        "SIEGE_MJ_CHECKPOINTS", Path(__file__).resolve().parents[2] / "baselines" / "checkpoints"
-    )
-)
+CHECKPOINT_DIR = checkpoint_dir()
 SHIPPED_POLICIES: dict[str, Path] = {p.stem: p for p in sorted(CHECKPOINT_DIR.glob("*.zip"))}
 
 
@@ -254,7 +250,7 @@ def load_sb3_policy(
     observation_kind = task.observation
     config_path = training_config_of(path)
     if config_path is not None:
-        from siege_mj.training.run import load_train_config
+        from siege_mj.config import load_train_config
 
         trained_task = load_train_config(config_path)[1]
         if trained_task.n_pursuers != task.n_pursuers:
@@ -421,7 +417,7 @@ def run_config(
     if task_config.scenarios not in BUILTIN_SCENARIOS:
         scenario_file = Path(task_config.scenarios)
         if scenario_file.is_file():
-            config["scenarios_sha256"] = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
+            config["scenarios_sha256"] = sha256_file(scenario_file)
     # Everything else (capture band, evader speeds, randomization ranges, ...), as JSON-native values.
     config["task"] = json.loads(json.dumps(dataclasses.asdict(task_config)))
     return config
@@ -488,25 +484,6 @@ def evaluate(
 
 
 # -- output ----------------------------------------------------------------------------------
-
-
-def write_json_atomic(path: str | Path, payload: Any) -> Path:
-    """Write ``payload`` as JSON to ``path`` via a temporary file and ``os.replace`` (no NaN)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(payload, indent=1, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; results files are for everyone to read
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _seconds(value: float | None) -> str:

@@ -36,6 +36,7 @@ from siege_mj.cli_args import positive_int
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
+from siege_mj.files import sha256_file
 
 ALGO_ORDER = ("traditional", "attn_sac", "sac", "td3")
 LEARNED_ALGOS = ("attn_sac", "sac", "td3")
@@ -124,10 +125,6 @@ class Algorithm:
     source: dict[str, Any]
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def display_path(path: str | Path) -> str:
     """``path`` relative to the working folder when inside it (reports do not leak home folders)."""
     path = Path(path)
@@ -140,10 +137,10 @@ def display_path(path: str | Path) -> str:
 def _checkpoint_source(kind: str, path: Path) -> dict[str, Any]:
     from siege_mj.evaluation.runner import training_config_of
 
-    source: dict[str, Any] = {"kind": kind, "path": display_path(path), "sha256": _sha256(path)}
+    source: dict[str, Any] = {"kind": kind, "path": display_path(path), "sha256": sha256_file(path)}
     config = training_config_of(path)
     if config is not None:  # a learned policy acts on the observation it was trained on
-        from siege_mj.training.run import load_train_config
+        from siege_mj.config import load_train_config
 
         trained = load_train_config(config)[1]
         source["trained_on"] = {"observation": trained.observation, "reward": trained.reward.kind}
@@ -291,7 +288,8 @@ def run_bench(
     algorithm, 320x240 each for several).
     """
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config, write_json_atomic
+    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config
+    from siege_mj.files import write_json_atomic
 
     if episodes < 1:
         raise BenchError(f"episodes must be >= 1, got {episodes}")

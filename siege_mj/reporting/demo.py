@@ -52,7 +52,8 @@ def run_demo(
     import dataclasses
 
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config, write_json_atomic
+    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config
+    from siege_mj.files import write_json_atomic
     from siege_mj.reporting.bench import algorithm_metrics, make_readable, select_algorithms
     from siege_mj.reporting.plots import (
         distance_angle_figure,

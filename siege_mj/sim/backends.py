@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
 from siege_mj.sim.scene import (
     VehicleIndex,
@@ -36,11 +37,6 @@ _WARNINGS = [w for w in mujoco.mjtWarning.__members__.values() if w.name != "mjN
 
 class PhysicsDivergenceError(RuntimeError):
     """MuJoCo raised a warning (bad qacc, NaN control, contact buffer full, ...) during a step."""
-
-
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to [-π, π)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def _check_commands(commands: np.ndarray, n_vehicles: int) -> np.ndarray:

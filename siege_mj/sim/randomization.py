@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from siege_mj.config import PhysicsParams, RandomizationConfig
+from siege_mj.geometry import wrap_angle
 
 RANDOMIZATION_STREAM = 0x5E1E  # any constant distinct from the scenario stream
 
@@ -59,5 +60,5 @@ def noisy_poses(
         [config.position_noise_m, config.position_noise_m, config.yaw_noise_rad]
     )
     measured = poses + noise
-    measured[:, 2] = (measured[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    measured[:, 2] = wrap_angle(measured[:, 2])
     return measured

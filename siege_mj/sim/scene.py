@@ -10,13 +10,12 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Sequence
-from importlib import resources
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from siege_mj.config import PhysicsParams
+from siege_mj.resources import asset_path
 
 TARGET = "target"
 _PURSUER_RE = re.compile(r"pursuer(0|[1-9][0-9]*)")
@@ -49,11 +48,6 @@ _INTEGRATOR = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
 _CONE = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
-
-
-def asset_path(name: str) -> Path:
-    """Path of a shipped MJCF file (``ugv.xml`` or ``arena.xml``), also inside an installed wheel."""
-    return Path(str(resources.files("siege_mj") / "assets" / "mjcf" / name))
 
 
 def pursuer_name(index: int) -> str:

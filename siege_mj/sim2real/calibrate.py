@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from siege_mj.config import PhysicsParams
-from siege_mj.sim.backends import wrap_angle
+from siege_mj.geometry import wrap_angle
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.replay import replay_log
 

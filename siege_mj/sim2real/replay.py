@@ -12,7 +12,8 @@ import dataclasses
 import numpy as np
 
 from siege_mj.config import PhysicsParams
-from siege_mj.sim.backends import Backend, make_backend, wrap_angle
+from siege_mj.geometry import wrap_angle
+from siege_mj.sim.backends import Backend, make_backend
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
 

@@ -28,6 +28,8 @@ import operator
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from siege_mj.geometry import TWO_PI, wrap_angle
+
 __all__ = [
     "CaptureHold",
     "Geometry",
@@ -44,7 +46,6 @@ __all__ = [
     "target_inside_polygon",
 ]
 
-_TWO_PI = 2.0 * math.pi
 # Inclusive angle bounds of the capture test are widened by this much (degrees) so that a
 # configuration built to sit exactly on a bound is accepted despite float rounding.
 _ANGLE_EDGE_TOL_DEG = 1e-9
@@ -119,20 +120,18 @@ def geometry(target_xy: ArrayLike, pursuers_xy: ArrayLike) -> Geometry:
     distances = tuple(math.hypot(p[0] - tx, p[1] - ty) for p in points)
     raw = [math.atan2(p[1] - ty, p[0] - tx) for p in points]
     # atan2 returns (-pi, pi]; fold +pi onto -pi to get the half-open range [-pi, pi).
-    bearings_ = tuple(b - _TWO_PI if b >= math.pi else b for b in raw)
+    bearings_ = tuple(b - TWO_PI if b >= math.pi else b for b in raw)
     order = sorted(range(n), key=bearings_.__getitem__)  # stable: ties keep index order
     angles = [0.0] * n
     for k in range(n - 1):
         angles[order[k]] = bearings_[order[k + 1]] - bearings_[order[k]]
     # The wrap-around gap closes the circle, so the gaps always sum to 2*pi.
-    angles[order[-1]] = _TWO_PI - (bearings_[order[-1]] - bearings_[order[0]])
+    angles[order[-1]] = TWO_PI - (bearings_[order[-1]] - bearings_[order[0]])
     pairs = _pairs(n)
     pair_distances = tuple(
         math.hypot(points[i][0] - points[j][0], points[i][1] - points[j][1]) for i, j in pairs
     )
-    pair_angles = tuple(
-        abs((bearings_[j] - bearings_[i] + math.pi) % _TWO_PI - math.pi) for i, j in pairs
-    )
+    pair_angles = tuple(abs(wrap_angle(bearings_[j] - bearings_[i])) for i, j in pairs)
     inside = (
         n >= 3
         and all(d > 0.0 for d in distances)
@@ -422,5 +421,5 @@ def ideal_capture_positions(
         raise ValueError(f"n must be >= 3, got {n}")
     if not math.isfinite(first_bearing_rad):
         raise ValueError(f"first_bearing_rad must be finite, got {first_bearing_rad}")
-    a = first_bearing_rad + _TWO_PI * np.arange(n) / n
+    a = first_bearing_rad + TWO_PI * np.arange(n) / n
     return t + radius_m * np.stack([np.cos(a), np.sin(a)], axis=1)

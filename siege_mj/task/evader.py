@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from siege_mj.config import EvaderConfig
+from siege_mj.geometry import wrap_angle
 
 
 class Evader:
@@ -61,7 +62,7 @@ class Evader:
                 dx, dy = dx + push * ox, dy + push * oy
                 speed = cfg.evade_speed_mps
                 self.last_evading = True
-        error = (math.atan2(dy, dx) - yaw + math.pi) % (2 * math.pi) - math.pi
+        error = wrap_angle(math.atan2(dy, dx) - yaw)
         yaw_rate = min(
             max(cfg.heading_gain * error, -cfg.max_yaw_rate_radps), cfg.max_yaw_rate_radps
         )

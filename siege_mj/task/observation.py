@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from siege_mj.sim.backends import wrap_angle
+from siege_mj.geometry import wrap_angle
 from siege_mj.task import capture
 
 
@@ -73,10 +73,6 @@ def target_bearing_in_pursuer_frame(target_xy: np.ndarray, pursuer_poses: np.nda
     return wrap_angle(np.arctan2(offset[:, 1], offset[:, 0]) - pursuer_poses[:, 2])
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
 def observe_geometry(
     kind: str,
     geometry: capture.Geometry,
@@ -93,7 +89,7 @@ def observe_geometry(
         *(v - target_speed_mps for v in pursuer_speeds_mps),
     ]
     if kind != "relative":
-        values += (*(_wrap(p[2]) for p in pursuer_poses), _wrap(target_pose[2]))
+        values += (*(wrap_angle(p[2]) for p in pursuer_poses), wrap_angle(target_pose[2]))
     if kind != "paper":
         for (_, _, yaw), bearing in zip(pursuer_poses, geometry.bearings, strict=True):
             # The pursuer -> target direction is the target -> pursuer bearing plus pi.

@@ -17,7 +17,6 @@ seeds 0..99 that reports and regression tests use, so checkpoint selection never
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import os
 import shutil
@@ -31,9 +30,10 @@ import numpy as np
 from siege_mj.config import (
     ConfigError,
     TaskConfig,
-    from_mapping,
-    read_toml,
+    TrainConfig,
+    config_to_toml,
 )
+from siege_mj.files import sha256_file
 
 ALGOS = ("attn_sac", "sac", "td3")
 KEEP_CHECKPOINTS = 2
@@ -49,118 +49,6 @@ def baseline_config_path(algo: str) -> Path:
             f"{path} not found: pass --config FILE.toml (baselines/ ships with the source tree)"
         )
     return path
-
-
-@dataclasses.dataclass(frozen=True)
-class TrainConfig:
-    """Learner hyperparameters (the ``[train]`` table); the task is the ``[task]`` table."""
-
-    algo: str = "attn_sac"
-    total_steps: int = 300_000
-    backend: str = "mujoco"
-    n_envs: int = 1
-    learning_rate: float = 3e-4
-    buffer_size: int = 1_000_000
-    batch_size: int = 256
-    gamma: float = 0.99
-    tau: float = 0.005
-    ent_coef: float | str = (
-        "auto"  # SAC: "auto" (tuned), "auto_0.1" (tuned from 0.1) or a fixed float
-    )
-    train_freq: int = 2  # Table 1: update every 2 env steps
-    gradient_steps: int = 1
-    learning_starts: int = 5_000
-    net_arch: tuple[int, ...] = (256, 128)
-    actor_std_head: str = "sb3"  # attn_sac only: "sb3" or "paper"
-    critic: str = (
-        "paper"  # attn_sac only: the paper's attention critic, or "entity" (MAAC-style tokens)
-    )
-    policy_delay: int = 2  # td3
-    action_noise_std: float = 0.1  # td3, in action units
-    demo_transitions: int = 0  # replay-buffer seeding with Traditional-controller rollouts
-    # The controller's gradual shrink (0.1 m/s) captures 99% of random starts instead of its default
-    # 65% (controllers.py), so the demonstrations show mostly successes.
-    demo_shrink_speed_mps: float = 0.1
-    # Gaussian noise (std, action units) on the executed demonstration actions: the rollouts then
-    # also visit states beside the controller's path and their outcomes (collisions included), so
-    # the critic has seen what deviating costs before RL moves the actor. The noisy action is what
-    # the buffer stores; cloning it still recovers the controller's (zero-mean noise).
-    demo_action_noise_std: float = 0.0
-    # Learning aids (issue 7), each off by default:
-    bc_pretrain_steps: int = 0  # behaviour cloning of the actor on the demonstrations, before RL
-    # then critic-only updates (actor frozen), so that Q fits the cloned actor before RL moves it
-    critic_warmup_steps: int = 0
-    # during RL, also descend bc_weight * MSE(actor, demonstrated action) (TD3+BC-style)
-    bc_weight: float = 0.0
-    pretrain_kinematic_steps: int = 0  # the first N steps on the kinematic twin, then `backend`
-    curriculum_steps: int = 0  # capture tolerance shrinks linearly to the task's over N steps
-    curriculum_start_d_max_m: float = 0.5  # capture band [d_min, this] at step 0
-    curriculum_start_angle_tol_deg: float = 30.0
-    eval_every_steps: int = 20_000
-    eval_episodes: int = 50
-    eval_seed: int = 1_000_000
-    checkpoint_every_steps: int = 10_000
-    torch_threads: int = 1
-
-    def __post_init__(self) -> None:
-        if self.algo not in ALGOS:
-            raise ConfigError(f"train.algo must be one of {ALGOS}, got {self.algo!r}")
-        if self.critic not in ("paper", "entity"):
-            raise ConfigError(f"train.critic must be 'paper' or 'entity', got {self.critic!r}")
-        if self.backend not in ("mujoco", "kinematic"):
-            raise ConfigError(
-                f"train.backend must be 'mujoco' or 'kinematic', got {self.backend!r}"
-            )
-        for name in (
-            "total_steps",
-            "n_envs",
-            "batch_size",
-            "train_freq",
-            "checkpoint_every_steps",
-            "torch_threads",
-        ):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
-
-
-def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
-    """Read ``[train]`` and ``[task]`` from a TOML file (unknown tables or keys are errors)."""
-    data = read_toml(path)
-    unknown = sorted(set(data) - {"train", "task"})
-    if unknown:
-        raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [train] and [task])")
-    train = from_mapping(TrainConfig, data.get("train", {}), f"{path}: [train]")
-    task = from_mapping(TaskConfig, data.get("task", {}), f"{path}: [task]")
-    return train, task
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    return repr(value)
-
-
-def _toml_table(name: str, obj: Any) -> list[str]:
-    lines = [f"[{name}]"]
-    nested = []
-    for field in dataclasses.fields(obj):
-        value = getattr(obj, field.name)
-        if dataclasses.is_dataclass(value):
-            nested.append((f"{name}.{field.name}", value))
-        else:
-            lines.append(f"{field.name} = {_toml_value(value)}")
-    for sub_name, sub in nested:
-        lines += ["", *_toml_table(sub_name, sub)]
-    return lines
-
-
-def config_to_toml(train: TrainConfig, task: TaskConfig) -> str:
-    """The resolved configuration as TOML that :func:`load_train_config` reads back."""
-    return "\n".join([*_toml_table("train", train), "", *_toml_table("task", task)]) + "\n"
 
 
 # -- model construction ----------------------------------------------------------------------
@@ -400,14 +288,6 @@ class CheckpointError(RuntimeError):
     """A checkpoint is missing, truncated or corrupt."""
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def write_checkpoint(run_dir: Path, model: Any, state: dict[str, Any]) -> Path:
     """Write model, replay buffer and state into ``checkpoints/step_<N>`` atomically."""
     step = int(model.num_timesteps)
@@ -419,7 +299,7 @@ def write_checkpoint(run_dir: Path, model: Any, state: dict[str, Any]) -> Path:
     model.save(tmp / "model.zip")
     model.save_replay_buffer(tmp / "replay_buffer.pkl")
     state = {**state, "num_timesteps": step}
-    state["sha256"] = {name: _sha256(tmp / name) for name in ("model.zip", "replay_buffer.pkl")}
+    state["sha256"] = {name: sha256_file(tmp / name) for name in ("model.zip", "replay_buffer.pkl")}
     (tmp / "state.json").write_text(json.dumps(state, indent=1))
     if final.exists():
         shutil.rmtree(final)
@@ -439,7 +319,7 @@ def verify_checkpoint(path: Path) -> dict[str, Any]:
         file = path / name
         if not file.exists():
             raise CheckpointError(f"{path}: {name} is missing")
-        if _sha256(file) != digest:
+        if sha256_file(file) != digest:
             raise CheckpointError(f"{path}: {name} is truncated or corrupt (checksum mismatch)")
     return state
 
@@ -523,6 +403,8 @@ class TrainingRun:
         progress: bool = True,
         log: Any = print,
     ) -> None:
+        if train.algo not in ALGOS:
+            raise ConfigError(f"train.algo must be one of {ALGOS}, got {train.algo!r}")
         self.train, self.task, self.run_dir, self.seed = train, task, Path(run_dir), seed
         self.progress, self.log = progress, log
         self.eval_history: list[dict[str, Any]] = []
