@@ -12,7 +12,12 @@ from gymnasium.utils.env_checker import check_env
 import siege_mj  # noqa: F401 - registers the ids
 from siege_mj.config import ConfigError, TaskConfig
 from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
-from siege_mj.task.observation import observation_bounds, observation_size, observe
+from siege_mj.task.observation import (
+    observation_bounds,
+    observation_layout,
+    observation_size,
+    observe,
+)
 
 TARGET = np.array([0.5, 0.4, 0.3])
 PURSUERS = np.array([[1.2, 0.9, -2.0], [-0.3, 0.6, 1.0], [0.2, -0.5, 2.9]])
@@ -36,6 +41,30 @@ def test_sizes_and_bounds_agree(kind, n):
     low, high = observation_bounds(kind, n)
     assert obs.shape == low.shape == high.shape == (observation_size(kind, n),)
     assert np.all(low <= obs) and np.all(obs <= high)
+
+
+@pytest.mark.parametrize("kind", ["paper", "paper_bearing", "relative"])
+def test_layout_names_the_blocks_of_the_vector(kind):
+    """Each named block of observation_layout holds what its name says."""
+    obs = observe(kind, TARGET, PURSUERS, 0.1, SPEEDS)
+    layout = observation_layout(kind, 3)
+    bounds = [value for block in layout.values() for value in block]
+    assert bounds[0] == 0 and bounds[-1] == obs.size
+    assert bounds[1:-1:2] == bounds[2::2]  # contiguous: each block starts where the last stopped
+    block = {name: obs[start:stop] for name, (start, stop) in layout.items()}
+    distances = np.linalg.norm(PURSUERS[:, :2] - TARGET[:2], axis=1)
+    np.testing.assert_allclose(block["distances"], distances, rtol=1e-6)
+    np.testing.assert_allclose(block["speed_differences"], SPEEDS - 0.1, atol=1e-6)
+    if kind == "relative":
+        assert "yaws" not in block
+    else:
+        yaws = np.r_[PURSUERS[:, 2], TARGET[2]]
+        np.testing.assert_allclose(block["yaws"], (yaws + np.pi) % (2 * np.pi) - np.pi, atol=1e-6)
+    if kind != "paper":
+        sin_cos = block["target_bearing"].reshape(3, 2)
+        offset = TARGET[:2] - PURSUERS[:, :2]
+        bearing = np.arctan2(offset[:, 1], offset[:, 0]) - PURSUERS[:, 2]
+        np.testing.assert_allclose(sin_cos, np.c_[np.sin(bearing), np.cos(bearing)], atol=1e-6)
 
 
 def test_relative_is_invariant_to_rotating_and_moving_the_scene():

@@ -14,18 +14,16 @@ from stable_baselines3 import SAC
 
 import siege_mj  # noqa: F401
 from siege_mj.policies import AttentionSACPolicy, EntityAttentionSACPolicy
+from siege_mj.task.observation import observation_layout
 
 
 def make(policy, std_head="sb3", **env_kwargs):
     env = gym.make("siege_mj/SiegeKinematic-v0", observation="paper_bearing", **env_kwargs)
-    return SAC(
-        policy,
-        env,
-        learning_starts=10,
-        batch_size=16,
-        policy_kwargs={"actor_std_head": std_head},
-        seed=0,
-    )
+    policy_kwargs = {"actor_std_head": std_head}
+    if policy is EntityAttentionSACPolicy:
+        n = env.unwrapped.config.n_pursuers
+        policy_kwargs["observation_layout"] = observation_layout("paper_bearing", n)
+    return SAC(policy, env, learning_starts=10, batch_size=16, policy_kwargs=policy_kwargs, seed=0)
 
 
 def test_layers_follow_table_and_text():

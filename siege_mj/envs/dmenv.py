@@ -34,30 +34,12 @@ from dm_env import specs
 from siege_mj.config import TaskConfig, task_overrides
 from siege_mj.sim.drive import action_to_commands
 from siege_mj.task.capture import pair_indices
-from siege_mj.task.observation import observation_bounds, observe
+from siege_mj.task.observation import observation_bounds, observation_parts, observe
 from siege_mj.task.task import SiegeTask
 
-# Parts of the eq. (12) vector in siege_mj.task.observation's documented order, then the bearing.
-OBSERVATION_KEYS = (
-    "distances",
-    "pair_distances",
-    "pair_angles",
-    "speed_differences",
-    "yaws",
-    "target_bearing",
-)
-
-
-def _part_shapes(n: int) -> dict[str, tuple[int, ...]]:
-    pairs = n * (n - 1) // 2
-    return {
-        "distances": (n,),
-        "pair_distances": (pairs,),
-        "pair_angles": (pairs,),
-        "speed_differences": (n,),
-        "yaws": (n + 1,),
-        "target_bearing": (n, 2),
-    }
+# Every dm_env observation is the ``paper_bearing`` vector cut into its named blocks.
+OBSERVATION_KIND = "paper_bearing"
+OBSERVATION_KEYS = tuple(observation_parts(OBSERVATION_KIND, 3))
 
 
 class SiegeDmEnv(dm_env.Environment):
@@ -107,12 +89,12 @@ class SiegeDmEnv(dm_env.Environment):
         self.info: dict[str, Any] = {}
         self._reset_next_step = True
 
-        low, high = observation_bounds("paper_bearing", self.n)
+        low, high = observation_bounds(OBSERVATION_KIND, self.n)
         self._observation_spec: collections.OrderedDict[str, specs.BoundedArray] = (
             collections.OrderedDict()
         )
         start = 0
-        for key, shape in _part_shapes(self.n).items():
+        for key, shape in observation_parts(OBSERVATION_KIND, self.n).items():
             size = int(np.prod(shape))
             self._observation_spec[key] = specs.BoundedArray(
                 shape,
@@ -152,7 +134,7 @@ class SiegeDmEnv(dm_env.Environment):
     def _observation(self) -> collections.OrderedDict[str, np.ndarray]:
         s = self.task.state()
         vector = observe(
-            "paper_bearing",
+            OBSERVATION_KIND,
             s.target_pose,
             s.pursuer_poses,
             float(s.target_velocity[0]),

@@ -6,8 +6,10 @@ shared across pursuers, so the critic is permutation-equivariant and does not gr
 pursuer attends over the other pursuers and the target (query/key/value, scaled dot product):
 x_i = Σ_j α_ij v_j with α_ij ∝ exp(k_jᵀ q_i / √d). Q(s, a) = head(mean_i [e_i, x_i]).
 
-The token layout is read from the flat observation of :mod:`siege_mj.task.observation` (``paper`` or
-``paper_bearing``), with n = |A| / 2.
+The policy sees tensors only: where each block sits in the flat observation comes from its
+``observation_layout`` argument (``{block: [start, stop]}``, as
+``siege_mj.task.observation.observation_layout`` gives it for ``paper`` or ``paper_bearing``), which
+SB3 saves with the model. n = |A| / 2.
 """
 
 from __future__ import annotations
@@ -22,30 +24,33 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from siege_mj.policies.attention_sac import AttentionSACPolicy
-from siege_mj.task.observation import observation_size
 
 EMBEDDING = 64
 
 
 class ObservationLayout:
-    """Index ranges of the flat observation (see siege_mj.task.observation's documented order)."""
+    """Index ranges of the blocks the tokens are made of, from an ``observation_layout`` mapping."""
 
-    def __init__(self, observation_dim: int, n_pursuers: int) -> None:
-        n, pairs = n_pursuers, n_pursuers * (n_pursuers - 1) // 2
-        if observation_dim == observation_size("paper_bearing", n):
-            self.has_bearing = True
-        elif observation_dim == observation_size("paper", n):
-            self.has_bearing = False
-        else:
+    def __init__(self, layout: dict[str, list[int]], observation_dim: int, n_pursuers: int) -> None:
+        missing = {"distances", "speed_differences", "yaws"} - set(layout)
+        if missing:
             raise ValueError(
-                f"observation of size {observation_dim} is neither 'paper' nor 'paper_bearing' for {n} pursuers"
+                f"the entity critic needs the observation blocks {sorted(missing)} "
+                f"(the 'paper' or 'paper_bearing' observation); the layout has {sorted(layout)}"
             )
-        self.n = n
-        self.distances = slice(0, n)
-        self.speeds = slice(n + 2 * pairs, 2 * n + 2 * pairs)
-        self.yaws = slice(2 * n + 2 * pairs, 3 * n + 2 * pairs)
-        self.target_yaw = 3 * n + 2 * pairs
-        self.bearings = slice(3 * n + 2 * pairs + 1, 5 * n + 2 * pairs + 1)
+        end = max(stop for _, stop in layout.values())
+        if end != observation_dim:
+            raise ValueError(
+                f"the layout covers {end} values, the observation has {observation_dim}"
+            )
+        self.n = n_pursuers
+        self.distances = slice(*layout["distances"])
+        self.speeds = slice(*layout["speed_differences"])
+        yaws = layout["yaws"]  # the pursuers' yaws, then the target's
+        self.yaws = slice(yaws[0], yaws[1] - 1)
+        self.target_yaw = yaws[1] - 1
+        self.has_bearing = "target_bearing" in layout
+        self.bearings = slice(*layout.get("target_bearing", (0, 0)))
         self.pursuer_features = 4 + (2 if self.has_bearing else 0) + 2  # + the pursuer's action
 
     def tokens(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
@@ -108,12 +113,20 @@ class EntityAttentionQ(nn.Module):
 class EntityAttentionCritic(ContinuousCritic):
     """SB3's twin critic with :class:`EntityAttentionQ` networks (they read the raw observation)."""
 
-    def __init__(self, *args: Any, n_critics: int = 2, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *args: Any,
+        observation_layout: dict[str, list[int]],
+        n_critics: int = 2,
+        **kwargs: Any,
+    ) -> None:
         # SB3 passes ContinuousCritic's arguments; its MLP critics are replaced by ours (n_critics=0).
         super().__init__(*args, n_critics=0, **kwargs)
         self.n_critics = n_critics
         layout = ObservationLayout(
-            self.features_extractor.features_dim, get_action_dim(self.action_space) // 2
+            observation_layout,
+            self.features_extractor.features_dim,
+            get_action_dim(self.action_space) // 2,
         )
         for idx in range(n_critics):
             q_net = EntityAttentionQ(layout)
@@ -132,10 +145,32 @@ class EntityAttentionCritic(ContinuousCritic):
 
 
 class EntityAttentionSACPolicy(AttentionSACPolicy):
-    """The paper's actor with the entity-attention critic; ``SAC(EntityAttentionSACPolicy, env)``."""
+    """The paper's actor with the entity-attention critic.
+
+    ``SAC(EntityAttentionSACPolicy, env, policy_kwargs={"observation_layout": layout})`` with
+    ``layout = siege_mj.task.observation.observation_layout(kind, n_pursuers)``.
+    """
+
+    def __init__(
+        self, *args: Any, observation_layout: dict[str, list[int]] | None = None, **kwargs: Any
+    ) -> None:
+        if observation_layout is None:
+            raise ValueError(
+                "EntityAttentionSACPolicy needs policy_kwargs['observation_layout'] "
+                "(siege_mj.task.observation.observation_layout(kind, n_pursuers))"
+            )
+        self.observation_layout = {k: list(v) for k, v in observation_layout.items()}
+        super().__init__(*args, **kwargs)
 
     def make_critic(
         self, features_extractor: BaseFeaturesExtractor | None = None
     ) -> EntityAttentionCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        return EntityAttentionCritic(**critic_kwargs).to(self.device)
+        return EntityAttentionCritic(
+            **critic_kwargs, observation_layout=self.observation_layout
+        ).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["observation_layout"] = self.observation_layout
+        return data

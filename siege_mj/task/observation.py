@@ -30,14 +30,41 @@ from siege_mj.geometry import wrap_angle
 from siege_mj.task import capture
 
 
+def observation_parts(kind: str, n_pursuers: int) -> dict[str, tuple[int, ...]]:
+    """The named blocks of the observation vector, in order, with their shapes.
+
+    The one home of the layout: :func:`observation_size`, the dm_env adapter's named observations and
+    the entity-attention critic's tokens (:func:`observation_layout`) all follow from it.
+    """
+    n, pairs = n_pursuers, n_pursuers * (n_pursuers - 1) // 2
+    parts: dict[str, tuple[int, ...]] = {
+        "distances": (n,),
+        "pair_distances": (pairs,),
+        "pair_angles": (pairs,),
+        "speed_differences": (n,),
+    }
+    if kind != "relative":
+        parts["yaws"] = (n + 1,)  # the pursuers', then the target's
+    if kind != "paper":
+        parts["target_bearing"] = (n, 2)
+    if kind == "relative":
+        parts["side_of_target"] = (n, 2)
+    return parts
+
+
+def observation_layout(kind: str, n_pursuers: int) -> dict[str, list[int]]:
+    """``{block: [start, stop]}`` index ranges of the flat vector (JSON-ready, for policy kwargs)."""
+    layout, start = {}, 0
+    for name, shape in observation_parts(kind, n_pursuers).items():
+        stop = start + math.prod(shape)
+        layout[name] = [start, stop]
+        start = stop
+    return layout
+
+
 def observation_size(kind: str, n_pursuers: int) -> int:
     """Length of the observation vector."""
-    pairs = n_pursuers * (n_pursuers - 1) // 2
-    core = n_pursuers + 2 * pairs + n_pursuers  # blocks 1-4
-    if kind == "relative":
-        return core + 4 * n_pursuers
-    size = core + n_pursuers + 1
-    return size + 2 * n_pursuers if kind == "paper_bearing" else size
+    return sum(math.prod(shape) for shape in observation_parts(kind, n_pursuers).values())
 
 
 @functools.cache

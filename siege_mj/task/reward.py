@@ -20,6 +20,7 @@ from siege_mj.config import CaptureConfig, RewardConfig
 
 
 def _distance_reward(d: float, d_min_m: float, d_max_m: float) -> float:
+    """R_Pi of eq. (13), typos fixed (docs/design.md): ≤ 0 outside the band, a small bump inside."""
     if d <= d_min_m:
         return -(d_min_m - d)
     if d <= d_max_m:
@@ -28,28 +29,12 @@ def _distance_reward(d: float, d_min_m: float, d_max_m: float) -> float:
 
 
 def _angle_reward(theta: float, low: float, high: float) -> float:
+    """R_angle_i of eq. (14): 1 inside [low, high], minus the squared excess outside."""
     if theta < low:
         return -((theta - low) ** 2)
     if theta > high:
         return -((theta - high) ** 2)
     return 1.0
-
-
-def distance_reward(distances_m: Sequence[float], d_min_m: float, d_max_m: float) -> np.ndarray:
-    """R_Pi of eq. (13) with the typo fixes of DESIGN.md (≤ 0 outside the band, a small bump inside)."""
-    return np.array([_distance_reward(float(d), d_min_m, d_max_m) for d in np.ravel(distances_m)])
-
-
-def angle_reward(
-    angles_rad: Sequence[float], low_deg: float, high_deg: float, unit: str
-) -> np.ndarray:
-    """R_angle_i of eq. (14): 1 inside [low, high], minus the squared excess outside, in ``unit``."""
-    if unit == "degrees":
-        return np.array(
-            [_angle_reward(math.degrees(a), low_deg, high_deg) for a in np.ravel(angles_rad)]
-        )
-    low, high = math.radians(low_deg), math.radians(high_deg)
-    return np.array([_angle_reward(float(a), low, high) for a in np.ravel(angles_rad)])
 
 
 def paper_parts(
