@@ -31,18 +31,18 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.config import TaskConfig
+from siege_mj.envs.access import TaskAccess
 from siege_mj.sim.drive import action_to_commands
 from siege_mj.task.capture import pair_indices
 from siege_mj.task.observation import observation_bounds, observation_parts, observe
-from siege_mj.task.task import SiegeTask
 
 # Every dm_env observation is the ``paper_bearing`` vector cut into its named blocks.
 OBSERVATION_KIND = "paper_bearing"
 OBSERVATION_KEYS = tuple(observation_parts(OBSERVATION_KIND, 3))
 
 
-class SiegeDmEnv(dm_env.Environment):
+class SiegeDmEnv(TaskAccess, dm_env.Environment):
     """n pursuers (one joint action) against one scripted evader, as a ``dm_env.Environment``.
 
     Observation: an ``OrderedDict`` of float32 arrays, eq. (12) split along
@@ -73,13 +73,11 @@ class SiegeDmEnv(dm_env.Environment):
         seed: int | None = None,
         **overrides: Any,
     ) -> None:
-        config = task_overrides(task or TaskConfig(), overrides)
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
             raise TypeError(f"seed must be an int or None, got {seed!r}")
         if seed is not None and seed < 0:
             raise ValueError(f"seed must be >= 0, got {seed}")
-        self.config = config
-        self.task = SiegeTask(config, backend)
+        config = self._make_task(backend, task, overrides)
         self.n = config.n_pursuers
         self.seed = (
             int(seed) if seed is not None else int(np.random.default_rng().integers(2**31 - 1))

@@ -8,14 +8,14 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from siege_mj.config import CaptureConfig, TaskConfig, task_overrides
+from siege_mj.config import CaptureConfig, TaskConfig
+from siege_mj.envs.access import TaskAccess
 from siege_mj.sim.drive import action_to_commands
 from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.task.observation import observation_bounds
-from siege_mj.task.task import SiegeTask
 
 
-class SiegeEnv(gym.Env):
+class SiegeEnv(TaskAccess, gym.Env):
     """n pursuers (one flat action) against one scripted evader.
 
     Action: 2n values in [-1, 1], pursuer by pursuer (v, ω), mapped to v ∈ [0, 0.5] m/s and
@@ -38,9 +38,7 @@ class SiegeEnv(gym.Env):
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
-        config = task_overrides(task or TaskConfig(), overrides)
-        self.task = SiegeTask(config, backend)
-        self.config = config
+        config = self._make_task(backend, task, overrides)
         n = config.n_pursuers
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2 * n,), dtype=np.float32)
         low, high = observation_bounds(config.observation, n)
@@ -52,22 +50,6 @@ class SiegeEnv(gym.Env):
         self.render_mode = render_mode
         # Frames are drawn lazily: no OpenGL context is made until the first render().
         self._renderer = TaskFrameRenderer(self.task) if render_mode == "rgb_array" else None
-
-    @property
-    def model(self):
-        """The live ``mujoco.MjModel`` (MuJoCo backend only)."""
-        return self._mujoco_backend().model
-
-    @property
-    def data(self):
-        """The live ``mujoco.MjData`` (MuJoCo backend only)."""
-        return self._mujoco_backend().data
-
-    def _mujoco_backend(self) -> Any:
-        backend = self.task.backend
-        if not hasattr(backend, "model"):
-            raise AttributeError("the kinematic backend has no MuJoCo model; use siege_mj/Siege-v0")
-        return backend
 
     def set_capture(self, capture: CaptureConfig) -> None:
         """Change the capture condition from the next step on (a training curriculum uses this)."""

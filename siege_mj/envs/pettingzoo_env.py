@@ -14,15 +14,16 @@ import numpy as np
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.config import TaskConfig
+from siege_mj.envs.access import TaskAccess
 from siege_mj.sim.drive import action_to_commands
 from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.sim.scene import pursuer_name
 from siege_mj.task.observation import observation_bounds, observation_size, observe
-from siege_mj.task.task import SiegeState, SiegeTask
+from siege_mj.task.task import SiegeState
 
 
-class SiegeParallelEnv(ParallelEnv):
+class SiegeParallelEnv(TaskAccess, ParallelEnv):
     """n pursuer agents ``pursuer0..pursuer{n-1}`` against one scripted evader.
 
     **Actions.** Each agent sends ``Box(-1, 1, (2,), float32)`` = (a_v, a_ω), mapped exactly as in
@@ -76,12 +77,10 @@ class SiegeParallelEnv(ParallelEnv):
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
-        config = task_overrides(task or TaskConfig(), overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = self.metadata["render_modes"]
             raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
-        self.config = config
-        self.task = SiegeTask(config, backend)
+        config = self._make_task(backend, task, overrides)
         self.render_mode = render_mode
         self.n = config.n_pursuers
         self.possible_agents = [pursuer_name(i) for i in range(self.n)]
@@ -119,22 +118,6 @@ class SiegeParallelEnv(ParallelEnv):
 
     def action_space(self, agent: str) -> gym.spaces.Box:
         return self.action_spaces[agent]
-
-    # -- MuJoCo access -----------------------------------------------------------------------
-    @property
-    def model(self):
-        """The live ``mujoco.MjModel`` (MuJoCo backend only)."""
-        return self._mujoco_backend().model
-
-    @property
-    def data(self):
-        """The live ``mujoco.MjData`` (MuJoCo backend only)."""
-        return self._mujoco_backend().data
-
-    def _mujoco_backend(self) -> Any:
-        if not hasattr(self.task.backend, "model"):
-            raise AttributeError("the kinematic backend has no MuJoCo model; use backend='mujoco'")
-        return self.task.backend
 
     # -- observations ------------------------------------------------------------------------
     def agent_observation(self, agent: str, state: SiegeState | None = None) -> np.ndarray:
