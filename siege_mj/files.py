@@ -1,4 +1,4 @@
-"""File helpers shared by every layer: checksums and atomic writes."""
+"""File helpers shared by every layer: checksums, atomic writes, saved figures."""
 
 from __future__ import annotations
 
@@ -35,4 +35,12 @@ def write_json_atomic(path: str | Path, payload: Any) -> Path:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return path
+
+
+def save_figure(figure: Any, path: str | Path, dpi: int = 90) -> Path:
+    """Save a matplotlib figure (PNG, or any format by suffix), creating the folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=dpi)
     return path

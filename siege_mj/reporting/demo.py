@@ -52,12 +52,12 @@ def run_demo(
     import dataclasses
 
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config
-    from siege_mj.files import write_json_atomic
+    from siege_mj.evaluation.policies import resolve_policy
+    from siege_mj.evaluation.runner import evaluate, run_config
+    from siege_mj.files import save_figure, write_json_atomic
     from siege_mj.reporting.bench import algorithm_metrics, make_readable, select_algorithms
     from siege_mj.reporting.plots import (
         distance_angle_figure,
-        save_figure,
         shipped_curves,
         training_curve_figure,
         trajectory_snapshots_figure,

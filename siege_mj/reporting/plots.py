@@ -78,6 +78,13 @@ def read_monitor_csvs(paths: Sequence[str | Path]) -> tuple[list[int], list[floa
     return [int(s) for s in steps], [e[2] for e in episodes]
 
 
+def _read_json(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise CurveError(f"{path}: cannot read {what} ({err})") from None
+
+
 def load_training_curve(
     eval_history: str | Path | None, monitor_csvs: Sequence[str | Path] = ()
 ) -> dict[str, list[float]]:
@@ -85,10 +92,7 @@ def load_training_curve(
     curve: dict[str, list[float]] = {key: [] for key in CURVE_KEYS}
     if eval_history is not None:
         path = Path(eval_history)
-        try:
-            history = json.loads(path.read_text())
-        except (OSError, ValueError) as err:
-            raise CurveError(f"{path}: cannot read an evaluation history ({err})") from None
+        history = _read_json(path, "an evaluation history")
         if not isinstance(history, list):
             raise CurveError(f"{path}: expected a JSON list of evaluation points")
         for i, point in enumerate(history):
@@ -118,10 +122,7 @@ def load_run_curve(run_dir: str | Path) -> dict[str, list[float]]:
 def load_curve_file(path: str | Path) -> dict[str, list[float]]:
     """A committed curve file (JSON object with :data:`CURVE_KEYS`; missing keys count as empty)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as err:
-        raise CurveError(f"{path}: cannot read a training curve ({err})") from None
+    data = _read_json(path, "a training curve")
     if not isinstance(data, dict):
         raise CurveError(f"{path}: expected a JSON object with keys {', '.join(CURVE_KEYS)}")
     curve = {key: list(data.get(key, [])) for key in CURVE_KEYS}
@@ -141,7 +142,7 @@ def check_curve(curve: Mapping[str, Sequence[float]], where: str = "curve") -> N
 def shipped_curves(names: Sequence[str], folder: str | Path | None = None) -> dict[str, dict]:
     """``<folder>/<name>_curve.json`` of each name that has one (default: the checkpoint folder)."""
     if folder is None:
-        from siege_mj.evaluation.runner import CHECKPOINT_DIR
+        from siege_mj.evaluation.policies import CHECKPOINT_DIR
 
         folder = CHECKPOINT_DIR
     curves = {}
@@ -394,11 +395,3 @@ def bench_figure(results: Mapping[str, Any]) -> Figure:
 
 def _rate_key(outcome: str) -> str:
     return {"escaped": "escape_rate"}.get(outcome, f"{outcome}_rate")
-
-
-def save_figure(fig: Figure, path: str | Path, dpi: int = 90) -> Path:
-    """Save ``fig`` as PNG (or any format by suffix)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    return path

@@ -32,7 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from siege_mj.config import PhysicsParams
+from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.files import save_figure
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.replay import replay_log
@@ -124,9 +125,15 @@ class _Problem:
     """Maps the fit's coordinates z to PhysicsParams and evaluates the residual by replay."""
 
     def __init__(
-        self, log: TrajectoryLog, names: Sequence[str], initial: PhysicsParams, backend: str
+        self,
+        log: TrajectoryLog,
+        names: Sequence[str],
+        initial: PhysicsParams,
+        backend: str,
+        vehicle: VehicleSpec | None,
     ) -> None:
         self.log, self.names, self.initial, self.backend = log, list(names), initial, backend
+        self.vehicle = vehicle
         self.evaluations = 0
         self.reference, _ = _rows(log)
 
@@ -154,7 +161,7 @@ class _Problem:
 
     def simulate(self, params: PhysicsParams) -> TrajectoryLog:
         self.evaluations += 1
-        return replay_log(self.log, backend=self.backend, physics=params)
+        return replay_log(self.log, backend=self.backend, physics=params, vehicle=self.vehicle)
 
     def residual_of(self, params: PhysicsParams) -> np.ndarray:
         simulated, _ = _rows(self.simulate(params))
@@ -168,8 +175,12 @@ def calibrate(
     backend: str = "mujoco",
     initial: PhysicsParams | None = None,
     max_iter: int = 30,
+    vehicle: VehicleSpec | None = None,
 ) -> CalibrationResult:
-    """Fit ``params`` (names from :data:`CALIBRATABLE`) so that replaying ``log`` reproduces it."""
+    """Fit ``params`` (names from :data:`CALIBRATABLE`) so that replaying ``log`` reproduces it.
+
+    ``vehicle`` is the logged robot's geometry (default: the paper's); it is not fitted.
+    """
     from mujoco import minimize
 
     unknown = [p for p in params if p not in BOUNDS]
@@ -189,7 +200,7 @@ def calibrate(
         )
     initial = initial or PhysicsParams()
     continuous = [p for p in params if p != "actuation_latency_s"]
-    problem = _Problem(log, continuous, initial, backend)
+    problem = _Problem(log, continuous, initial, backend, vehicle)
     before = problem.simulate(initial)
 
     def fit_continuous(base: PhysicsParams) -> tuple[np.ndarray, PhysicsParams]:
@@ -383,9 +394,7 @@ def plot_fit(log: TrajectoryLog, result: CalibrationResult, path: str | Path) ->
     ax_path.legend(fontsize=7)
     ax_error.legend(fontsize=7)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    path = save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -413,7 +422,8 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument(
         "--initial",
         metavar="FILE.toml",
-        help="starting physics, table [physics] (default: nominal)",
+        help="starting physics, table [physics], and the robot's geometry, table [vehicle] "
+        "(default: nominal; the [vehicle] table is copied to FITTED.toml)",
     )
     parser.add_argument("--out", metavar="FITTED.toml", type=Path, required=True)
     parser.add_argument(
@@ -423,15 +433,18 @@ def add_parser(subparsers: Any) -> None:
 
 
 def _run(args: Any) -> None:
-    from siege_mj.config import load_physics_params, physics_to_toml
+    from siege_mj.config import ParamsFile, load_params_file, physics_to_toml
     from siege_mj.sim2real.logio import read_log
 
     log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
     names = [name.strip() for name in args.params.split(",") if name.strip()]
-    initial = load_physics_params(args.initial) if args.initial else PhysicsParams()
-    result = calibrate(log, names, backend=args.backend, initial=initial)
+    start = load_params_file(args.initial) if args.initial else ParamsFile(PhysicsParams(), None)
+    result = calibrate(
+        log, names, backend=args.backend, initial=start.physics, vehicle=start.vehicle
+    )
     print(result.summary(), end="")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(physics_to_toml(result.physics))
+    # The vehicle travels along: --params of the other commands then simulates the same robot.
+    args.out.write_text(physics_to_toml(result.physics, start.vehicle))
     plot = plot_fit(log, result, args.plot or args.out.with_name(args.out.stem + "_fit.png"))
     print(f"wrote {args.out} and {plot}")

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from siege_mj.config import PhysicsParams, TaskConfig
+from siege_mj.files import save_figure
 
 DEFAULT_FRICTIONS = (0.3, 0.5, 0.7, 1.0)
 DEFAULT_LATENCIES_S = (0.0, 0.05, 0.1)
@@ -44,7 +45,8 @@ def robustness(
     progress: bool = True,
 ) -> list[GapRow]:
     """Rows for: each friction (MuJoCo, no latency), each latency (nominal friction), the kinematic twin."""
-    from siege_mj.evaluation.runner import evaluate, resolve_policy
+    from siege_mj.evaluation.policies import resolve_policy
+    from siege_mj.evaluation.runner import evaluate
 
     seeds = range(seed, seed + episodes)
     nominal = task.physics
@@ -138,8 +140,7 @@ def plot(policy_name: str, rows: Sequence[GapRow], path: Path) -> Path:
     axes[0].set_ylabel("success rate (95% Wilson CI)")
     fig.suptitle(f"{policy_name}: robustness to the sim-to-real gap")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    path = save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -182,13 +183,13 @@ def _numbers(text: str, name: str) -> list[float]:
 
 
 def _run(args: Any) -> None:
-    from siege_mj.config import load_physics_params
+    from siege_mj.config import load_params_file
 
     if args.episodes < 1:
         raise ValueError("--episodes must be >= 1")
     task = TaskConfig(scenarios=args.scenarios)
     if args.params:
-        task = dataclasses.replace(task, physics=load_physics_params(args.params))
+        task = load_params_file(args.params).apply(task)
     rows = robustness(
         args.policy,
         task,
