@@ -31,8 +31,10 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, read_metadata
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation.runner import evaluate, write_json_atomic
+from siege_mj.evaluation.runner import evaluate
+from siege_mj.files import write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results" / "ablation"
@@ -115,9 +117,9 @@ COMPARISONS = {
 # copied from, and re-runs of one configuration and seed (training is deterministic for a seed on
 # this CPU with one torch thread). Paths under baselines/ are files; the others are run folders.
 SAME_WEIGHTS = [
-    ("baselines/checkpoints/attn_sac.zip", "ablation/13_relative_wide"),
-    ("baselines/checkpoints/sac.zip", "ablation/shipped_sac"),
-    ("baselines/checkpoints/td3.zip", "ablation/shipped_td3"),
+    ("baselines/checkpoints/attn_sac.policy.pt", "ablation/13_relative_wide"),
+    ("baselines/checkpoints/sac.policy.pt", "ablation/shipped_sac"),
+    ("baselines/checkpoints/td3.policy.pt", "ablation/shipped_td3"),
     ("ablation/12_relative_obs", "ablation/12_relative_obs_rerun"),
     ("ablation/attn_sac_seed0", "attn_sac_bcreg50_seed0"),
 ]
@@ -131,7 +133,10 @@ def _summary(result: dict) -> dict:
 def policy_sha256(path: Path) -> str:
     """Digest of a checkpoint's network weights (``policy.pth`` inside the SB3 zip).
 
-    ``path`` is a .zip or a run folder (its best_model.zip)."""
+    ``path`` is a .zip, a run folder (its best_model.zip) or a shipped ``NAME.policy.pt``, whose
+    JSON records the digest of the zip it was converted from (scripts/ship_checkpoint.py)."""
+    if path.name.endswith(WEIGHTS_SUFFIX):
+        return read_metadata(path)["source"]["policy_pth_sha256"]
     model = path / "best_model.zip" if path.is_dir() else path
     with zipfile.ZipFile(model) as archive:
         return hashlib.sha256(archive.read("policy.pth")).hexdigest()
@@ -305,7 +310,8 @@ def write_markdown(summary: dict) -> str:
             "",
             "## Shipped checkpoints and re-runs: same network weights?",
             "",
-            "sha256 of policy.pth; a run folder stands for its selected model.",
+            "sha256 of policy.pth; a run folder stands for its selected model, a shipped "
+            "`.policy.pt` for the zip it was converted from (its `.policy.json` records the digest).",
             "",
         ]
     for check in summary.get("same_weights", []):

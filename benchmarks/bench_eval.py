@@ -2,11 +2,11 @@
 
 Times exactly ``evaluate("traditional", TaskConfig(scenarios="random"), "mujoco", range(100),
 progress=False)`` (the one-env loop of ``siege-mj eval``), then the same for every shipped learned
-policy (``baselines/checkpoints/*.zip``) and every checkpoint path given on the command line;
+policy (``baselines/checkpoints/*.policy.pt``) and every checkpoint path given on the command line;
 learned policies that are not shipped are skipped. The machine's load average is printed beside the
 numbers, because they scale with it.
 
-    python benchmarks/bench_eval.py [CHECKPOINT.zip ...] [--episodes 100] [--backend mujoco]
+    python benchmarks/bench_eval.py [CHECKPOINT ...] [--episodes 100] [--backend mujoco]
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ import os
 import time
 
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation.runner import SHIPPED_POLICIES, evaluate, resolve_policy
+from siege_mj.evaluation.policies import SHIPPED_POLICIES, resolve_policy
+from siege_mj.evaluation.runner import evaluate
 
 TARGET_S = 30.0
 
@@ -33,7 +34,9 @@ def time_eval(policy_name: str, episodes: int, backend: str) -> tuple[float, dic
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("checkpoints", nargs="*", help="extra SB3 checkpoints (.zip) to time")
+    parser.add_argument(
+        "checkpoints", nargs="*", help="extra checkpoints (SB3 .zip or .policy.pt) to time"
+    )
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--backend", choices=("mujoco", "kinematic"), default="mujoco")
     args = parser.parse_args()
@@ -46,7 +49,7 @@ def main() -> None:
     names = ["traditional", *sorted(SHIPPED_POLICIES), *args.checkpoints]
     if not SHIPPED_POLICIES:
         print(
-            "no shipped learned policy (baselines/checkpoints/*.zip): none timed but the paths given"
+            "no shipped learned policy (baselines/checkpoints/*.policy.pt): none timed but the paths given"
         )
     for name in names:
         wall, summary = time_eval(name, args.episodes, args.backend)

@@ -28,7 +28,7 @@ def steps_per_second(algo: str, steps: int, threads: int) -> float:
     train = dataclasses.replace(train, learning_starts=1000, demo_transitions=0)
     torch.set_num_threads(threads)
     model = build_model(
-        train, make_vec_env(train, task, seed=0, run_dir=None), seed=0, tensorboard_dir=None
+        train, task, make_vec_env(train, task, seed=0, run_dir=None), seed=0, tensorboard_dir=None
     )
     model.learn(total_timesteps=train.learning_starts)  # warm-up: random actions, no updates
     start = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Writes siege_mj/assets/examples/commands.csv, the command file `make demo` replays.
+"""Writes assets/examples/commands.csv (installed as siege_mj.assets), the command file `make demo` replays.
 
 Four vehicles, 10 s at 10 Hz: pursuer0 drives straight at 0.3 m/s, pursuer1 turns in place at
 1 rad/s, pursuer2 drives a 0.5 m circle (0.5 m/s, 1 rad/s) and the target runs a mixed sequence.
@@ -14,7 +14,7 @@ import numpy as np
 
 from siege_mj.sim2real.logio import VehicleTrack, write_log
 
-OUT = Path(__file__).resolve().parents[1] / "siege_mj" / "assets" / "examples" / "commands.csv"
+OUT = Path(__file__).resolve().parents[1] / "assets" / "examples" / "commands.csv"
 
 
 def mixed_commands(steps: int) -> np.ndarray:

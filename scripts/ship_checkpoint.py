@@ -1,35 +1,87 @@
-"""Copy a training run's selected model into baselines/checkpoints/ as a shipped policy.
+"""Ship a training run's selected model as a policy-only checkpoint in baselines/checkpoints/.
 
-Writes ALGO.zip (the run's best_model.zip by default: best periodic evaluation, on seeds disjoint
-from the test seeds), ALGO.toml (the run's config.toml: the observation it was trained on),
-ALGO_curve.json (success rate and episode reward against steps) and ALGO_budget.json (steps, wall
-time, the evaluation that selected the model, and the command that trained it).
+Writes ALGO.policy.pt (the actor weights of the run's best_model.zip by default: best periodic
+evaluation, on seeds disjoint from the test seeds) and ALGO.policy.json (how to rebuild the policy,
+the spaces, the observation it was trained on, the source zip's sha256 and this command; format:
+siege_mj/algorithms/policy_file.py), ALGO.toml (the run's config.toml), ALGO_curve.json (success
+rate and episode reward against steps) and ALGO_budget.json (steps, wall time, the evaluation that
+selected the model, and the command that trained it).
 
     python scripts/ship_checkpoint.py ALGO RUN_DIR [--model best|final] [--command "siege-mj train ..."]
+    python scripts/ship_checkpoint.py ALGO --convert ZIP   # ZIP with ALGO.toml already shipped
+
+--convert rewrites an SB3 zip that was shipped before (its ALGO.toml, budget and curve files stay
+as they are) in the policy-only format.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import shlex
 import shutil
+import sys
+import zipfile
 from pathlib import Path
 
+from siege_mj import algorithms
+from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, save_policy_file
+from siege_mj.config import load_train_config
+from siege_mj.files import sha256_file
 from siege_mj.reporting.plots import load_run_curve
-from siege_mj.training.run import latest_valid_checkpoint
+from siege_mj.resources import checkpoint_dir
+from siege_mj.training.checkpoints import latest_valid_checkpoint
 
-CHECKPOINTS = Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+def write_policy(name: str, model_zip: Path, config_toml: Path, command: str) -> Path:
+    """Load ``model_zip`` with its algorithm's SB3 class and write NAME.policy.pt/.json."""
+    train, task = load_train_config(config_toml)
+    model = algorithms.get(train.algo).model_class().load(model_zip, device="cpu")
+    with zipfile.ZipFile(model_zip) as archive:
+        # The digest benchmarks/ablation_report.py compares with the run folders' best models.
+        policy_pth = hashlib.sha256(archive.read("policy.pth")).hexdigest()
+    source = {
+        "file": _display(model_zip),
+        "sha256": sha256_file(model_zip),
+        "policy_pth_sha256": policy_pth,
+    }
+    weights, _ = save_policy_file(
+        model, train, task, checkpoint_dir() / f"{name}{WEIGHTS_SUFFIX}", source, command
+    )
+    return weights
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("algo")
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, nargs="?")
     parser.add_argument("--model", choices=("best", "final"), default="best")
+    parser.add_argument("--convert", type=Path, metavar="ZIP", help="a previously shipped SB3 zip")
     parser.add_argument(
         "--command", help="the command that trained the run (recorded in the budget file)"
     )
     args = parser.parse_args()
+    this_command = shlex.join(["python", "scripts/ship_checkpoint.py", *sys.argv[1:]])
+    folder = checkpoint_dir()
+    if args.convert is not None:
+        config = folder / f"{args.algo}.toml"
+        if not config.exists():
+            raise SystemExit(f"{config} not found: --convert needs the shipped training config")
+        weights = write_policy(args.algo, args.convert, config, this_command)
+        print(f"converted {args.convert} -> {weights} ({weights.stat().st_size / 1024:.0f} KB)")
+        return
+    if args.run_dir is None:
+        raise SystemExit("RUN_DIR is required (or --convert ZIP)")
     run = args.run_dir
     model = run / f"{args.model}_model.zip"
     if not model.exists():
@@ -44,10 +96,10 @@ def main() -> None:
         if args.model == "best" and history
         else (history[-1] if history else None)
     )
-    CHECKPOINTS.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(model, CHECKPOINTS / f"{args.algo}.zip")
-    shutil.copyfile(run / "config.toml", CHECKPOINTS / f"{args.algo}.toml")
-    (CHECKPOINTS / f"{args.algo}_curve.json").write_text(json.dumps(load_run_curve(run)) + "\n")
+    folder.mkdir(parents=True, exist_ok=True)
+    weights = write_policy(args.algo, model, run / "config.toml", this_command)
+    shutil.copyfile(run / "config.toml", folder / f"{args.algo}.toml")
+    (folder / f"{args.algo}_curve.json").write_text(json.dumps(load_run_curve(run)) + "\n")
     budget = {
         "algo": args.algo,
         "model": f"{args.model}_model.zip",
@@ -60,10 +112,11 @@ def main() -> None:
         "seed": state["seed"],
         "command": args.command or f"siege-mj train {args.algo} --seed {state['seed']} --out {run}",
     }
-    (CHECKPOINTS / f"{args.algo}_budget.json").write_text(json.dumps(budget, indent=1) + "\n")
-    size_kb = (CHECKPOINTS / f"{args.algo}.zip").stat().st_size / 1024
+    (folder / f"{args.algo}_budget.json").write_text(json.dumps(budget, indent=1) + "\n")
+    size_kb = weights.stat().st_size / 1024
     print(
-        f"shipped {args.algo}: {model} ({size_kb:.0f} KB), {budget['trained_steps']} steps, {budget['wall_s'] / 60:.1f} min"
+        f"shipped {args.algo}: {model} -> {weights} ({size_kb:.0f} KB), "
+        f"{budget['trained_steps']} steps, {budget['wall_s'] / 60:.1f} min"
     )
 
 

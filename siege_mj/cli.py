@@ -13,9 +13,7 @@ from pathlib import Path
 
 from siege_mj.cli_args import positive_int, task_from_args
 from siege_mj.config import ConfigError, PhysicsParams, load_physics_params
-from siege_mj.training.run import (
-    CheckpointError,  # train.py imports torch and SB3 only when training
-)
+from siege_mj.training.checkpoints import CheckpointError  # imports neither torch nor SB3
 
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
 
@@ -59,7 +57,8 @@ def cmd_replay(args: argparse.Namespace) -> None:
 
 
 def cmd_eval(args: argparse.Namespace) -> None:
-    from siege_mj.evaluation.runner import evaluate, resolve_policy
+    from siege_mj.evaluation.policies import resolve_policy
+    from siege_mj.evaluation.runner import evaluate
     from siege_mj.task.scenarios import ScenarioSource
 
     task = task_from_args(args)
@@ -78,11 +77,14 @@ def cmd_eval(args: argparse.Namespace) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     import dataclasses
 
+    from siege_mj import algorithms
     from siege_mj.config import load_train_config
-    from siege_mj.training.run import ALGOS, TrainingRun, baseline_config_path
+    from siege_mj.training.run import TrainingRun, baseline_config_path
 
-    if args.algo not in ALGOS:
-        raise UsageError(f"unknown algorithm {args.algo!r}: expected one of {', '.join(ALGOS)}")
+    try:
+        algorithms.get(args.algo)
+    except algorithms.UnknownAlgorithmError as err:
+        raise UsageError(str(err)) from None
     config_path = Path(args.config) if args.config else baseline_config_path(args.algo)
     train, task = load_train_config(config_path)
     if train.algo != args.algo:
@@ -102,6 +104,11 @@ def cmd_train(args: argparse.Namespace) -> None:
     TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(
         resume=args.resume
     )
+
+
+def _or_list(names: Sequence[str]) -> str:
+    """``a, b or c``."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -150,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         "policy",
         metavar="POLICY",
         help="'traditional' (the rule-based encirclement controller), a shipped policy name, or "
-        "the path of a stable-baselines3 SAC/TD3 checkpoint (.zip)",
+        "the path of a checkpoint: a training run's stable-baselines3 .zip or a NAME.policy.pt",
     )
     evaluate.add_argument(
         "--episodes",
@@ -205,9 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--randomize", action="store_true", help=RANDOMIZE_HELP)
     evaluate.set_defaults(handler=cmd_eval)
 
+    from siege_mj import algorithms  # the registry; SB3 and torch load only when training
+
+    algo_names = algorithms.names()
     train = sub.add_parser(
         "train",
-        help="train attn_sac, sac or td3 (stable-baselines3) with checkpoints and --resume",
+        help=f"train {_or_list(algo_names)} (stable-baselines3) with checkpoints and --resume",
         description=(
             "Train ALGO on the siege task. The configuration (tables [train] and [task]) defaults "
             "to baselines/ALGO.toml. The run folder gets config.toml, TensorBoard scalars (tb/), "
@@ -216,7 +226,11 @@ def build_parser() -> argparse.ArgumentParser:
             "--resume continues from the newest valid one with the same counters and schedules."
         ),
     )
-    train.add_argument("algo", metavar="ALGO", help="attn_sac, sac or td3")
+    train.add_argument(
+        "algo",
+        metavar="ALGO",
+        help="; ".join(f"{n}: {algorithms.get(n).summary}" for n in algo_names),
+    )
     train.add_argument(
         "--config",
         metavar="FILE.toml",

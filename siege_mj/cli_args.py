@@ -32,14 +32,14 @@ def positive_int(text: str) -> int:
 def task_from_args(args: argparse.Namespace) -> TaskConfig:
     """The TaskConfig of ``--config`` (default: the defaults) with ``--scenarios``, ``--params`` and
     ``--randomize`` applied, for the commands that have those options."""
-    from siege_mj.config import TaskConfig, load_physics_params, load_task_config
+    from siege_mj.config import TaskConfig, load_params_file, load_task_config
 
     task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
+    if getattr(args, "params", None):  # [physics], and [vehicle] when the file has one
+        task = load_params_file(args.params).apply(task)
     changes: dict[str, Any] = {}
     if getattr(args, "scenarios", None) is not None:
         changes["scenarios"] = str(args.scenarios)
-    if getattr(args, "params", None):
-        changes["physics"] = load_physics_params(args.params)
     if getattr(args, "randomize", False):
         changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
     return dataclasses.replace(task, **changes) if changes else task

@@ -22,12 +22,15 @@ class ConfigError(ValueError):
     """A configuration file or mapping is invalid; the message names the file, table and key."""
 
 
-@dataclasses.dataclass(frozen=True)
+# Keywords only: the fields are many look-alike floats, and new ones join among their kin.
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class VehicleSpec:
-    """Geometry and command envelope of the paper's UGV (Table 3, section 3.1).
+    """Geometry, wheel mass and command envelope of one UGV; the paper's robot by default (Table 3,
+    section 3.1).
 
-    The MJCF in ``assets/mjcf/ugv.xml`` holds the same geometry; ``tests/test_scene.py`` checks that
-    the two agree.
+    The single source of the vehicle's geometry: ``siege_mj/sim/scene.py`` writes it into the MJCF
+    of ``assets/mjcf/ugv.xml`` (which holds structure only) at build time. The vehicle's total mass
+    is ``PhysicsParams.vehicle_mass_kg``: it is calibrated and randomized with the other physics.
     """
 
     chassis_length_m: float = 0.11975
@@ -35,9 +38,41 @@ class VehicleSpec:
     chassis_height_m: float = 0.07907
     wheel_radius_m: float = 0.03025
     track_m: float = 0.08467  # between the two wheel contact centres (the paper's "wheelbase")
+    wheel_width_m: float = 0.02  # visual only: the wheel contact is a sphere (ugv.xml says why)
+    wheel_mass_kg: float = 0.03  # each wheel; the chassis gets the rest of vehicle_mass_kg
+    # Two frictionless ball casters, front and rear; the chassis bottom sits at their centres.
+    caster_radius_m: float = 0.008
     min_speed_mps: float = 0.0
     max_speed_mps: float = 0.5
     max_yaw_rate_radps: float = 1.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "chassis_length_m",
+            "chassis_width_m",
+            "chassis_height_m",
+            "wheel_radius_m",
+            "track_m",
+            "wheel_width_m",
+            "wheel_mass_kg",
+            "caster_radius_m",
+            "max_speed_mps",
+            "max_yaw_rate_radps",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"vehicle.{name} must be a finite number > 0, got {value!r}")
+        if not (math.isfinite(self.min_speed_mps) and self.min_speed_mps < self.max_speed_mps):
+            raise ConfigError(
+                "vehicle.min_speed_mps must be a finite number < vehicle.max_speed_mps "
+                f"({self.max_speed_mps!r}), got {self.min_speed_mps!r}"
+            )
+
+    @property
+    def wheels_mass_kg(self) -> float:
+        """Mass of both wheels; the chassis carries the rest of ``PhysicsParams.vehicle_mass_kg``."""
+        return 2 * self.wheel_mass_kg
 
 
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
@@ -48,8 +83,8 @@ CONES = ("pyramidal", "elliptic")
 class PhysicsParams:
     """Physics parameters users calibrate and randomize (DESIGN.md section 2).
 
-    The defaults equal the values written in the MJCF; ``scene.build_model`` applies every field at
-    build time, so a field is the single source of its value.
+    The defaults equal the values written in the MJCF (which holds no masses); ``scene.build_model``
+    applies every field at build time, so a field is the single source of its value.
     """
 
     wheel_friction: float = 1.0  # sliding friction coefficient, wheel-ground
@@ -92,9 +127,23 @@ class PhysicsParams:
             )
         if self.cone not in CONES:
             raise ConfigError(f"physics.cone must be one of {CONES}, got {self.cone!r}")
-        if self.vehicle_mass_kg <= 0.06:
+        # That the mass exceeds the wheels' is checked where the vehicle is known too:
+        # check_vehicle_mass (TaskConfig and the scene build call it).
+
+
+def check_vehicle_mass(
+    masses_kg: typing.Iterable[float], vehicle: VehicleSpec, key: str = "physics.vehicle_mass_kg"
+) -> None:
+    """Raise :class:`ConfigError` naming ``key`` unless every mass exceeds the vehicle's two wheels.
+
+    The chassis gets the vehicle mass minus the wheels' (``siege_mj/sim/scene.py``), so it must stay
+    positive.
+    """
+    for mass in masses_kg:
+        if not mass > vehicle.wheels_mass_kg:
             raise ConfigError(
-                f"physics.vehicle_mass_kg must exceed the two wheels' 0.06 kg, got {self.vehicle_mass_kg!r}"
+                f"{key} must exceed the two wheels' {vehicle.wheels_mass_kg!r} kg "
+                f"(2 x vehicle.wheel_mass_kg), got {mass!r}"
             )
 
 
@@ -162,18 +211,53 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None
 
 
-def load_physics_params(path: str | Path) -> PhysicsParams:
-    """Read the ``[physics]`` table of a TOML file (every key optional, unknown keys rejected)."""
+@dataclasses.dataclass(frozen=True)
+class ParamsFile:
+    """A parameter file (``--params``): its ``[physics]`` table and its optional ``[vehicle]`` table."""
+
+    physics: PhysicsParams
+    vehicle: VehicleSpec | None  # None: the file has no [vehicle] table, keep the task's vehicle
+
+    def apply(self, task: TaskConfig) -> TaskConfig:
+        """``task`` with this file's physics and, when the file gives one, its vehicle."""
+        if self.vehicle is None:
+            return dataclasses.replace(task, physics=self.physics)
+        return dataclasses.replace(task, physics=self.physics, vehicle=self.vehicle)
+
+
+def load_params_file(path: str | Path) -> ParamsFile:
+    """Read the ``[physics]`` and ``[vehicle]`` tables of a TOML file (both optional; every key
+    optional, unknown tables and keys rejected; a missing ``[physics]`` means the defaults)."""
     data = read_toml(path)
-    unknown = sorted(set(data) - {"physics"})
+    unknown = sorted(set(data) - {"physics", "vehicle"})
     if unknown:
-        raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [physics])")
-    return from_mapping(PhysicsParams, data.get("physics", {}), f"{path}: [physics]")
+        raise ConfigError(
+            f"{path}: unknown table {unknown[0]!r} (expected [physics] and [vehicle])"
+        )
+    physics = from_mapping(PhysicsParams, data.get("physics", {}), f"{path}: [physics]")
+    vehicle = None
+    if "vehicle" in data:
+        vehicle = from_mapping(VehicleSpec, data["vehicle"], f"{path}: [vehicle]")
+    try:
+        check_vehicle_mass([physics.vehicle_mass_kg], vehicle or VehicleSpec())
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    return ParamsFile(physics, vehicle)
 
 
-def physics_to_toml(params: PhysicsParams) -> str:
-    """Serialize ``params`` as a ``[physics]`` TOML table that :func:`load_physics_params` reads back."""
-    return to_toml({"physics": params})
+def load_physics_params(path: str | Path) -> PhysicsParams:
+    """The ``[physics]`` table of a parameter file (see :func:`load_params_file`, which also returns
+    its ``[vehicle]`` table)."""
+    return load_params_file(path).physics
+
+
+def physics_to_toml(params: PhysicsParams, vehicle: VehicleSpec | None = None) -> str:
+    """Serialize ``params`` as a ``[physics]`` TOML table, and ``vehicle`` (if given) as a
+    ``[vehicle]`` table, that :func:`load_params_file` reads back."""
+    tables: dict[str, Any] = {"physics": params}
+    if vehicle is not None:
+        tables["vehicle"] = vehicle
+    return to_toml(tables)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -312,8 +396,16 @@ class TaskConfig:
     reward: RewardConfig = RewardConfig()
     physics: PhysicsParams = PhysicsParams()
     randomization: RandomizationConfig = RandomizationConfig()
+    vehicle: VehicleSpec = VehicleSpec()  # every vehicle of the scene: pursuers and target
 
     def __post_init__(self) -> None:
+        check_vehicle_mass([self.physics.vehicle_mass_kg], self.vehicle)
+        if self.randomization.enabled:
+            check_vehicle_mass(
+                self.randomization.vehicle_mass_kg[:1],
+                self.vehicle,
+                "randomization.vehicle_mass_kg",
+            )
         if self.n_pursuers < 3:
             raise ConfigError(f"n_pursuers must be >= 3, got {self.n_pursuers}")
         if self.observation not in OBSERVATIONS:

@@ -1,4 +1,9 @@
-"""Where the package's data lives: the MJCF assets and the shipped policy checkpoints."""
+"""Where the package's data lives: the MJCF assets and the shipped policy checkpoints.
+
+Both live at the top of the repository (``assets/``, ``baselines/checkpoints/``) and are installed
+as the data packages ``siege_mj.assets`` and ``siege_mj.checkpoints`` (the ``package-dir`` mapping in
+``pyproject.toml``), so the same lookup works from a wheel and from the editable install.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +12,26 @@ from importlib import resources
 from pathlib import Path
 
 
+def _data_folder(package: str, source_folder: str) -> Path:
+    try:
+        return Path(str(resources.files(package)))
+    except ModuleNotFoundError:  # a source checkout put on sys.path without being installed
+        return Path(__file__).resolve().parents[1] / source_folder
+
+
 def asset_path(name: str) -> Path:
     """Path of a shipped MJCF file (``ugv.xml`` or ``arena.xml``), also inside an installed wheel."""
-    return Path(str(resources.files("siege_mj") / "assets" / "mjcf" / name))
+    return _data_folder("siege_mj.assets", "assets") / "mjcf" / name
+
+
+def example_path(name: str) -> Path:
+    """Path of a shipped example file (``commands.csv``: the command file ``make demo`` replays)."""
+    return _data_folder("siege_mj.assets", "assets") / "examples" / name
 
 
 def checkpoint_dir() -> Path:
     """Folder of the shipped policy checkpoints; ``SIEGE_MJ_CHECKPOINTS`` overrides it."""
-    default = Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
-    return Path(os.environ.get("SIEGE_MJ_CHECKPOINTS", default))
+    override = os.environ.get("SIEGE_MJ_CHECKPOINTS")
+    if override:
+        return Path(override)
+    return _data_folder("siege_mj.checkpoints", "baselines/checkpoints")

@@ -8,9 +8,10 @@ import re
 import numpy as np
 import pytest
 
+from siege_mj import algorithms as registry
 from siege_mj.cli import main
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import runner as evaluation
+from siege_mj.evaluation import policies, statistics
 from siege_mj.reporting.bench import (
     METRIC_KEYS,
     algorithm_metrics,
@@ -49,7 +50,7 @@ class StartRecorder:
 
 @pytest.fixture
 def nothing_shipped(monkeypatch):
-    monkeypatch.setattr(evaluation, "SHIPPED_POLICIES", {})
+    monkeypatch.setattr(policies, "SHIPPED_POLICIES", {})
 
 
 @pytest.fixture
@@ -64,7 +65,7 @@ def recorders(monkeypatch):
         return make
 
     for name in ("rec_a", "rec_b"):
-        monkeypatch.setitem(evaluation.POLICY_FACTORIES, name, factory(name))
+        monkeypatch.setitem(policies.POLICY_FACTORIES, name, factory(name))
     return made
 
 
@@ -126,8 +127,8 @@ def test_algorithm_metrics_intervals():
     for key in METRIC_KEYS:
         assert f"{key}_ci95" in m
     assert m["success_rate"] == pytest.approx(2 / 3)
-    assert m["success_rate_ci95"] == list(evaluation.wilson_interval(2, 3))
-    assert m["collision_rate_ci95"] == list(evaluation.wilson_interval(1, 3))
+    assert m["success_rate_ci95"] == list(statistics.wilson_interval(2, 3))
+    assert m["collision_rate_ci95"] == list(statistics.wilson_interval(1, 3))
     assert m["capture_time_s"] == pytest.approx(5.0)
     assert 4.0 <= m["capture_time_s_ci95"][0] <= 5.0 <= m["capture_time_s_ci95"][1] <= 6.0
     assert m["outcomes"] == {
@@ -145,18 +146,18 @@ def test_algorithm_metrics_intervals():
 def test_default_algorithms_skip_unshipped(nothing_shipped):
     algorithms, skipped = select_algorithms(None)
     assert [a.name for a in algorithms] == ["traditional"]
-    assert set(skipped) == {"attn_sac", "sac", "td3"}
+    assert set(skipped) == set(registry.names())  # every registered algorithm
     assert all("no shipped checkpoint" in reason for reason in skipped.values())
 
 
 def test_shipped_checkpoints_join_the_default(monkeypatch, tmp_path):
-    fake = tmp_path / "sac.zip"
-    fake.write_bytes(b"not really a zip")
-    monkeypatch.setattr(evaluation, "SHIPPED_POLICIES", {"sac": fake})
+    fake = tmp_path / "sac.policy.pt"
+    fake.write_bytes(b"not really a policy")
+    monkeypatch.setattr(policies, "SHIPPED_POLICIES", {"sac": fake})
     algorithms, skipped = select_algorithms(None)
     assert [a.name for a in algorithms] == ["traditional", "sac"]
     assert algorithms[1].source["kind"] == "shipped" and len(algorithms[1].source["sha256"]) == 64
-    assert set(skipped) == {"attn_sac", "td3"}
+    assert set(skipped) == set(registry.names()) - {"sac"}
 
 
 def test_named_unshipped_algorithm_is_an_error(nothing_shipped, tmp_path, capsys):
@@ -252,7 +253,7 @@ def test_bench_cli_default_skips_with_a_note(tmp_path, nothing_shipped, capsys):
     assert "note: skipping attn_sac" in out
     data = json.loads((tmp_path / "results.json").read_text())
     assert list(data["algorithms"]) == ["traditional"]
-    assert set(data["skipped"]) == {"attn_sac", "sac", "td3"}
+    assert set(data["skipped"]) == set(registry.names())
     assert "attn_sac" in (tmp_path / "index.html").read_text()
     assert "--no-video" in data["command"]
 

@@ -65,6 +65,22 @@ def assert_in_envelope(commands: np.ndarray, n: int) -> None:
     assert np.all(np.abs(commands[:, 1]) <= SPEC.max_yaw_rate_radps)
 
 
+def test_commands_stay_in_the_task_vehicles_envelope() -> None:
+    slow = VehicleSpec(max_speed_mps=0.3, max_yaw_rate_radps=0.6)
+    config = TaskConfig(scenarios="random", vehicle=slow)
+    task = SiegeTask(config, "kinematic")
+    ctrl = TraditionalController(config)
+    task.reset(0)
+    ctrl.reset()
+    steps = []
+    for _ in range(30):
+        steps.append(ctrl.commands(task.state()))
+        task.step(steps[-1])
+    commands = np.concatenate(steps)
+    assert commands[:, 0].max() == pytest.approx(0.3)
+    assert np.abs(commands[:, 1]).max() <= 0.6
+
+
 @pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
 def test_paper_scenario_is_captured(backend: str) -> None:
     config = TaskConfig(scenarios="paper")

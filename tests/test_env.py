@@ -223,3 +223,15 @@ def test_wide_scenarios_mix_random_and_surround_starts_deterministically():
     assert 75 <= surround <= 125  # about half (a few surround starts look "random")
     env = gym.make(IDS[1], scenarios="wide")
     assert env.reset(seed=3)[1]["scenario"]["target"] == [float(v) for v in source.get(3).target]
+
+
+def test_vehicle_option_builds_the_users_robot():
+    env = gym.make("siege_mj/Siege-v0", vehicle={"wheel_radius_m": 0.035, "track_m": 0.1})
+    task = env.unwrapped.task
+    assert task.config.vehicle.wheel_radius_m == 0.035 and task.vehicle_spec.track_m == 0.1
+    model = task.backend.model
+    assert model.geom("pursuer1/right_wheel_contact").size[0] == pytest.approx(0.035)
+    assert model.body("pursuer1/left_wheel").pos[1] == pytest.approx(0.05)
+    env.reset(seed=0)
+    env.step(np.zeros(6, dtype=np.float32))
+    env.close()

@@ -9,17 +9,15 @@ import math
 import numpy as np
 import pytest
 
+import siege_mj
 from siege_mj import cli
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation import runner as evaluation
-from siege_mj.evaluation.runner import (
+from siege_mj.evaluation import policies, statistics
+from siege_mj.evaluation.policies import ActionPolicy, PolicyError, resolve_policy
+from siege_mj.evaluation.runner import evaluate, run_episode
+from siege_mj.evaluation.statistics import (
     PER_EPISODE_KEYS,
     SUMMARY_KEYS,
-    ActionPolicy,
-    PolicyError,
-    evaluate,
-    resolve_policy,
-    run_episode,
     summarize,
     wilson_interval,
 )
@@ -58,7 +56,7 @@ class WobblyPursuit:
 
 @pytest.fixture
 def stand_still_registered(monkeypatch):
-    monkeypatch.setitem(evaluation.POLICY_FACTORIES, "stand_still", lambda task: StandStill())
+    monkeypatch.setitem(policies.POLICY_FACTORIES, "stand_still", lambda task: StandStill())
 
 
 # -- Wilson interval -------------------------------------------------------------------------
@@ -145,7 +143,7 @@ def test_episode_record_averages_pursuer_paths():
         "formation_time_s": 0.5,
         "path_length_m": [1.0, 2.0, 6.0],
     }
-    record = evaluation.episode_record(metrics)
+    record = statistics.episode_record(metrics)
     assert list(record) == list(PER_EPISODE_KEYS)
     assert record["path_length_m"] == 3.0 and record["seed"] == 3 and record["steps"] == 12
 
@@ -175,7 +173,7 @@ def test_eval_json_has_every_key_and_round_trips(tmp_path):
     assert config["policy"] == "still" and config["backend"] == "kinematic"
     assert config["seeds"] == {"first": 4, "count": 2}
     assert config["n_pursuers"] == 3 and config["physics"] == dataclasses.asdict(task.physics)
-    assert config["siege_mj_version"] == evaluation.__version__
+    assert config["siege_mj_version"] == siege_mj.__version__
     assert json.loads(json.dumps(payload)) == payload
 
     out = tmp_path / "sub" / "eval.json"
@@ -322,12 +320,53 @@ def test_resolve_policy_errors(tmp_path):
 
 
 def test_shipped_names_resolve_to_checkpoints(monkeypatch, tmp_path):
-    target = tmp_path / "shipped.zip"
-    target.write_text("not a zip")
-    monkeypatch.setitem(evaluation.SHIPPED_POLICIES, "demo_policy", target)
-    assert "demo_policy" in evaluation.known_policy_names()
-    with pytest.raises(PolicyError, match=r"shipped\.zip"):
+    target = tmp_path / "shipped.policy.pt"
+    target.write_text("not a policy")
+    monkeypatch.setitem(policies.SHIPPED_POLICIES, "demo_policy", target)
+    assert "demo_policy" in policies.known_policy_names()
+    with pytest.raises(PolicyError, match=r"shipped\.policy\.json: missing"):
         resolve_policy("demo_policy", SHORT)
+
+
+def _tiny_model(algo: str, critic: str, task: TaskConfig):
+    from siege_mj import algorithms
+    from siege_mj.config import TrainConfig
+    from siege_mj.training.run import make_vec_env
+
+    train = TrainConfig(algo=algo, backend="kinematic", net_arch=(8,), critic=critic)
+    return train, algorithms.get(algo).build(
+        train, task, make_vec_env(train, task, 0, None), 0, None
+    )
+
+
+@pytest.mark.parametrize(
+    ("algo", "critic"), [("attn_sac", "paper"), ("attn_sac", "entity"), ("sac", "-"), ("td3", "-")]
+)
+def test_policy_only_file_acts_like_the_model(tmp_path, algo, critic):
+    """The shipped format (actor weights + JSON) rebuilds a policy that predicts exactly as the
+    trained model does; a changed weights file is refused (checksum)."""
+    pytest.importorskip("stable_baselines3")
+    from siege_mj.algorithms.policy_file import save_policy_file
+
+    task = dataclasses.replace(SHORT, observation="paper_bearing")
+    train, model = _tiny_model(algo, "paper" if critic == "-" else critic, task)
+    # Move the weights off their initialisation, so equal actions mean the weights were loaded.
+    for parameter in model.policy.actor.parameters():
+        parameter.data.normal_(0.0, 0.3)
+    weights = tmp_path / f"{algo}.policy.pt"
+    save_policy_file(model, train, task, weights, {"file": "none", "sha256": ""}, "test")
+    metadata = json.loads((tmp_path / f"{algo}.policy.json").read_text())
+    assert metadata["algorithm"] == algo and metadata["trained_on"]["n_pursuers"] == 3
+    policy = policies.load_shipped_policy(weights, SHORT)
+    assert policy.observation_kind == "paper_bearing"  # from the JSON, not the task's "paper"
+    shape = (5, *model.observation_space.shape)
+    observations = np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
+    for obs in observations:
+        expected = model.predict(obs, deterministic=True)[0]
+        assert np.array_equal(policy.fn(obs), expected)
+    weights.write_bytes(weights.read_bytes()[:-8] + bytes(8))
+    with pytest.raises(PolicyError, match="checksum"):
+        policies.load_shipped_policy(weights, SHORT)
 
 
 @pytest.mark.slow
@@ -341,7 +380,7 @@ def test_sb3_checkpoint_round_trip(tmp_path, algo):
         "MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu"
     )
     model.save(tmp_path / "model")  # SB3 appends .zip
-    assert evaluation._sb3_algorithm_hint(tmp_path / "model.zip") == algo
+    assert policies._sb3_algorithm_hint(tmp_path / "model.zip") == algo
     policy = resolve_policy(str(tmp_path / "model"), SHORT)
     assert type(policy.model).__name__ == algo
     record = run_episode(SiegeTask(SHORT, "kinematic"), policy, 0)

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+import tomllib
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from siege_mj.cli import main
+from siege_mj.resources import example_path
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log
 from siege_mj.sim2real.replay import replay_log
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "siege_mj" / "assets" / "examples" / "commands.csv"
+EXAMPLE = example_path("commands.csv")
 
 
 @pytest.mark.parametrize("backend", ["mujoco", "kinematic"])
@@ -95,10 +99,42 @@ def test_params_change_the_simulation(tmp_path):
     assert np.linalg.norm(end_nominal[:2] - end_slippery[:2]) > 0.05
 
 
+def _copy_sources(repo: Path, dest: Path) -> None:
+    """The repository's files (tracked, or untracked and not ignored) copied to ``dest``, so that the
+    wheel is built from them alone and not from whatever an earlier build left in ``build/``."""
+    listed = subprocess.run(
+        ["git", "ls-files", "-co", "--exclude-standard", "-z"],
+        cwd=repo,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    for name in filter(None, listed.split("\0")):
+        source = repo / name
+        if source.is_file():  # a tracked file deleted in the work tree is not listed as a file
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, dest / name)
+
+
+def test_packages_list_names_every_package():
+    """pyproject.toml lists the packages by hand (find cannot see the mapped data folders)."""
+    repo = Path(__file__).resolve().parents[1]
+    listed = set(
+        tomllib.loads((repo / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    on_disk = {
+        ".".join(init.parent.relative_to(repo).parts)
+        for init in repo.glob("siege_mj/**/__init__.py")
+    }
+    assert on_disk <= listed, f"add to [tool.setuptools] packages: {sorted(on_disk - listed)}"
+    assert {"siege_mj.assets", "siege_mj.checkpoints"} <= listed
+
+
 @pytest.mark.slow
 def test_built_wheel_ships_the_assets_and_replays_outside_the_repo(tmp_path):
     repo = Path(__file__).resolve().parents[1]
-    wheel_dir, target = tmp_path / "wheel", tmp_path / "site"
+    source, wheel_dir, target = tmp_path / "src", tmp_path / "wheel", tmp_path / "site"
+    _copy_sources(repo, source)
     subprocess.run(
         [
             sys.executable,
@@ -110,11 +146,28 @@ def test_built_wheel_ships_the_assets_and_replays_outside_the_repo(tmp_path):
             "--no-build-isolation",
             "-w",
             str(wheel_dir),
-            str(repo),
+            str(source),
         ],
         check=True,
     )
     wheel = next(wheel_dir.glob("siege_mj-*.whl"))
+    with zipfile.ZipFile(wheel) as archive:
+        names = set(archive.namelist())
+    for name in ("ugv.xml", "arena.xml"):
+        assert f"siege_mj/assets/mjcf/{name}" in names
+    assert "siege_mj/assets/examples/commands.csv" in names
+    shipped = {
+        p.name
+        for p in (repo / "baselines" / "checkpoints").iterdir()
+        if p.is_file() and p.suffix != ".zip"
+    }
+    assert "attn_sac.toml" in shipped
+    assert {f"siege_mj/checkpoints/{n}" for n in shipped} <= names
+    assert not [n for n in names if n.endswith(".zip")], "SB3 archives must stay out of the wheel"
+    modules = {p.relative_to(source).as_posix() for p in (source / "siege_mj").rglob("*.py")}
+    modules |= {"siege_mj/assets/__init__.py", "siege_mj/checkpoints/__init__.py"}
+    assert {n for n in names if n.endswith(".py")} == modules
+    assert wheel.stat().st_size < 2_000_000, f"wheel grew to {wheel.stat().st_size} bytes"
     subprocess.run(
         [
             sys.executable,
@@ -132,10 +185,31 @@ def test_built_wheel_ships_the_assets_and_replays_outside_the_repo(tmp_path):
     commands = tmp_path / "commands.csv"
     commands.write_text(EXAMPLE.read_text())
     env = {**os.environ, "PYTHONPATH": str(target)}
+    env.pop("SIEGE_MJ_CHECKPOINTS", None)
     script = (
         "import siege_mj, sys; from siege_mj.cli import main; "
+        "from siege_mj.resources import asset_path, checkpoint_dir; "
         f"assert siege_mj.__file__.startswith({str(target)!r}), siege_mj.__file__; "
+        f"assert str(asset_path('ugv.xml')).startswith({str(target)!r}), asset_path('ugv.xml'); "
+        f"assert str(checkpoint_dir()).startswith({str(target)!r}), checkpoint_dir(); "
+        "assert (checkpoint_dir() / 'attn_sac.toml').is_file(); "
         "sys.exit(main(['replay', 'commands.csv', '--out', 'traj.csv']))"
     )
     subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env, check=True)
     assert len(read_log(tmp_path / "traj.csv").track("target").t) == 100
+    if (repo / "baselines" / "checkpoints" / "attn_sac.policy.pt").is_file():
+        # A shipped policy runs from the wheel alone (the .zip archives are not in it).
+        evaluation = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                "import sys; from siege_mj.cli import main; "
+                "sys.exit(main(['eval', 'attn_sac', '--episodes', '2', '--no-progress']))",
+            ],
+            cwd=target,
+            env=env,
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        assert "attn_sac: 2 episode(s)" in evaluation.stdout

@@ -12,7 +12,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml, load_train_config
+from siege_mj.training import checkpoints as checkpoint_module
+from siege_mj.training import demonstrations
 from siege_mj.training import run as train_module
 from siege_mj.training.run import TrainingRun
 
@@ -54,7 +57,7 @@ def interrupt_at(monkeypatch, step: int) -> None:
     monkeypatch.setattr(train_module, "_callback_class", patched)
 
 
-@pytest.mark.parametrize("algo", ["attn_sac", "sac", "td3"])
+@pytest.mark.parametrize("algo", algorithms.names())
 def test_uninterrupted_run_reaches_its_budget(tmp_path, algo):
     config = dataclasses.replace(TINY, algo=algo, total_steps=200)
     model = run(tmp_path / algo, config)
@@ -95,13 +98,13 @@ def test_corrupt_latest_checkpoint_falls_back_to_the_previous(tmp_path):
     model_zip = checkpoints[-1] / "model.zip"
     model_zip.write_bytes(model_zip.read_bytes()[:100])  # truncated
     messages = []
-    found = train_module.latest_valid_checkpoint(tmp_path / "r", messages.append)
+    found = checkpoint_module.latest_valid_checkpoint(tmp_path / "r", messages.append)
     assert found is not None and found[0] == checkpoints[0]
     assert "truncated or corrupt" in messages[0] and str(checkpoints[-1].name) in messages[0]
 
 
 def test_resume_without_checkpoint_and_fresh_start_over_a_run_are_errors(tmp_path):
-    with pytest.raises(train_module.CheckpointError, match="no valid checkpoint"):
+    with pytest.raises(checkpoint_module.CheckpointError, match="no valid checkpoint"):
         run(tmp_path / "empty", resume=True)
     run(tmp_path / "r", dataclasses.replace(TINY, total_steps=100))
     with pytest.raises(ConfigError, match="--resume"):
@@ -142,7 +145,7 @@ BASELINES = Path(__file__).resolve().parents[1] / "baselines"
 )
 def test_committed_configs_load(path):
     train, task = load_train_config(path)
-    assert train.algo in ("attn_sac", "sac", "td3")
+    assert train.algo in algorithms.names()
     assert task.observation in ("paper", "paper_bearing", "relative")
     # The final configurations, and the chain steps named after them, use noisy demonstrations.
     noisy = path.parent == BASELINES or re.match(r"((sac|td3)_)?1[123]_", path.stem) is not None
@@ -209,9 +212,9 @@ def test_demonstration_noise_changes_the_actions_not_the_episode_seeds():
     def demo_actions(noise_std: float) -> np.ndarray:
         config = dataclasses.replace(TINY, algo="sac", demo_action_noise_std=noise_std)
         model = train_module.build_model(
-            config, train_module.make_vec_env(config, TASK, 0, None), 0, None
+            config, TASK, train_module.make_vec_env(config, TASK, 0, None), 0, None
         )
-        train_module.add_demonstrations(model, config, TASK, 60, seed=0)
+        demonstrations.add_demonstrations(model, config, TASK, 60, seed=0)
         return model.replay_buffer._get_samples(np.arange(60))
 
     clean, noisy = demo_actions(0.0), demo_actions(0.3)
@@ -228,19 +231,21 @@ def test_bc_regularizer_pulls_rl_updates_toward_the_demonstrations():
 
     config = dataclasses.replace(TINY, algo="sac", learning_starts=0)
     model = train_module.build_model(
-        config, train_module.make_vec_env(config, TASK, 0, None), 0, None
+        config, TASK, train_module.make_vec_env(config, TASK, 0, None), 0, None
     )
-    train_module.add_demonstrations(model, config, TASK, 400, seed=0)
+    demonstrations.add_demonstrations(model, config, TASK, 400, seed=0)
     model.set_logger(configure(None, []))
 
     def demo_mse() -> float:
         demo = model.replay_buffer._get_samples(np.arange(400))
         with th.no_grad():
             return float(
-                th.mean((train_module._actor_actions(model, demo.observations) - demo.actions) ** 2)
+                th.mean(
+                    (demonstrations._actor_actions(model, demo.observations) - demo.actions) ** 2
+                )
             )
 
     before = demo_mse()
-    train_module.install_bc_regularizer(model, 400, weight=50.0, seed=0)
+    demonstrations.install_bc_regularizer(model, 400, weight=50.0, seed=0)
     model.train(gradient_steps=150, batch_size=32)
     assert demo_mse() < 0.5 * before

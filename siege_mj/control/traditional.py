@@ -46,7 +46,7 @@ import math
 
 import numpy as np
 
-from siege_mj.config import TaskConfig, VehicleSpec
+from siege_mj.config import TaskConfig
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
 from siege_mj.task import capture
@@ -177,9 +177,7 @@ class TraditionalController:
     and one of :meth:`commands` / :meth:`act` once per control step (each call advances the phase).
     """
 
-    def __init__(
-        self, task: TaskConfig, vehicle_spec: VehicleSpec | None = None, **gains: object
-    ) -> None:
+    def __init__(self, task: TaskConfig, **gains: object) -> None:
         base = gains.pop("gains", None)
         if base is not None and not isinstance(base, TraditionalGains):
             raise TypeError(f"gains must be a TraditionalGains, got {type(base).__name__}")
@@ -190,7 +188,7 @@ class TraditionalController:
         self.gains: TraditionalGains = dataclasses.replace(base or TraditionalGains(), **gains)  # type: ignore[arg-type]
         self.task = task
         self.n = task.n_pursuers
-        self.spec = vehicle_spec or VehicleSpec()
+        self.spec = task.vehicle  # commands stay inside the task's vehicle envelope
         g = self.gains
         self.capture_radius_m = (
             g.capture_radius_m if g.capture_radius_m is not None else default_capture_radius(task)

@@ -13,7 +13,7 @@ of the first episode with every algorithm side by side; files referenced relativ
 ``bench.png``, ``episode.mp4`` and ``episode.png``.
 
 Default algorithms: ``traditional`` plus every shipped checkpoint (``baselines/checkpoints``); the
-learned algorithms without one are skipped with a note. An algorithm named in ``--algos`` must be
+registered learned algorithms (:mod:`siege_mj.algorithms`) without one are skipped with a note. An algorithm named in ``--algos`` must be
 available (or be a checkpoint path), otherwise it is an error.
 """
 
@@ -38,8 +38,6 @@ if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
 from siege_mj.files import sha256_file
 
-ALGO_ORDER = ("traditional", "attn_sac", "sac", "td3")
-LEARNED_ALGOS = ("attn_sac", "sac", "td3")
 RATE_KEYS = ("success_rate", "collision_rate", "escape_rate", "timeout_rate", "too_far_rate")
 MEAN_KEYS = ("path_length_m", "capture_time_s", "formation_time_s")
 # Every metric of an algorithm in results.json, each with "<key>_ci95" beside it.
@@ -86,7 +84,7 @@ def bootstrap_ci(
 
 def algorithm_metrics(per_episode: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The Eval JSON summary of ``per_episode`` plus a 95% interval ``<key>_ci95`` per metric."""
-    from siege_mj.evaluation.runner import RATE_OUTCOMES, summarize, wilson_interval
+    from siege_mj.evaluation.statistics import RATE_OUTCOMES, summarize, wilson_interval
 
     metrics = summarize(per_episode)
     n = metrics["episodes"]
@@ -135,15 +133,12 @@ def display_path(path: str | Path) -> str:
 
 
 def _checkpoint_source(kind: str, path: Path) -> dict[str, Any]:
-    from siege_mj.evaluation.runner import training_config_of
+    from siege_mj.evaluation.policies import trained_on
 
     source: dict[str, Any] = {"kind": kind, "path": display_path(path), "sha256": sha256_file(path)}
-    config = training_config_of(path)
-    if config is not None:  # a learned policy acts on the observation it was trained on
-        from siege_mj.config import load_train_config
-
-        trained = load_train_config(config)[1]
-        source["trained_on"] = {"observation": trained.observation, "reward": trained.reward.kind}
+    trained = trained_on(path)
+    if trained is not None:  # a learned policy acts on the observation it was trained on
+        source["trained_on"] = {"observation": trained["observation"], "reward": trained["reward"]}
     return source
 
 
@@ -164,21 +159,31 @@ def select_algorithms(
 ) -> tuple[list[Algorithm], dict[str, str]]:
     """(algorithms to run, {skipped name: reason}).
 
-    ``requested`` None: ``traditional``, the shipped learned algorithms in :data:`ALGO_ORDER`
-    order, then any other shipped names; the learned algorithms without a checkpoint are skipped.
-    Named algorithms must be built-in, shipped or a checkpoint path (reported under its file stem).
+    ``requested`` None: ``traditional``, the shipped learned algorithms in registry order
+    (:func:`siege_mj.algorithms.names`), then any other shipped names; the registered algorithms
+    without a checkpoint are skipped. Named algorithms must be built-in, shipped or a checkpoint
+    path (reported under its file stem).
     """
-    from siege_mj.evaluation.runner import CHECKPOINT_DIR, POLICY_FACTORIES, SHIPPED_POLICIES
+    from siege_mj import algorithms as registry
+    from siege_mj.evaluation.policies import (
+        POLICY_FACTORIES,
+        SHIPPED_POLICIES,
+        find_checkpoint,
+        shipped_path,
+    )
 
+    learned = registry.names()
     skipped: dict[str, str] = {}
     algorithms: list[Algorithm] = []
     if requested is None:
-        names = [a for a in ALGO_ORDER if a in POLICY_FACTORIES or a in SHIPPED_POLICIES]
+        names = [
+            a for a in ("traditional", *learned) if a in POLICY_FACTORIES or a in SHIPPED_POLICIES
+        ]
         names += sorted(set(SHIPPED_POLICIES) - set(names))
-        for algo in LEARNED_ALGOS:
+        for algo in learned:
             if algo not in SHIPPED_POLICIES:
                 skipped[algo] = (
-                    f"no shipped checkpoint ({display_path(CHECKPOINT_DIR / (algo + '.zip'))} not found)"
+                    f"no shipped checkpoint ({display_path(shipped_path(algo))} not found)"
                 )
         requested = names
     seen: set[str] = set()
@@ -191,25 +196,24 @@ def select_algorithms(
         elif text in SHIPPED_POLICIES:
             algorithm = Algorithm(text, text, _checkpoint_source("shipped", SHIPPED_POLICIES[text]))
         else:
-            path = Path(text)
-            candidates = [path, path.with_name(path.name + ".zip")] if path.name else []
-            found = next((c for c in candidates if c.is_file()), None)
+            found = find_checkpoint(text)
             if found is not None:
                 from siege_mj.reporting.report import policy_label
 
                 algorithm = Algorithm(
                     policy_label(str(found)), str(found), _checkpoint_source("checkpoint", found)
                 )
-            elif text in LEARNED_ALGOS:
+            elif text in learned:
                 raise BenchError(
-                    f"{text} has no shipped checkpoint ({CHECKPOINT_DIR / (text + '.zip')} not "
+                    f"{text} has no shipped checkpoint ({shipped_path(text)} not "
                     f"found): train one ('siege-mj train {text}') and pass its best_model.zip path, "
                     "or leave it out of --algos"
                 )
             else:
                 known = ", ".join(sorted({*POLICY_FACTORIES, *SHIPPED_POLICIES}))
                 raise BenchError(
-                    f"unknown algorithm {text!r}: expected one of {known}, or a checkpoint path (.zip)"
+                    f"unknown algorithm {text!r}: expected one of {known}, or a checkpoint path "
+                    "(.zip or .policy.pt)"
                 )
         if algorithm.name in seen:
             raise BenchError(f"algorithm {algorithm.name!r} is named twice")
@@ -288,7 +292,8 @@ def run_bench(
     algorithm, 320x240 each for several).
     """
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.runner import evaluate, resolve_policy, run_config
+    from siege_mj.evaluation.policies import resolve_policy
+    from siege_mj.evaluation.runner import evaluate, run_config
     from siege_mj.files import write_json_atomic
 
     if episodes < 1:
@@ -551,7 +556,8 @@ def write_bench_report(
     video_tile: tuple[int, int],
 ) -> dict[str, str]:
     """Write results.md, the figure, the video and index.html; returns {role: file name}."""
-    from siege_mj.reporting.plots import bench_figure, save_figure
+    from siege_mj.files import save_figure
+    from siege_mj.reporting.plots import bench_figure
 
     files: dict[str, str] = {}
     save_figure(bench_figure(results), out_dir / "bench.png")
@@ -662,7 +668,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--algos",
         metavar="a,b,..",
-        help="comma-separated: traditional, attn_sac, sac, td3 (shipped) or checkpoint paths "
+        help="comma-separated: traditional, a shipped policy name or a checkpoint path "
         "(default: traditional plus every shipped policy)",
     )
     p.add_argument(

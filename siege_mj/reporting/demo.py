@@ -1,7 +1,7 @@
 """``siege-mj demo``: the main job on embedded defaults, as a small report folder.
 
-Traditional and every shipped learned policy (``baselines/checkpoints/*.zip``) play the paper's
-scenario (Fig. 8) in MuJoCo. Written to ``--out DIR`` (default ``reports/demo``):
+Traditional and every shipped learned policy (``baselines/checkpoints/*.policy.pt``) play the
+paper's scenario (Fig. 8) in MuJoCo. Written to ``--out DIR`` (default ``reports/demo``):
 
 - ``demo.mp4``: the episode, every policy side by side (same start, same physics), and
   ``demo.png``, its last frame;
@@ -79,7 +79,7 @@ def run_demo(
     notes: list[str] = []
     if not learned:
         notes.append(
-            "No shipped learned policy (baselines/checkpoints/*.zip): the demo runs traditional alone."
+            "No shipped learned policy (baselines/checkpoints/*.policy.pt): the demo runs traditional alone."
         )
     notes += [f"{name} skipped: {reason}" for name, reason in skipped.items()]
     for note in notes:

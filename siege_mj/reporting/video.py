@@ -45,8 +45,8 @@ import numpy as np
 from siege_mj.cli_args import positive_int
 
 if TYPE_CHECKING:
-    from siege_mj.config import CaptureConfig, TaskConfig
-    from siege_mj.evaluation.runner import Policy
+    from siege_mj.config import CaptureConfig, TaskConfig, VehicleSpec
+    from siege_mj.evaluation.policies import Policy
     from siege_mj.task.task import SiegeTask
 
 DEFAULT_SIZE = (480, 360)  # width, height
@@ -92,7 +92,8 @@ class EpisodeRecording:
     capture: CaptureConfig
     record: dict[
         str, Any
-    ]  # the Eval JSON's per-episode record (siege_mj.evaluation.runner.episode_record)
+    ]  # the Eval JSON's per-episode record (siege_mj.evaluation.statistics.episode_record)
+    vehicle: VehicleSpec | None = None  # the task's vehicle (None: the default VehicleSpec)
 
     @property
     def n_pursuers(self) -> int:
@@ -119,7 +120,8 @@ def record_episode(
     task: SiegeTask, policy: Policy, seed: int, policy_name: str = "policy"
 ) -> EpisodeRecording:
     """Play episode ``seed`` like :func:`siege_mj.evaluation.runner.run_episode`, recording every step."""
-    from siege_mj.evaluation.runner import episode_record, run_episode
+    from siege_mj.evaluation.runner import run_episode
+    from siege_mj.evaluation.statistics import episode_record
     from siege_mj.task import capture
 
     backend_data = getattr(task.backend, "data", None)
@@ -154,6 +156,7 @@ def record_episode(
         endpoint=np.array(task.scenario.endpoint, dtype=float),
         capture=cap,
         record=episode_record(metrics),
+        vehicle=task.vehicle_spec,
     )
 
 
@@ -168,7 +171,7 @@ def record_policies(
 ) -> list[EpisodeRecording]:
     """Record episode ``seed`` of every policy on one task (identical start and physics)."""
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.runner import resolve_policy
+    from siege_mj.evaluation.policies import resolve_policy
     from siege_mj.reporting.report import policy_label
     from siege_mj.task.task import SiegeTask
 
@@ -305,7 +308,11 @@ class SceneRenderer:
     """
 
     def __init__(
-        self, vehicles: Sequence[str], width: int = DEFAULT_SIZE[0], height: int = DEFAULT_SIZE[1]
+        self,
+        vehicles: Sequence[str],
+        width: int = DEFAULT_SIZE[0],
+        height: int = DEFAULT_SIZE[1],
+        vehicle_spec: VehicleSpec | None = None,
     ) -> None:
         import mujoco
 
@@ -314,9 +321,8 @@ class SceneRenderer:
         check_size(width, height)
         self.vehicles = tuple(vehicles)
         self.width, self.height = int(width), int(height)
-        model = build_model(self.vehicles)
+        model = build_model(self.vehicles, vehicle=vehicle_spec)
         vis = model.vis.global_
-        vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
         self.model = model
         self.data = mujoco.MjData(model)
         self.index = VehicleIndex.from_model(model, self.vehicles)
@@ -347,14 +353,7 @@ class SceneRenderer:
         if recording.qpos is not None and recording.qpos.shape[1] == self.model.nq:
             self.data.qpos[:] = recording.qpos[k]
         else:  # kinematic: place the free joints at the poses (wheels do not turn)
-            poses, adr = recording.poses[k], self.index.qpos_adr
-            self.data.qpos[adr] = poses[:, 0]
-            self.data.qpos[adr + 1] = poses[:, 1]
-            self.data.qpos[adr + 2] = 0.0
-            self.data.qpos[adr + 3] = np.cos(0.5 * poses[:, 2])
-            self.data.qpos[adr + 4] = 0.0
-            self.data.qpos[adr + 5] = 0.0
-            self.data.qpos[adr + 6] = np.sin(0.5 * poses[:, 2])
+            self.index.set_poses(self.data, recording.poses[k])
         mj.mj_forward(self.model, self.data)
 
     def _line_height(self) -> int:
@@ -640,7 +639,8 @@ def render_recordings(
     if not recordings:
         raise VideoError("nothing to render")
     width, height = tile_size
-    with SceneRenderer(recordings[0].vehicles, width, height) as renderer:
+    first = recordings[0]
+    with SceneRenderer(first.vehicles, width, height, first.vehicle) as renderer:
         tiles = [renderer.frames(r, max_frames, title=_tile_title(r)) for r in recordings]
     return tiles[0] if len(tiles) == 1 else tile_frames(tiles)
 

@@ -147,7 +147,11 @@ class KinematicBackend:
 
 
 class MujocoBackend:
-    """Contact physics of the composed scene; ``model``/``data`` are the live MuJoCo objects."""
+    """Contact physics of the composed scene; ``model``/``data`` are the live MuJoCo objects.
+
+    The model's vehicles have the geometry of ``vehicle_spec``, the same spec that sets the command
+    envelope and the wheel-speed conversion.
+    """
 
     def __init__(
         self,
@@ -158,7 +162,7 @@ class MujocoBackend:
         self.vehicles = tuple(vehicles)
         self.physics = physics or PhysicsParams()
         self.vehicle_spec = vehicle_spec or VehicleSpec()
-        self.model = build_model(self.vehicles, self.physics)
+        self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
         self.data = mujoco.MjData(self.model)
         self.index = VehicleIndex.from_model(self.model, self.vehicles)
         self._dt = self.model.opt.timestep
@@ -186,7 +190,7 @@ class MujocoBackend:
         Only the fields :func:`siege_mj.sim.scene.apply_vehicle_physics` writes are per vehicle; the
         timestep, integrator and cone stay those of the model the backend was built with.
         """
-        apply_vehicle_physics(self.model, self.vehicles, physics)
+        apply_vehicle_physics(self.model, self.vehicles, physics, self.vehicle_spec)
         self._latency_steps = round(actuation_latency_s / self._dt)
 
     @property
@@ -197,12 +201,7 @@ class MujocoBackend:
     def reset(self, poses: np.ndarray) -> None:
         poses = _check_poses(poses, len(self.vehicles))
         mujoco.mj_resetData(self.model, self.data)
-        half_yaw = 0.5 * poses[:, 2]
-        qpos = np.zeros((len(self.vehicles), 7))
-        qpos[:, 0:2] = poses[:, 0:2]
-        qpos[:, 3] = np.cos(half_yaw)
-        qpos[:, 6] = np.sin(half_yaw)
-        self.data.qpos[self._free_qpos] = qpos
+        self.index.set_poses(self.data, poses)
         # Settle onto the soft contacts with the wheels held still, then start the clock.
         mujoco.mj_step(self.model, self.data, nstep=self._settle_steps)
         self._raise_on_warning("settling after reset")

@@ -12,7 +12,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from siege_mj.sim.scene import VehicleIndex, build_model
+from siege_mj.config import VehicleSpec
+from siege_mj.sim.scene import VehicleIndex, build_model, fit_offscreen_buffer
 
 
 class RenderingUnavailableError(RuntimeError):
@@ -20,7 +21,11 @@ class RenderingUnavailableError(RuntimeError):
 
 
 def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
-    """A ``mujoco.Renderer``, with a clear error naming MUJOCO_GL when no context can be made."""
+    """A ``mujoco.Renderer``, with a clear error naming MUJOCO_GL when no context can be made.
+
+    Grows ``model``'s off-screen buffer to the size first (see :func:`fit_offscreen_buffer`).
+    """
+    fit_offscreen_buffer(model, width, height)
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except (
@@ -37,19 +42,21 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
 class PoseRenderer:
     """Draws vehicles at given (x, y, yaw) poses in a model of its own (for the kinematic backend)."""
 
-    def __init__(self, vehicles: Sequence[str], height: int = 480, width: int = 640) -> None:
-        self.model = build_model(vehicles)
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        height: int = 480,
+        width: int = 640,
+        vehicle_spec: VehicleSpec | None = None,
+    ) -> None:
+        self.model = build_model(vehicles, vehicle=vehicle_spec)
         self.data = mujoco.MjData(self.model)
         self.index = VehicleIndex.from_model(self.model, vehicles)
         self.renderer = make_renderer(self.model, height, width)
 
     def render(self, poses: np.ndarray, camera: str = "top") -> np.ndarray:
         """RGB image (h, w, 3) of the vehicles at ``poses`` (m, 3)."""
-        adr = self.index.qpos_adr
-        self.data.qpos[adr] = poses[:, 0]
-        self.data.qpos[adr + 1] = poses[:, 1]
-        self.data.qpos[adr + 3] = np.cos(0.5 * poses[:, 2])
-        self.data.qpos[adr + 6] = np.sin(0.5 * poses[:, 2])
+        self.index.set_poses(self.data, poses)
         mujoco.mj_forward(self.model, self.data)
         self.renderer.update_scene(self.data, camera=camera)
         return self.renderer.render()
@@ -75,7 +82,12 @@ class TaskFrameRenderer:
             return self._renderer.render()  # type: ignore[union-attr]
         # The kinematic backend has no MuJoCo state: draw its poses in a model of their own.
         if self._renderer is None:
-            self._renderer = PoseRenderer(self.task.vehicles, self.height, self.width)  # type: ignore[attr-defined]
+            self._renderer = PoseRenderer(
+                self.task.vehicles,  # type: ignore[attr-defined]
+                self.height,
+                self.width,
+                self.task.vehicle_spec,  # type: ignore[attr-defined]
+            )
         return self._renderer.render(backend.poses())  # type: ignore[union-attr]
 
     def close(self) -> None:

@@ -1,6 +1,7 @@
-"""Composes the arena with n pursuers and one target; the only module that edits MJCF.
+"""Composes the arena with n pursuers and one target; the only module that edits MJCF and models.
 
-Each vehicle is ``assets/mjcf/ugv.xml`` attached with ``mujoco.MjSpec.attach`` under the prefix
+Each vehicle is ``assets/mjcf/ugv.xml`` (structure only) with the geometry of a :class:`VehicleSpec`
+written in (:func:`vehicle_mjspec`), attached with ``mujoco.MjSpec.attach`` under the prefix
 ``"<vehicle>/"`` (``pursuer0/``, ..., ``target/``). Every :class:`PhysicsParams` field that lives in the
 model is applied here, at build time.
 """
@@ -14,7 +15,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from siege_mj.config import PhysicsParams
+from siege_mj.config import PhysicsParams, VehicleSpec, check_vehicle_mass
 from siege_mj.resources import asset_path
 
 TARGET = "target"
@@ -24,10 +25,20 @@ _PURSUER_RE = re.compile(r"pursuer(0|[1-9][0-9]*)")
 BASE_BODY = "base"
 ROOT_JOINT = "root"
 CHASSIS_GEOM = "chassis"
+CASTER_GEOMS = ("front_caster", "rear_caster")
+HEADING_MARKER_GEOM = "heading_marker"
+WHEEL_BODIES = ("left_wheel", "right_wheel")
 WHEEL_CONTACT_GEOMS = ("left_wheel_contact", "right_wheel_contact")
+WHEEL_VISUAL_GEOMS = ("left_wheel_visual", "right_wheel_visual")
 WHEEL_JOINTS = ("left_wheel", "right_wheel")
 MOTORS = ("left_motor", "right_motor")
-WHEEL_MASS_KG = 0.03  # per wheel, as in ugv.xml
+
+# Where the casters and the heading marker sit on the paper's chassis (VehicleSpec() defaults).
+# Another chassis carries them along in proportion (x with its length, the marker's z with its top),
+# so they stay under and on it; on the paper's chassis the factor is exactly 1.
+_PAPER = VehicleSpec()
+_PAPER_CASTER_X_M = 0.045  # front caster at +x, rear at -x
+_PAPER_MARKER_POS_M = (0.04, 0.0, 0.0871)
 
 # Distinct, colour-blind-friendly chassis colours (Okabe-Ito); the target is always red.
 PURSUER_COLOURS = (
@@ -77,23 +88,78 @@ def vehicle_colour(name: str) -> tuple[float, float, float]:
     return PURSUER_COLOURS[int(name.removeprefix("pursuer")) % len(PURSUER_COLOURS)]
 
 
-def build_spec(vehicles: Sequence[str], physics: PhysicsParams | None = None) -> mujoco.MjSpec:
-    """The arena with one attached UGV per name in ``vehicles``, ``physics`` applied."""
+def _chassis_top_m(vehicle: VehicleSpec) -> float:
+    return vehicle.caster_radius_m + vehicle.chassis_height_m
+
+
+def vehicle_mjspec(vehicle: VehicleSpec | None = None) -> mujoco.MjSpec:
+    """One UGV: ``ugv.xml`` with ``vehicle``'s geometry and wheel masses written in (no physics).
+
+    The body origin is the ground point midway between the wheel contacts: the wheels stand at
+    y = ±track/2 with their centres one radius up, and the chassis rests on the casters' centres.
+    """
+    vehicle = vehicle or VehicleSpec()
+    ugv = mujoco.MjSpec.from_file(str(asset_path("ugv.xml")))
+    chassis = ugv.geom(CHASSIS_GEOM)
+    chassis.size = [
+        0.5 * vehicle.chassis_length_m,
+        0.5 * vehicle.chassis_width_m,
+        0.5 * vehicle.chassis_height_m,
+    ]
+    chassis.pos = [0.0, 0.0, vehicle.caster_radius_m + 0.5 * vehicle.chassis_height_m]
+    length_scale = vehicle.chassis_length_m / _PAPER.chassis_length_m
+    for geom, sign in zip(CASTER_GEOMS, (1.0, -1.0), strict=True):
+        caster = ugv.geom(geom)
+        caster.size = [vehicle.caster_radius_m, 0.0, 0.0]
+        caster.pos = [sign * _PAPER_CASTER_X_M * length_scale, 0.0, vehicle.caster_radius_m]
+    marker_x, marker_y, marker_z = _PAPER_MARKER_POS_M
+    ugv.geom(HEADING_MARKER_GEOM).pos = [
+        marker_x * length_scale,
+        marker_y,
+        marker_z * (_chassis_top_m(vehicle) / _chassis_top_m(_PAPER)),
+    ]
+    for body, contact, visual, sign in zip(
+        WHEEL_BODIES, WHEEL_CONTACT_GEOMS, WHEEL_VISUAL_GEOMS, (1.0, -1.0), strict=True
+    ):
+        ugv.body(body).pos = [0.0, sign * 0.5 * vehicle.track_m, vehicle.wheel_radius_m]
+        ugv.geom(contact).size = [vehicle.wheel_radius_m, 0.0, 0.0]
+        ugv.geom(contact).mass = vehicle.wheel_mass_kg
+        ugv.geom(visual).size = [vehicle.wheel_radius_m, 0.5 * vehicle.wheel_width_m, 0.0]
+    return ugv
+
+
+def build_spec(
+    vehicles: Sequence[str],
+    physics: PhysicsParams | None = None,
+    vehicle: VehicleSpec | None = None,
+) -> mujoco.MjSpec:
+    """The arena with one attached UGV of geometry ``vehicle`` per name in ``vehicles``, ``physics``
+    applied."""
     physics = physics or PhysicsParams()
+    vehicle = vehicle or VehicleSpec()
     if len(set(vehicles)) != len(vehicles) or not vehicles:
         raise ValueError(f"vehicle names must be unique and non-empty, got {list(vehicles)}")
     spec = mujoco.MjSpec.from_file(str(asset_path("arena.xml")))
     for name in vehicles:
         validate_vehicle_name(name)
-        ugv = mujoco.MjSpec.from_file(str(asset_path("ugv.xml")))
-        spec.attach(ugv, prefix=f"{name}/", frame=spec.worldbody.add_frame())
+        spec.attach(vehicle_mjspec(vehicle), prefix=f"{name}/", frame=spec.worldbody.add_frame())
         spec.geom(f"{name}/{CHASSIS_GEOM}").rgba = [*vehicle_colour(name), 1.0]
-    apply_physics(spec, vehicles, physics)
+    apply_physics(spec, vehicles, physics, vehicle)
     return spec
 
 
-def apply_physics(spec: mujoco.MjSpec, vehicles: Sequence[str], physics: PhysicsParams) -> None:
-    """Write every model-level PhysicsParams field into ``spec`` (latency is the backend's)."""
+def apply_physics(
+    spec: mujoco.MjSpec,
+    vehicles: Sequence[str],
+    physics: PhysicsParams,
+    vehicle: VehicleSpec | None = None,
+) -> None:
+    """Write every model-level PhysicsParams field into ``spec`` (latency is the backend's).
+
+    ``vehicle`` must be the one the spec was built with: the chassis gets the mass its wheels leave.
+    """
+    vehicle = vehicle or VehicleSpec()
+    check_vehicle_mass([physics.vehicle_mass_kg], vehicle)
     spec.option.timestep = physics.timestep_s
     spec.option.integrator = _INTEGRATOR[physics.integrator]
     spec.option.cone = _CONE[physics.cone]
@@ -107,7 +173,7 @@ def apply_physics(spec: mujoco.MjSpec, vehicles: Sequence[str], physics: Physics
     for name in vehicles:
         for geom in WHEEL_CONTACT_GEOMS:
             spec.geom(f"{name}/{geom}").friction = friction
-        spec.geom(f"{name}/{CHASSIS_GEOM}").mass = physics.vehicle_mass_kg - 2 * WHEEL_MASS_KG
+        spec.geom(f"{name}/{CHASSIS_GEOM}").mass = physics.vehicle_mass_kg - vehicle.wheels_mass_kg
         for motor in MOTORS:
             actuator = spec.actuator(f"{name}/{motor}")
             # A velocity actuator is gain kv on ctrl and bias -kv on joint velocity.
@@ -117,14 +183,20 @@ def apply_physics(spec: mujoco.MjSpec, vehicles: Sequence[str], physics: Physics
 
 
 def apply_vehicle_physics(
-    model: mujoco.MjModel, vehicles: Sequence[str], physics: Sequence[PhysicsParams]
+    model: mujoco.MjModel,
+    vehicles: Sequence[str],
+    physics: Sequence[PhysicsParams],
+    vehicle: VehicleSpec | None = None,
 ) -> None:
     """Write each vehicle's friction, servo gain, torque limit and mass into a compiled model.
 
     The per-episode path of domain randomization (no recompilation). It writes the same fields as
     :func:`apply_physics` does in the spec; ``tests/test_randomization.py`` checks the two agree.
     Option-level fields (timestep, integrator, cone) are not per vehicle and are left alone.
+    ``vehicle`` must be the one the model was built with.
     """
+    vehicle = vehicle or VehicleSpec()
+    check_vehicle_mass([p.vehicle_mass_kg for p in physics], vehicle)
     for name, params in zip(vehicles, physics, strict=True):
         for geom in WHEEL_CONTACT_GEOMS:
             model.geom(f"{name}/{geom}").friction[:] = [
@@ -138,15 +210,29 @@ def apply_vehicle_physics(
             actuator.biasprm[2] = -params.actuator_kv
             actuator.forcerange[:] = [-params.wheel_torque_limit_nm, params.wheel_torque_limit_nm]
         body = model.body(f"{name}/{BASE_BODY}")
-        chassis_mass = params.vehicle_mass_kg - 2 * WHEEL_MASS_KG
+        chassis_mass = params.vehicle_mass_kg - vehicle.wheels_mass_kg
         body.inertia[:] *= chassis_mass / body.mass[0]  # a uniform box: inertia scales with mass
         body.mass[0] = chassis_mass
     mujoco.mj_setConst(model, mujoco.MjData(model))  # derived quantities (subtree masses, ...)
 
 
-def build_model(vehicles: Sequence[str], physics: PhysicsParams | None = None) -> mujoco.MjModel:
-    """Compile the scene for ``vehicles`` with ``physics`` applied."""
-    return build_spec(vehicles, physics).compile()
+def build_model(
+    vehicles: Sequence[str],
+    physics: PhysicsParams | None = None,
+    vehicle: VehicleSpec | None = None,
+) -> mujoco.MjModel:
+    """Compile the scene for ``vehicles`` (each of geometry ``vehicle``) with ``physics`` applied."""
+    return build_spec(vehicles, physics, vehicle).compile()
+
+
+def fit_offscreen_buffer(model: mujoco.MjModel, width: int, height: int) -> None:
+    """Grow ``model``'s off-screen framebuffer to at least ``width`` x ``height`` pixels.
+
+    ``mujoco.Renderer`` draws into that buffer and refuses sizes above it (``arena.xml`` sets
+    1280 x 960).
+    """
+    vis = model.vis.global_
+    vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,3 +272,14 @@ class VehicleIndex:
             base_body_ids=np.array([model.body(f"{v}/{BASE_BODY}").id for v in vehicles]),
             chassis_geom_ids=np.array([model.geom(f"{v}/{CHASSIS_GEOM}").id for v in vehicles]),
         )
+
+    def set_poses(self, data: mujoco.MjData, poses: np.ndarray) -> None:
+        """Place every vehicle's free joint at its (x, y, yaw) row of ``poses`` (m, 3), on the floor
+        and upright (z = 0, quaternion = rotation by yaw about z); the wheels are left alone."""
+        poses = np.asarray(poses, dtype=float)
+        half_yaw = 0.5 * poses[:, 2]
+        qpos = np.zeros((len(self.vehicles), 7))
+        qpos[:, 0:2] = poses[:, 0:2]
+        qpos[:, 3] = np.cos(half_yaw)
+        qpos[:, 6] = np.sin(half_yaw)
+        data.qpos[self.qpos_adr[:, None] + np.arange(7)] = qpos

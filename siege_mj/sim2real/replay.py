@@ -11,23 +11,27 @@ import dataclasses
 
 import numpy as np
 
-from siege_mj.config import PhysicsParams
+from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim.backends import Backend, make_backend
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
 
 def replay_log(
-    commands: TrajectoryLog, backend: str = "mujoco", physics: PhysicsParams | None = None
+    commands: TrajectoryLog,
+    backend: str = "mujoco",
+    physics: PhysicsParams | None = None,
+    vehicle: VehicleSpec | None = None,
 ) -> TrajectoryLog:
     """Simulate every vehicle of ``commands`` from its first pose under its logged commands.
 
-    All vehicles share one scene (they can collide). The clock starts at the earliest first time;
-    a vehicle whose log starts later stands still, at its first pose, until then.
+    All vehicles share one scene (they can collide) and the geometry ``vehicle`` (default: the
+    paper's). The clock starts at the earliest first time; a vehicle whose log starts later stands
+    still, at its first pose, until then.
     """
     names = commands.vehicles
     tracks = [commands.track(name) for name in names]
-    sim = make_backend(backend, names, physics)
+    sim = make_backend(backend, names, physics, vehicle)
     sim.reset(np.array([track.pose[0] for track in tracks]))
     times = np.unique(np.concatenate([track.t for track in tracks]))
     poses_at = {
@@ -89,6 +93,7 @@ def kinematic_vs_physics_gap(
     control_dt_s: float = 0.1,
     start_poses: np.ndarray | None = None,
     physics: PhysicsParams | None = None,
+    vehicle: VehicleSpec | None = None,
 ) -> Gap:
     """Gap between eq. (1) and MuJoCo physics for commands (K, m, 2) [v, ω] held ``control_dt_s`` each.
 
@@ -101,9 +106,14 @@ def kinematic_vs_physics_gap(
     if start_poses is None:
         start_poses = np.array([[float(i), 0.0, 0.0] for i in range(n_vehicles)])
     vehicles = [f"pursuer{i}" for i in range(n_vehicles)]
-    kinematic = rollout(make_backend("kinematic", vehicles), start_poses, commands, control_dt_s)
+    kinematic = rollout(
+        make_backend("kinematic", vehicles, vehicle_spec=vehicle),
+        start_poses,
+        commands,
+        control_dt_s,
+    )
     physical = rollout(
-        make_backend("mujoco", vehicles, physics), start_poses, commands, control_dt_s
+        make_backend("mujoco", vehicles, physics, vehicle), start_poses, commands, control_dt_s
     )
     return trajectory_gap(kinematic, physical)
 
@@ -123,9 +133,11 @@ def drive_from_rest(
     physics: PhysicsParams | None = None,
     step_s: float = 0.1,
     backend: str = "mujoco",
+    vehicle: VehicleSpec | None = None,
 ) -> Manoeuvre:
-    """Hold ``command`` = (v, ω) for ``seconds`` on one vehicle starting at rest at the origin."""
-    sim = make_backend(backend, ["pursuer0"], physics)
+    """Hold ``command`` = (v, ω) for ``seconds`` on one vehicle (geometry ``vehicle``) starting at
+    rest at the origin."""
+    sim = make_backend(backend, ["pursuer0"], physics, vehicle)
     sim.reset(np.zeros((1, 3)))
     poses, velocities, rims = [sim.poses()[0]], [], []
     for _ in range(round(seconds / step_s)):

@@ -28,6 +28,7 @@ import operator
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from siege_mj.config import CaptureConfig
 from siege_mj.geometry import TWO_PI, wrap_angle
 
 __all__ = [
@@ -52,6 +53,8 @@ _ANGLE_EDGE_TOL_DEG = 1e-9
 # "Strictly inside" needs every neighbour angle below pi by more than this (radians), so that a
 # target lying on an edge is reported as on the edge despite float rounding.
 _INSIDE_TOL_RAD = 1e-12
+# The default band, tolerance and hold of the functions below are the task's (one home for them).
+_DEFAULT = CaptureConfig()
 
 
 def _as_target(target_xy: ArrayLike) -> NDArray[np.float64]:
@@ -296,9 +299,9 @@ def target_inside_polygon(target_xy: ArrayLike, pursuers_xy: ArrayLike) -> bool:
 def is_captured(
     target_xy: ArrayLike,
     pursuers_xy: ArrayLike,
-    d_min: float = 0.232,
-    d_max: float = 0.3,
-    angle_tol_deg: float = 10.0,
+    d_min: float = _DEFAULT.d_min_m,
+    d_max: float = _DEFAULT.d_max_m,
+    angle_tol_deg: float = _DEFAULT.angle_tol_deg,
 ) -> bool:
     """The capture condition, paper eq. (2) generalised to n >= 3 pursuers.
 
@@ -346,7 +349,9 @@ def _encircled(t: NDArray[np.float64], p: NDArray[np.float64], angle_tol_deg: fl
     return geometry(t, p).encircled(angle_tol_deg)
 
 
-def encircled(target_xy: ArrayLike, pursuers_xy: ArrayLike, angle_tol_deg: float = 10.0) -> bool:
+def encircled(
+    target_xy: ArrayLike, pursuers_xy: ArrayLike, angle_tol_deg: float = _DEFAULT.angle_tol_deg
+) -> bool:
     """The angular half of eq. (2): every neighbour angle within 360°/n ± tolerance, T inside.
 
     This is the "capture formation" (the encirclement is formed; the distance band may not hold yet).
@@ -361,7 +366,7 @@ def encircled(target_xy: ArrayLike, pursuers_xy: ArrayLike, angle_tol_deg: float
 class CaptureHold:
     """Counts consecutive captured steps; reports capture after ``hold_steps`` in a row."""
 
-    def __init__(self, hold_steps: int = 1) -> None:
+    def __init__(self, hold_steps: int = _DEFAULT.hold_steps) -> None:
         """Create a counter that needs ``hold_steps`` (>= 1) consecutive captured steps."""
         hold_steps = operator.index(hold_steps)
         if hold_steps < 1:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from siege_mj.config import TaskConfig, VehicleSpec
+from siege_mj.config import TaskConfig
 from siege_mj.sim.backends import make_backend
 from siege_mj.sim.randomization import episode_rng, noisy_poses, sample_physics
 from siege_mj.sim.scene import vehicle_names
@@ -57,12 +57,10 @@ class StepResult:
 class SiegeTask:
     """n pursuers, one scripted target, one backend (``mujoco`` or ``kinematic``)."""
 
-    def __init__(
-        self, task: TaskConfig, backend: str = "mujoco", vehicle_spec: VehicleSpec | None = None
-    ) -> None:
+    def __init__(self, task: TaskConfig, backend: str = "mujoco") -> None:
         self.config = task
         self.n = task.n_pursuers
-        self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.vehicle_spec = task.vehicle  # the geometry and envelope of every vehicle
         self.vehicles = vehicle_names(self.n)
         self.backend_name = backend
         self.backend = make_backend(backend, self.vehicles, task.physics, self.vehicle_spec)

@@ -1,4 +1,4 @@
-"""Training of ``attn_sac``, ``sac`` and ``td3`` with stable-baselines3: checkpoints, resume, evaluation.
+"""Training runs of the registered algorithms (:mod:`siege_mj.algorithms`) with stable-baselines3.
 
 A run folder holds:
 
@@ -19,34 +19,34 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shutil
 import signal
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from siege_mj.config import (
-    ConfigError,
-    TaskConfig,
-    TrainConfig,
-    config_to_toml,
+from siege_mj import algorithms
+from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml
+from siege_mj.training.checkpoints import (
+    CheckpointError,
+    latest_valid_checkpoint,
+    write_checkpoint,
 )
-from siege_mj.files import sha256_file
+from siege_mj.training.demonstrations import (
+    add_demonstrations,
+    install_bc_regularizer,
+    pretrain_from_demonstrations,
+)
 
-ALGOS = ("attn_sac", "sac", "td3")
-KEEP_CHECKPOINTS = 2
 CURRICULUM_UPDATE_STEPS = 1_000
-BASELINES_DIR = Path(__file__).resolve().parents[2] / "baselines"
 
 
 def baseline_config_path(algo: str) -> Path:
     """``baselines/<algo>.toml`` of a source checkout (the hyperparameter file behind each checkpoint)."""
-    path = BASELINES_DIR / f"{algo}.toml"
-    if not path.exists():
+    path = algorithms.get(algo).baseline_config
+    if path is None or not path.exists():
         raise ConfigError(
-            f"{path} not found: pass --config FILE.toml (baselines/ ships with the source tree)"
+            f"{path or f'baselines/{algo}.toml'} not found: pass --config FILE.toml "
+            "(baselines/ ships with the source tree)"
         )
     return path
 
@@ -81,257 +81,11 @@ def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path 
     return vec_env
 
 
-def build_model(train: TrainConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None) -> Any:
-    """A fresh SB3 model of ``train.algo``."""
-    from stable_baselines3 import SAC, TD3
-    from stable_baselines3.common.noise import NormalActionNoise
-
-    common = {
-        "learning_rate": train.learning_rate,
-        "buffer_size": train.buffer_size,
-        "batch_size": train.batch_size,
-        "gamma": train.gamma,
-        "tau": train.tau,
-        "train_freq": train.train_freq,
-        "gradient_steps": train.gradient_steps,
-        "learning_starts": train.learning_starts,
-        "seed": seed,
-        "verbose": 0,
-        "device": "cpu",
-        "tensorboard_log": str(tensorboard_dir) if tensorboard_dir else None,
-    }
-    arch = list(train.net_arch)
-    if train.algo == "td3":
-        n_actions = vec_env.action_space.shape[0]
-        noise = NormalActionNoise(np.zeros(n_actions), train.action_noise_std * np.ones(n_actions))
-        return TD3(
-            "MlpPolicy",
-            vec_env,
-            action_noise=noise,
-            policy_delay=train.policy_delay,
-            policy_kwargs={"net_arch": arch},
-            **common,
-        )
-    if train.algo == "sac":
-        return SAC(
-            "MlpPolicy",
-            vec_env,
-            ent_coef=train.ent_coef,
-            policy_kwargs={"net_arch": arch},
-            **common,
-        )
-    from siege_mj.policies import AttentionSACPolicy, EntityAttentionSACPolicy
-
-    return SAC(
-        EntityAttentionSACPolicy if train.critic == "entity" else AttentionSACPolicy,
-        vec_env,
-        ent_coef=train.ent_coef,
-        policy_kwargs={
-            "net_arch": {"pi": arch, "qf": arch},
-            "actor_std_head": train.actor_std_head,
-        },
-        **common,
-    )
-
-
-def algorithm_class(algo: str) -> Any:
-    from stable_baselines3 import SAC, TD3
-
-    return TD3 if algo == "td3" else SAC
-
-
-# -- demonstrations --------------------------------------------------------------------------
-
-
-def add_demonstrations(
-    model: Any, train: TrainConfig, task: TaskConfig, n_transitions: int, seed: int
-) -> dict:
-    """Fill the replay buffer with ``n_transitions`` of the Traditional controller's rollouts.
-
-    The controller's commands are stored as the env actions that produce them
-    (:func:`siege_mj.sim.drive.commands_to_action`), plus ``train.demo_action_noise_std`` Gaussian
-    noise where set, with the env's own rewards and terminations.
-    """
-    from siege_mj.control.traditional import TraditionalController
-    from siege_mj.envs.gym_env import SiegeEnv
-    from siege_mj.sim.drive import commands_to_action
-
-    n_envs = train.n_envs
-    envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
-    controllers = [
-        TraditionalController(task, shrink_speed_mps=train.demo_shrink_speed_mps)
-        for _ in range(n_envs)
-    ]
-    rng = np.random.default_rng(seed)
-    noise_rng = np.random.default_rng([seed, 1])  # episode seeds do not depend on the noise
-    observations = []
-    for env, controller in zip(envs, controllers, strict=True):
-        observations.append(env.reset(seed=int(rng.integers(2**31 - 1)))[0])
-        controller.reset()
-    outcomes: dict[str, int] = {}
-    added = 0
-    while added < n_transitions:
-        batch = {"obs": [], "next_obs": [], "action": [], "reward": [], "done": [], "infos": []}
-        for i, (env, controller) in enumerate(zip(envs, controllers, strict=True)):
-            action = commands_to_action(
-                controller.commands(env.task.state()), env.task.vehicle_spec
-            )
-            if train.demo_action_noise_std > 0:
-                noise = noise_rng.normal(0.0, train.demo_action_noise_std, action.shape)
-                action = np.clip(action + noise, -1.0, 1.0).astype(action.dtype)
-            next_obs, reward, terminated, truncated, info = env.step(action)
-            batch["obs"].append(observations[i])
-            batch["next_obs"].append(next_obs)
-            batch["action"].append(action)
-            batch["reward"].append(reward)
-            batch["done"].append(terminated or truncated)
-            batch["infos"].append({"TimeLimit.truncated": truncated and not terminated})
-            if terminated or truncated:
-                outcomes[info["outcome"]] = outcomes.get(info["outcome"], 0) + 1
-                next_obs = env.reset(seed=int(rng.integers(2**31 - 1)))[0]
-                controller.reset()
-            observations[i] = next_obs
-        model.replay_buffer.add(
-            np.array(batch["obs"]),
-            np.array(batch["next_obs"]),
-            np.array(batch["action"]),
-            np.array(batch["reward"], dtype=np.float32),
-            np.array(batch["done"]),
-            batch["infos"],
-        )
-        added += n_envs
-    return {"transitions": added, "episode_outcomes": outcomes}
-
-
-def pretrain_from_demonstrations(
-    model: Any, bc_steps: int, critic_steps: int, batch_size: int
-) -> dict:
-    """Behaviour cloning of the actor on the replay buffer (the demonstrations), then critic-only
-    updates with the cloned actor frozen, so that the first actor updates of RL follow a critic that
-    already values the demonstrated behaviour instead of a random one."""
-    import torch as th
-
-    losses = []
-    for _ in range(bc_steps):
-        batch = model.replay_buffer.sample(batch_size)
-        if hasattr(
-            model.actor, "get_action_dist_params"
-        ):  # SAC: the squashed Gaussian's mean action
-            mean, _, _ = model.actor.get_action_dist_params(batch.observations)
-            predicted = th.tanh(mean)
-        else:  # TD3: a deterministic tanh actor
-            predicted = model.actor(batch.observations)
-        loss = th.mean((predicted - batch.actions) ** 2)
-        model.actor.optimizer.zero_grad()
-        loss.backward()
-        model.actor.optimizer.step()
-        losses.append(float(loss.detach()))
-    if hasattr(model, "actor_target"):  # TD3 keeps a target actor: start it at the clone
-        model.actor_target.load_state_dict(model.actor.state_dict())
-    if critic_steps:
-        from stable_baselines3.common.logger import configure
-
-        # SB3's train() logs; before learn() there is no logger. Use a silent one for the warm-up,
-        # and let learn() set up the run's own (TensorBoard) logger as usual afterwards.
-        model.set_logger(configure(None, []))
-        model._custom_logger = False
-        step = model.actor.optimizer.step
-        model.actor.optimizer.step = lambda *args, **kwargs: None  # freeze the actor
-        try:
-            model.train(gradient_steps=critic_steps, batch_size=batch_size)
-        finally:
-            model.actor.optimizer.step = step
-    return {
-        "bc_steps": bc_steps,
-        "bc_loss_first": losses[0] if losses else None,
-        "bc_loss_last": losses[-1] if losses else None,
-        "critic_warmup_steps": critic_steps,
-    }
-
-
-def _actor_actions(model: Any, observations: Any) -> Any:
-    """The actor's deterministic action (SAC: tanh of the Gaussian mean; TD3: its output)."""
-    import torch as th
-
-    if hasattr(model.actor, "get_action_dist_params"):
-        return th.tanh(model.actor.get_action_dist_params(observations)[0])
-    return model.actor(observations)
-
-
-def install_bc_regularizer(model: Any, n_demonstrations: int, weight: float, seed: int) -> None:
-    """Keep the actor near the demonstrations during RL (as TD3+BC does): each actor update also
-    descends ``weight * MSE(actor(s), a)`` on a batch of demonstration transitions.
-
-    The demonstrations are the first ``n_demonstrations`` entries of the replay buffer (it is larger
-    than the run, so they are never overwritten). The extra gradient is added just before SB3's own
-    actor optimizer step, after SB3 has back-propagated its actor loss: SB3's update is unchanged.
-    """
-    import torch as th
-
-    optimizer = model.actor.optimizer
-    sb3_step = optimizer.step
-    rng = np.random.default_rng(seed)
-
-    def step_with_bc(*args: Any, **kwargs: Any) -> Any:
-        demo = model.replay_buffer._get_samples(rng.integers(0, n_demonstrations, model.batch_size))
-        loss = weight * th.mean((_actor_actions(model, demo.observations) - demo.actions) ** 2)
-        loss.backward()
-        return sb3_step(*args, **kwargs)
-
-    optimizer.step = step_with_bc
-
-
-# -- checkpoints -----------------------------------------------------------------------------
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint is missing, truncated or corrupt."""
-
-
-def write_checkpoint(run_dir: Path, model: Any, state: dict[str, Any]) -> Path:
-    """Write model, replay buffer and state into ``checkpoints/step_<N>`` atomically."""
-    step = int(model.num_timesteps)
-    root = run_dir / "checkpoints"
-    final = root / f"step_{step:09d}"
-    tmp = root / f".tmp_step_{step:09d}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    model.save(tmp / "model.zip")
-    model.save_replay_buffer(tmp / "replay_buffer.pkl")
-    state = {**state, "num_timesteps": step}
-    state["sha256"] = {name: sha256_file(tmp / name) for name in ("model.zip", "replay_buffer.pkl")}
-    (tmp / "state.json").write_text(json.dumps(state, indent=1))
-    if final.exists():
-        shutil.rmtree(final)
-    os.replace(tmp, final)
-    for old in sorted(root.glob("step_*"))[:-KEEP_CHECKPOINTS]:
-        shutil.rmtree(old, ignore_errors=True)
-    return final
-
-
-def verify_checkpoint(path: Path) -> dict[str, Any]:
-    """The checkpoint's state, after checking that its files exist and match their checksums."""
-    try:
-        state = json.loads((path / "state.json").read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise CheckpointError(f"{path}: state.json is missing or unreadable ({err})") from None
-    for name, digest in state.get("sha256", {}).items():
-        file = path / name
-        if not file.exists():
-            raise CheckpointError(f"{path}: {name} is missing")
-        if sha256_file(file) != digest:
-            raise CheckpointError(f"{path}: {name} is truncated or corrupt (checksum mismatch)")
-    return state
-
-
-def latest_valid_checkpoint(run_dir: Path, warn: Any = print) -> tuple[Path, dict[str, Any]] | None:
-    """The newest checkpoint that verifies; a corrupt newer one is reported through ``warn``."""
-    for path in sorted((run_dir / "checkpoints").glob("step_*"), reverse=True):
-        try:
-            return path, verify_checkpoint(path)
-        except CheckpointError as err:
-            warn(f"warning: skipping checkpoint: {err}")
-    return None
+def build_model(
+    train: TrainConfig, task: TaskConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None
+) -> Any:
+    """A fresh SB3 model of ``train.algo`` for ``task``, built by its registry entry."""
+    return algorithms.get(train.algo).build(train, task, vec_env, seed, tensorboard_dir)
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -403,8 +157,10 @@ class TrainingRun:
         progress: bool = True,
         log: Any = print,
     ) -> None:
-        if train.algo not in ALGOS:
-            raise ConfigError(f"train.algo must be one of {ALGOS}, got {train.algo!r}")
+        try:
+            algorithms.get(train.algo)
+        except algorithms.UnknownAlgorithmError as err:
+            raise ConfigError(f"train.algo: {err}") from None
         self.train, self.task, self.run_dir, self.seed = train, task, Path(run_dir), seed
         self.progress, self.log = progress, log
         self.eval_history: list[dict[str, Any]] = []
@@ -434,11 +190,12 @@ class TrainingRun:
         return path
 
     def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
-        from siege_mj.evaluation.runner import SB3Policy, evaluate
+        from siege_mj.evaluation.policies import SB3Policy
+        from siege_mj.evaluation.runner import evaluate
 
         seeds = range(self.train.eval_seed, self.train.eval_seed + self.train.eval_episodes)
         result = evaluate(
-            SB3Policy(model),
+            SB3Policy(model, self.task.vehicle),
             self.task,
             self.train.backend,
             seeds,
@@ -557,7 +314,7 @@ class TrainingRun:
             self.run_dir,
         )
         if found is None:
-            model = build_model(self.train, vec_env, self.seed, self.run_dir / "tb")
+            model = build_model(self.train, self.task, vec_env, self.seed, self.run_dir / "tb")
             if self.train.demo_transitions:
                 self.demo_info = add_demonstrations(
                     model,
@@ -581,11 +338,15 @@ class TrainingRun:
             reset = True
         else:
             path, state = found
-            model = algorithm_class(self.train.algo).load(
-                path / "model.zip",
-                env=vec_env,
-                device="cpu",
-                tensorboard_log=str(self.run_dir / "tb"),
+            model = (
+                algorithms.get(self.train.algo)
+                .model_class()
+                .load(
+                    path / "model.zip",
+                    env=vec_env,
+                    device="cpu",
+                    tensorboard_log=str(self.run_dir / "tb"),
+                )
             )
             model.load_replay_buffer(path / "replay_buffer.pkl")
             self.eval_history = state["eval_history"]

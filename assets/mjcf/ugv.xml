@@ -1,15 +1,18 @@
 <!--
-  One two-wheel differential-drive UGV, geometry from Table 3 of the paper:
-  chassis 119.75 x 105.01 x 79.07 mm, wheel diameter 60.5 mm, 84.67 mm between the two wheel
-  contact centres (the paper's "wheelbase", read as the track). Units: SI (m, kg, s, rad).
+  One two-wheel differential-drive UGV: structure, classes, contact and actuator settings only.
+  Its geometry and wheel masses come from VehicleSpec, in siege_mj/config.py, written in at build
+  time by siege_mj/sim/scene.py (vehicle_mjspec); the defaults are Table 3 of the paper: chassis
+  119.75 x 105.01 x 79.07 mm, wheel diameter 60.5 mm, 84.67 mm between the two wheel contact centres
+  (the paper's "wheelbase", read as the track). Units: SI (m, kg, s, rad).
 
   The body origin is the ground point midway between the wheel contact points, so a pose
   (x, y, yaw) places the vehicle on the floor at z = 0.
 
   Stated assumptions (no source in the paper):
   - Mass 0.5 kg in all (chassis 0.44 kg incl. battery and electronics, 30 g per wheel): typical of
-    robot kits of this size built on N20 gear motors and a 2S battery. scene.py rescales the chassis
-    mass so that the vehicle totals PhysicsParams.vehicle_mass_kg.
+    robot kits of this size built on N20 gear motors and a 2S battery. The total is
+    PhysicsParams.vehicle_mass_kg (calibrated and randomized), each wheel VehicleSpec.wheel_mass_kg;
+    scene.py gives the chassis the rest.
   - Chassis inertia: a uniform box of the chassis dimensions (MuJoCo computes it from the geom).
   - Motors: N20 micro metal gear motor, 6 V, 1:100, ~300 rpm no-load (31.4 rad/s) and ~0.1 N*m
     (about 1 kg*cm) stall torque; modelled as a wheel-velocity servo whose torque is clamped to the
@@ -31,20 +34,20 @@
   <default>
     <default class="ugv">
       <default class="chassis">
-        <geom type="box" size="0.059875 0.052505 0.039535" mass="0.44"
-              contype="2" conaffinity="3" condim="3" friction="0.5 0.005 0.0001" rgba="0.8 0.8 0.8 1"/>
+        <geom type="box" contype="2" conaffinity="3" condim="3" friction="0.5 0.005 0.0001"
+              rgba="0.8 0.8 0.8 1"/>
       </default>
       <default class="wheel_contact">
         <!-- priority 1: the wheel's friction, not the floor's, sets the wheel-ground contact -->
-        <geom type="sphere" size="0.03025" mass="0.03" contype="0" conaffinity="1" condim="6"
-              priority="1" friction="1.0 0.001 0.0003" group="3"/>
+        <geom type="sphere" contype="0" conaffinity="1" condim="6" priority="1"
+              friction="1.0 0.001 0.0003" group="3"/>
       </default>
       <default class="wheel_visual">
-        <geom type="cylinder" size="0.03025 0.01" contype="0" conaffinity="0" mass="0"
-              group="1" rgba="0.12 0.12 0.12 1"/>
+        <geom type="cylinder" contype="0" conaffinity="0" mass="0" group="1"
+              rgba="0.12 0.12 0.12 1"/>
       </default>
       <default class="caster">
-        <geom type="sphere" size="0.008" mass="0" contype="0" conaffinity="1" condim="1"
+        <geom type="sphere" mass="0" contype="0" conaffinity="1" condim="1"
               priority="1" group="3" rgba="0.5 0.5 0.5 1"/>
       </default>
       <default class="wheel_joint">
@@ -60,18 +63,20 @@
   <worldbody>
     <body name="base" childclass="ugv">
       <freejoint name="root"/>
-      <geom name="chassis" class="chassis" pos="0 0 0.047535"/>
-      <geom name="front_caster" class="caster" pos="0.045 0 0.008"/>
-      <geom name="rear_caster" class="caster" pos="-0.045 0 0.008"/>
-      <geom name="heading_marker" type="box" size="0.02 0.01 0.002" pos="0.04 0 0.0871"
-            contype="0" conaffinity="0" mass="0" group="1" rgba="1 1 1 1"/>
+      <!-- sizes and positions: scene.py, from VehicleSpec -->
+      <geom name="chassis" class="chassis"/>
+      <geom name="front_caster" class="caster"/>
+      <geom name="rear_caster" class="caster"/>
+      <!-- a white tab on the chassis' front half (size fixed: a marker, not part of the robot) -->
+      <geom name="heading_marker" type="box" size="0.02 0.01 0.002" contype="0" conaffinity="0"
+            mass="0" group="1" rgba="1 1 1 1"/>
       <site name="origin" pos="0 0 0" size="0.005"/>
-      <body name="left_wheel" pos="0 0.042335 0.03025">
+      <body name="left_wheel">
         <joint name="left_wheel" class="wheel_joint"/>
         <geom name="left_wheel_contact" class="wheel_contact"/>
         <geom name="left_wheel_visual" class="wheel_visual" euler="1.5707963 0 0"/>
       </body>
-      <body name="right_wheel" pos="0 -0.042335 0.03025">
+      <body name="right_wheel">
         <joint name="right_wheel" class="wheel_joint"/>
         <geom name="right_wheel_contact" class="wheel_contact"/>
         <geom name="right_wheel_visual" class="wheel_visual" euler="1.5707963 0 0"/>

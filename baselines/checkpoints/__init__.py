@@ -1,0 +1,5 @@
+"""Data package siege_mj.checkpoints: the shipped policy checkpoints (every file but *.zip).
+
+It installs under siege_mj by the package-dir mapping in pyproject.toml; this file makes it a
+regular package, which the editable install needs to find it (siege_mj/resources.py reads it).
+"""

@@ -1,0 +1,124 @@
+"""The algorithm registry: every learned algorithm, by name, and how to build, load and rebuild it.
+
+Each algorithm is one module here that calls :func:`register` on import (``attn_sac``, ``sac``,
+``td3``); this package imports them once, below. Adding an algorithm is one module plus its
+``baselines/NAME.toml``. Training (:mod:`siege_mj.training.run`), checkpoint loading
+(:mod:`siege_mj.evaluation.policies`), the bench's default list and the ``train`` command's
+choices all read the registry instead of spelling out names.
+
+SB3 and torch are imported inside the functions an :class:`Algorithm` holds, so importing the
+registry (e.g. for ``siege-mj --help``) stays cheap.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from siege_mj.config import ConfigError
+
+if TYPE_CHECKING:
+    from siege_mj.config import TaskConfig, TrainConfig
+
+# baselines/ of a source checkout: the hyperparameter file behind each shipped checkpoint.
+BASELINES_DIR = Path(__file__).resolve().parents[2] / "baselines"
+
+
+class UnknownAlgorithmError(ConfigError, KeyError):
+    """No algorithm of that name is registered; the message lists the registered ones."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0]) if self.args else ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Algorithm:
+    """One learned algorithm.
+
+    - ``model_class()``: the SB3 algorithm class whose ``load`` reads its training checkpoints;
+    - ``policy_options(train, task)``: JSON-native options that fix the policy network (net_arch,
+      ...), recorded in a policy-only file (:mod:`siege_mj.algorithms.policy_file`);
+    - ``policy_spec(options)``: the SB3 policy class and its constructor kwargs for those options,
+      shared by training and by rebuilding a shipped policy, so the two cannot drift apart;
+    - ``build(train, task, vec_env, seed, tensorboard_dir)``: a fresh SB3 model for a run;
+    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config.
+    """
+
+    name: str
+    summary: str
+    model_class: Callable[[], type]
+    policy_options: Callable[[TrainConfig, TaskConfig], dict[str, Any]]
+    policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
+    build: Callable[[TrainConfig, TaskConfig, Any, int, Path | None], Any]
+    baseline_config: Path | None = None
+
+
+_REGISTRY: dict[str, Algorithm] = {}
+
+
+def register(algorithm: Algorithm) -> Algorithm:
+    """Add ``algorithm`` under its name; a second algorithm with a taken name is an error."""
+    if algorithm.name in _REGISTRY and _REGISTRY[algorithm.name] is not algorithm:
+        raise ValueError(f"algorithm {algorithm.name!r} is already registered")
+    _REGISTRY[algorithm.name] = algorithm
+    return algorithm
+
+
+def get(name: str) -> Algorithm:
+    """The registered algorithm ``name``; :class:`UnknownAlgorithmError` lists the known names."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise UnknownAlgorithmError(
+            f"unknown algorithm {name!r}: expected one of {', '.join(names())}"
+        ) from None
+
+
+def names() -> tuple[str, ...]:
+    """Registered algorithm names, in registration order (the bench's report order)."""
+    return tuple(_REGISTRY)
+
+
+def off_policy_kwargs(
+    train: TrainConfig, seed: int, tensorboard_dir: Path | None
+) -> dict[str, Any]:
+    """Keyword arguments every SB3 off-policy algorithm here takes from ``[train]``."""
+    return {
+        "learning_rate": train.learning_rate,
+        "buffer_size": train.buffer_size,
+        "batch_size": train.batch_size,
+        "gamma": train.gamma,
+        "tau": train.tau,
+        "train_freq": train.train_freq,
+        "gradient_steps": train.gradient_steps,
+        "learning_starts": train.learning_starts,
+        "seed": seed,
+        "verbose": 0,
+        "device": "cpu",
+        "tensorboard_log": str(tensorboard_dir) if tensorboard_dir else None,
+    }
+
+
+def baseline_path(name: str) -> Path | None:
+    """``baselines/NAME.toml`` if the source checkout has it (an installed wheel does not)."""
+    path = BASELINES_DIR / f"{name}.toml"
+    return path if path.exists() else None
+
+
+# The built-in algorithms, imported after the names they use are defined; order = report order.
+from siege_mj.algorithms import attn_sac, sac, td3  # noqa: E402
+
+__all__ = [
+    "Algorithm",
+    "UnknownAlgorithmError",
+    "attn_sac",
+    "baseline_path",
+    "get",
+    "names",
+    "off_policy_kwargs",
+    "register",
+    "sac",
+    "td3",
+]

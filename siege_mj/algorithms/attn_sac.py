@@ -1,0 +1,81 @@
+"""SAC with the paper's actor and attention critic (:mod:`siege_mj.policies`).
+
+``train.critic`` picks the critic: ``"paper"`` (:class:`~siege_mj.policies.AttentionSACPolicy`) or
+``"entity"`` (:class:`~siege_mj.policies.EntityAttentionSACPolicy`); ``train.actor_std_head`` the
+actor's std head.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from siege_mj.algorithms import Algorithm, baseline_path, off_policy_kwargs, register
+
+if TYPE_CHECKING:
+    from siege_mj.config import TaskConfig, TrainConfig
+
+
+def model_class() -> type:
+    """SB3's SAC (the policy class carries the architecture)."""
+    from stable_baselines3 import SAC
+
+    return SAC
+
+
+def policy_options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
+    """Actor trunk widths, std head and critic kind; the entity critic also needs the layout of
+    the task's observation (its tokens are slices of it)."""
+    options: dict[str, Any] = {
+        "net_arch": list(train.net_arch),
+        "actor_std_head": train.actor_std_head,
+        "critic": train.critic,
+    }
+    if train.critic == "entity":
+        from siege_mj.task.observation import observation_layout
+
+        options["observation_layout"] = observation_layout(task.observation, task.n_pursuers)
+    return options
+
+
+def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
+    """The attention SAC policy class of ``options["critic"]`` and its kwargs."""
+    from siege_mj.policies import AttentionSACPolicy, EntityAttentionSACPolicy
+
+    arch = list(options["net_arch"])
+    policy_class = EntityAttentionSACPolicy if options["critic"] == "entity" else AttentionSACPolicy
+    kwargs: dict[str, Any] = {
+        "net_arch": {"pi": arch, "qf": arch},
+        "actor_std_head": options["actor_std_head"],
+    }
+    if options["critic"] == "entity":
+        kwargs["observation_layout"] = dict(options["observation_layout"])
+    return policy_class, kwargs
+
+
+def build(
+    train: TrainConfig, task: TaskConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None
+) -> Any:
+    """A fresh attention-SAC model."""
+    policy_class, policy_kwargs = policy_spec(policy_options(train, task))
+    return model_class()(
+        policy_class,
+        vec_env,
+        ent_coef=train.ent_coef,
+        policy_kwargs=policy_kwargs,
+        **off_policy_kwargs(train, seed, tensorboard_dir),
+    )
+
+
+ALGORITHM = register(
+    Algorithm(
+        name="attn_sac",
+        summary="SAC with the paper's actor and attention critic",
+        model_class=model_class,
+        policy_options=policy_options,
+        policy_spec=policy_spec,
+        build=build,
+        baseline_config=baseline_path("attn_sac"),
+    )
+)

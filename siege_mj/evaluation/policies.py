@@ -1,0 +1,356 @@
+"""What :func:`siege_mj.evaluation.runner.evaluate` drives, and where policies come from.
+
+- :class:`Policy`: the protocol (reset, then (n, 2) [v, ω] commands per control step), with
+  adapters for scripted controllers and ``fn(observation) -> action`` callables;
+- built-in names (:data:`POLICY_FACTORIES`: ``traditional``);
+- shipped names (:data:`SHIPPED_POLICIES`): policy-only files ``NAME.policy.pt`` + ``.policy.json``
+  in :func:`siege_mj.resources.checkpoint_dir`, rebuilt through the algorithm registry
+  (:mod:`siege_mj.algorithms.policy_file`);
+- SB3 ``.zip`` training checkpoints (``best_model.zip``, ``final_model.zip``,
+  ``checkpoints/step_N/model.zip``), loaded with the registered algorithm's SB3 class.
+
+This module is the one home of checkpoint lookup: :func:`find_checkpoint`,
+:func:`training_config_of` and :func:`trained_on`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from siege_mj import algorithms
+from siege_mj.algorithms.policy_file import (
+    WEIGHTS_SUFFIX,
+    PolicyFileError,
+    load_policy_file,
+    read_metadata,
+)
+from siege_mj.config import TaskConfig, VehicleSpec
+from siege_mj.resources import checkpoint_dir
+from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands
+from siege_mj.task.observation import observation_size, observe
+from siege_mj.task.task import SiegeState
+
+
+class PolicyError(ValueError):
+    """A policy name or checkpoint cannot be resolved or loaded; the message says why."""
+
+
+# -- policies --------------------------------------------------------------------------------
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """What :func:`evaluate` drives: reset at episode start, then (n, 2) [v, ω] per control step."""
+
+    def reset(self) -> None:
+        """Forget any per-episode state (called before every episode)."""
+
+    def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
+        """(n, 2) pursuer commands [v m/s, ω rad/s] for ``state`` / its ``observation``."""
+
+
+class ScriptedPolicy:
+    """Adapter for a scripted controller (``.reset()``, ``.commands(state)``); no observation."""
+
+    def __init__(self, controller: Any) -> None:
+        self.controller = controller
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
+        return np.asarray(self.controller.commands(state), dtype=float)
+
+
+class ActionPolicy:
+    """Adapter for ``fn(observation) -> flat action`` in [-1, 1]^(2n), as the Gymnasium env takes.
+
+    Example: ``ActionPolicy(lambda obs: model.predict(obs, deterministic=True)[0])`` for an SB3
+    model. Actions map to commands with :func:`siege_mj.sim.drive.action_to_commands` (the env's map).
+    """
+
+    def __init__(
+        self,
+        fn: Callable[[np.ndarray], np.ndarray],
+        vehicle_spec: VehicleSpec = NOMINAL_VEHICLE,
+        reset_fn: Callable[[], None] | None = None,
+    ) -> None:
+        self.fn = fn
+        self.vehicle_spec = vehicle_spec
+        self.reset_fn = reset_fn
+
+    def reset(self) -> None:
+        if self.reset_fn is not None:
+            self.reset_fn()
+
+    def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
+        return action_to_commands(self.fn(observation), self.vehicle_spec)
+
+
+class SB3Policy(ActionPolicy):
+    """An SB3 model or policy (``.model``) acting deterministically: ``.predict(obs, True)[0]``.
+
+    ``model`` is a loaded algorithm (from a ``.zip``) or a bare SB3 policy (from a policy-only
+    file); both ``predict`` the same way. ``observation_kind`` is the observation it was trained on;
+    when given, the policy builds it from the state itself, so that it can run in a task configured
+    with another observation.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        vehicle_spec: VehicleSpec = NOMINAL_VEHICLE,
+        observation_kind: str | None = None,
+    ) -> None:
+        super().__init__(lambda obs: model.predict(obs, deterministic=True)[0], vehicle_spec)
+        self.model = model
+        self.observation_kind = observation_kind
+
+    def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
+        if self.observation_kind is not None:
+            observation = observe(
+                self.observation_kind,
+                state.target_pose,
+                state.pursuer_poses,
+                float(state.target_velocity[0]),
+                state.pursuer_velocities[:, 0],
+            )
+        return super().commands(state, observation)
+
+
+def _traditional(task: TaskConfig) -> Policy:
+    try:
+        from siege_mj.control.traditional import TraditionalController
+    except ImportError as err:
+        raise PolicyError(f"the traditional controller is unavailable ({err})") from None
+    return ScriptedPolicy(TraditionalController(task))
+
+
+# Built-in policies: name -> factory(task). Tests and plugins may add entries.
+POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {"traditional": _traditional}
+
+
+# -- checkpoint lookup -----------------------------------------------------------------------
+
+# Shipped learned policies: NAME.policy.pt (+ NAME.policy.json) in the checkpoint folder, with
+# NAME.toml (the training run's config.toml) beside them. SIEGE_MJ_CHECKPOINTS overrides the folder.
+CHECKPOINT_DIR = checkpoint_dir()
+SHIPPED_POLICIES: dict[str, Path] = {
+    p.name.removesuffix(WEIGHTS_SUFFIX): p
+    for p in sorted(CHECKPOINT_DIR.glob(f"*{WEIGHTS_SUFFIX}"))
+}
+
+
+def shipped_path(name: str) -> Path:
+    """Where the shipped policy ``name`` is (or would be): ``NAME.policy.pt`` in the folder."""
+    return CHECKPOINT_DIR / f"{name}{WEIGHTS_SUFFIX}"
+
+
+def known_policy_names() -> list[str]:
+    """Names :func:`resolve_policy` accepts besides checkpoint paths."""
+    return sorted(POLICY_FACTORIES) + sorted(SHIPPED_POLICIES)
+
+
+def find_checkpoint(text: str) -> Path | None:
+    """The checkpoint file ``text`` names (SB3 drops ``.zip`` from saved names), if it exists."""
+    path = Path(text)
+    candidates = (path, path.with_name(path.name + ".zip")) if path.name else ()
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def training_config_of(checkpoint: Path) -> Path | None:
+    """The training configuration that produced ``checkpoint``, if it can be found.
+
+    Looked for as ``NAME.toml`` beside it (shipped ``NAME.policy.pt``, or ``NAME.zip``), then
+    ``config.toml`` in its folder or up to two folders above (a run folder's best/final models and
+    its checkpoints/step_N/model.zip).
+    """
+    stem = checkpoint.name.removesuffix(WEIGHTS_SUFFIX).removesuffix(".zip")
+    sidecar = checkpoint.with_name(stem + ".toml")
+    if sidecar.exists():
+        return sidecar
+    for folder in (checkpoint.parent, *list(checkpoint.parents)[1:3]):
+        if (folder / "config.toml").exists():
+            return folder / "config.toml"
+    return None
+
+
+def trained_on(checkpoint: Path) -> dict[str, Any] | None:
+    """``{"observation", "n_pursuers", "reward"}`` the checkpoint was trained with, if known."""
+    if checkpoint.name.endswith(WEIGHTS_SUFFIX):
+        try:
+            return dict(read_metadata(checkpoint)["trained_on"])
+        except PolicyFileError:
+            return None
+    config = training_config_of(checkpoint)
+    if config is None:
+        return None
+    from siege_mj.config import load_train_config
+
+    task = load_train_config(config)[1]
+    return {
+        "observation": task.observation,
+        "n_pursuers": task.n_pursuers,
+        "reward": task.reward.kind,
+    }
+
+
+# -- loading ---------------------------------------------------------------------------------
+
+
+def _sb3_algorithm_hint(path: Path) -> str | None:
+    """``SAC`` or ``TD3`` judged from the attributes SB3 saved in the zip's ``data`` entry, if clear.
+
+    SB3 saves SAC's entropy settings and TD3's target-policy noise; the name is an SB3 class name,
+    matched against the registered algorithms' classes by :func:`load_sb3_policy`.
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return None
+    if not isinstance(data, dict):
+        return None
+    if "ent_coef" in data or "target_entropy" in data:
+        return "SAC"
+    if "target_policy_noise" in data or "policy_delay" in data:
+        return "TD3"
+    return None
+
+
+def _checked(
+    path: Path,
+    model: Any,
+    trained: dict[str, Any] | None,
+    task: TaskConfig,
+    vehicle_spec: VehicleSpec | None,
+) -> SB3Policy:
+    """``model`` as an :class:`SB3Policy`, after checking its spaces against ``task``."""
+    observation_kind = task.observation
+    if trained is not None:
+        if trained["n_pursuers"] != task.n_pursuers:
+            raise PolicyError(
+                f"{path} was trained with {trained['n_pursuers']} pursuers; "
+                f"the task has {task.n_pursuers}"
+            )
+        observation_kind = trained["observation"]
+    n_obs = observation_size(observation_kind, task.n_pursuers)
+    obs_shape = tuple(model.observation_space.shape or ())
+    if obs_shape != (n_obs,):
+        raise PolicyError(
+            f"{path}: the model observes shape {obs_shape}, but the {observation_kind!r} "
+            f"observation with {task.n_pursuers} pursuers has shape ({n_obs},)"
+        )
+    act_shape = tuple(model.action_space.shape or ())
+    if act_shape != (2 * task.n_pursuers,):
+        raise PolicyError(
+            f"{path}: the model acts with shape {act_shape}, "
+            f"the task needs ({2 * task.n_pursuers},)"
+        )
+    return SB3Policy(model, vehicle_spec or task.vehicle, observation_kind=observation_kind)
+
+
+def _require_sb3(path: Path) -> None:
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        raise PolicyError(
+            f"{path}: loading a checkpoint needs stable-baselines3 (pip install 'siege-mj[rl]')"
+        ) from None
+
+
+def load_sb3_policy(
+    path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec | None = None
+) -> SB3Policy:
+    """An SB3 training checkpoint (``.zip``) as an :class:`SB3Policy` (deterministic actions).
+
+    The SB3 class is the registered algorithm's: the run's ``config.toml`` names it, else the zip's
+    saved attributes hint at it; failing both, every registered class is tried. The model's
+    observation and action sizes must match ``task``.
+    """
+    path = Path(path)
+    if not zipfile.is_zipfile(path):
+        raise PolicyError(f"{path}: not a stable-baselines3 checkpoint (.zip)")
+    _require_sb3(path)
+    config_path = training_config_of(path)
+    named = None
+    if config_path is not None:
+        from siege_mj.config import load_train_config
+
+        named = load_train_config(config_path)[0].algo
+        try:
+            algorithms.get(named)
+        except algorithms.UnknownAlgorithmError as err:
+            raise PolicyError(f"{path} ({config_path}): {err}") from None
+    # One try per distinct SB3 class: the saved policy class carries the network, so algorithms
+    # sharing an SB3 class (attn_sac and sac) load alike.
+    classes: dict[str, type] = {}
+    for name in [named] if named else algorithms.names():
+        cls = algorithms.get(name).model_class()
+        classes.setdefault(cls.__name__, cls)
+    hint = _sb3_algorithm_hint(path)
+    if hint in classes:
+        classes = {hint: classes[hint], **classes}
+    errors = []
+    model = None
+    for class_name, cls in classes.items():
+        try:
+            model = cls.load(path, device="cpu")
+            break
+        except Exception as err:  # SB3 raises many kinds on a mismatched or corrupt file
+            first_line = (str(err).strip().splitlines() or [""])[0]
+            errors.append(f"{class_name}: {type(err).__name__}: {first_line}")
+    if model is None:
+        raise PolicyError(
+            f"{path}: cannot load as an SB3 {' or '.join(classes)} checkpoint ({'; '.join(errors)})"
+        )
+    return _checked(path, model, trained_on(path), task, vehicle_spec)
+
+
+def load_shipped_policy(
+    path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec | None = None
+) -> SB3Policy:
+    """A policy-only file ``NAME.policy.pt`` (with its ``.policy.json``) as an :class:`SB3Policy`."""
+    path = Path(path)
+    _require_sb3(path)
+    try:
+        policy, metadata = load_policy_file(path)
+    except PolicyFileError as err:
+        raise PolicyError(str(err)) from None
+    return _checked(path, policy, metadata["trained_on"], task, vehicle_spec)
+
+
+def load_checkpoint(
+    path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec | None = None
+) -> SB3Policy:
+    """A policy-only ``.policy.pt`` or an SB3 ``.zip`` checkpoint, by its name."""
+    path = Path(path)
+    if path.name.endswith(WEIGHTS_SUFFIX):
+        return load_shipped_policy(path, task, vehicle_spec)
+    return load_sb3_policy(path, task, vehicle_spec)
+
+
+def resolve_policy(name_or_path: str | os.PathLike[str], task: TaskConfig) -> Policy:
+    """``traditional`` (or another built-in name), a shipped name, or a checkpoint path."""
+    text = os.fspath(name_or_path)
+    if text in POLICY_FACTORIES:
+        return POLICY_FACTORIES[text](task)
+    if text in SHIPPED_POLICIES:
+        return load_checkpoint(SHIPPED_POLICIES[text], task)
+    found = find_checkpoint(text)
+    if found is not None:
+        return load_checkpoint(found, task)
+    known = ", ".join(known_policy_names())
+    if Path(text).suffix in (".zip", ".pt") or os.sep in text:
+        raise PolicyError(f"policy checkpoint {text!r} not found (known policy names: {known})")
+    raise PolicyError(
+        f"unknown policy {text!r}: expected one of {known}, "
+        f"or a checkpoint path (an SB3 .zip or a {WEIGHTS_SUFFIX} file)"
+    )
