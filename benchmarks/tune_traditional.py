@@ -54,7 +54,7 @@ def evaluate(
     n_pursuers: int = 3,
     **gains: object,
 ) -> dict:
-    """Run the controller on ``seeds`` and summarise (DESIGN.md section 1's metric definitions)."""
+    """Run the controller on ``seeds`` and summarise (docs/design.md section 1's metric definitions)."""
     config = task_overrides(TaskConfig(), {"scenarios": scenarios, "n_pursuers": n_pursuers})
     task = SiegeTask(config, backend)
     ctrl = TraditionalController(config, **gains)

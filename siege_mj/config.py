@@ -75,13 +75,15 @@ class VehicleSpec:
         return 2 * self.wheel_mass_kg
 
 
+# The simulators behind siege_mj.sim.backends.make_backend: contact physics and eq. (1).
+BACKENDS = ("mujoco", "kinematic")
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
 
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsParams:
-    """Physics parameters users calibrate and randomize (DESIGN.md section 2).
+    """Physics parameters users calibrate and randomize (docs/design.md section 2).
 
     The defaults equal the values written in the MJCF (which holds no masses); ``scene.build_model``
     applies every field at build time, so a field is the single source of its value.
@@ -285,7 +287,7 @@ EVADER_STRATEGIES = ("paper", "straight", "static")
 class EvaderConfig:
     """The target's escape strategy (paper section 2.2) and its parameters.
 
-    Defaults (DESIGN.md section 1): cruise 0.15 m/s toward an endpoint 2.5 m from the start on the side
+    Defaults (docs/design.md section 1): cruise 0.15 m/s toward an endpoint 2.5 m from the start on the side
     away from the pursuers; within 0.5 m of a pursuer it flees at up to 0.3 m/s. Both stay below the
     pursuers' 0.5 m/s (V_T < V_i); a slower evader makes the task trivial.
     """
@@ -319,11 +321,11 @@ ANGLE_UNITS = ("radians", "degrees")
 
 @dataclasses.dataclass(frozen=True)
 class RewardConfig:
-    """Reward (eqs. 13-18, typos fixed as in DESIGN.md) as weights on named terms.
+    """Reward (eqs. 13-18, typos fixed as in docs/design.md) as weights on named terms.
 
     ``paper``: Re = 0.6 Σ R_Pi + 0.4 Σ R_angle_i + R_circle + P_collision + P_longdistance − 0.1.
     ``shaped``: the paper's dense terms as a potential Φ, reward γΦ(s') − Φ(s) plus the sparse terms,
-    so that ending an episode early is never attractive (DESIGN.md, "Two traps").
+    so that ending an episode early is never attractive (docs/design.md, "Two traps").
     ``traditional``: −Σ d_Pi per step, +30 on capture, −10 on collision or too far (our definition).
     """
 
@@ -493,10 +495,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.critic not in ("paper", "entity"):
             raise ConfigError(f"train.critic must be 'paper' or 'entity', got {self.critic!r}")
-        if self.backend not in ("mujoco", "kinematic"):
-            raise ConfigError(
-                f"train.backend must be 'mujoco' or 'kinematic', got {self.backend!r}"
-            )
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"train.backend must be one of {BACKENDS}, got {self.backend!r}")
         for name in (
             "total_steps",
             "n_envs",

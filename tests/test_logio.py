@@ -1,4 +1,4 @@
-"""Tests for siege_mj.sim2real.logio: the CSV log format of DESIGN.md §2."""
+"""Tests for siege_mj.sim2real.logio: the CSV log format of docs/design.md section 2."""
 
 from __future__ import annotations
 

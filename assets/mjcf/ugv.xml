@@ -26,7 +26,7 @@
   - Passive support: two frictionless (condim 1) ball casters, front and rear, so the chassis cannot
     pitch and the casters add no drag.
   Wheel contact is a sphere of the wheel radius: a cylinder standing on a plane gets two edge contacts
-  and crabs (DESIGN.md section 4). The cylinder is visual only.
+  and crabs (docs/design.md section 3). The cylinder is visual only.
 -->
 <mujoco model="ugv">
   <compiler angle="radian" autolimits="true"/>

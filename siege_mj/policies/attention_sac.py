@@ -2,7 +2,7 @@
 
 Use as ``stable_baselines3.SAC(AttentionSACPolicy, env)``.
 
-How we read the ambiguous text (DESIGN.md section 1):
+How we read the ambiguous text (docs/design.md section 1):
 
 - **Actor**: FC 256 → FC 128 (ReLU) trunk; mean branch FC 64 (ReLU) → FC |A|; std branch
   FC |A| → ReLU → softplus. ``actor_std_head="paper"`` is that literal std head, which can never go

@@ -90,9 +90,9 @@ def policy_label(text: str) -> str:
     from pathlib import PurePath
 
     path = PurePath(text)
-    if path.suffix != ".zip" and len(path.parts) == 1:
+    if path.suffix not in (".zip", ".pt") and len(path.parts) == 1:
         return text
-    stem = path.stem
+    stem = path.name.removesuffix(".policy.pt").removesuffix(path.suffix)
     if stem not in _GENERIC_STEMS:
         return stem
     parents = [p for p in path.parent.parts if p not in ("checkpoints", "/", "")]

@@ -18,7 +18,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.config import BACKENDS, PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
 from siege_mj.sim.scene import (
@@ -28,7 +28,6 @@ from siege_mj.sim.scene import (
     validate_vehicle_name,
 )
 
-BACKENDS = ("mujoco", "kinematic")
 SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
 
 

@@ -1,4 +1,4 @@
-"""Reading and writing trajectory / command logs (DESIGN.md §2, "Log format").
+"""Reading and writing trajectory / command logs (docs/design.md section 2, "Log format").
 
 A log is a CSV file with a header and one row per vehicle per time stamp, in SI units::
 

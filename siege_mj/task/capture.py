@@ -12,7 +12,7 @@ Conventions
   pursuer index); the neighbour angle of pursuer i is the angle at T from P_i counter-clockwise to
   the next pursuer in that order (θ_iTj in the paper).
 
-The capture condition (paper eq. 2, with the generalisation in DESIGN.md section 1): every
+The capture condition (paper eq. 2, with the generalisation in docs/design.md section 1): every
 pursuer strictly inside the distance band ``d_min < d_Pi < d_max``; every neighbour angle within
 ``360/n ± angle_tol_deg`` degrees (inclusive); and T strictly inside the pursuers' polygon.
 """

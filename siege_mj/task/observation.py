@@ -9,7 +9,7 @@ Order (n = 3 gives the paper's 16 values):
 5. θ_i, i = 1..n, then θ_T: world-frame yaws, rad in [-π, π)
 
 ``paper_bearing`` appends, per pursuer, sin and cos of the target's bearing in that pursuer's own
-frame (2n values): eq. (12) gives no direction to the target (DESIGN.md, "Two traps").
+frame (2n values): eq. (12) gives no direction to the target (docs/design.md, "Two traps").
 
 ``relative`` is invariant to rotating and translating the whole scene: blocks 1-4, then per pursuer
 sin and cos of its bearing to the target in its own frame (as ``paper_bearing``), then per pursuer

@@ -257,7 +257,7 @@ class SiegeTask:
         return StepResult(self._observe_measured(g), reward, terminated, truncated, info)
 
     def episode_metrics(self) -> dict[str, Any]:
-        """Metrics of the (ended) episode: DESIGN.md section 1's definitions."""
+        """Metrics of the (ended) episode: docs/design.md section 1's definitions."""
         return {
             "seed": self.seed,
             "outcome": self.outcome,
