@@ -41,18 +41,6 @@ def _options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
     return {"net_arch": TINY_NET}  # the algorithm's own choice, whatever [train] says
 
 
-def _build(
-    train: TrainConfig, task: TaskConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None
-) -> Any:
-    policy_class, policy_kwargs = sac.policy_spec(_options(train, task))
-    return sac.model_class()(
-        policy_class,
-        vec_env,
-        policy_kwargs=policy_kwargs,
-        **algorithms.off_policy_kwargs(train, seed, tensorboard_dir),
-    )
-
-
 @pytest.fixture
 def sac_small(monkeypatch, tmp_path):
     """``sac_small`` registered in a copy of the registry (the real one is restored afterwards)."""
@@ -63,10 +51,9 @@ def sac_small(monkeypatch, tmp_path):
         algorithms.Algorithm(
             name="sac_small",
             summary="plain SAC with a 16-16 MLP",
-            model_class=sac.model_class,
+            model_class=algorithms.sb3_class("SAC"),
             policy_options=_options,
             policy_spec=sac.policy_spec,
-            build=_build,
             baseline_config=config,
         )
     )

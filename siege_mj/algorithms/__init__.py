@@ -42,7 +42,9 @@ class Algorithm:
       ...), recorded in a policy-only file (:mod:`siege_mj.algorithms.policy_file`);
     - ``policy_spec(options)``: the SB3 policy class and its constructor kwargs for those options,
       shared by training and by rebuilding a shipped policy, so the two cannot drift apart;
-    - ``build(train, task, vec_env, seed, tensorboard_dir)``: a fresh SB3 model for a run;
+    - ``model_kwargs(train, vec_env)``: the algorithm's own constructor arguments (entropy
+      coefficient, exploration noise, ...), beside the ones every off-policy algorithm takes
+      (:func:`off_policy_kwargs`);
     - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config.
     """
 
@@ -51,8 +53,26 @@ class Algorithm:
     model_class: Callable[[], type]
     policy_options: Callable[[TrainConfig, TaskConfig], dict[str, Any]]
     policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
-    build: Callable[[TrainConfig, TaskConfig, Any, int, Path | None], Any]
+    model_kwargs: Callable[[TrainConfig, Any], dict[str, Any]] = lambda train, vec_env: {}
     baseline_config: Path | None = None
+
+    def build(
+        self,
+        train: TrainConfig,
+        task: TaskConfig,
+        vec_env: Any,
+        seed: int,
+        tensorboard_dir: Path | None,
+    ) -> Any:
+        """A fresh SB3 model for a run of ``train`` on ``task``."""
+        policy_class, policy_kwargs = self.policy_spec(self.policy_options(train, task))
+        return self.model_class()(
+            policy_class,
+            vec_env,
+            policy_kwargs=policy_kwargs,
+            **self.model_kwargs(train, vec_env),
+            **off_policy_kwargs(train, seed, tensorboard_dir),
+        )
 
 
 _REGISTRY: dict[str, Algorithm] = {}
@@ -101,6 +121,22 @@ def off_policy_kwargs(
     }
 
 
+def sb3_class(name: str) -> Callable[[], type]:
+    """``model_class`` of an algorithm stable-baselines3 ships (imported when first needed)."""
+
+    def model_class() -> type:
+        import stable_baselines3
+
+        return getattr(stable_baselines3, name)
+
+    return model_class
+
+
+def mlp_options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
+    """``policy_options`` of an MLP policy: the ``[train] net_arch`` widths."""
+    return {"net_arch": list(train.net_arch)}
+
+
 def baseline_path(name: str) -> Path | None:
     """``baselines/NAME.toml`` if the source checkout has it (an installed wheel does not)."""
     path = BASELINES_DIR / f"{name}.toml"
@@ -116,9 +152,11 @@ __all__ = [
     "attn_sac",
     "baseline_path",
     "get",
+    "mlp_options",
     "names",
     "off_policy_kwargs",
     "register",
     "sac",
+    "sb3_class",
     "td3",
 ]

@@ -8,20 +8,12 @@ actor's std head.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from siege_mj.algorithms import Algorithm, baseline_path, off_policy_kwargs, register
+from siege_mj.algorithms import Algorithm, baseline_path, register, sb3_class
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
-
-
-def model_class() -> type:
-    """SB3's SAC (the policy class carries the architecture)."""
-    from stable_baselines3 import SAC
-
-    return SAC
 
 
 def policy_options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
@@ -54,28 +46,14 @@ def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
     return policy_class, kwargs
 
 
-def build(
-    train: TrainConfig, task: TaskConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None
-) -> Any:
-    """A fresh attention-SAC model."""
-    policy_class, policy_kwargs = policy_spec(policy_options(train, task))
-    return model_class()(
-        policy_class,
-        vec_env,
-        ent_coef=train.ent_coef,
-        policy_kwargs=policy_kwargs,
-        **off_policy_kwargs(train, seed, tensorboard_dir),
-    )
-
-
 ALGORITHM = register(
     Algorithm(
         name="attn_sac",
         summary="SAC with the paper's actor and attention critic",
-        model_class=model_class,
+        model_class=sb3_class("SAC"),  # the policy class carries the architecture
         policy_options=policy_options,
         policy_spec=policy_spec,
-        build=build,
+        model_kwargs=lambda train, vec_env: {"ent_coef": train.ent_coef},
         baseline_config=baseline_path("attn_sac"),
     )
 )

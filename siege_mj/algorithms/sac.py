@@ -3,25 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from siege_mj.algorithms import Algorithm, baseline_path, off_policy_kwargs, register
-
-if TYPE_CHECKING:
-    from siege_mj.config import TaskConfig, TrainConfig
-
-
-def model_class() -> type:
-    """SB3's SAC."""
-    from stable_baselines3 import SAC
-
-    return SAC
-
-
-def policy_options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
-    """The MLP widths."""
-    return {"net_arch": list(train.net_arch)}
+from siege_mj.algorithms import Algorithm, baseline_path, mlp_options, register, sb3_class
 
 
 def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
@@ -31,28 +15,14 @@ def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
     return MlpPolicy, {"net_arch": list(options["net_arch"])}
 
 
-def build(
-    train: TrainConfig, task: TaskConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None
-) -> Any:
-    """A fresh SAC model."""
-    policy_class, policy_kwargs = policy_spec(policy_options(train, task))
-    return model_class()(
-        policy_class,
-        vec_env,
-        ent_coef=train.ent_coef,
-        policy_kwargs=policy_kwargs,
-        **off_policy_kwargs(train, seed, tensorboard_dir),
-    )
-
-
 ALGORITHM = register(
     Algorithm(
         name="sac",
         summary="SB3 SAC, MLP actor and critics",
-        model_class=model_class,
-        policy_options=policy_options,
+        model_class=sb3_class("SAC"),
+        policy_options=mlp_options,
         policy_spec=policy_spec,
-        build=build,
+        model_kwargs=lambda train, vec_env: {"ent_coef": train.ent_coef},
         baseline_config=baseline_path("sac"),
     )
 )

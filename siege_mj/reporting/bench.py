@@ -19,7 +19,6 @@ available (or be a checkpoint path), otherwise it is an error.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import hashlib
 import json
@@ -31,8 +30,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
-from siege_mj.cli_args import positive_int
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
@@ -285,11 +282,13 @@ def run_bench(
     video_tile: tuple[int, int] | None = None,
     progress: bool = True,
     log: Any = print,
+    gap_episodes: int | None = None,
 ) -> dict[str, Any]:
     """Run the bench and write its report into ``out_dir``; returns the results.json payload.
 
     ``video_tile`` is the size of each algorithm's tile in the video (default 480x360 for one
-    algorithm, 320x240 each for several).
+    algorithm, 320x240 each for several). ``gap_episodes``: also append each algorithm's
+    robustness table (:func:`add_gap_sections`) with that many episodes per condition.
     """
     from siege_mj.config import TaskConfig
     from siege_mj.evaluation.policies import resolve_policy
@@ -365,6 +364,8 @@ def run_bench(
     make_readable(write_json_atomic(out_dir / "results.json", results))
     log(format_console_table(results))
     log(f"wrote {out_dir}/results.json, results.md, index.html ({results['wall_s']:.1f} s)")
+    if gap_episodes:
+        add_gap_sections(out_dir, list(results["algorithms"]), task, gap_episodes, seed, progress)
     return results
 
 
@@ -585,38 +586,6 @@ def write_bench_report(
     return files
 
 
-# -- command line ----------------------------------------------------------------------------
-
-
-def bench_command(args: argparse.Namespace) -> dict[str, Any]:
-    from siege_mj.cli_args import task_from_args
-
-    task = task_from_args(args)
-    algos = None if args.algos is None else [a for a in args.algos.split(",") if a.strip()]
-    results = run_bench(
-        args.out,
-        algos=algos,
-        episodes=args.episodes,
-        seed=args.seed,
-        task_config=task,
-        backend=args.backend,
-        params_file=args.params,
-        config_file=args.config,
-        video=not args.no_video,
-        progress=not args.no_progress,
-    )
-    if args.gap:
-        add_gap_sections(
-            args.out,
-            list(results["algorithms"]),
-            task,
-            args.gap_episodes,
-            args.seed,
-            not args.no_progress,
-        )
-    return results
-
-
 def add_gap_sections(
     out_dir: Path, names: Sequence[str], task: TaskConfig, episodes: int, seed: int, progress: bool
 ) -> None:
@@ -642,70 +611,3 @@ def add_gap_sections(
         if "</body>" in page
         else page + "".join(sections)
     )
-
-
-def _cmd_bench(args: argparse.Namespace) -> None:
-    from siege_mj.reporting.video import run_rendering_command
-
-    run_rendering_command("bench", bench_command, args)
-
-
-def add_parser(subparsers: Any) -> None:
-    """The ``bench`` sub-command (for ``siege_mj.cli.COMMAND_MODULES``)."""
-    p = subparsers.add_parser(
-        "bench",
-        help="every algorithm on the identical episodes -> comparison report",
-        description=(
-            "Evaluate every algorithm on the same episode seeds S..S+N-1 (same starts, same "
-            "physics) and write DIR/results.json, DIR/results.md (with the paper's Table 2 "
-            "beside it) and a self-contained DIR/index.html: success rate, path length per "
-            "pursuer, capture and formation time, collision / escape / timeout / too-far rates, "
-            "each with a 95% interval (Wilson for rates, bootstrap for means). Default "
-            "algorithms: traditional and every shipped checkpoint; learned algorithms without "
-            "one are skipped with a note."
-        ),
-    )
-    p.add_argument(
-        "--algos",
-        metavar="a,b,..",
-        help="comma-separated: traditional, a shipped policy name or a checkpoint path "
-        "(default: traditional plus every shipped policy)",
-    )
-    p.add_argument(
-        "--episodes", type=positive_int, default=100, metavar="N", help="episodes (default 100)"
-    )
-    p.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="first episode seed (default 0)"
-    )
-    p.add_argument(
-        "--scenarios",
-        metavar="paper|random|wide|FILE.json",
-        help="start conditions (default: the --config's, else random)",
-    )
-    p.add_argument("--backend", choices=("mujoco", "kinematic"), default="mujoco")
-    p.add_argument("--params", metavar="FILE.toml", help="physics parameters, table [physics]")
-    p.add_argument("--config", metavar="TASK.toml", help="task configuration, table [task]")
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        default="reports/bench",
-        help="report folder (default reports/bench)",
-    )
-    p.add_argument(
-        "--no-video", action="store_true", help="skip the side-by-side video of the first episode"
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.add_argument(
-        "--randomize",
-        action="store_true",
-        help="domain randomization (per-episode physics draws and pose noise; [task.randomization])",
-    )
-    p.add_argument(
-        "--gap",
-        action="store_true",
-        help="add each algorithm's robustness table (friction, latency, kinematic twin; see siege-mj gap)",
-    )
-    p.add_argument(
-        "--gap-episodes", type=positive_int, default=50, help="episodes per robustness condition"
-    )
-    p.set_defaults(handler=_cmd_bench)

@@ -16,13 +16,10 @@ With no shipped learned policy it runs traditional alone and says so. The wall t
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import time
 from pathlib import Path
 from typing import Any
-
-from siege_mj.cli_args import non_negative_int, positive_int
 
 DEFAULT_OUT = "reports/demo"
 DEFAULT_EPISODES = 20
@@ -256,46 +253,3 @@ def demo_html(payload: dict[str, Any]) -> str:
         'Data: <a href="metrics.json">metrics.json</a>.</p>',
     ]
     return html_page("siege-mj demo", "\n".join(body))
-
-
-def _cmd_demo(args: argparse.Namespace) -> None:
-    from siege_mj.reporting.video import run_rendering_command
-
-    run_rendering_command(
-        "demo",
-        lambda: run_demo(
-            args.out,
-            backend=args.backend,
-            episodes=args.episodes,
-            max_frames=args.max_frames,
-            progress=not args.no_progress,
-        ),
-    )
-
-
-def add_parser(subparsers: Any) -> None:
-    """The ``demo`` sub-command (for ``siege_mj.cli.COMMAND_MODULES``)."""
-    p = subparsers.add_parser(
-        "demo",
-        help="the main job: shipped policies and traditional on the paper scenario -> report",
-        description=(
-            "Traditional and every shipped learned policy play the paper's start (Fig. 8) in "
-            "MuJoCo. Writes DIR/index.html with a side-by-side video, trajectory snapshots, "
-            "distance and angle plots, training curves (when committed) and metrics.json, plus "
-            "success rates over N random starts. Prints its wall time."
-        ),
-    )
-    p.add_argument(
-        "--out", metavar="DIR", default=DEFAULT_OUT, help=f"report folder (default {DEFAULT_OUT})"
-    )
-    p.add_argument("--backend", choices=("mujoco", "kinematic"), default="mujoco")
-    p.add_argument(
-        "--episodes",
-        type=non_negative_int,
-        default=DEFAULT_EPISODES,
-        metavar="N",
-        help=f"random-start episodes per policy for the metrics table (default {DEFAULT_EPISODES}; 0: none)",
-    )
-    p.add_argument("--max-frames", type=positive_int, metavar="N", help="cap the video at N frames")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.set_defaults(handler=_cmd_demo)

@@ -1,4 +1,4 @@
-"""Headless video of siege episodes, and the ``siege-mj render`` command.
+"""Headless video of siege episodes (what ``siege-mj render`` writes: :func:`render_video`).
 
 An episode is first *recorded* (:func:`record_episode`: poses, MuJoCo state, capture geometry per
 control step, exactly the loop of :func:`siege_mj.evaluation.runner.run_episode`), then *drawn*
@@ -29,7 +29,6 @@ Heavy modules (mujoco, PIL, mediapy, the task) are imported inside functions, so
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import itertools
 import math
@@ -41,8 +40,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
-from siege_mj.cli_args import positive_int
 
 if TYPE_CHECKING:
     from siege_mj.config import CaptureConfig, TaskConfig, VehicleSpec
@@ -775,7 +772,7 @@ def run_rendering_command(command: str, fn: Any, *args: Any) -> Any:
         raise SystemExit(2) from None
 
 
-# -- the `render` command --------------------------------------------------------------------
+# -- rendering a video file -----------------------------------------------------------------
 
 
 def _safe_name(text: str) -> str:
@@ -784,94 +781,49 @@ def _safe_name(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in policy_label(text)) or "policy"
 
 
-def render_command(args: argparse.Namespace) -> Path:
-    """``siege-mj render``: record, draw and write the video; prints what it wrote."""
+def render_video(
+    policies: Sequence[str],
+    seed: int,
+    task: TaskConfig,
+    backend: str = "mujoco",
+    out: str | Path | None = None,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    tile_size: tuple[int, int] | None = None,
+    max_frames: int | None = None,
+    fps: float = DEFAULT_FPS,
+    hold_s: float = 1.5,
+    still: str | Path | None = None,
+) -> Path:
+    """Record episode ``seed`` of every policy, draw it and write the mp4; prints what it wrote.
+
+    ``size`` is the frame size (of each tile for several policies, unless ``tile_size``); ``out``
+    defaults to ``POLICY_seedS.mp4`` (policies joined by ``+``); ``still`` also saves the last
+    frame as PNG; the last frame is held for ``hold_s`` seconds.
+    """
     import time
 
-    from siege_mj.cli_args import task_from_args
     from siege_mj.task.scenarios import ScenarioSource
 
     started = time.perf_counter()
-    names = [p.strip() for p in args.policy.split(",") if p.strip()]
-    if not names:
+    if not policies:
         raise VideoError("POLICY is empty")
-    width, height = parse_size(args.size)
-    task = task_from_args(args)
+    check_size(*size)  # bad sizes fail before the episodes are played
+    if tile_size:
+        check_size(*tile_size)
     ScenarioSource(task)  # a malformed scenario file fails before a policy is loaded
-    recordings = record_policies(names, args.seed, task, args.backend)
-    if len(recordings) > 1 and args.tile_size:
-        width, height = parse_size(args.tile_size)
-    frames = render_recordings(recordings, (width, height), args.max_frames)
-    out = (
-        Path(args.out)
-        if args.out
-        else Path(f"{'+'.join(_safe_name(n) for n in names)}_seed{args.seed}.mp4")
-    )
-    write_video(out, hold_last(frames, args.hold, args.fps), args.fps)
-    if args.still:
-        write_png(args.still, frames[-1])
+    recordings = record_policies(policies, seed, task, backend)
+    if len(recordings) > 1 and tile_size:
+        size = tile_size
+    frames = render_recordings(recordings, size, max_frames)
+    out = Path(out) if out else Path(f"{'+'.join(_safe_name(n) for n in policies)}_seed{seed}.mp4")
+    write_video(out, hold_last(frames, hold_s, fps), fps)
+    if still:
+        write_png(still, frames[-1])
     for r in recordings:
         print(f"{r.policy}: {r.outcome} at t = {r.times_s[-1]:.1f} s")
-    size = out.stat().st_size / 1024
+    kib = out.stat().st_size / 1024
     print(
-        f"wrote {out} ({len(frames)} frames, {frames.shape[2]}x{frames.shape[1]}, {args.fps:g} fps, "
-        f"{size:.0f} KiB) in {time.perf_counter() - started:.1f} s"
+        f"wrote {out} ({len(frames)} frames, {frames.shape[2]}x{frames.shape[1]}, {fps:g} fps, "
+        f"{kib:.0f} KiB) in {time.perf_counter() - started:.1f} s"
     )
     return out
-
-
-def _cmd_render(args: argparse.Namespace) -> None:
-    run_rendering_command("render", render_command, args)
-
-
-def add_parser(subparsers: Any) -> None:
-    """The ``render`` sub-command (for ``siege_mj.cli.COMMAND_MODULES``)."""
-    p = subparsers.add_parser(
-        "render",
-        help="headless video of a policy (or several side by side) on one episode",
-        description=(
-            "Play episode SEED with POLICY and write an mp4: a top-down view that follows the "
-            "group, with trajectory trails, the capture polygon (grey forming, amber encircled, "
-            "green captured), the capture band around the target, its endpoint, and an overlay "
-            "of time, pursuer-target distances and neighbour angles. Several comma-separated "
-            "policies give a side-by-side grid on the identical episode. Rendering is off-screen "
-            "(MUJOCO_GL=egl by default; osmesa is the fallback)."
-        ),
-    )
-    p.add_argument(
-        "policy",
-        metavar="POLICY",
-        help="'traditional', a shipped policy name or an SB3 checkpoint path; "
-        "several, comma-separated, for a grid",
-    )
-    p.add_argument(
-        "--scenarios",
-        default="paper",
-        metavar="paper|random|wide|FILE.json",
-        help="start conditions (default: paper, the Fig. 8 start)",
-    )
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed (default 0)")
-    p.add_argument("--backend", choices=("mujoco", "kinematic"), default="mujoco")
-    p.add_argument("--params", metavar="FILE.toml", help="physics parameters, table [physics]")
-    p.add_argument("--config", metavar="TASK.toml", help="task configuration, table [task]")
-    p.add_argument("--out", metavar="FILE.mp4", help="output video (default POLICY_seedS.mp4)")
-    p.add_argument(
-        "--fps", type=float, default=DEFAULT_FPS, help="frames per second (default 10: real time)"
-    )
-    p.add_argument(
-        "--size",
-        default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}",
-        metavar="WxH",
-        help="frame size in pixels, even numbers (default 480x360; per tile for a grid unless --tile-size)",
-    )
-    p.add_argument("--tile-size", metavar="WxH", help="tile size of a grid (default: --size)")
-    p.add_argument("--max-frames", type=positive_int, metavar="N", help="render at most N frames")
-    p.add_argument(
-        "--hold",
-        type=float,
-        default=1.5,
-        metavar="SECONDS",
-        help="hold the last frame (default 1.5 s)",
-    )
-    p.add_argument("--still", metavar="FILE.png", help="also save the last frame as PNG")
-    p.set_defaults(handler=_cmd_render)

@@ -28,7 +28,6 @@ import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -399,52 +398,19 @@ def plot_fit(log: TrajectoryLog, result: CalibrationResult, path: str | Path) ->
     return path
 
 
-def add_parser(subparsers: Any) -> None:
-    """The ``calibrate`` sub-command."""
-    parser = subparsers.add_parser(
-        "calibrate",
-        help="fit physics parameters to a logged trajectory",
-        description=(
-            "Fit the named physics parameters so that replaying LOG.csv's commands reproduces its "
-            "poses (box-constrained Gauss-Newton over rollouts, mujoco.minimize). Prints the fitted "
-            "values with their formal 1-sigma, flags parameters the log cannot identify, the "
-            "position/heading RMSE before and after, and writes FITTED.toml (a [physics] table for "
-            "--params of replay, eval, bench and train) and a plot of logged vs simulated paths."
-        ),
-    )
-    parser.add_argument("log", metavar="LOG.csv", type=Path)
-    parser.add_argument(
-        "--params",
-        default="wheel_friction,wheel_torque_limit_nm",
-        help=f"comma-separated names from: {', '.join(CALIBRATABLE)} (default: wheel_friction,wheel_torque_limit_nm)",
-    )
-    parser.add_argument("--backend", choices=("mujoco",), default="mujoco")
-    parser.add_argument(
-        "--initial",
-        metavar="FILE.toml",
-        help="starting physics, table [physics], and the robot's geometry, table [vehicle] "
-        "(default: nominal; the [vehicle] table is copied to FITTED.toml)",
-    )
-    parser.add_argument("--out", metavar="FITTED.toml", type=Path, required=True)
-    parser.add_argument(
-        "--plot", metavar="FILE.png", type=Path, help="default: FITTED_fit.png beside --out"
-    )
-    parser.set_defaults(handler=_run)
+def write_fit(
+    out: Path,
+    log: TrajectoryLog,
+    result: CalibrationResult,
+    vehicle: VehicleSpec | None,
+    plot: Path | None = None,
+) -> Path:
+    """Write the fitted physics to ``out`` (a [physics] table, and ``vehicle`` as [vehicle]) and
+    the plot of :func:`plot_fit` to ``plot`` (default: OUT_fit.png beside ``out``); returns the
+    plot's path."""
+    from siege_mj.config import physics_to_toml
 
-
-def _run(args: Any) -> None:
-    from siege_mj.config import ParamsFile, load_params_file, physics_to_toml
-    from siege_mj.sim2real.logio import read_log
-
-    log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
-    names = [name.strip() for name in args.params.split(",") if name.strip()]
-    start = load_params_file(args.initial) if args.initial else ParamsFile(PhysicsParams(), None)
-    result = calibrate(
-        log, names, backend=args.backend, initial=start.physics, vehicle=start.vehicle
-    )
-    print(result.summary(), end="")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
     # The vehicle travels along: --params of the other commands then simulates the same robot.
-    args.out.write_text(physics_to_toml(result.physics, start.vehicle))
-    plot = plot_fit(log, result, args.plot or args.out.with_name(args.out.stem + "_fit.png"))
-    print(f"wrote {args.out} and {plot}")
+    out.write_text(physics_to_toml(result.physics, vehicle))
+    return plot_fit(log, result, plot or out.with_name(out.stem + "_fit.png"))

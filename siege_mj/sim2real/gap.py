@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from siege_mj.config import PhysicsParams, TaskConfig
 from siege_mj.files import save_figure
@@ -145,67 +143,13 @@ def plot(policy_name: str, rows: Sequence[GapRow], path: Path) -> Path:
     return path
 
 
-def add_parser(subparsers: Any) -> None:
-    """The ``gap`` sub-command."""
-    parser = subparsers.add_parser(
-        "gap",
-        help="robustness of a policy to wheel friction, latency and the kinematic/MuJoCo gap",
-        description=(
-            "Evaluate POLICY on the same seeded episodes at several wheel friction levels, several "
-            "actuation latencies, and on the kinematic twin; write a robustness table (Markdown and "
-            "JSON) and a plot to --out."
-        ),
+def write_gap_report(out_dir: Path, policy_name: str, rows: Sequence[GapRow]) -> list[Path]:
+    """Write gap.md (the table), gap.json (the rows) and gap.png (the plot) into ``out_dir``;
+    returns their paths in that order."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table, data = out_dir / "gap.md", out_dir / "gap.json"
+    table.write_text(markdown_table(policy_name, rows))
+    data.write_text(
+        json.dumps({"policy": policy_name, "rows": [dataclasses.asdict(r) for r in rows]}, indent=1)
     )
-    parser.add_argument(
-        "policy", metavar="POLICY", help="traditional, a shipped name or a checkpoint path"
-    )
-    parser.add_argument("--frictions", default=",".join(f"{f:g}" for f in DEFAULT_FRICTIONS))
-    parser.add_argument(
-        "--latencies", default=",".join(f"{f:g}" for f in DEFAULT_LATENCIES_S), help="seconds"
-    )
-    parser.add_argument("--episodes", type=int, default=50)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--scenarios", default="random")
-    parser.add_argument("--params", metavar="FILE.toml", help="base physics (default: nominal)")
-    parser.add_argument("--out", metavar="DIR", type=Path, default=Path("reports/gap"))
-    parser.add_argument("--no-progress", action="store_true")
-    parser.set_defaults(handler=_run)
-
-
-def _numbers(text: str, name: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise ValueError(f"--{name}: expected comma-separated numbers, got {text!r}") from None
-    if not values or not all(math.isfinite(v) and v >= 0 for v in values):
-        raise ValueError(f"--{name}: expected finite numbers >= 0, got {text!r}")
-    return values
-
-
-def _run(args: Any) -> None:
-    from siege_mj.config import load_params_file
-
-    if args.episodes < 1:
-        raise ValueError("--episodes must be >= 1")
-    task = TaskConfig(scenarios=args.scenarios)
-    if args.params:
-        task = load_params_file(args.params).apply(task)
-    rows = robustness(
-        args.policy,
-        task,
-        _numbers(args.frictions, "frictions"),
-        _numbers(args.latencies, "latencies"),
-        args.episodes,
-        args.seed,
-        progress=not args.no_progress,
-    )
-    table = markdown_table(args.policy, rows)
-    print(table, end="")
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "gap.md").write_text(table)
-    (args.out / "gap.json").write_text(
-        json.dumps({"policy": args.policy, "rows": [dataclasses.asdict(r) for r in rows]}, indent=1)
-    )
-    print(
-        f"wrote {args.out / 'gap.md'}, gap.json and {plot(args.policy, rows, args.out / 'gap.png').name}"
-    )
+    return [table, data, plot(policy_name, rows, out_dir / "gap.png")]

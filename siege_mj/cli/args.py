@@ -1,0 +1,142 @@
+"""What the ``siege-mj`` sub-commands share: argument types (argparse reports their errors), the
+options several commands have (written once here, so their names and help agree), and the
+conversion of the task options to a :class:`siege_mj.config.TaskConfig`."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+from siege_mj.config import BACKENDS
+
+if TYPE_CHECKING:
+    from siege_mj.config import TaskConfig
+
+SCENARIOS_METAVAR = "paper|random|wide|FILE.json"
+PARAMS_HELP = "physics parameters, table [physics]"
+CONFIG_HELP = "task configuration, table [task]"
+RANDOMIZE_HELP = (
+    "domain randomization: per-episode wheel friction, rolling friction, servo gain, torque limit, "
+    "mass and latency draws, and pose measurement noise (ranges: [task.randomization] of the config)"
+)
+
+
+class UsageError(Exception):
+    """Bad input from the user: printed as 'siege-mj CMD: error: ...' with exit status 2."""
+
+
+# -- argument types --------------------------------------------------------------------------
+
+
+def non_negative_int(text: str) -> int:
+    """A whole number >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1."""
+    value = non_negative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def comma_numbers(text: str, option: str) -> list[float]:
+    """``"0.3,0.5"`` -> [0.3, 0.5]: finite numbers >= 0; ValueError names ``--option``.
+
+    Called by the handler rather than as an argparse ``type``, so that the error is the one-line
+    'siege-mj CMD: error: ...' of :func:`siege_mj.cli.main`.
+    """
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"--{option}: expected comma-separated numbers, got {text!r}") from None
+    if not values or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise ValueError(f"--{option}: expected finite numbers >= 0, got {text!r}")
+    return values
+
+
+def comma_list(text: str) -> list[str]:
+    """``"a, b,,c"`` -> ["a", "b", "c"]: the non-empty comma-separated items, stripped."""
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+# -- shared options --------------------------------------------------------------------------
+
+
+def add_backend(
+    parser: argparse.ArgumentParser,
+    help: str | None = None,
+    choices: Sequence[str] = BACKENDS,
+) -> None:
+    """``--backend`` (default mujoco) with the simulators of :data:`siege_mj.config.BACKENDS`."""
+    parser.add_argument("--backend", choices=tuple(choices), default="mujoco", help=help)
+
+
+def add_task_options(
+    parser: argparse.ArgumentParser,
+    *,
+    scenarios: bool = True,
+    scenarios_default: str | None = None,
+    scenarios_help: str | None = None,
+    backend_help: str | None = None,
+    params_help: str = PARAMS_HELP,
+    config_help: str = CONFIG_HELP,
+) -> None:
+    """``--scenarios`` (unless ``scenarios`` is false), ``--backend``, ``--params FILE.toml`` and
+    ``--config TASK.toml``, in that order: the options :func:`task_from_args` reads."""
+    if scenarios:
+        add_scenarios(parser, scenarios_help, scenarios_default)
+    add_backend(parser, help=backend_help)
+    add_params(parser, params_help)
+    parser.add_argument("--config", metavar="TASK.toml", help=config_help)
+
+
+def add_scenarios(
+    parser: argparse.ArgumentParser,
+    help: str | None,
+    default: str | None = None,
+    metavar: str | None = SCENARIOS_METAVAR,
+) -> None:
+    """``--scenarios``: the start conditions of :class:`siege_mj.task.scenarios.ScenarioSource`."""
+    parser.add_argument("--scenarios", default=default, metavar=metavar, help=help)
+
+
+def add_params(parser: argparse.ArgumentParser, help: str = PARAMS_HELP) -> None:
+    """``--params FILE.toml``: a physics file (table [physics], optionally [vehicle])."""
+    parser.add_argument("--params", metavar="FILE.toml", help=help)
+
+
+def add_no_progress(parser: argparse.ArgumentParser, help: str | None = "no progress bars") -> None:
+    """``--no-progress``."""
+    parser.add_argument("--no-progress", action="store_true", help=help)
+
+
+def add_randomize(parser: argparse.ArgumentParser, help: str = RANDOMIZE_HELP) -> None:
+    """``--randomize``: domain randomization as configured in [task.randomization]."""
+    parser.add_argument("--randomize", action="store_true", help=help)
+
+
+def task_from_args(args: argparse.Namespace) -> TaskConfig:
+    """The TaskConfig of ``--config`` (default: the defaults) with ``--scenarios``, ``--params`` and
+    ``--randomize`` applied, for the commands that have those options."""
+    from siege_mj.config import TaskConfig, load_params_file, load_task_config
+
+    task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
+    if getattr(args, "params", None):  # [physics], and [vehicle] when the file has one
+        task = load_params_file(args.params).apply(task)
+    changes: dict[str, Any] = {}
+    if getattr(args, "scenarios", None) is not None:
+        changes["scenarios"] = str(args.scenarios)
+    if getattr(args, "randomize", False):
+        changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
+    return dataclasses.replace(task, **changes) if changes else task

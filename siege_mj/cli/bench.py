@@ -1,0 +1,92 @@
+"""``siege-mj bench``: every algorithm on the identical episodes (siege_mj/reporting/bench.py)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from siege_mj.cli.args import (
+    add_no_progress,
+    add_randomize,
+    add_task_options,
+    comma_list,
+    positive_int,
+    task_from_args,
+)
+
+
+def add_parser(subparsers: Any) -> None:
+    """The ``bench`` sub-command."""
+    p = subparsers.add_parser(
+        "bench",
+        help="every algorithm on the identical episodes -> comparison report",
+        description=(
+            "Evaluate every algorithm on the same episode seeds S..S+N-1 (same starts, same "
+            "physics) and write DIR/results.json, DIR/results.md (with the paper's Table 2 "
+            "beside it) and a self-contained DIR/index.html: success rate, path length per "
+            "pursuer, capture and formation time, collision / escape / timeout / too-far rates, "
+            "each with a 95% interval (Wilson for rates, bootstrap for means). Default "
+            "algorithms: traditional and every shipped checkpoint; learned algorithms without "
+            "one are skipped with a note."
+        ),
+    )
+    p.add_argument(
+        "--algos",
+        metavar="a,b,..",
+        help="comma-separated: traditional, a shipped policy name or a checkpoint path "
+        "(default: traditional plus every shipped policy)",
+    )
+    p.add_argument(
+        "--episodes", type=positive_int, default=100, metavar="N", help="episodes (default 100)"
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="first episode seed (default 0)"
+    )
+    add_task_options(p, scenarios_help="start conditions (default: the --config's, else random)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default="reports/bench",
+        help="report folder (default reports/bench)",
+    )
+    p.add_argument(
+        "--no-video", action="store_true", help="skip the side-by-side video of the first episode"
+    )
+    add_no_progress(p)
+    add_randomize(
+        p, "domain randomization (per-episode physics draws and pose noise; [task.randomization])"
+    )
+    p.add_argument(
+        "--gap",
+        action="store_true",
+        help="add each algorithm's robustness table (friction, latency, kinematic twin; see "
+        "siege-mj gap)",
+    )
+    p.add_argument(
+        "--gap-episodes", type=positive_int, default=50, help="episodes per robustness condition"
+    )
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run the bench into --out (OSMesa when EGL has no context for the video)."""
+    from siege_mj.reporting.bench import run_bench
+    from siege_mj.reporting.video import run_rendering_command
+
+    task = task_from_args(args)
+    run_rendering_command(
+        "bench",
+        lambda: run_bench(
+            args.out,
+            algos=None if args.algos is None else comma_list(args.algos),
+            episodes=args.episodes,
+            seed=args.seed,
+            task_config=task,
+            backend=args.backend,
+            params_file=args.params,
+            config_file=args.config,
+            video=not args.no_video,
+            progress=not args.no_progress,
+            gap_episodes=args.gap_episodes if args.gap else None,
+        ),
+    )

@@ -1,0 +1,91 @@
+"""``siege-mj train``: one algorithm of the registry (siege_mj/algorithms/), run by
+siege_mj/training/run.py with checkpoints and ``--resume``."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from siege_mj.cli.args import UsageError, add_no_progress, add_params, add_randomize, positive_int
+
+
+def _or_list(names: Sequence[str]) -> str:
+    """``a, b or c``."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+def add_parser(subparsers: Any) -> None:
+    """The ``train`` sub-command (its choices come from the registry)."""
+    from siege_mj import algorithms  # the registry; SB3 and torch load only when training
+
+    algo_names = algorithms.names()
+    p = subparsers.add_parser(
+        "train",
+        help=f"train {_or_list(algo_names)} (stable-baselines3) with checkpoints and --resume",
+        description=(
+            "Train ALGO on the siege task. The configuration (tables [train] and [task]) defaults "
+            "to baselines/ALGO.toml. The run folder gets config.toml, TensorBoard scalars (tb/), "
+            "periodic evaluations (eval_history.json), atomic checkpoints with the replay buffer "
+            "(checkpoints/), best_model.zip and final_model.zip. Ctrl-C writes a checkpoint; "
+            "--resume continues from the newest valid one with the same counters and schedules."
+        ),
+    )
+    p.add_argument(
+        "algo",
+        metavar="ALGO",
+        help="; ".join(f"{n}: {algorithms.get(n).summary}" for n in algo_names),
+    )
+    p.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="[train] and [task] tables (default: baselines/ALGO.toml)",
+    )
+    p.add_argument(
+        "--steps", type=positive_int, help="total environment steps (overrides the config)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    add_params(p)
+    p.add_argument("--out", metavar="DIR", help="run folder (default ~/siege-runs/ALGO_seedS)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its newest valid checkpoint",
+    )
+    add_no_progress(p, "no progress bar")
+    add_randomize(p)
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Train ALGO with its configuration and the command line's overrides."""
+    import dataclasses
+
+    from siege_mj import algorithms
+    from siege_mj.config import load_physics_params, load_train_config
+    from siege_mj.training.run import TrainingRun, baseline_config_path
+
+    try:
+        algorithms.get(args.algo)
+    except algorithms.UnknownAlgorithmError as err:
+        raise UsageError(str(err)) from None
+    config_path = Path(args.config) if args.config else baseline_config_path(args.algo)
+    train, task = load_train_config(config_path)
+    if train.algo != args.algo:
+        raise UsageError(f"{config_path} configures algo {train.algo!r}, not {args.algo!r}")
+    if args.steps is not None:
+        train = dataclasses.replace(train, total_steps=args.steps)
+    if args.params:
+        task = dataclasses.replace(task, physics=load_physics_params(args.params))
+    if args.randomize:
+        task = dataclasses.replace(
+            task, randomization=dataclasses.replace(task.randomization, enabled=True)
+        )
+    out = (
+        Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
+    )
+    print(f"training {args.algo} ({config_path}) for {train.total_steps} steps -> {out}")
+    TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(
+        resume=args.resume
+    )
