@@ -38,6 +38,31 @@ def test_replay_cli_writes_a_trajectory_in_the_log_format(tmp_path, backend, cap
     assert "4 vehicle(s)" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("backend", ["mujoco", "kinematic"])
+def test_replay_params_file_vehicle_table_sets_the_robot(tmp_path, backend):
+    """A [vehicle] table in --params is the replayed robot: its speed envelope clips commands."""
+    params = tmp_path / "robot.toml"
+    params.write_text("[physics]\nwheel_friction = 0.9\n\n[vehicle]\nmax_speed_mps = 0.2\n")
+    out = tmp_path / "traj.csv"
+    assert (
+        main(
+            [
+                "replay",
+                str(EXAMPLE),
+                "--backend",
+                backend,
+                "--params",
+                str(params),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    # pursuer0 is commanded 0.3 m/s for 9.9 s; this robot tops out at 0.2 m/s.
+    assert read_log(out).track("pursuer0").pose[-1, 0] == pytest.approx(1.98, abs=0.03)
+
+
 def test_kinematic_replay_ignores_later_poses_and_holds_commands():
     t = np.array([0.0, 0.5, 1.0])
     track = VehicleTrack(

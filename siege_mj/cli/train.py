@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> None:
     import dataclasses
 
     from siege_mj import algorithms
-    from siege_mj.config import load_physics_params, load_train_config
+    from siege_mj.config import load_params_file, load_train_config
     from siege_mj.training.run import TrainingRun, baseline_config_path
 
     try:
@@ -76,8 +76,8 @@ def run(args: argparse.Namespace) -> None:
         raise UsageError(f"{config_path} configures algo {train.algo!r}, not {args.algo!r}")
     if args.steps is not None:
         train = dataclasses.replace(train, total_steps=args.steps)
-    if args.params:
-        task = dataclasses.replace(task, physics=load_physics_params(args.params))
+    if args.params:  # [physics], and [vehicle] when the file has one
+        task = load_params_file(args.params).apply(task)
     if args.randomize:
         task = dataclasses.replace(
             task, randomization=dataclasses.replace(task.randomization, enabled=True)
