@@ -262,7 +262,7 @@ def _require_sb3(path: Path) -> None:
         import stable_baselines3  # noqa: F401
     except ImportError:
         raise PolicyError(
-            f"{path}: loading a checkpoint needs stable-baselines3 (pip install 'siege-mj[rl]')"
+            f"{path}: loading a checkpoint needs stable-baselines3 (a dependency of siege-mj: reinstall it)"
         ) from None
 
 
