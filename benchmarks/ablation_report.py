@@ -22,16 +22,14 @@ alone (no run folders) the script rewrites the same files.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import shutil
-import zipfile
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
-from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, read_metadata
+from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, read_metadata, zip_policy_sha256
 from siege_mj.config import TaskConfig
 from siege_mj.evaluation.runner import evaluate
 from siege_mj.files import write_json_atomic
@@ -138,8 +136,7 @@ def policy_sha256(path: Path) -> str:
     if path.name.endswith(WEIGHTS_SUFFIX):
         return read_metadata(path)["source"]["policy_pth_sha256"]
     model = path / "best_model.zip" if path.is_dir() else path
-    with zipfile.ZipFile(model) as archive:
-        return hashlib.sha256(archive.read("policy.pth")).hexdigest()
+    return zip_policy_sha256(model)
 
 
 def cached_policy_sha256(run_dir: Path) -> str | None:

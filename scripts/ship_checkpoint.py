@@ -17,16 +17,14 @@ as they are) in the policy-only format.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import shlex
 import shutil
 import sys
-import zipfile
 from pathlib import Path
 
 from siege_mj import algorithms
-from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, save_policy_file
+from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, save_policy_file, zip_policy_sha256
 from siege_mj.config import load_train_config
 from siege_mj.files import sha256_file
 from siege_mj.reporting.plots import load_run_curve
@@ -47,9 +45,8 @@ def write_policy(name: str, model_zip: Path, config_toml: Path, command: str) ->
     """Load ``model_zip`` with its algorithm's SB3 class and write NAME.policy.pt/.json."""
     train, task = load_train_config(config_toml)
     model = algorithms.get(train.algo).model_class().load(model_zip, device="cpu")
-    with zipfile.ZipFile(model_zip) as archive:
-        # The digest benchmarks/ablation_report.py compares with the run folders' best models.
-        policy_pth = hashlib.sha256(archive.read("policy.pth")).hexdigest()
+    # The digest benchmarks/ablation_report.py compares with the run folders' best models.
+    policy_pth = zip_policy_sha256(model_zip)
     source = {
         "file": _display(model_zip),
         "sha256": sha256_file(model_zip),

@@ -15,7 +15,9 @@ initialisation: these files are for acting, not for further training.
 
 from __future__ import annotations
 
+import hashlib
 import json
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,6 +36,13 @@ METADATA_SUFFIX = ".policy.json"
 
 class PolicyFileError(ValueError):
     """A policy-only file is missing, inconsistent or corrupt; the message names the file."""
+
+
+def zip_policy_sha256(model_zip: Path) -> str:
+    """sha256 of the policy weights (``policy.pth``) inside an SB3 zip: the same for two zips of
+    the same network, whatever else (optimizer state, counters) they hold."""
+    with zipfile.ZipFile(model_zip) as archive:
+        return hashlib.sha256(archive.read("policy.pth")).hexdigest()
 
 
 def metadata_path(weights: Path) -> Path:
