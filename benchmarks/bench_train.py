@@ -13,18 +13,16 @@ import argparse
 import dataclasses
 import statistics
 import time
-from pathlib import Path
 
 import torch
 
+from siege_mj import algorithms
 from siege_mj.config import load_train_config
 from siege_mj.training.run import build_model, make_vec_env
 
-BASELINES = Path(__file__).resolve().parents[1] / "baselines"
-
 
 def steps_per_second(algo: str, steps: int, threads: int) -> float:
-    train, task = load_train_config(BASELINES / f"{algo}.toml")
+    train, task = load_train_config(algorithms.get(algo).baseline_config)
     train = dataclasses.replace(train, learning_starts=1000, demo_transitions=0)
     torch.set_num_threads(threads)
     model = build_model(
@@ -41,8 +39,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--threads", type=int, default=1, help="torch threads for the learner")
+    parser.add_argument(
+        "--algos", default=",".join(algorithms.names()), help="registered algorithms (default: all)"
+    )
     args = parser.parse_args()
-    results: dict[str, list[float]] = {algo: [] for algo in ("attn_sac", "sac", "td3")}
+    results: dict[str, list[float]] = {algo: [] for algo in args.algos.split(",")}
     for _ in range(args.rounds):
         for algo in results:
             results[algo].append(steps_per_second(algo, args.steps, args.threads))
@@ -54,7 +55,8 @@ def main() -> None:
         print(
             f"  {algo:9s} {value:7.1f}   (rounds: {', '.join(f'{v:.0f}' for v in results[algo])})"
         )
-    print(f"attn_sac costs {medians['sac'] / medians['attn_sac']:.2f}x plain SAC per env step")
+    if {"attn_sac", "sac"} <= set(medians):
+        print(f"attn_sac costs {medians['sac'] / medians['attn_sac']:.2f}x plain SAC per env step")
 
 
 if __name__ == "__main__":
