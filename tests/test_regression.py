@@ -1,9 +1,11 @@
 """Success-rate regression tests (``pytest -m regression``): every shipped policy, loaded on the CPU
 with no network, evaluated on 100 seeded random-scenario episodes, must reach its floor in
-``baselines/regression_floors.toml``."""
+``baselines/regression_floors.toml``, and play each episode as the code did before the package
+layout changed (``results/layout/``)."""
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 
@@ -15,8 +17,11 @@ from siege_mj.config import TaskConfig
 from siege_mj.evaluation.policies import POLICY_FACTORIES, SHIPPED_POLICIES
 from siege_mj.evaluation.runner import evaluate
 
-FLOORS_FILE = Path(__file__).resolve().parents[1] / "baselines" / "regression_floors.toml"
+ROOT = Path(__file__).resolve().parents[1]
+FLOORS_FILE = ROOT / "baselines" / "regression_floors.toml"
 FLOORS = tomllib.loads(FLOORS_FILE.read_text())
+# The bench of the code before the package was split (results/layout/README.md).
+BEFORE_MOVE = json.loads((ROOT / "results" / "layout" / "bench_before_move.json").read_text())
 EPISODES = 100
 
 pytestmark = pytest.mark.regression
@@ -45,3 +50,20 @@ def test_success_rate_floor(name, monkeypatch):
     assert success >= entry["floor"], (
         f"{name}: success {success:.0%} < floor {entry['floor']:.0%} (measured {entry['measured']:.0%})"
     )
+    reference = BEFORE_MOVE["algorithms"].get(name)
+    if reference is not None:
+        assert_same_episodes(name, result.per_episode, reference["per_episode"])
+
+
+def assert_same_episodes(name: str, episodes: list[dict], reference: list[dict]) -> None:
+    """Every episode ends as it did before: outcome, steps and times exactly, path length to 1 µm.
+
+    Path lengths sum float32 policy outputs, whose last bits differ between CPUs (two machines
+    differed by up to 2e-7 m); everything the episode's outcome depends on matched exactly.
+    """
+    assert len(episodes) == len(reference)
+    exact = [key for key in reference[0] if key != "path_length_m"]
+    for new, old in zip(episodes, reference, strict=True):
+        where = f"{name}, seed {old['seed']}"
+        assert {k: new[k] for k in exact} == {k: old[k] for k in exact}, where
+        assert abs(new["path_length_m"] - old["path_length_m"]) < 1e-6, f"{where}: path length"
