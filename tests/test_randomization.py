@@ -70,7 +70,7 @@ def test_reset_applies_the_draw_to_the_live_model():
         drawn["vehicle_mass_kg"]
     )
     latency = info["randomized_physics"]["actuation_latency_s"]
-    assert task.backend._latency_steps == round(latency / task.backend.substep_s)
+    assert task.backend.latency_steps == round(latency / task.backend.substep_s)
     assert task.reset(4)[1]["randomized_physics"] != info["randomized_physics"]
 
 

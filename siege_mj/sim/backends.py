@@ -27,6 +27,7 @@ from siege_mj.sim.scene import (
     build_model,
     validate_vehicle_name,
 )
+from siege_mj.sim.vector_kinematic import ArcWorkspace, arc_step
 
 SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
 
@@ -57,6 +58,101 @@ def _check_poses(poses: np.ndarray, n_vehicles: int) -> np.ndarray:
             f"poses must be a finite ({n_vehicles}, 3) array of x, y, yaw; got {poses!r}"
         )
     return poses
+
+
+def warning_names(counts: np.ndarray) -> list[str]:
+    """Names of the MuJoCo warnings whose counters in ``counts`` (mjNWARNING,) are non-zero."""
+    return [w.name for w in _WARNINGS if counts[int(w)]]
+
+
+class WheelCommands:
+    """A vehicle spec's command envelope and wheel map, shared by the single and batched backends."""
+
+    def __init__(self, spec: VehicleSpec) -> None:
+        self._low = np.array([spec.min_speed_mps, -spec.max_yaw_rate_radps])
+        self._high = np.array([spec.max_speed_mps, spec.max_yaw_rate_radps])
+        self._wheel_map = drive.body_to_wheel_speeds(np.eye(2), spec)  # linear in (v, ω)
+
+    def __call__(self, commands: np.ndarray) -> np.ndarray:
+        """(m, 2) [v, ω] clipped to the envelope, as (m, 2) [left, right] wheel speeds in rad/s."""
+        # drive.saturate and drive.body_to_wheel_speeds as two clips and one matrix product.
+        return np.minimum(np.maximum(commands, self._low), self._high) @ self._wheel_map
+
+
+class ActuationQueue:
+    """One simulation's clock, kept in whole physics steps, and its actuation-latency queue.
+
+    Commands reach the wheels ``latency_steps`` physics steps after they are given; :meth:`advance`
+    turns one held command into the segments to simulate, so that the single and the batched
+    backend step the same substeps with the same wheel targets.
+    """
+
+    def __init__(self, timestep_s: float, latency_steps: int = 0) -> None:
+        self.timestep_s = timestep_s
+        self.latency_steps = latency_steps
+        self.step_count = 0
+        self.clock_s = 0.0
+        self._pending: deque[tuple[int, np.ndarray]] = deque()
+
+    def clear(self) -> None:
+        """Empty the queue and set the clock to 0 (a reset); the latency is kept."""
+        self._pending.clear()
+        self.step_count = 0
+        self.clock_s = 0.0
+
+    def substeps_for(self, duration_s: float) -> int:
+        """Physics steps that advance the clock by ``duration_s``.
+
+        The clock is kept exactly and rounded to whole timesteps, so durations that are not a
+        multiple of the timestep (a 30 Hz log) neither drift nor accumulate error.
+        """
+        if not (np.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        return round((self.clock_s + duration_s) / self.timestep_s) - self.step_count
+
+    def advance(self, ctrl: np.ndarray, duration_s: float) -> list[tuple[np.ndarray | None, int]]:
+        """Give wheel targets ``ctrl`` now and advance the clock by ``duration_s``.
+
+        Returns the segments to simulate, in order: (the wheel targets to write before it, or None
+        to keep the current ones; its number of physics steps).
+        """
+        steps = self.substeps_for(duration_s)
+        self.clock_s += duration_s
+        if self.latency_steps == 0:
+            self.step_count += steps
+            return [(ctrl, steps)]
+        # Step in segments between command arrivals; of several due at once the last one wins.
+        self._pending.append((self.step_count + self.latency_steps, ctrl))
+        segments: list[tuple[np.ndarray | None, int]] = []
+        end = self.step_count + steps
+        while self.step_count < end:
+            due = None
+            while self._pending and self._pending[0][0] <= self.step_count:
+                due = self._pending.popleft()[1]
+            next_change = self._pending[0][0] if self._pending else end
+            segment = min(end, next_change) - self.step_count
+            segments.append((due, segment))
+            self.step_count += segment
+        return segments
+
+
+def read_poses_and_velocities(
+    free_qpos: np.ndarray, free_qvel: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 3) [x, y, yaw] and (m, 2) [forward speed, yaw rate] from the vehicles' free joints.
+
+    ``free_qpos`` is (m, 7) and ``free_qvel`` (m, 6): each vehicle's free-joint qpos and qvel.
+    """
+    poses, velocities = [], []
+    # Plain floats: for a few vehicles, numpy's per-call overhead would cost more than the maths.
+    for (x, y, _, qw, qx, qy, qz), (vx, vy, _, _, _, wz) in zip(
+        free_qpos.tolist(), free_qvel.tolist(), strict=True
+    ):
+        yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        poses.append((x, y, yaw - 2 * math.pi if yaw >= math.pi else yaw))
+        # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
+        velocities.append((vx * math.cos(yaw) + vy * math.sin(yaw), wz))
+    return np.array(poses), np.array(velocities)
 
 
 class Backend(Protocol):
@@ -98,6 +194,7 @@ class KinematicBackend:
         self._poses = np.zeros((len(self.vehicles), 3))
         self._velocities = np.zeros((len(self.vehicles), 2))
         self._time_s = 0.0
+        self._arc_workspace = ArcWorkspace((len(self.vehicles),))
 
     @property
     def time_s(self) -> float:
@@ -113,19 +210,8 @@ class KinematicBackend:
         if not (np.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
         cmd = drive.saturate(_check_commands(commands, len(self.vehicles)), self.vehicle_spec)
-        v, w = cmd[:, 0], cmd[:, 1]
-        x, y, yaw = self._poses.T
-        new_yaw = yaw + w * duration_s
-        turning = np.abs(w) > 1e-9
-        safe_w = np.where(turning, w, 1.0)
-        # Arc for ω ≠ 0; the straight-line limit for ω = 0.
-        dx = np.where(
-            turning, v / safe_w * (np.sin(new_yaw) - np.sin(yaw)), v * np.cos(yaw) * duration_s
-        )
-        dy = np.where(
-            turning, -v / safe_w * (np.cos(new_yaw) - np.cos(yaw)), v * np.sin(yaw) * duration_s
-        )
-        self._poses = np.stack([x + dx, y + dy, wrap_angle(new_yaw)], axis=1)
+        # The one copy of eq. (1), shared with the vectorized twin (sim/vector_kinematic.py).
+        arc_step(self._poses, cmd, duration_s, self._poses, self._arc_workspace)
         self._velocities = cmd
         self._time_s += duration_s
 
@@ -165,21 +251,20 @@ class MujocoBackend:
         self.data = mujoco.MjData(self.model)
         self.index = VehicleIndex.from_model(self.model, self.vehicles)
         self._dt = self.model.opt.timestep
-        self._latency_steps = round(self.physics.actuation_latency_s / self._dt)
-        self._pending: deque[tuple[int, np.ndarray]] = deque()
-        self._step_count = 0
-        self._clock_s = 0.0
+        self._queue = ActuationQueue(self._dt, round(self.physics.actuation_latency_s / self._dt))
         self._settle_steps = round(SETTLE_S / self._dt)
-        spec = self.vehicle_spec
-        self._cmd_low = np.array([spec.min_speed_mps, -spec.max_yaw_rate_radps])
-        self._cmd_high = np.array([spec.max_speed_mps, spec.max_yaw_rate_radps])
-        self._wheel_map = drive.body_to_wheel_speeds(np.eye(2), spec)  # linear in (v, ω)
+        self._wheel_commands = WheelCommands(self.vehicle_spec)
         self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
         self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
 
     @property
     def time_s(self) -> float:
-        return self._clock_s
+        return self._queue.clock_s
+
+    @property
+    def latency_steps(self) -> int:
+        """Actuation latency in physics steps."""
+        return self._queue.latency_steps
 
     def set_vehicle_physics(
         self, physics: Sequence[PhysicsParams], actuation_latency_s: float
@@ -190,7 +275,7 @@ class MujocoBackend:
         timestep, integrator and cone stay those of the model the backend was built with.
         """
         apply_vehicle_physics(self.model, self.vehicles, physics, self.vehicle_spec)
-        self._latency_steps = round(actuation_latency_s / self._dt)
+        self._queue.latency_steps = round(actuation_latency_s / self._dt)
 
     @property
     def substep_s(self) -> float:
@@ -205,51 +290,25 @@ class MujocoBackend:
         mujoco.mj_step(self.model, self.data, nstep=self._settle_steps)
         self._raise_on_warning("settling after reset")
         self.data.time = 0.0
-        self._pending.clear()
-        self._step_count = 0
-        self._clock_s = 0.0
+        self._queue.clear()
 
     def substeps_for(self, duration_s: float) -> int:
-        """Physics steps that advance the clock by ``duration_s``.
-
-        The clock is kept exactly and rounded to whole timesteps, so durations that are not a
-        multiple of the timestep (a 30 Hz log) neither drift nor accumulate error.
-        """
-        if not (np.isfinite(duration_s) and duration_s >= 0):
-            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
-        return round((self._clock_s + duration_s) / self._dt) - self._step_count
+        """Physics steps that advance the clock by ``duration_s`` (see :class:`ActuationQueue`)."""
+        return self._queue.substeps_for(duration_s)
 
     def step(self, commands: np.ndarray, duration_s: float) -> None:
-        cmd = np.minimum(
-            np.maximum(_check_commands(commands, len(self.vehicles)), self._cmd_low), self._cmd_high
-        )
-        ctrl = (
-            cmd @ self._wheel_map
-        )  # (m, 2) [left, right] rad/s: drive.body_to_wheel_speeds as a matrix
-        steps = self.substeps_for(duration_s)
-        self._clock_s += duration_s
-        if self._latency_steps == 0:
-            self.data.ctrl[self.index.actuator_ids] = ctrl
+        ctrl = self._wheel_commands(_check_commands(commands, len(self.vehicles)))
+        for wheel_ctrl, steps in self._queue.advance(ctrl, duration_s):
+            if wheel_ctrl is not None:
+                self.data.ctrl[self.index.actuator_ids] = wheel_ctrl
             if steps:
                 mujoco.mj_step(self.model, self.data, nstep=steps)
-            self._step_count += steps
-        else:
-            # Commands reach the wheels latency_steps later; step in segments between arrivals.
-            self._pending.append((self._step_count + self._latency_steps, ctrl))
-            end = self._step_count + steps
-            while self._step_count < end:
-                while self._pending and self._pending[0][0] <= self._step_count:
-                    self.data.ctrl[self.index.actuator_ids] = self._pending.popleft()[1]
-                next_change = self._pending[0][0] if self._pending else end
-                segment = min(end, next_change) - self._step_count
-                mujoco.mj_step(self.model, self.data, nstep=segment)
-                self._step_count += segment
         self._raise_on_warning(f"step ending at t = {self.time_s:.3f} s")
 
     def _raise_on_warning(self, when: str) -> None:
         counts = self.data.warning.number
         if counts.any():
-            names = [w.name for w in _WARNINGS if counts[int(w)]]
+            names = warning_names(counts)
             raise PhysicsDivergenceError(
                 f"MuJoCo warning during {when}: {', '.join(names)} "
                 "(the simulation diverged or was given invalid input; it was not silently reset)"
@@ -257,18 +316,9 @@ class MujocoBackend:
 
     def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
         """(m, 3) [x, y, yaw] and (m, 2) [forward speed, yaw rate], read in one pass."""
-        poses, velocities = [], []
-        # Plain floats: for a few vehicles, numpy's per-call overhead would cost more than the maths.
-        for (x, y, _, qw, qx, qy, qz), (vx, vy, _, _, _, wz) in zip(
-            self.data.qpos[self._free_qpos].tolist(),
-            self.data.qvel[self._free_qvel].tolist(),
-            strict=True,
-        ):
-            yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-            poses.append((x, y, yaw - 2 * math.pi if yaw >= math.pi else yaw))
-            # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
-            velocities.append((vx * math.cos(yaw) + vy * math.sin(yaw), wz))
-        return np.array(poses), np.array(velocities)
+        return read_poses_and_velocities(
+            self.data.qpos[self._free_qpos], self.data.qvel[self._free_qvel]
+        )
 
     def poses(self) -> np.ndarray:
         return self.poses_and_velocities()[0]

@@ -11,12 +11,18 @@ from siege_mj.config import VehicleSpec
 NOMINAL_VEHICLE = VehicleSpec()
 
 
-def saturate(commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
-    """Clip (..., 2) commands [v m/s, ω rad/s] to the envelope v ∈ [min, max], |ω| ≤ max yaw rate."""
+def saturate(
+    commands: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE, out: np.ndarray | None = None
+) -> np.ndarray:
+    """Clip (..., 2) commands [v m/s, ω rad/s] to the envelope v ∈ [min, max], |ω| ≤ max yaw rate.
+
+    The result goes to ``out`` (same shape) when given, else to a new array.
+    """
     commands = np.asarray(commands, dtype=float)
-    out = np.empty_like(commands)
-    out[..., 0] = np.clip(commands[..., 0], spec.min_speed_mps, spec.max_speed_mps)
-    out[..., 1] = np.clip(commands[..., 1], -spec.max_yaw_rate_radps, spec.max_yaw_rate_radps)
+    if out is None:
+        out = np.empty_like(commands)
+    np.clip(commands[..., 0], spec.min_speed_mps, spec.max_speed_mps, out=out[..., 0])
+    np.clip(commands[..., 1], -spec.max_yaw_rate_radps, spec.max_yaw_rate_radps, out=out[..., 1])
     return out
 
 

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import mujoco
+import mujoco.batch
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec, check_vehicle_mass
@@ -182,6 +183,59 @@ def apply_physics(
             actuator.forcerange = [-physics.wheel_torque_limit_nm, physics.wheel_torque_limit_nm]
 
 
+# The MjModel fields that apply_vehicle_physics writes (mj_setConst then derives the rest from them).
+VEHICLE_PHYSICS_FIELDS = (
+    "geom_friction",
+    "actuator_gainprm",
+    "actuator_biasprm",
+    "actuator_forcerange",
+    "body_mass",
+    "body_inertia",
+)
+
+
+def _write_vehicle_physics(
+    model: mujoco.MjModel,
+    fields: Mapping[str, np.ndarray],
+    vehicles: Sequence[str],
+    physics: Sequence[PhysicsParams],
+    vehicle: VehicleSpec,
+) -> None:
+    """Write each vehicle's physics into ``fields``, arrays shaped like ``model``'s fields of those
+    names: the model's own arrays or one simulation's row of a batch's per-simulation fields.
+
+    One writer for both, so that a batch world and a single model given the same draws hold
+    bit-identical values (``model`` only resolves names to ids).
+    """
+    check_vehicle_mass([p.vehicle_mass_kg for p in physics], vehicle)
+    friction, gain, bias = (
+        fields["geom_friction"],
+        fields["actuator_gainprm"],
+        fields["actuator_biasprm"],
+    )
+    forcerange, mass, inertia = (
+        fields["actuator_forcerange"],
+        fields["body_mass"],
+        fields["body_inertia"],
+    )
+    for name, params in zip(vehicles, physics, strict=True):
+        for geom in WHEEL_CONTACT_GEOMS:
+            friction[model.geom(f"{name}/{geom}").id] = [
+                params.wheel_friction,
+                params.wheel_torsional_friction_m,
+                params.wheel_rolling_friction,
+            ]
+        for motor in MOTORS:
+            actuator = model.actuator(f"{name}/{motor}").id
+            gain[actuator, 0] = params.actuator_kv
+            bias[actuator, 2] = -params.actuator_kv
+            forcerange[actuator] = [-params.wheel_torque_limit_nm, params.wheel_torque_limit_nm]
+        body = model.body(f"{name}/{BASE_BODY}").id
+        chassis_mass = params.vehicle_mass_kg - vehicle.wheels_mass_kg
+        inertia[body] *= chassis_mass / mass[body]  # a uniform box: inertia scales with mass
+        mass[body] = chassis_mass
+
+
 def apply_vehicle_physics(
     model: mujoco.MjModel,
     vehicles: Sequence[str],
@@ -195,25 +249,28 @@ def apply_vehicle_physics(
     Option-level fields (timestep, integrator, cone) are not per vehicle and are left alone.
     ``vehicle`` must be the one the model was built with.
     """
-    vehicle = vehicle or VehicleSpec()
-    check_vehicle_mass([p.vehicle_mass_kg for p in physics], vehicle)
-    for name, params in zip(vehicles, physics, strict=True):
-        for geom in WHEEL_CONTACT_GEOMS:
-            model.geom(f"{name}/{geom}").friction[:] = [
-                params.wheel_friction,
-                params.wheel_torsional_friction_m,
-                params.wheel_rolling_friction,
-            ]
-        for motor in MOTORS:
-            actuator = model.actuator(f"{name}/{motor}")
-            actuator.gainprm[0] = params.actuator_kv
-            actuator.biasprm[2] = -params.actuator_kv
-            actuator.forcerange[:] = [-params.wheel_torque_limit_nm, params.wheel_torque_limit_nm]
-        body = model.body(f"{name}/{BASE_BODY}")
-        chassis_mass = params.vehicle_mass_kg - vehicle.wheels_mass_kg
-        body.inertia[:] *= chassis_mass / body.mass[0]  # a uniform box: inertia scales with mass
-        body.mass[0] = chassis_mass
+    fields = {name: getattr(model, name) for name in VEHICLE_PHYSICS_FIELDS}
+    _write_vehicle_physics(model, fields, vehicles, physics, vehicle or VehicleSpec())
     mujoco.mj_setConst(model, mujoco.MjData(model))  # derived quantities (subtree masses, ...)
+
+
+def apply_world_vehicle_physics(
+    batch: mujoco.batch.Batch,
+    world: int,
+    vehicles: Sequence[str],
+    physics: Sequence[PhysicsParams],
+    vehicle: VehicleSpec | None = None,
+) -> None:
+    """:func:`apply_vehicle_physics` for simulation ``world`` of ``batch`` only.
+
+    The fields become per-simulation (``Batch.expand``) and the constants derived from them are
+    recomputed for that simulation alone (``Batch.set_const``); the other simulations keep theirs.
+    """
+    if not 0 <= world < batch.nsim:
+        raise ValueError(f"world must be in [0, {batch.nsim}), got {world}")
+    fields = {name: batch.expand(name)[world] for name in VEHICLE_PHYSICS_FIELDS}
+    _write_vehicle_physics(batch.model, fields, vehicles, physics, vehicle or VehicleSpec())
+    batch.set_const([world])
 
 
 def build_model(
@@ -276,10 +333,14 @@ class VehicleIndex:
     def set_poses(self, data: mujoco.MjData, poses: np.ndarray) -> None:
         """Place every vehicle's free joint at its (x, y, yaw) row of ``poses`` (m, 3), on the floor
         and upright (z = 0, quaternion = rotation by yaw about z); the wheels are left alone."""
+        self.set_poses_qpos(data.qpos, poses)
+
+    def set_poses_qpos(self, qpos: np.ndarray, poses: np.ndarray) -> None:
+        """:meth:`set_poses` into one simulation's qpos vector (``data.qpos`` or a batch's row)."""
         poses = np.asarray(poses, dtype=float)
         half_yaw = 0.5 * poses[:, 2]
-        qpos = np.zeros((len(self.vehicles), 7))
-        qpos[:, 0:2] = poses[:, 0:2]
-        qpos[:, 3] = np.cos(half_yaw)
-        qpos[:, 6] = np.sin(half_yaw)
-        data.qpos[self.qpos_adr[:, None] + np.arange(7)] = qpos
+        rows = np.zeros((len(self.vehicles), 7))
+        rows[:, 0:2] = poses[:, 0:2]
+        rows[:, 3] = np.cos(half_yaw)
+        rows[:, 6] = np.sin(half_yaw)
+        qpos[self.qpos_adr[:, None] + np.arange(7)] = rows

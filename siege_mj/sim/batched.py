@@ -1,0 +1,266 @@
+"""W worlds of one siege scene stepped together on ``mujoco.batch.Batch`` (many worlds at once).
+
+World w of a :class:`BatchedMujocoBackend` is bit-identical to a :class:`MujocoBackend` given the
+same reset poses, per-vehicle physics, latency and commands: both use the same command envelope
+and wheel map (:class:`WheelCommands`), clock and latency queue (:class:`ActuationQueue`), pose
+read-out and physics writer (``scene._write_vehicle_physics``), and ``mujoco.batch`` is
+bit-identical to a loop over one MjData per simulation at any thread count.
+
+A world whose simulation fails is flagged in :attr:`BatchedMujocoBackend.diverged` and frozen (its
+commands ignored) until it is reset; the other worlds go on. Nothing is reset silently.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.sim.backends import (
+    SETTLE_S,
+    ActuationQueue,
+    WheelCommands,
+    _check_poses,
+    read_poses_and_velocities,
+    warning_names,
+)
+from siege_mj.sim.scene import (
+    VehicleIndex,
+    apply_world_vehicle_physics,
+    build_model,
+    validate_vehicle_name,
+)
+
+_NO_STAGE = mujoco.mjtStage.mjSTAGE_NONE.value
+_CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+
+
+class BatchedMujocoBackend:
+    """``n_worlds`` copies of the scene of ``vehicles``, each with its own state, physics and clock.
+
+    ``batch`` is the live ``mujoco.batch.Batch`` and ``model`` the model it copied; poses are
+    (W, m, 3) [x, y, yaw], commands and body velocities (W, m, 2).
+    """
+
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        n_worlds: int,
+        physics: PhysicsParams | None = None,
+        vehicle_spec: VehicleSpec | None = None,
+        nthread: int | None = None,
+    ) -> None:
+        if n_worlds < 1:
+            raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
+        if nthread is None:
+            nthread = os.cpu_count() or 1
+        if nthread < 1:
+            raise ValueError(f"nthread must be >= 1, got {nthread}")
+        for name in vehicles:
+            validate_vehicle_name(name)
+        self.vehicles = tuple(vehicles)
+        self.n_worlds = n_worlds
+        self.physics = physics or PhysicsParams()
+        self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
+        self.index = VehicleIndex.from_model(self.model, self.vehicles)
+        self.batch = mujoco.batch.Batch(self.model, n_worlds, nthread=nthread)
+        # Every world starts from MjData's defaults, as a fresh MujocoBackend's data does.
+        self.batch.reset(stage=_NO_STAGE)
+        self._dt = self.model.opt.timestep
+        self._settle_steps = round(SETTLE_S / self._dt)
+        latency_steps = round(self.physics.actuation_latency_s / self._dt)
+        self._queues = [ActuationQueue(self._dt, latency_steps) for _ in range(n_worlds)]
+        self._wheel_commands = WheelCommands(self.vehicle_spec)
+        self._diverged = np.zeros(n_worlds, dtype=bool)
+        self._reasons = [""] * n_worlds
+        # Live (W, ...) views of the state rows.
+        self._qpos = self.batch.bind("qpos")
+        self._qvel = self.batch.bind("qvel")
+        self._ctrl = self.batch.bind("ctrl")
+        self._time = self.batch.bind("time")
+        self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
+        self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
+
+    @property
+    def nthread(self) -> int:
+        """Threads of the batch (the caller's included)."""
+        return self.batch.nthread
+
+    @property
+    def substep_s(self) -> float:
+        """Physics timestep."""
+        return self._dt
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """(W,) each world's clock, s since its last reset."""
+        return np.array([queue.clock_s for queue in self._queues])
+
+    @property
+    def latency_steps(self) -> np.ndarray:
+        """(W,) each world's actuation latency in physics steps."""
+        return np.array([queue.latency_steps for queue in self._queues])
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """(W,) bool: the worlds whose simulation failed since their last reset (a copy)."""
+        return self._diverged.copy()
+
+    def divergence_reasons(self) -> dict[int, str]:
+        """Why each diverged world failed: world -> MuJoCo's warning or error, and when."""
+        return {int(w): self._reasons[w] for w in np.flatnonzero(self._diverged)}
+
+    def substeps_for(self, duration_s: float) -> np.ndarray:
+        """(W,) physics steps that advance each world's clock by ``duration_s``."""
+        return np.array([queue.substeps_for(duration_s) for queue in self._queues])
+
+    def set_world_physics(
+        self,
+        world: int,
+        physics_per_vehicle: Sequence[PhysicsParams],
+        actuation_latency_s: float,
+    ) -> None:
+        """World ``world``'s per-vehicle physics and latency, as ``MujocoBackend.set_vehicle_physics``.
+
+        Written into that world's per-simulation model fields only; takes effect at its next reset.
+        """
+        if not (np.isfinite(actuation_latency_s) and actuation_latency_s >= 0):
+            raise ValueError(f"latency must be a finite number >= 0 s, got {actuation_latency_s}")
+        apply_world_vehicle_physics(
+            self.batch, world, self.vehicles, physics_per_vehicle, self.vehicle_spec
+        )
+        self._queues[world].latency_steps = round(actuation_latency_s / self._dt)
+
+    def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
+        """Place the vehicles of each of ``worlds`` at rest at its (m, 3) row of ``poses`` (k, m, 3).
+
+        Per world exactly ``MujocoBackend.reset``: MuJoCo's defaults, the poses, 0.2 s of settling
+        with the wheels held, then the clock and latency queue start at 0. Clears the world's
+        divergence; the other worlds are untouched.
+        """
+        worlds = np.asarray(worlds, dtype=int).reshape(-1)
+        poses = np.asarray(poses, dtype=float)
+        if poses.shape[:1] != worlds.shape:
+            raise ValueError(f"poses must have one (m, 3) row per world, got {poses.shape}")
+        poses = (
+            np.stack([_check_poses(p, len(self.vehicles)) for p in poses]) if len(poses) else poses
+        )
+        # The batch takes sorted, unique ids.
+        order = np.argsort(worlds, kind="stable")
+        ids, poses = worlds[order], poses[order]
+        if ids.size and (ids[0] < 0 or ids[-1] >= self.n_worlds):
+            raise ValueError(f"worlds must be in [0, {self.n_worlds}), got {worlds.tolist()}")
+        if np.any(ids[1:] == ids[:-1]):
+            raise ValueError(f"worlds must be unique, got {worlds.tolist()}")
+        if not ids.size:
+            return
+        self.batch.reset(ids, stage=_NO_STAGE)
+        for world, world_poses in zip(ids, poses, strict=True):
+            self.index.set_poses_qpos(self._qpos[world], world_poses)
+        self._diverged[ids] = False
+        for world in ids:
+            self._reasons[world] = ""
+            self._queues[world].clear()
+        settled = self._step_worlds(ids, self._settle_steps, None, "settling after reset")
+        self._time[settled] = 0.0
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged.
+
+        Per world exactly ``MujocoBackend.step``; the commands of diverged worlds are ignored (they
+        may be anything, NaN included).
+        """
+        commands = np.asarray(commands, dtype=float)
+        m = len(self.vehicles)
+        if commands.shape != (self.n_worlds, m, 2):
+            raise ValueError(
+                f"commands must have shape ({self.n_worlds}, {m}, 2), got {commands.shape}"
+            )
+        live = np.flatnonzero(~self._diverged)
+        bad = ~np.isfinite(commands[live])
+        if bad.any():
+            k, row, col = np.argwhere(bad)[0]
+            raise ValueError(
+                f"command for world {live[k]}, vehicle {row} ({'v' if col == 0 else 'w'}) is "
+                f"{commands[live[k], row, col]}"
+            )
+        if not (np.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        # Each world's wheel targets before each of its substeps; the worlds with the same number
+        # of substeps then run in one rollout call, whatever their latencies.
+        by_steps: dict[int, list[tuple[int, np.ndarray]]] = {}
+        for world in live:
+            ctrl = self._wheel_commands(commands[world])
+            current = self._ctrl[world].copy()
+            rows = []
+            for wheel_ctrl, steps in self._queues[world].advance(ctrl, duration_s):
+                if wheel_ctrl is not None:
+                    current[self.index.actuator_ids] = wheel_ctrl
+                rows.append(np.broadcast_to(current, (steps, current.size)))
+                current = current.copy()
+            total = sum(len(r) for r in rows)
+            if total == 0:
+                self._ctrl[world] = current  # no physics step: the targets wait in ctrl
+                continue
+            by_steps.setdefault(total, []).append((int(world), np.concatenate(rows)))
+        for total, members in sorted(by_steps.items()):
+            ids = np.array([world for world, _ in members])
+            control = np.stack([rows for _, rows in members])
+            self._step_worlds(ids, total, control, "step ending at t = {t:.3f} s")
+
+    def _step_worlds(
+        self, ids: np.ndarray, nstep: int, control: np.ndarray | None, when: str
+    ) -> np.ndarray:
+        """Run ``nstep`` substeps of worlds ``ids`` (sorted), with per-substep ctrl ``control``
+        (len(ids), nstep, nu) or the ctrl they hold; flag the failed ones; return the others."""
+        failed: dict[int, str] = {}
+        try:
+            if control is None:
+                self.batch.step(ids, nstep=nstep)
+            else:
+                self.batch.rollout(nstep, control, control_spec=_CTRL_SPEC, record=(), ids=ids)
+        except mujoco.batch.SimulationError as error:
+            # Those worlds kept their state from before the call; the others ran to completion.
+            failed.update({int(w): f"MuJoCo error: {self.batch.error(int(w))}" for w in error.ids})
+        counts = self.batch.warning[ids, :, 1]  # (k, mjNWARNING) warning counters since the reset
+        finite = np.isfinite(self._qpos[ids]).all(axis=1) & np.isfinite(self._qvel[ids]).all(axis=1)
+        for k, world in enumerate(ids.tolist()):
+            if world in failed:
+                continue
+            moment = when.format(t=self._queues[world].clock_s)
+            if counts[k].any():
+                names = ", ".join(warning_names(counts[k]))
+                failed[world] = f"MuJoCo warning during {moment}: {names}"
+            elif not finite[k]:
+                failed[world] = f"non-finite qpos or qvel after {moment}"
+        for world, reason in failed.items():
+            self._diverged[world] = True
+            self._reasons[world] = reason
+        return ids[~self._diverged[ids]]
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """(W, m, 3) [x, y, yaw] and (W, m, 2) [forward speed, yaw rate] of every world.
+
+        Per world the single backend's scalar read-out (``read_poses_and_velocities``), so that
+        each world's values are bit-identical to it; a diverged world reads its frozen state.
+        """
+        qpos, qvel = self._qpos[:, self._free_qpos], self._qvel[:, self._free_qvel]
+        read = [read_poses_and_velocities(p, v) for p, v in zip(qpos, qvel, strict=True)]
+        return np.stack([p for p, _ in read]), np.stack([v for _, v in read])
+
+    def poses(self) -> np.ndarray:
+        """(W, m, 3) [x, y, yaw]."""
+        return self.poses_and_velocities()[0]
+
+    def body_velocities(self) -> np.ndarray:
+        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
+        return self.poses_and_velocities()[1]
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        """(W, m, 2) left/right wheel angular speed times wheel radius, m/s."""
+        return self._qvel[:, self.index.wheel_qvel_adr] * self.vehicle_spec.wheel_radius_m

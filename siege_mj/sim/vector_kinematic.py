@@ -1,0 +1,203 @@
+"""Eq. (1) of the paper for many worlds at once, and the one copy of its closed-form arc.
+
+:func:`arc_step` is the unicycle model integrated exactly over a held command; both
+:class:`siege_mj.sim.backends.KinematicBackend` (one world) and :class:`VectorKinematicBackend`
+(W worlds × m vehicles) call it, so the formulas exist once. Every operation is elementwise, so a
+world's result does not depend on W or on where the world sits in the arrays: world w of a
+:class:`VectorKinematicBackend` is bit-identical to a :class:`KinematicBackend` given the same
+resets and commands (``tests/test_vector_kinematic.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from siege_mj.config import VehicleSpec
+from siege_mj.geometry import wrap_angle
+from siege_mj.sim import drive
+from siege_mj.sim.scene import validate_vehicle_name
+
+TURNING_EPS_RADPS = 1e-9  # below this |ω| the straight-line limit replaces the arc (v/ω blows up)
+
+
+class ArcWorkspace:
+    """Preallocated buffers for :func:`arc_step` on poses of shape ``(*shape, 3)``."""
+
+    def __init__(self, shape: tuple[int, ...]) -> None:
+        self.shape = tuple(shape)
+        # Row 0 is yaw, row 1 yaw + ω·dt: one sin and one cos call cover both.
+        self.angles = np.empty((2, *self.shape))
+        self.sines = np.empty((2, *self.shape))
+        self.cosines = np.empty((2, *self.shape))
+        self.straight = np.empty(self.shape, dtype=bool)
+        self.safe_w = np.empty(self.shape)
+        self.ratio = np.empty(self.shape)
+        self.line = np.empty(self.shape)
+        self.dx = np.empty(self.shape)
+        self.dy = np.empty(self.shape)
+
+
+def arc_step(
+    poses: np.ndarray,
+    commands: np.ndarray,
+    duration_s: float,
+    out: np.ndarray | None = None,
+    workspace: ArcWorkspace | None = None,
+) -> np.ndarray:
+    """Poses after holding ``commands`` for ``duration_s``: eq. (1) integrated exactly.
+
+    ``poses`` (..., 3) [x, y, yaw], ``commands`` (..., 2) [v, ω], already saturated. For ω ≠ 0 the
+    vehicle follows an arc, for |ω| ≤ ``TURNING_EPS_RADPS`` the straight-line limit. Yaw is
+    wrapped to [-π, π). The result goes to ``out`` (which may be ``poses`` itself) or a new array;
+    a ``workspace`` of the batch shape avoids allocating the temporaries.
+    """
+    shape = poses.shape[:-1]
+    ws = workspace if workspace is not None else ArcWorkspace(shape)
+    if ws.shape != shape or commands.shape != (*shape, 2):
+        raise ValueError(
+            f"poses {poses.shape}, commands {commands.shape} and workspace {ws.shape} disagree"
+        )
+    if out is None:
+        out = np.empty_like(poses)
+    v, w = commands[..., 0], commands[..., 1]
+    yaw, new_yaw = ws.angles[0], ws.angles[1]
+    yaw[...] = poses[..., 2]
+    np.multiply(w, duration_s, out=new_yaw)
+    np.add(yaw, new_yaw, out=new_yaw)
+    np.sin(ws.angles, out=ws.sines)
+    np.cos(ws.angles, out=ws.cosines)
+    (sin0, sin1), (cos0, cos1) = ws.sines, ws.cosines
+    np.abs(w, out=ws.safe_w)
+    np.less_equal(ws.safe_w, TURNING_EPS_RADPS, out=ws.straight)
+    # ω + 1 on the straight lines only keeps v/ω finite there; those arcs are discarded below.
+    np.add(w, ws.straight, out=ws.safe_w)
+    np.divide(v, ws.safe_w, out=ws.ratio)
+    # The arc (v/ω)·(sin(yaw') − sin(yaw)), then v·cos(yaw)·dt on the straight lines: the same
+    # operations, in the same order, as one np.where over both branches. The mask marks the
+    # straight lines, the rare case (a policy's ω is seldom exactly 0), so the masked copy is cheap.
+    np.subtract(sin1, sin0, out=ws.dx)
+    np.multiply(ws.ratio, ws.dx, out=ws.dx)
+    np.multiply(v, cos0, out=ws.line)
+    np.multiply(ws.line, duration_s, out=ws.line)
+    np.copyto(ws.dx, ws.line, where=ws.straight)
+    # −(v/ω)·(cos(yaw') − cos(yaw)): negating the product is exact, so this equals (−v/ω)·(...) bit
+    # for bit, signed zeros included.
+    np.subtract(cos1, cos0, out=ws.dy)
+    np.multiply(ws.ratio, ws.dy, out=ws.dy)
+    np.negative(ws.dy, out=ws.dy)
+    np.multiply(v, sin0, out=ws.line)
+    np.multiply(ws.line, duration_s, out=ws.line)
+    np.copyto(ws.dy, ws.line, where=ws.straight)
+    np.add(poses[..., 0], ws.dx, out=out[..., 0])
+    np.add(poses[..., 1], ws.dy, out=out[..., 1])
+    wrap_angle(new_yaw, out=out[..., 2])
+    return out
+
+
+def _world_indices(worlds: Sequence[int] | np.ndarray, n_worlds: int) -> np.ndarray:
+    """Distinct world indices in [0, n_worlds) as a 1-D intp array (a scalar is one world)."""
+    worlds = np.asarray(worlds)
+    if worlds.dtype == bool:
+        # Read as 0/1 indices, a mask would reset the wrong worlds without a word.
+        raise ValueError("worlds must be indices, not a mask: pass np.flatnonzero(mask)")
+    worlds = worlds.reshape(-1)
+    if worlds.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    if not np.issubdtype(worlds.dtype, np.integer):
+        raise ValueError(f"worlds must be integer world indices, got {worlds!r}")
+    if worlds.min() < 0 or worlds.max() >= n_worlds:
+        raise ValueError(f"worlds must be in [0, {n_worlds}), got {worlds.tolist()}")
+    if np.unique(worlds).size != worlds.size:
+        raise ValueError(f"worlds must be unique, got {worlds.tolist()}")
+    return worlds.astype(np.intp)
+
+
+class VectorKinematicBackend:
+    """W independent worlds of m vehicles each, every one following eq. (1) exactly.
+
+    The batched interface of ``sim/batched.py``: ``reset`` places a subset of worlds, ``step``
+    advances all of them, and the state reads back as (W, m, ...) arrays. Commands are clipped to
+    ``vehicle_spec``'s envelope (:func:`siege_mj.sim.drive.saturate`); yaw is wrapped to [-π, π).
+    """
+
+    def __init__(
+        self, vehicles: Sequence[str], n_worlds: int, vehicle_spec: VehicleSpec | None = None
+    ) -> None:
+        for name in vehicles:
+            validate_vehicle_name(name)
+        if isinstance(n_worlds, bool) or not isinstance(n_worlds, int | np.integer) or n_worlds < 1:
+            raise ValueError(f"n_worlds must be an integer >= 1, got {n_worlds!r}")
+        self.vehicles = tuple(vehicles)
+        self.n_worlds = int(n_worlds)
+        self.vehicle_spec = vehicle_spec or VehicleSpec()
+        shape = (self.n_worlds, len(self.vehicles))
+        self._poses = np.zeros((*shape, 3))
+        self._velocities = np.zeros((*shape, 2))  # the saturated commands of the last step
+        self._time_s = np.zeros(self.n_worlds)
+        # Flat views of the same memory: 1-D ufunc loops have less per-call overhead than 2-D ones.
+        self._flat_poses = self._poses.reshape(-1, 3)
+        self._flat_velocities = self._velocities.reshape(-1, 2)
+        self._workspace = ArcWorkspace((self._flat_poses.shape[0],))
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """(W,) seconds since each world's last reset."""
+        return self._time_s.copy()
+
+    def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
+        """Place each of ``worlds`` (k indices)' vehicles at rest at its row of (k, m, 3) poses.
+
+        Those worlds' clocks restart at 0; the other worlds are untouched.
+        """
+        index = _world_indices(worlds, self.n_worlds)
+        poses = np.asarray(poses, dtype=float)
+        expected = (index.size, len(self.vehicles), 3)
+        if poses.shape != expected or not np.isfinite(poses).all():
+            raise ValueError(f"poses must be a finite {expected} array of x, y, yaw; got {poses!r}")
+        poses = poses.copy()
+        poses[..., 2] = wrap_angle(poses[..., 2])
+        self._poses[index] = poses
+        self._velocities[index] = 0.0
+        self._time_s[index] = 0.0
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world."""
+        if not (np.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        commands = np.asarray(commands, dtype=float)
+        if commands.shape != self._velocities.shape:
+            raise ValueError(
+                f"commands must have shape {self._velocities.shape}, got {commands.shape}"
+            )
+        if not np.isfinite(commands).all():
+            world, vehicle, col = np.argwhere(~np.isfinite(commands))[0]
+            raise ValueError(
+                f"command for world {world} vehicle {vehicle} ({'v' if col == 0 else 'w'}) "
+                f"is {commands[world, vehicle, col]}"
+            )
+        drive.saturate(commands, self.vehicle_spec, out=self._velocities)
+        arc_step(
+            self._flat_poses, self._flat_velocities, duration_s, self._flat_poses, self._workspace
+        )
+        self._time_s += duration_s
+
+    def poses(self) -> np.ndarray:
+        """(W, m, 3) [x, y, yaw]."""
+        return self._poses.copy()
+
+    def body_velocities(self) -> np.ndarray:
+        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
+        return self._velocities.copy()
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """Both of the above at once."""
+        return self._poses.copy(), self._velocities.copy()
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        """(W, m, 2) left/right wheel angular speed times wheel radius, m/s."""
+        return (
+            drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec)
+            * self.vehicle_spec.wheel_radius_m
+        )
