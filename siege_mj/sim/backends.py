@@ -21,6 +21,7 @@ import numpy as np
 from siege_mj.config import BACKENDS, PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
+from siege_mj.sim.inputs import check_commands, check_poses
 from siege_mj.sim.scene import (
     VehicleIndex,
     apply_vehicle_physics,
@@ -37,27 +38,6 @@ _WARNINGS = [w for w in mujoco.mjtWarning.__members__.values() if w.name != "mjN
 
 class PhysicsDivergenceError(RuntimeError):
     """MuJoCo raised a warning (bad qacc, NaN control, contact buffer full, ...) during a step."""
-
-
-def _check_commands(commands: np.ndarray, n_vehicles: int) -> np.ndarray:
-    commands = np.asarray(commands, dtype=float)
-    if commands.shape != (n_vehicles, 2):
-        raise ValueError(f"commands must have shape ({n_vehicles}, 2), got {commands.shape}")
-    if not np.isfinite(commands).all():
-        row, col = np.argwhere(~np.isfinite(commands))[0]
-        raise ValueError(
-            f"command for vehicle {row} ({'v' if col == 0 else 'w'}) is {commands[row, col]}"
-        )
-    return commands
-
-
-def _check_poses(poses: np.ndarray, n_vehicles: int) -> np.ndarray:
-    poses = np.asarray(poses, dtype=float)
-    if poses.shape != (n_vehicles, 3) or not np.all(np.isfinite(poses)):
-        raise ValueError(
-            f"poses must be a finite ({n_vehicles}, 3) array of x, y, yaw; got {poses!r}"
-        )
-    return poses
 
 
 def warning_names(counts: np.ndarray) -> list[str]:
@@ -201,7 +181,7 @@ class KinematicBackend:
         return self._time_s
 
     def reset(self, poses: np.ndarray) -> None:
-        self._poses = _check_poses(poses, len(self.vehicles)).copy()
+        self._poses = check_poses(poses, len(self.vehicles)).copy()
         self._poses[:, 2] = wrap_angle(self._poses[:, 2])
         self._velocities[:] = 0.0
         self._time_s = 0.0
@@ -209,7 +189,7 @@ class KinematicBackend:
     def step(self, commands: np.ndarray, duration_s: float) -> None:
         if not (np.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
-        cmd = drive.saturate(_check_commands(commands, len(self.vehicles)), self.vehicle_spec)
+        cmd = drive.saturate(check_commands(commands, len(self.vehicles)), self.vehicle_spec)
         # The one copy of eq. (1), shared with the vectorized twin (sim/vector_kinematic.py).
         arc_step(self._poses, cmd, duration_s, self._poses, self._arc_workspace)
         self._velocities = cmd
@@ -283,7 +263,7 @@ class MujocoBackend:
         return self._dt
 
     def reset(self, poses: np.ndarray) -> None:
-        poses = _check_poses(poses, len(self.vehicles))
+        poses = check_poses(poses, len(self.vehicles))
         mujoco.mj_resetData(self.model, self.data)
         self.index.set_poses(self.data, poses)
         # Settle onto the soft contacts with the wheels held still, then start the clock.
@@ -297,7 +277,7 @@ class MujocoBackend:
         return self._queue.substeps_for(duration_s)
 
     def step(self, commands: np.ndarray, duration_s: float) -> None:
-        ctrl = self._wheel_commands(_check_commands(commands, len(self.vehicles)))
+        ctrl = self._wheel_commands(check_commands(commands, len(self.vehicles)))
         for wheel_ctrl, steps in self._queue.advance(ctrl, duration_s):
             if wheel_ctrl is not None:
                 self.data.ctrl[self.index.actuator_ids] = wheel_ctrl

@@ -24,10 +24,10 @@ from siege_mj.sim.backends import (
     SETTLE_S,
     ActuationQueue,
     WheelCommands,
-    _check_poses,
     read_poses_and_velocities,
     warning_names,
 )
+from siege_mj.sim.inputs import check_poses, world_indices
 from siege_mj.sim.scene import (
     VehicleIndex,
     apply_world_vehicle_physics,
@@ -143,20 +143,16 @@ class BatchedMujocoBackend:
         with the wheels held, then the clock and latency queue start at 0. Clears the world's
         divergence; the other worlds are untouched.
         """
-        worlds = np.asarray(worlds, dtype=int).reshape(-1)
+        worlds = world_indices(worlds, self.n_worlds)
         poses = np.asarray(poses, dtype=float)
         if poses.shape[:1] != worlds.shape:
             raise ValueError(f"poses must have one (m, 3) row per world, got {poses.shape}")
         poses = (
-            np.stack([_check_poses(p, len(self.vehicles)) for p in poses]) if len(poses) else poses
+            np.stack([check_poses(p, len(self.vehicles)) for p in poses]) if len(poses) else poses
         )
         # The batch takes sorted, unique ids.
         order = np.argsort(worlds, kind="stable")
         ids, poses = worlds[order], poses[order]
-        if ids.size and (ids[0] < 0 or ids[-1] >= self.n_worlds):
-            raise ValueError(f"worlds must be in [0, {self.n_worlds}), got {worlds.tolist()}")
-        if np.any(ids[1:] == ids[:-1]):
-            raise ValueError(f"worlds must be unique, got {worlds.tolist()}")
         if not ids.size:
             return
         self.batch.reset(ids, stage=_NO_STAGE)

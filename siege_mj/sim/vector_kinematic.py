@@ -17,6 +17,7 @@ import numpy as np
 from siege_mj.config import VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
+from siege_mj.sim.inputs import world_indices
 from siege_mj.sim.scene import validate_vehicle_name
 
 TURNING_EPS_RADPS = 1e-9  # below this |ω| the straight-line limit replaces the arc (v/ω blows up)
@@ -96,24 +97,6 @@ def arc_step(
     return out
 
 
-def _world_indices(worlds: Sequence[int] | np.ndarray, n_worlds: int) -> np.ndarray:
-    """Distinct world indices in [0, n_worlds) as a 1-D intp array (a scalar is one world)."""
-    worlds = np.asarray(worlds)
-    if worlds.dtype == bool:
-        # Read as 0/1 indices, a mask would reset the wrong worlds without a word.
-        raise ValueError("worlds must be indices, not a mask: pass np.flatnonzero(mask)")
-    worlds = worlds.reshape(-1)
-    if worlds.size == 0:
-        return np.zeros(0, dtype=np.intp)
-    if not np.issubdtype(worlds.dtype, np.integer):
-        raise ValueError(f"worlds must be integer world indices, got {worlds!r}")
-    if worlds.min() < 0 or worlds.max() >= n_worlds:
-        raise ValueError(f"worlds must be in [0, {n_worlds}), got {worlds.tolist()}")
-    if np.unique(worlds).size != worlds.size:
-        raise ValueError(f"worlds must be unique, got {worlds.tolist()}")
-    return worlds.astype(np.intp)
-
-
 class VectorKinematicBackend:
     """W independent worlds of m vehicles each, every one following eq. (1) exactly.
 
@@ -151,7 +134,7 @@ class VectorKinematicBackend:
 
         Those worlds' clocks restart at 0; the other worlds are untouched.
         """
-        index = _world_indices(worlds, self.n_worlds)
+        index = world_indices(worlds, self.n_worlds)
         poses = np.asarray(poses, dtype=float)
         expected = (index.size, len(self.vehicles), 3)
         if poses.shape != expected or not np.isfinite(poses).all():
