@@ -136,6 +136,19 @@ def test_non_finite_action_names_the_entry(bad):
         env.step(action)
 
 
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros(2), np.zeros(4), np.zeros((3, 2)), np.zeros((2, 3)), np.zeros((1, 6)), ["0"] * 6],
+    ids=["one-pursuer", "too-short", "3x2", "2x3", "1x6", "strings"],
+)
+def test_actions_must_have_exactly_the_action_space_shape(bad):
+    """Nothing is broadcast or flattened: a (2,) action would drive every pursuer alike."""
+    env = gym.make(IDS[1])
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must (have shape \(6,\)|be numbers)"):
+        env.step(bad)
+
+
 def test_out_of_range_actions_are_clipped():
     clipped, unclipped = gym.make(IDS[1]), gym.make(IDS[1])
     clipped.reset(seed=0)

@@ -156,10 +156,7 @@ class SiegeDmEnv(TaskAccess, dm_env.Environment):
     def step(self, action: Any) -> dm_env.TimeStep:
         if self._reset_next_step:
             return self.reset()
-        a = np.asarray(action, dtype=float)
-        if a.shape != self._action_spec.shape:
-            raise ValueError(f"action must have shape {self._action_spec.shape}, got {a.shape}")
-        result = self.task.step(action_to_commands(a, self.task.vehicle_spec))
+        result = self.task.step(action_to_commands(action, self.task.vehicle_spec, self.n))
         self.info = result.info
         observation = self._observation()
         reward = float(result.reward)

@@ -64,7 +64,7 @@ class SiegeEnv(TaskAccess, gym.Env):
         return self.task.reset(episode_seed)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        result = self.task.step(action_to_commands(action, self.task.vehicle_spec))
+        result = self.task.step(action_to_commands(action, self.task.vehicle_spec, self.task.n))
         return result.observation, result.reward, result.terminated, result.truncated, result.info
 
     def render(self) -> np.ndarray | None:

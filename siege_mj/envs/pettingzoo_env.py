@@ -169,7 +169,9 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
             )
         flat = np.empty(2 * self.n)
         for agent in self.agents:
-            a = np.asarray(actions[agent], dtype=float)
+            a = np.asarray(actions[agent])
+            if a.dtype.kind not in "biuf":
+                raise ValueError(f"action of {agent!r} must be numbers, got {a!r}")
             if a.shape != (2,):
                 raise ValueError(
                     f"action of {agent!r} must have shape (2,) = (v, ω), got {a.shape}"
@@ -194,7 +196,7 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         if not self.agents:
             raise RuntimeError("the episode has ended (no live agents); call reset()")
         result = self.task.step(
-            action_to_commands(self._flat_action(actions), self.task.vehicle_spec)
+            action_to_commands(self._flat_action(actions), self.task.vehicle_spec, self.n)
         )
         info = result.info
         individual = np.asarray(info["individual_rewards"], dtype=float)

@@ -91,7 +91,9 @@ class ActionPolicy:
             self.reset_fn()
 
     def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
-        return action_to_commands(self.fn(observation), self.vehicle_spec)
+        return action_to_commands(
+            self.fn(observation), self.vehicle_spec, len(state.pursuer_poses)
+        )
 
 
 class SB3Policy(ActionPolicy):

@@ -45,17 +45,27 @@ def wheel_to_body_speeds(
     return np.stack([0.5 * (rim_left + rim_right), (rim_right - rim_left) / spec.track_m], axis=-1)
 
 
-def action_to_commands(action: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE) -> np.ndarray:
+def action_to_commands(
+    action: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE, n_pursuers: int | None = None
+) -> np.ndarray:
     """Map a flat action of 2n values in [-1, 1] to (n, 2) [v, ω] commands.
 
-    v = (a_v + 1)/2 · v_max (so -1 is standstill), ω = a_ω · ω_max. Out-of-range values are clipped;
-    NaN or inf raises ValueError naming the entry.
+    v = (a_v + 1)/2 · v_max (so -1 is standstill), ω = a_ω · ω_max. Out-of-range values are clipped.
+    The action must be numbers of exactly shape (2n,) (``n_pursuers`` when given, else any even
+    length): nothing is broadcast or flattened, since a (2,) action meant for one pursuer, or a
+    (n, 2) array, would otherwise drive the team without a word. NaN or inf raises ValueError naming
+    the entry.
     """
-    action = np.asarray(action, dtype=float).reshape(-1)
-    if action.size % 2:
+    raw = np.asarray(action)
+    if raw.dtype.kind not in "biuf":
+        raise ValueError(f"action must be numbers, got an array of {raw.dtype}")
+    expected = None if n_pursuers is None else (2 * n_pursuers,)
+    if raw.ndim != 1 or raw.size % 2 or (expected is not None and raw.shape != expected):
+        wanted = f"shape {expected}" if expected else "a flat, even number of values"
         raise ValueError(
-            f"action must have an even number of values (v, ω per pursuer), got {action.size}"
+            f"action must have {wanted} (v, ω per pursuer, pursuer by pursuer), got shape {raw.shape}"
         )
+    action = raw.astype(float, copy=False)
     if not np.isfinite(action).all():
         i = int(np.flatnonzero(~np.isfinite(action))[0])
         raise ValueError(
