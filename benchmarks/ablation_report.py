@@ -197,8 +197,13 @@ def evaluate_run(run_dir: Path) -> dict | None:
             if not path.exists():
                 # the policy acts on its own observation (the config.toml beside it)
                 task = TaskConfig(scenarios=scenarios)
+                # The ablation's own run folder: its zips are trusted.
                 result = evaluate(
-                    run_dir / "best_model.zip", task, seeds=TEST_SEEDS, policy_name=name
+                    run_dir / "best_model.zip",
+                    task,
+                    seeds=TEST_SEEDS,
+                    policy_name=name,
+                    trust=True,
                 )
                 write_json_atomic(path, _summary(result.to_json()))
             record[split] = json.loads(path.read_text())

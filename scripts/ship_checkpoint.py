@@ -12,6 +12,10 @@ selected the model, and the command that trained it).
 
 --convert rewrites an SB3 zip that was shipped before (its ALGO.toml, budget and curve files stay
 as they are) in the policy-only format.
+
+Loading an SB3 zip unpickles objects that can run code, so ``siege-mj eval`` and the other commands
+refuse zips without ``--trust-checkpoint``; this script loads the zip it is given as trusted (with a
+warning on stderr): run it only on your own run folders.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from pathlib import Path
 from siege_mj import algorithms
 from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, save_policy_file, zip_policy_sha256
 from siege_mj.config import load_train_config
+from siege_mj.evaluation.policies import load_sb3_model
 from siege_mj.files import sha256_file
 from siege_mj.reporting.plots import load_run_curve
 from siege_mj.resources import checkpoint_dir
@@ -44,7 +49,8 @@ def _display(path: Path) -> str:
 def write_policy(name: str, model_zip: Path, config_toml: Path, command: str) -> Path:
     """Load ``model_zip`` with its algorithm's SB3 class and write NAME.policy.pt/.json."""
     train, task = load_train_config(config_toml)
-    model = algorithms.get(train.algo).model_class().load(model_zip, device="cpu")
+    # The zip is the maintainer's own run (or one shipped before), so it is trusted explicitly.
+    model = load_sb3_model(model_zip, algorithms.get(train.algo).model_class(), trust=True)
     # The digest benchmarks/ablation_report.py compares with the run folders' best models.
     policy_pth = zip_policy_sha256(model_zip)
     source = {

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
@@ -19,10 +20,40 @@ def sha256_file(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+def make_folder(path: str | Path) -> Path:
+    """``path`` as a folder, created with its parents if missing.
+
+    A regular file where the folder should be is ``NotADirectoryError`` naming ``path``, rather
+    than pathlib's misleading "File exists".
+    """
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(path)) from None
+    return path
+
+
+def prepare_output(path: str | Path) -> Path:
+    """``path`` with its folder created, for a file about to be written there.
+
+    Raises an ``OSError`` naming ``path`` where the writing would otherwise fail later, on a
+    temporary file's name, or with pathlib's misleading "File exists": ``path`` is a folder
+    (``IsADirectoryError``) or its folder is a regular file (``NotADirectoryError``).
+    """
+    path = Path(path)
+    try:
+        make_folder(path.parent)
+    except NotADirectoryError:
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(path)) from None
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+    return path
+
+
 def write_json_atomic(path: str | Path, payload: Any) -> Path:
     """Write ``payload`` as JSON to ``path`` via a temporary file and ``os.replace`` (no NaN)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = prepare_output(path)
     text = json.dumps(payload, indent=1, allow_nan=False) + "\n"
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -40,7 +71,6 @@ def write_json_atomic(path: str | Path, payload: Any) -> Path:
 
 def save_figure(figure: Any, path: str | Path, dpi: int = 90) -> Path:
     """Save a matplotlib figure (PNG, or any format by suffix), creating the folder."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = prepare_output(path)
     figure.savefig(path, dpi=dpi)
     return path

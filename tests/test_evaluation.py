@@ -381,7 +381,7 @@ def test_sb3_checkpoint_round_trip(tmp_path, algo):
     )
     model.save(tmp_path / "model")  # SB3 appends .zip
     assert policies._sb3_algorithm_hint(tmp_path / "model.zip") == algo
-    policy = resolve_policy(str(tmp_path / "model"), SHORT)
+    policy = resolve_policy(str(tmp_path / "model"), SHORT, trust=True)
     assert type(policy.model).__name__ == algo
     record = run_episode(SiegeTask(SHORT, "kinematic"), policy, 0)
     obs, _ = SiegeTask(SHORT, "kinematic").reset(0)
@@ -390,7 +390,7 @@ def test_sb3_checkpoint_round_trip(tmp_path, algo):
     assert record["steps"] >= 1
     bearing = dataclasses.replace(SHORT, observation="paper_bearing")
     with pytest.raises(PolicyError, match="observes shape"):
-        resolve_policy(str(tmp_path / "model.zip"), bearing)
+        resolve_policy(str(tmp_path / "model.zip"), bearing, trust=True)
 
 
 def test_traditional_captures_on_the_paper_scenario():

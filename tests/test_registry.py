@@ -92,12 +92,13 @@ def test_a_registered_algorithm_trains_evaluates_ships_and_benches(
     eval_json = tmp_path / "eval.json"
     checkpoint = run_dir / "best_model.zip"
     argv = ["eval", str(checkpoint), "--backend", "kinematic", "--episodes", "3"]
+    argv.append("--trust-checkpoint")  # the test's own run folder
     assert main([*argv, "--no-progress", "--json", str(eval_json)]) == 0
     result = json.loads(eval_json.read_text())
     assert set(SUMMARY_KEYS) <= set(result) and len(result["per_episode"]) == 3
     assert [set(r) for r in result["per_episode"]] == [set(PER_EPISODE_KEYS)] * 3
     task = load_train_config(sac_small)[1]
-    zip_policy = policies.resolve_policy(str(checkpoint), TaskConfig())
+    zip_policy = policies.resolve_policy(str(checkpoint), TaskConfig(), trust=True)
     assert zip_policy.model.policy_kwargs["net_arch"] == TINY_NET
     assert zip_policy.observation_kind == task.observation  # the run's, not the default task's
 

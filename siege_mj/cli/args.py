@@ -18,6 +18,11 @@ if TYPE_CHECKING:
 SCENARIOS_METAVAR = "paper|random|wide|FILE.json"
 PARAMS_HELP = "physics parameters, table [physics]"
 CONFIG_HELP = "task configuration, table [task]"
+TRUST_CHECKPOINT_HELP = (
+    "load SB3 .zip checkpoints: SB3 unpickles objects from the zip, and a crafted pickle runs "
+    "code, so pass this only for zips you trust, such as your own run folder's best_model.zip "
+    "(shipped policies and NAME.policy.pt files need no flag)"
+)
 RANDOMIZE_HELP = (
     "domain randomization: per-episode wheel friction, rolling friction, servo gain, torque limit, "
     "mass and latency draws, and pose measurement noise (ranges: [task.randomization] of the config)"
@@ -124,6 +129,14 @@ def add_no_progress(parser: argparse.ArgumentParser, help: str | None = "no prog
 def add_randomize(parser: argparse.ArgumentParser, help: str = RANDOMIZE_HELP) -> None:
     """``--randomize``: domain randomization as configured in [task.randomization]."""
     parser.add_argument("--randomize", action="store_true", help=help)
+
+
+def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
+    """``--trust-checkpoint``: let the command load SB3 zips (``trust=True``,
+    :func:`siege_mj.evaluation.policies.require_trust`)."""
+    parser.add_argument(
+        "--trust-checkpoint", action="store_true", dest="trust", help=TRUST_CHECKPOINT_HELP
+    )
 
 
 def task_from_args(args: argparse.Namespace) -> TaskConfig:

@@ -9,6 +9,7 @@ from siege_mj.cli.args import (
     add_no_progress,
     add_randomize,
     add_task_options,
+    add_trust_checkpoint,
     comma_list,
     positive_int,
     task_from_args,
@@ -65,6 +66,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--gap-episodes", type=positive_int, default=50, help="episodes per robustness condition"
     )
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
@@ -88,5 +90,6 @@ def run(args: argparse.Namespace) -> None:
             video=not args.no_video,
             progress=not args.no_progress,
             gap_episodes=args.gap_episodes if args.gap else None,
+            trust=args.trust,
         ),
     )

@@ -11,6 +11,7 @@ from siege_mj.cli.args import (
     add_no_progress,
     add_randomize,
     add_task_options,
+    add_trust_checkpoint,
     positive_int,
     task_from_args,
 )
@@ -69,6 +70,7 @@ def add_parser(subparsers: Any) -> None:
     )
     add_no_progress(p, "no progress bar (it is also hidden when not on a terminal)")
     add_randomize(p)
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
@@ -80,7 +82,7 @@ def run(args: argparse.Namespace) -> None:
 
     task = task_from_args(args)
     ScenarioSource(task)  # a malformed scenario file fails here, before a policy is loaded
-    policy = resolve_policy(args.policy, task)
+    policy = resolve_policy(args.policy, task, trust=args.trust)
     seeds = range(args.seed, args.seed + args.episodes)
     result = evaluate(
         policy, task, args.backend, seeds, progress=not args.no_progress, policy_name=args.policy

@@ -10,6 +10,7 @@ from siege_mj.cli.args import (
     add_no_progress,
     add_params,
     add_scenarios,
+    add_trust_checkpoint,
     comma_numbers,
     task_from_args,
 )
@@ -40,6 +41,7 @@ def add_parser(subparsers: Any) -> None:
     add_params(p, "base physics (default: nominal)")
     p.add_argument("--out", metavar="DIR", type=Path, default=Path("reports/gap"))
     add_no_progress(p, help=None)
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
@@ -57,6 +59,7 @@ def run(args: argparse.Namespace) -> None:
         args.episodes,
         args.seed,
         progress=not args.no_progress,
+        trust=args.trust,
     )
     print(markdown_table(args.policy, rows), end="")
     table, _, image = write_gap_report(args.out, args.policy, rows)

@@ -8,6 +8,7 @@ from typing import Any
 from siege_mj.cli.args import (
     add_scenarios,
     add_task_options,
+    add_trust_checkpoint,
     comma_list,
     positive_int,
     task_from_args,
@@ -59,6 +60,7 @@ def add_parser(subparsers: Any) -> None:
         help="hold the last frame (default 1.5 s)",
     )
     p.add_argument("--still", metavar="FILE.png", help="also save the last frame as PNG")
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
@@ -84,5 +86,6 @@ def run(args: argparse.Namespace) -> None:
             fps=args.fps,
             hold_s=args.hold,
             still=args.still,
+            trust=args.trust,
         ),
     )

@@ -7,7 +7,10 @@
   in :func:`siege_mj.resources.checkpoint_dir`, rebuilt through the algorithm registry
   (:mod:`siege_mj.algorithms.policy_file`);
 - SB3 ``.zip`` training checkpoints (``best_model.zip``, ``final_model.zip``,
-  ``checkpoints/step_N/model.zip``), loaded with the registered algorithm's SB3 class.
+  ``checkpoints/step_N/model.zip``), loaded with the registered algorithm's SB3 class, and only
+  with ``trust=True`` (:func:`require_trust`): SB3 unpickles objects from the zip, and a crafted
+  pickle runs code. Shipped names and ``.policy.pt`` files load through
+  ``torch.load(weights_only=True)`` and JSON, so they need no trust.
 
 This module is the one home of checkpoint lookup: :func:`find_checkpoint`,
 :func:`training_config_of` and :func:`trained_on`.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -40,6 +44,14 @@ from siege_mj.task.task import SiegeState
 
 class PolicyError(ValueError):
     """A policy name or checkpoint cannot be resolved or loaded; the message says why."""
+
+
+class UntrustedCheckpointError(PolicyError):
+    """An SB3 zip was to be loaded without ``trust=True`` (``--trust-checkpoint``)."""
+
+
+# The CLI's name for trust=True, quoted in the refusal (siege_mj/cli/args.py adds the option).
+TRUST_FLAG = "--trust-checkpoint"
 
 
 # -- policies --------------------------------------------------------------------------------
@@ -91,9 +103,7 @@ class ActionPolicy:
             self.reset_fn()
 
     def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
-        return action_to_commands(
-            self.fn(observation), self.vehicle_spec, len(state.pursuer_poses)
-        )
+        return action_to_commands(self.fn(observation), self.vehicle_spec, len(state.pursuer_poses))
 
 
 class SB3Policy(ActionPolicy):
@@ -204,7 +214,50 @@ def trained_on(checkpoint: Path) -> dict[str, Any] | None:
     }
 
 
+# -- trust -----------------------------------------------------------------------------------
+
+
+def is_sb3_zip(path: str | Path) -> bool:
+    """Whether ``path`` is a file that the SB3 loader would open: a zip, not a ``.policy.pt``."""
+    path = Path(path)
+    return not path.name.endswith(WEIGHTS_SUFFIX) and path.is_file() and zipfile.is_zipfile(path)
+
+
+def require_trust(path: str | Path, trust: bool) -> None:
+    """Refuse an SB3 zip unless ``trust``: raise :class:`UntrustedCheckpointError` naming the flag.
+
+    Called before any byte of the zip is unpickled (``SB3.load`` runs a crafted pickle's code even
+    when the load then fails). Anything else (a built-in or shipped name, a ``.policy.pt``, a file
+    that is not a zip) passes: the loaders that follow never unpickle it.
+    """
+    if not trust and is_sb3_zip(path):
+        raise UntrustedCheckpointError(
+            f"{path} is an SB3 zip, which can run code when loaded; pass {TRUST_FLAG} "
+            "(trust=True in Python) if you trust it (shipped policies and NAME.policy.pt files "
+            "need no flag)"
+        )
+
+
+def warn_trusted(path: str | Path) -> None:
+    """The one-line stderr warning printed when a trusted SB3 zip is loaded."""
+    print(
+        f"warning: loading {path} as trusted ({TRUST_FLAG}): an SB3 zip's pickled objects can run code",
+        file=sys.stderr,
+    )
+
+
 # -- loading ---------------------------------------------------------------------------------
+
+
+def load_sb3_model(path: str | Path, model_class: type, trust: bool = False) -> Any:
+    """``model_class.load(path)`` on the CPU: an SB3 zip, only with ``trust`` (:func:`require_trust`).
+
+    For tools that need the whole algorithm, such as ``scripts/ship_checkpoint.py`` converting a
+    run's own ``best_model.zip``; evaluation goes through :func:`load_sb3_policy`.
+    """
+    require_trust(path, trust)
+    warn_trusted(path)
+    return model_class.load(path, device="cpu")
 
 
 def _sb3_algorithm_hint(path: Path) -> str | None:
@@ -269,17 +322,22 @@ def _require_sb3(path: Path) -> None:
 
 
 def load_sb3_policy(
-    path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec | None = None
+    path: str | Path,
+    task: TaskConfig,
+    vehicle_spec: VehicleSpec | None = None,
+    trust: bool = False,
 ) -> SB3Policy:
     """An SB3 training checkpoint (``.zip``) as an :class:`SB3Policy` (deterministic actions).
 
-    The SB3 class is the registered algorithm's: the run's ``config.toml`` names it, else the zip's
-    saved attributes hint at it; failing both, every registered class is tried. The model's
+    Refused unless ``trust`` (:func:`require_trust`); with it, a warning goes to stderr. The SB3
+    class is the registered algorithm's: the run's ``config.toml`` names it, else the zip's saved
+    attributes hint at it; failing both, every registered class is tried. The model's
     observation and action sizes must match ``task``.
     """
     path = Path(path)
     if not zipfile.is_zipfile(path):
         raise PolicyError(f"{path}: not a stable-baselines3 checkpoint (.zip)")
+    require_trust(path, trust)
     _require_sb3(path)
     config_path = training_config_of(path)
     named = None
@@ -302,6 +360,7 @@ def load_sb3_policy(
         classes = {hint: classes[hint], **classes}
     errors = []
     model = None
+    warn_trusted(path)
     for class_name, cls in classes.items():
         try:
             model = cls.load(path, device="cpu")
@@ -330,17 +389,26 @@ def load_shipped_policy(
 
 
 def load_checkpoint(
-    path: str | Path, task: TaskConfig, vehicle_spec: VehicleSpec | None = None
+    path: str | Path,
+    task: TaskConfig,
+    vehicle_spec: VehicleSpec | None = None,
+    trust: bool = False,
 ) -> SB3Policy:
-    """A policy-only ``.policy.pt`` or an SB3 ``.zip`` checkpoint, by its name."""
+    """A policy-only ``.policy.pt`` or an SB3 ``.zip`` checkpoint (only with ``trust``), by its name."""
     path = Path(path)
     if path.name.endswith(WEIGHTS_SUFFIX):
         return load_shipped_policy(path, task, vehicle_spec)
-    return load_sb3_policy(path, task, vehicle_spec)
+    return load_sb3_policy(path, task, vehicle_spec, trust=trust)
 
 
-def resolve_policy(name_or_path: str | os.PathLike[str], task: TaskConfig) -> Policy:
-    """``traditional`` (or another built-in name), a shipped name, or a checkpoint path."""
+def resolve_policy(
+    name_or_path: str | os.PathLike[str], task: TaskConfig, trust: bool = False
+) -> Policy:
+    """``traditional`` (or another built-in name), a shipped name, or a checkpoint path.
+
+    An SB3 ``.zip`` path loads only with ``trust`` (:func:`require_trust`); names and
+    ``.policy.pt`` files need none.
+    """
     text = os.fspath(name_or_path)
     if text in POLICY_FACTORIES:
         return POLICY_FACTORIES[text](task)
@@ -348,7 +416,7 @@ def resolve_policy(name_or_path: str | os.PathLike[str], task: TaskConfig) -> Po
         return load_checkpoint(SHIPPED_POLICIES[text], task)
     found = find_checkpoint(text)
     if found is not None:
-        return load_checkpoint(found, task)
+        return load_checkpoint(found, task, trust=trust)
     known = ", ".join(known_policy_names())
     if Path(text).suffix in (".zip", ".pt") or os.sep in text:
         raise PolicyError(f"policy checkpoint {text!r} not found (known policy names: {known})")

@@ -117,11 +117,13 @@ def evaluate(
     seeds: Iterable[int] = range(100),
     progress: bool = True,
     policy_name: str | None = None,
+    trust: bool = False,
 ) -> EvalResult:
     """Run one episode per seed on a single :class:`SiegeTask` (reset per episode).
 
-    ``policy`` is a :class:`Policy` or a name/path for :func:`resolve_policy`. The progress bar is
-    shown only when ``progress`` is true and stderr is a terminal.
+    ``policy`` is a :class:`Policy` or a name/path for :func:`resolve_policy` (``trust``: let it
+    load an SB3 zip). The progress bar is shown only when ``progress`` is true and stderr is a
+    terminal.
     """
     from tqdm import tqdm
 
@@ -130,7 +132,7 @@ def evaluate(
         raise ValueError("evaluate needs at least one seed")
     if isinstance(policy, str | os.PathLike):
         policy_name = policy_name or os.fspath(policy)
-        policy = resolve_policy(policy, task_config)
+        policy = resolve_policy(policy, task_config, trust=trust)
     policy_name = policy_name or type(policy).__name__
     task = SiegeTask(task_config, backend)
     records: list[dict[str, Any]] = []

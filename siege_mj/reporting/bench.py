@@ -25,7 +25,7 @@ import json
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +33,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
-from siege_mj.files import sha256_file
+from siege_mj.files import make_folder, sha256_file
 
 RATE_KEYS = ("success_rate", "collision_rate", "escape_rate", "timeout_rate", "too_far_rate")
 MEAN_KEYS = ("path_length_m", "capture_time_s", "formation_time_s")
@@ -153,19 +153,22 @@ def trained_on_lines(results: dict[str, Any]) -> list[str]:
 
 def select_algorithms(
     requested: Sequence[str] | None = None,
+    trust: bool = False,
 ) -> tuple[list[Algorithm], dict[str, str]]:
     """(algorithms to run, {skipped name: reason}).
 
     ``requested`` None: ``traditional``, the shipped learned algorithms in registry order
     (:func:`siege_mj.algorithms.names`), then any other shipped names; the registered algorithms
     without a checkpoint are skipped. Named algorithms must be built-in, shipped or a checkpoint
-    path (reported under its file stem).
+    path (reported under its file stem); an SB3 zip only with ``trust``
+    (:func:`siege_mj.evaluation.policies.require_trust`).
     """
     from siege_mj import algorithms as registry
     from siege_mj.evaluation.policies import (
         POLICY_FACTORIES,
         SHIPPED_POLICIES,
         find_checkpoint,
+        require_trust,
         shipped_path,
     )
 
@@ -197,14 +200,16 @@ def select_algorithms(
             if found is not None:
                 from siege_mj.reporting.report import policy_label
 
+                require_trust(found, trust)  # refused before any algorithm runs
+
                 algorithm = Algorithm(
                     policy_label(str(found)), str(found), _checkpoint_source("checkpoint", found)
                 )
             elif text in learned:
                 raise BenchError(
                     f"{text} has no shipped checkpoint ({shipped_path(text)} not "
-                    f"found): train one ('siege-mj train {text}') and pass its best_model.zip path, "
-                    "or leave it out of --algos"
+                    f"found): train one ('siege-mj train {text}') and pass its best_model.zip path "
+                    "with --trust-checkpoint, or leave it out of --algos"
                 )
             else:
                 known = ", ".join(sorted({*POLICY_FACTORIES, *SHIPPED_POLICIES}))
@@ -243,6 +248,7 @@ def canonical_command(
     params: str | None = None,
     config: str | None = None,
     video: bool = True,
+    trust: bool = False,
 ) -> str:
     """The ``siege-mj bench`` command line that reproduces a run, every option spelled out."""
     parts = [
@@ -265,6 +271,8 @@ def canonical_command(
         parts += ["--params", str(params)]
     if not video:
         parts.append("--no-video")
+    if trust:
+        parts.append("--trust-checkpoint")
     parts += ["--out", str(out_dir)]
     return shlex.join(parts)
 
@@ -283,15 +291,17 @@ def run_bench(
     progress: bool = True,
     log: Any = print,
     gap_episodes: int | None = None,
+    trust: bool = False,
 ) -> dict[str, Any]:
     """Run the bench and write its report into ``out_dir``; returns the results.json payload.
 
     ``video_tile`` is the size of each algorithm's tile in the video (default 480x360 for one
     algorithm, 320x240 each for several). ``gap_episodes``: also append each algorithm's
     robustness table (:func:`add_gap_sections`) with that many episodes per condition.
+    ``trust``: let SB3 zips among ``algos`` load (``--trust-checkpoint``).
     """
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.policies import resolve_policy
+    from siege_mj.evaluation.policies import is_sb3_zip, resolve_policy
     from siege_mj.evaluation.runner import evaluate, run_config
     from siege_mj.files import write_json_atomic
 
@@ -300,18 +310,28 @@ def run_bench(
     started = time.perf_counter()
     out_dir = Path(out_dir)
     task = task_config or TaskConfig(scenarios="random")
-    algorithms, skipped = select_algorithms(algos)
+    algorithms, skipped = select_algorithms(algos, trust=trust)
     for name, reason in skipped.items():
         log(f"note: skipping {name}: {reason}")
     seeds = list(range(seed, seed + episodes))
     fingerprint = scenario_fingerprint(task, seeds)
-    policies = {a.name: resolve_policy(a.ref, task) for a in algorithms}  # fail before running
+    policies = {a.name: resolve_policy(a.ref, task, trust=trust) for a in algorithms}  # fail early
     config = run_config("bench", task, backend, seeds)
     config.pop("policy")
     results: dict[str, Any] = {
         "siege_mj_version": config["siege_mj_version"],
         "command": canonical_command(
-            algorithms, episodes, seed, task, backend, out_dir, params_file, config_file, video
+            algorithms,
+            episodes,
+            seed,
+            task,
+            backend,
+            out_dir,
+            params_file,
+            config_file,
+            video,
+            # Reproducing the run needs the flag only where it loaded an SB3 zip.
+            trust=any(is_sb3_zip(a.ref) for a in algorithms),
         ),
         "invoked_as": shlex.join(["siege-mj", *sys.argv[1:]])
         if Path(sys.argv[0]).name == "siege-mj"
@@ -355,7 +375,7 @@ def run_bench(
             f"over {episodes} episodes ({wall:.1f} s)"
         )
     results["identical_episodes"] = True  # checked above: every algorithm played `seeds`
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     if video_tile is None:
         video_tile = (480, 360) if len(algorithms) == 1 else (320, 240)
     files = write_bench_report(results, out_dir, policies, task, video, video_tile)
@@ -365,7 +385,7 @@ def run_bench(
     log(format_console_table(results))
     log(f"wrote {out_dir}/results.json, results.md, index.html ({results['wall_s']:.1f} s)")
     if gap_episodes:
-        add_gap_sections(out_dir, list(results["algorithms"]), task, gap_episodes, seed, progress)
+        add_gap_sections(out_dir, policies, task, gap_episodes, seed, progress)
     return results
 
 
@@ -587,16 +607,26 @@ def write_bench_report(
 
 
 def add_gap_sections(
-    out_dir: Path, names: Sequence[str], task: TaskConfig, episodes: int, seed: int, progress: bool
+    out_dir: Path,
+    policies: Mapping[str, Any],
+    task: TaskConfig,
+    episodes: int,
+    seed: int,
+    progress: bool,
 ) -> None:
-    """Append each algorithm's robustness table (siege-mj gap) to results.md and index.html."""
+    """Append each algorithm's robustness table (siege-mj gap) to results.md and index.html.
+
+    ``policies`` maps the report names to the policies the bench resolved (not loaded again).
+    """
     import html as html_lib
 
     from siege_mj.sim2real import gap
 
     markdown, sections = [], []
-    for name in names:
-        rows = gap.robustness(name, task, episodes=episodes, seed=seed, progress=progress)
+    for name, policy in policies.items():
+        rows = gap.robustness(
+            name, task, episodes=episodes, seed=seed, progress=progress, policy=policy
+        )
         table = gap.markdown_table(name, rows)
         image = gap.plot(name, rows, Path(out_dir) / f"gap_{name}.png").name
         markdown.append(f"\n## Robustness: {name}\n\n{table}\n![{name} robustness]({image})\n")

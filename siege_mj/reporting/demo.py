@@ -40,18 +40,20 @@ def run_demo(
     fps: float = 10.0,
     progress: bool = True,
     log: Any = print,
+    trust: bool = False,
 ) -> dict[str, Any]:
     """Run the demo into ``out_dir``; returns the metrics.json payload.
 
     ``algos`` defaults to traditional plus every shipped policy; ``episodes`` random-start
     evaluation episodes per policy (0: none); ``max_frames`` caps the video (for quick checks).
+    ``trust``: let SB3 zips among ``algos`` load.
     """
     import dataclasses
 
     from siege_mj.config import TaskConfig
     from siege_mj.evaluation.policies import resolve_policy
     from siege_mj.evaluation.runner import evaluate, run_config
-    from siege_mj.files import save_figure, write_json_atomic
+    from siege_mj.files import make_folder, save_figure, write_json_atomic
     from siege_mj.reporting.bench import algorithm_metrics, make_readable, select_algorithms
     from siege_mj.reporting.plots import (
         distance_angle_figure,
@@ -71,7 +73,7 @@ def run_demo(
     out_dir = Path(out_dir)
     if episodes < 0:
         raise ValueError(f"episodes must be >= 0, got {episodes}")
-    algorithms, skipped = select_algorithms(algos)
+    algorithms, skipped = select_algorithms(algos, trust=trust)
     learned = [a.name for a in algorithms if a.source["kind"] != "builtin"]
     notes: list[str] = []
     if not learned:
@@ -82,7 +84,7 @@ def run_demo(
     for note in notes:
         log(f"note: {note}")
     task = TaskConfig(scenarios="paper")
-    policies = {a.name: resolve_policy(a.ref, task) for a in algorithms}
+    policies = {a.name: resolve_policy(a.ref, task, trust=trust) for a in algorithms}
 
     # The paper scenario: one episode per policy, recorded, drawn and plotted.
     recordings = record_policies(list(policies.items()), 0, task, backend)
@@ -90,7 +92,7 @@ def run_demo(
         rec = r.record
         when = "" if rec["capture_time_s"] is None else f" at {rec['capture_time_s']:.1f} s"
         log(f"paper scenario, {r.policy}: {rec['outcome']}{when}")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     frames = render_recordings(recordings, _tile_size(len(recordings)), max_frames)
     files = {"video": "demo.mp4", "still": "demo.png"}
     write_video(out_dir / files["video"], hold_last(frames, 1.5, fps), fps)

@@ -41,6 +41,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from siege_mj.files import prepare_output
+
 if TYPE_CHECKING:
     from siege_mj.config import CaptureConfig, TaskConfig, VehicleSpec
     from siege_mj.evaluation.policies import Policy
@@ -165,8 +167,12 @@ def record_policies(
     seed: int,
     task_config: TaskConfig | None = None,
     backend: str = "mujoco",
+    trust: bool = False,
 ) -> list[EpisodeRecording]:
-    """Record episode ``seed`` of every policy on one task (identical start and physics)."""
+    """Record episode ``seed`` of every policy on one task (identical start and physics).
+
+    ``trust``: let :func:`resolve_policy` load the SB3 zips named in ``policies``.
+    """
     from siege_mj.config import TaskConfig
     from siege_mj.evaluation.policies import resolve_policy
     from siege_mj.reporting.report import policy_label
@@ -177,7 +183,7 @@ def record_policies(
     for spec in policies:  # resolve all first: an unknown name fails before any episode runs
         name, policy = spec if isinstance(spec, tuple) else (spec, None)
         if policy is None:
-            policy = resolve_policy(name, task_config)
+            policy = resolve_policy(name, task_config, trust=trust)
             name = policy_label(name)
         resolved.append((name, policy))
     task = SiegeTask(task_config, backend)
@@ -653,13 +659,15 @@ def render_grid(
     backend: str = "mujoco",
     tile_size: tuple[int, int] = (320, 240),
     max_frames: int | None = None,
+    trust: bool = False,
 ) -> tuple[np.ndarray, list[EpisodeRecording]]:
     """Every policy on episode ``seed`` side by side: (frames, recordings).
 
     ``task_config`` defaults to the paper scenario; all policies face the identical start and
-    physics. Episodes that end earlier hold their last frame.
+    physics. Episodes that end earlier hold their last frame. ``trust``: as for
+    :func:`record_policies`.
     """
-    recordings = record_policies(policies, seed, task_config, backend)
+    recordings = record_policies(policies, seed, task_config, backend, trust=trust)
     return render_recordings(recordings, tile_size, max_frames), recordings
 
 
@@ -683,7 +691,7 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float = DEFAULT_FPS) 
     if not fps > 0:
         raise VideoError(f"fps must be > 0, got {fps}")
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    path.parent.mkdir(parents=True, exist_ok=True)
+    prepare_output(path)
     fd, tmp = tempfile.mkstemp(
         prefix=f".{path.stem}.", suffix=path.suffix or ".mp4", dir=path.parent
     )
@@ -724,8 +732,7 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
     """Save one RGB frame as PNG."""
     from PIL import Image
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = prepare_output(path)
     Image.fromarray(np.asarray(image, dtype=np.uint8)).save(path, optimize=True)
     return path
 
@@ -793,12 +800,14 @@ def render_video(
     fps: float = DEFAULT_FPS,
     hold_s: float = 1.5,
     still: str | Path | None = None,
+    trust: bool = False,
 ) -> Path:
     """Record episode ``seed`` of every policy, draw it and write the mp4; prints what it wrote.
 
     ``size`` is the frame size (of each tile for several policies, unless ``tile_size``); ``out``
     defaults to ``POLICY_seedS.mp4`` (policies joined by ``+``); ``still`` also saves the last
-    frame as PNG; the last frame is held for ``hold_s`` seconds.
+    frame as PNG; the last frame is held for ``hold_s`` seconds. ``trust``: let SB3 zips among
+    ``policies`` load (:func:`siege_mj.evaluation.policies.require_trust`).
     """
     import time
 
@@ -811,7 +820,7 @@ def render_video(
     if tile_size:
         check_size(*tile_size)
     ScenarioSource(task)  # a malformed scenario file fails before a policy is loaded
-    recordings = record_policies(policies, seed, task, backend)
+    recordings = record_policies(policies, seed, task, backend, trust=trust)
     if len(recordings) > 1 and tile_size:
         size = tile_size
     frames = render_recordings(recordings, size, max_frames)

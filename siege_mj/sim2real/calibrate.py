@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
-from siege_mj.files import save_figure
+from siege_mj.files import prepare_output, save_figure
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.replay import replay_log
@@ -410,7 +410,7 @@ def write_fit(
     plot's path."""
     from siege_mj.config import physics_to_toml
 
-    out.parent.mkdir(parents=True, exist_ok=True)
+    prepare_output(out)
     # The vehicle travels along: --params of the other commands then simulates the same robot.
     out.write_text(physics_to_toml(result.physics, vehicle))
     return plot_fit(log, result, plot or out.with_name(out.stem + "_fit.png"))

@@ -10,9 +10,13 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from siege_mj.config import PhysicsParams, TaskConfig
-from siege_mj.files import save_figure
+from siege_mj.files import make_folder, save_figure
+
+if TYPE_CHECKING:
+    from siege_mj.evaluation.policies import Policy
 
 DEFAULT_FRICTIONS = (0.3, 0.5, 0.7, 1.0)
 DEFAULT_LATENCIES_S = (0.0, 0.05, 0.1)
@@ -41,11 +45,20 @@ def robustness(
     episodes: int = 50,
     seed: int = 0,
     progress: bool = True,
+    trust: bool = False,
+    policy: Policy | None = None,
 ) -> list[GapRow]:
-    """Rows for: each friction (MuJoCo, no latency), each latency (nominal friction), the kinematic twin."""
+    """Rows for: each friction (MuJoCo, no latency), each latency (nominal friction), the kinematic twin.
+
+    ``policy_name`` is resolved once (:func:`resolve_policy`; ``trust``: let it load an SB3 zip)
+    unless ``policy`` is that policy already.
+    """
     from siege_mj.evaluation.policies import resolve_policy
     from siege_mj.evaluation.runner import evaluate
 
+    # Once, before any episode: a condition changes the physics only, which no policy reads.
+    if policy is None:
+        policy = resolve_policy(policy_name, task, trust=trust)
     seeds = range(seed, seed + episodes)
     nominal = task.physics
     conditions: list[tuple[str, str, PhysicsParams]] = [
@@ -68,7 +81,6 @@ def robustness(
     rows = []
     for label, backend, physics in conditions:
         condition_task = dataclasses.replace(task, physics=physics)
-        policy = resolve_policy(policy_name, condition_task)
         summary = evaluate(
             policy,
             condition_task,
@@ -146,7 +158,7 @@ def plot(policy_name: str, rows: Sequence[GapRow], path: Path) -> Path:
 def write_gap_report(out_dir: Path, policy_name: str, rows: Sequence[GapRow]) -> list[Path]:
     """Write gap.md (the table), gap.json (the rows) and gap.png (the plot) into ``out_dir``;
     returns their paths in that order."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     table, data = out_dir / "gap.md", out_dir / "gap.json"
     table.write_text(markdown_table(policy_name, rows))
     data.write_text(

@@ -20,10 +20,10 @@ import os
 import secrets
 from collections.abc import Iterable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from siege_mj.files import prepare_output
 from siege_mj.sim.scene import TARGET, validate_vehicle_name
 
 COLUMNS: tuple[str, ...] = ("t", "vehicle", "x", "y", "yaw", "cmd_v", "cmd_w")
@@ -301,8 +301,7 @@ def write_log(
     data = np.concatenate([np.column_stack([tr.pose, tr.cmd]) for tr in tracks])
     perm = np.lexsort((order, t))  # last key is primary: time, then vehicle order
 
-    dest = Path(path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest = prepare_output(path)
     # Temp file in the same directory so os.replace is an atomic rename on one filesystem;
     # os.open with mode 0o666 lets the umask decide permissions as for an ordinary new file.
     tmp = dest.with_name(f".{dest.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")

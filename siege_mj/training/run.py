@@ -26,6 +26,7 @@ from typing import Any
 
 from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml
+from siege_mj.files import make_folder
 from siege_mj.training.checkpoints import (
     CheckpointError,
     latest_valid_checkpoint,
@@ -293,7 +294,7 @@ class TrainingRun:
         import torch
 
         torch.set_num_threads(self.train.torch_threads)
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        make_folder(self.run_dir)
         found = latest_valid_checkpoint(self.run_dir, self.log) if resume else None
         if resume and found is None:
             raise CheckpointError(
