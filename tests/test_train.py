@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +49,8 @@ def interrupt_at(monkeypatch, step: int) -> None:
 
         class Interrupting(cls):
             def _on_step(self):
-                if self.model.num_timesteps >= step:
-                    raise KeyboardInterrupt
+                if self.model.num_timesteps == step:
+                    signal.raise_signal(signal.SIGINT)  # Ctrl-C: the run stops at a safe point
                 return super()._on_step()
 
         return Interrupting
@@ -109,8 +110,8 @@ def test_resume_without_checkpoint_and_fresh_start_over_a_run_are_errors(tmp_pat
     run(tmp_path / "r", dataclasses.replace(TINY, total_steps=100))
     with pytest.raises(ConfigError, match="--resume"):
         run(tmp_path / "r", dataclasses.replace(TINY, total_steps=100))
-    with pytest.raises(ConfigError, match="differs"):
-        run(tmp_path / "r", dataclasses.replace(TINY, total_steps=300), resume=True)
+    with pytest.raises(ConfigError, match="differs"):  # a larger total alone would extend it
+        run(tmp_path / "r", dataclasses.replace(TINY, total_steps=300, batch_size=64), resume=True)
 
 
 def test_tensorboard_has_episode_reward_and_eval_success(tmp_path):

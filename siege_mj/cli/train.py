@@ -28,8 +28,10 @@ def add_parser(subparsers: Any) -> None:
             "Train ALGO on the siege task. The configuration (tables [train] and [task]) defaults "
             "to baselines/ALGO.toml. The run folder gets config.toml, TensorBoard scalars (tb/), "
             "periodic evaluations (eval_history.json), atomic checkpoints with the replay buffer "
-            "(checkpoints/), best_model.zip and final_model.zip. Ctrl-C writes a checkpoint; "
-            "--resume continues from the newest valid one with the same counters and schedules."
+            "(checkpoints/), best_model.zip and final_model.zip. Ctrl-C or SIGTERM stops at the next "
+            "exactly reproducible point and writes a checkpoint (twice: abort without one); "
+            "--resume continues from the newest valid one bit for bit, and a larger --steps "
+            "extends a finished run."
         ),
     )
     p.add_argument(
@@ -44,6 +46,12 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--steps", type=positive_int, help="total environment steps (overrides the config)"
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=positive_int,
+        metavar="N",
+        help="checkpoint every N environment steps (overrides [train] checkpoint_every_steps)",
     )
     p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     add_params(p)
@@ -76,6 +84,8 @@ def run(args: argparse.Namespace) -> None:
         raise UsageError(f"{config_path} configures algo {train.algo!r}, not {args.algo!r}")
     if args.steps is not None:
         train = dataclasses.replace(train, total_steps=args.steps)
+    if args.checkpoint_every is not None:
+        train = dataclasses.replace(train, checkpoint_every_steps=args.checkpoint_every)
     if args.params:  # [physics], and [vehicle] when the file has one
         task = load_params_file(args.params).apply(task)
     if args.randomize:

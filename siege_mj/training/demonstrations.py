@@ -4,6 +4,7 @@ actor, critic warm-up, and a BC term kept during RL (the ``demo_*``, ``bc_*`` an
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -12,13 +13,20 @@ from siege_mj.config import TaskConfig, TrainConfig
 
 
 def add_demonstrations(
-    model: Any, train: TrainConfig, task: TaskConfig, n_transitions: int, seed: int
+    model: Any,
+    train: TrainConfig,
+    task: TaskConfig,
+    n_transitions: int,
+    seed: int,
+    should_stop: Callable[[], bool] = lambda: False,
 ) -> dict:
     """Fill the replay buffer with ``n_transitions`` of the Traditional controller's rollouts.
 
     The controller's commands are stored as the env actions that produce them
     (:func:`siege_mj.sim.drive.commands_to_action`), plus ``train.demo_action_noise_std`` Gaussian
-    noise where set, with the env's own rewards and terminations.
+    noise where set, with the env's own rewards and terminations. ``should_stop()`` true between
+    two batches raises ``KeyboardInterrupt``: the phase draws only from its own generators, so a
+    resume redoes it from the start bit for bit and nothing of it needs saving.
     """
     from siege_mj.control.traditional import TraditionalController
     from siege_mj.envs.gym_env import SiegeEnv
@@ -39,6 +47,8 @@ def add_demonstrations(
     outcomes: dict[str, int] = {}
     added = 0
     while added < n_transitions:
+        if should_stop():
+            raise KeyboardInterrupt
         batch = {"obs": [], "next_obs": [], "action": [], "reward": [], "done": [], "infos": []}
         for i, (env, controller) in enumerate(zip(envs, controllers, strict=True)):
             action = commands_to_action(
@@ -72,31 +82,48 @@ def add_demonstrations(
 
 
 def pretrain_from_demonstrations(
-    model: Any, bc_steps: int, critic_steps: int, batch_size: int
+    model: Any,
+    bc_steps: int,
+    critic_steps: int,
+    batch_size: int,
+    progress: dict[str, Any] | None = None,
+    should_stop: Callable[[], bool] = lambda: False,
 ) -> dict:
     """Behaviour cloning of the actor on the replay buffer (the demonstrations), then critic-only
     updates with the cloned actor frozen, so that the first actor updates of RL follow a critic that
-    already values the demonstrated behaviour instead of a random one."""
+    already values the demonstrated behaviour instead of a random one.
+
+    Returns the progress (``bc_done``, ``critic_done``, the losses). ``progress`` continues an
+    earlier call's; ``should_stop()`` is asked before every update and ends the call early, at a
+    point that a checkpoint of the model and the random generators reproduces exactly.
+    """
     import torch as th
 
-    losses = []
-    for _ in range(bc_steps):
+    info = {
+        "bc_steps": bc_steps,
+        "bc_loss_first": None,
+        "bc_loss_last": None,
+        "critic_warmup_steps": critic_steps,
+        "bc_done": 0,
+        "critic_done": 0,
+        **(progress or {}),
+    }
+    while info["bc_done"] < bc_steps:
+        if should_stop():
+            return info
         batch = model.replay_buffer.sample(batch_size)
-        if hasattr(
-            model.actor, "get_action_dist_params"
-        ):  # SAC: the squashed Gaussian's mean action
-            mean, _, _ = model.actor.get_action_dist_params(batch.observations)
-            predicted = th.tanh(mean)
-        else:  # TD3: a deterministic tanh actor
-            predicted = model.actor(batch.observations)
+        predicted = _actor_actions(model, batch.observations)
         loss = th.mean((predicted - batch.actions) ** 2)
         model.actor.optimizer.zero_grad()
         loss.backward()
         model.actor.optimizer.step()
-        losses.append(float(loss.detach()))
-    if hasattr(model, "actor_target"):  # TD3 keeps a target actor: start it at the clone
-        model.actor_target.load_state_dict(model.actor.state_dict())
-    if critic_steps:
+        info["bc_loss_last"] = float(loss.detach())
+        if info["bc_done"] == 0:
+            info["bc_loss_first"] = info["bc_loss_last"]
+        info["bc_done"] += 1
+        if info["bc_done"] == bc_steps and hasattr(model, "actor_target"):
+            model.actor_target.load_state_dict(model.actor.state_dict())  # TD3: start at the clone
+    if info["critic_done"] < critic_steps:
         from stable_baselines3.common.logger import configure
 
         # SB3's train() logs; before learn() there is no logger. Use a silent one for the warm-up,
@@ -106,15 +133,16 @@ def pretrain_from_demonstrations(
         step = model.actor.optimizer.step
         model.actor.optimizer.step = lambda *args, **kwargs: None  # freeze the actor
         try:
-            model.train(gradient_steps=critic_steps, batch_size=batch_size)
+            # One update per call (the same updates as one call of critic_steps: SB3 counts
+            # TD3's policy delay in _n_updates and SAC updates its target every step).
+            while info["critic_done"] < critic_steps:
+                if should_stop():
+                    return info
+                model.train(gradient_steps=1, batch_size=batch_size)
+                info["critic_done"] += 1
         finally:
             model.actor.optimizer.step = step
-    return {
-        "bc_steps": bc_steps,
-        "bc_loss_first": losses[0] if losses else None,
-        "bc_loss_last": losses[-1] if losses else None,
-        "critic_warmup_steps": critic_steps,
-    }
+    return info
 
 
 def _actor_actions(model: Any, observations: Any) -> Any:
@@ -126,13 +154,16 @@ def _actor_actions(model: Any, observations: Any) -> Any:
     return model.actor(observations)
 
 
-def install_bc_regularizer(model: Any, n_demonstrations: int, weight: float, seed: int) -> None:
+def install_bc_regularizer(
+    model: Any, n_demonstrations: int, weight: float, seed: int
+) -> np.random.Generator:
     """Keep the actor near the demonstrations during RL (as TD3+BC does): each actor update also
     descends ``weight * MSE(actor(s), a)`` on a batch of demonstration transitions.
 
     The demonstrations are the first ``n_demonstrations`` entries of the replay buffer (it is larger
     than the run, so they are never overwritten). The extra gradient is added just before SB3's own
     actor optimizer step, after SB3 has back-propagated its actor loss: SB3's update is unchanged.
+    Returns the generator that samples the demonstration batches (a checkpoint saves its state).
     """
     import torch as th
 
@@ -147,3 +178,4 @@ def install_bc_regularizer(model: Any, n_demonstrations: int, weight: float, see
         return sb3_step(*args, **kwargs)
 
     optimizer.step = step_with_bc
+    return rng

@@ -3,12 +3,18 @@
 A run folder holds:
 
 - ``config.toml``: the resolved ``[train]`` and ``[task]`` tables (a resumed run must match it);
-- ``checkpoints/step_<N>/``: ``model.zip``, ``replay_buffer.pkl`` and ``state.json`` (counters, wall
-  time, evaluation history, file checksums), written into a temporary folder and renamed, so a
-  checkpoint is either complete or absent; the last two are kept;
+- ``checkpoints/``: ``pre_1_demonstrations``, ``pre_2_...`` (an interrupted pretraining),
+  ``pre_3_pretrained``, then ``step_<N>``, each with ``model.zip``, ``replay_buffer.pkl``,
+  ``run_state.pkl`` (random generators, the envs' running episodes) and ``state.json`` (counters,
+  wall time, evaluation history, monitor row counts, checksums), written into a temporary folder
+  and renamed, so a checkpoint is either complete or absent; the last two valid ones are kept;
 - ``tb/``: TensorBoard scalars (SB3's rollout/train scalars plus ``eval/success_rate``, ...);
 - ``monitor.csv``: every training episode's reward and length; ``eval_history.json``;
 - ``best_model.zip`` (best periodic evaluation) and ``final_model.zip``.
+
+Ctrl-C or SIGTERM asks the run to stop at the next point a checkpoint reproduces exactly (the start
+of an SB3 rollout, an update of the pretraining; the demonstrations are simply redone), so a
+resumed run equals the uninterrupted one bit for bit; a second one aborts without a checkpoint.
 
 Periodic evaluation uses seeds from ``eval_seed`` on (1,000,000 by default), disjoint from the
 seeds 0..99 that reports and regression tests use, so checkpoint selection never sees the test set.
@@ -20,6 +26,7 @@ import dataclasses
 import json
 import os
 import signal
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -29,7 +36,10 @@ from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml
 from siege_mj.files import make_folder
 from siege_mj.training.checkpoints import (
     CheckpointError,
+    checkpoint_folders,
     latest_valid_checkpoint,
+    load_run_state,
+    verify_checkpoint,
     write_checkpoint,
 )
 from siege_mj.training.demonstrations import (
@@ -37,8 +47,17 @@ from siege_mj.training.demonstrations import (
     install_bc_regularizer,
     pretrain_from_demonstrations,
 )
+from siege_mj.training.resume_state import (
+    EpisodeLog,
+    restore_envs,
+    restore_rngs,
+    snapshot_envs,
+    snapshot_rngs,
+)
 
 CURRICULUM_UPDATE_STEPS = 1_000
+# SB3's state between two iterations of learn(): the observation it acts on next, and so on
+SB3_ROLLOUT_STATE = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 
 
 def baseline_config_path(algo: str) -> Path:
@@ -64,7 +83,7 @@ def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path 
 
     def factory(rank: int) -> Any:
         def make() -> Any:
-            env = SiegeEnv(train.backend, task=task)
+            env = EpisodeLog(SiegeEnv(train.backend, task=task))  # replayable on --resume
             # One file per backend and env, appended to on --resume.
             monitor_file = (
                 str(run_dir / f"monitor_{train.backend}_{rank}") if run_dir is not None else None
@@ -116,10 +135,23 @@ def _callback_class() -> Any:
             if (
                 self.model.num_timesteps == 0
                 and self.run.train.eval_every_steps < self.run.train.total_steps
+                and not any(p["step"] == 0 for p in self.run.eval_history)  # not again on resume
             ):
                 self.run.evaluate(
                     self.model, self.logger
                 )  # the starting point (after any pretraining)
+
+        def _on_rollout_start(self) -> None:
+            # Between two SB3 iterations: every transition is stored and every update done, the
+            # one point inside learn() that a checkpoint reproduces exactly.
+            n = self.model.num_timesteps
+            if self.run.stop_requested:
+                path = self.run.checkpoint(self.model)
+                self.bar.close()
+                self.run.log(f"interrupted at step {n}: checkpoint {path}; continue with --resume")
+                raise KeyboardInterrupt
+            if n - self.run.last_checkpoint_step >= self.run.train.checkpoint_every_steps:
+                self.run.checkpoint(self.model)
 
         def _on_step(self) -> bool:
             n = self.model.num_timesteps
@@ -127,8 +159,6 @@ def _callback_class() -> Any:
             train = self.run.train
             if n - self.run.last_eval_step >= train.eval_every_steps:
                 self.run.evaluate(self.model, self.logger)
-            if n - self.run.last_checkpoint_step >= train.checkpoint_every_steps:
-                self.run.checkpoint(self.model)
             if (
                 train.curriculum_steps
                 and n % CURRICULUM_UPDATE_STEPS == 0
@@ -136,6 +166,7 @@ def _callback_class() -> Any:
             ):
                 capture = self.run.curriculum_task(n).capture
                 self.training_env.env_method("set_capture", capture)
+                self.run.env_task_step = n
                 self.logger.record("curriculum/d_max_m", capture.d_max_m)
                 self.logger.record("curriculum/angle_tol_deg", capture.angle_tol_deg)
             return True
@@ -170,23 +201,50 @@ class TrainingRun:
         self.last_checkpoint_step = 0
         self.wall_s_before = 0.0
         self.demo_info: dict[str, Any] | None = None
+        self.stop_requested = False
+        # the step whose curriculum task the training envs hold (set at creation and each update)
+        self.env_task_step = 0
+        self.phase_index = 0  # index into phases() of the training envs' backend
+        self.monitor_rows: dict[str, int] = {}  # episodes of each monitor CSV in this timeline
+        self.bc_rng: Any = None
         self._started = time.monotonic()
 
     def wall_s(self) -> float:
         return self.wall_s_before + time.monotonic() - self._started
 
-    def _state(self) -> dict[str, Any]:
+    def _state(self, phase: str) -> dict[str, Any]:
         return {
             "seed": self.seed,
+            "phase": phase,
             "wall_s": self.wall_s(),
             "eval_history": self.eval_history,
             "best_success": self.best_success,
             "last_eval_step": self.last_eval_step,
             "demonstrations": self.demo_info,
+            "env_task_step": self.env_task_step,
+            "phase_index": self.phase_index,
+            "monitor_rows": self.monitor_rows,
         }
 
-    def checkpoint(self, model: Any) -> Path:
-        path = write_checkpoint(self.run_dir, model, self._state())
+    def _generators(self) -> dict[str, Any]:
+        return {"bc": self.bc_rng} if self.bc_rng is not None else {}
+
+    def checkpoint(self, model: Any, phase: str = "rl", name: str | None = None) -> Path:
+        """Write a checkpoint of ``phase``; in RL (between two SB3 iterations) with the envs."""
+        vec_env = model.get_env()
+        for env in vec_env.envs if vec_env is not None else ():
+            if env.results_writer is not None:
+                self.monitor_rows[Path(env.results_writer.file_handler.name).name] = len(
+                    env.episode_returns
+                )
+        run_state = {
+            "phase": phase,
+            "rngs": snapshot_rngs(model, self._generators()),
+            "envs": snapshot_envs(vec_env) if phase == "rl" else None,
+            # SB3's load() drops these (its force_reset) to reset the envs; an exact resume keeps them
+            "sb3": {name: getattr(model, name, None) for name in SB3_ROLLOUT_STATE},
+        }
+        path = write_checkpoint(self.run_dir, model, self._state(phase), name, run_state)
         self.last_checkpoint_step = int(model.num_timesteps)
         return path
 
@@ -233,17 +291,31 @@ class TrainingRun:
         )
         return point
 
-    def _check_config(self) -> None:
+    def _check_config(self, found: tuple[Path, dict[str, Any]] | None) -> None:
+        """config.toml must match on resume, except ``total_steps`` (a larger one extends the
+        run) and ``checkpoint_every_steps``; without a checkpoint the folder is free to reuse."""
+        from siege_mj.config import load_train_config
+
         path = self.run_dir / "config.toml"
         text = config_to_toml(self.train, self.task)
-        if path.exists():
-            if path.read_text() != text:
+        if found is not None and path.exists():
+            old_train, old_task = load_train_config(path)
+            same = dataclasses.replace(
+                self.train,
+                total_steps=old_train.total_steps,
+                checkpoint_every_steps=old_train.checkpoint_every_steps,
+            )
+            if config_to_toml(same, self.task) != config_to_toml(old_train, old_task):
                 raise ConfigError(
                     f"{path} differs from this run's configuration; resume with the same --config "
-                    "(and --steps), or use a new --out folder"
+                    "(--steps may grow), or use a new --out folder"
                 )
-        else:
-            path.write_text(text)
+            step = int(found[1]["num_timesteps"])
+            if self.train.total_steps < step:
+                raise ConfigError(
+                    f"{found[0]} is at step {step}: --steps {self.train.total_steps} is below it"
+                )
+        path.write_text(text)
 
     def phases(self) -> list[tuple[str, int]]:
         """(backend, end step) of each training phase: kinematic pre-training, then the task backend."""
@@ -271,7 +343,6 @@ class TrainingRun:
 
     def _learn(self, model: Any, steps: int, reset: bool) -> None:
         callback = _callback_class()(self)
-        previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
         try:
             model.learn(
                 total_timesteps=steps,
@@ -281,106 +352,235 @@ class TrainingRun:
                 log_interval=10,
             )
         except KeyboardInterrupt:
-            path = self.checkpoint(model)
-            self.log(
-                f"interrupted at step {model.num_timesteps}: checkpoint {path}; continue with --resume"
-            )
+            if not self.stop_requested:  # not through the handler (a second Ctrl-C)
+                self.log(
+                    f"aborted at step {model.num_timesteps} without a checkpoint; --resume "
+                    "continues from the newest one"
+                )
             raise
-        finally:
-            signal.signal(signal.SIGTERM, previous)
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        if self.stop_requested:
+            raise KeyboardInterrupt
+        self.stop_requested = True
+        self.log(
+            f"{signal.Signals(signum).name}: stopping at the next checkpointable point "
+            "(again to abort without a checkpoint)"
+        )
 
     def run(self, resume: bool) -> Any:
-        """Train to ``total_steps``; returns the model. Ctrl-C writes a checkpoint first."""
+        """Train to ``total_steps``; returns the model. Ctrl-C or SIGTERM stops at the next point
+        a checkpoint reproduces exactly, writes it and raises ``KeyboardInterrupt``."""
         import torch
 
         torch.set_num_threads(self.train.torch_threads)
         make_folder(self.run_dir)
-        found = latest_valid_checkpoint(self.run_dir, self.log) if resume else None
-        if resume and found is None:
-            raise CheckpointError(
-                f"--resume: no valid checkpoint under {self.run_dir / 'checkpoints'}"
-            )
-        if not resume and any((self.run_dir / "checkpoints").glob("step_*")):
+        folders = checkpoint_folders(self.run_dir)
+        found = None
+        if resume:
+            found = latest_valid_checkpoint(self.run_dir, self.log)
+            if found is None and folders:
+                reasons = []
+                for folder in folders:
+                    try:
+                        verify_checkpoint(folder)
+                    except CheckpointError as err:
+                        reasons.append(str(err))
+                raise CheckpointError(
+                    f"--resume: no valid checkpoint under {self.run_dir / 'checkpoints'}: "
+                    + "; ".join(reasons)
+                )
+            if found is None and not (self.run_dir / "config.toml").exists():
+                raise CheckpointError(
+                    f"--resume: no valid checkpoint under {self.run_dir / 'checkpoints'}"
+                )
+            if found is None:
+                self.log(
+                    f"--resume: {self.run_dir} has no checkpoint yet: starting from the beginning"
+                )
+        elif folders:
             raise ConfigError(
                 f"{self.run_dir} already holds a run; pass --resume to continue it or choose a new --out"
             )
-        self._check_config()
-        phases = self.phases()
-        start = int(found[1]["num_timesteps"]) if found else 0
-        backend, _ = next((b, end) for b, end in phases if end > start or end == phases[-1][1])
-        vec_env = make_vec_env(
+        self._check_config(found)
+        handlers = {}
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                handlers[signum] = signal.signal(signum, self._on_signal)
+        try:
+            return self._run(found)
+        finally:
+            for signum, handler in handlers.items():
+                signal.signal(signum, handler)
+
+    def _truncate_monitors(self) -> None:
+        """Keep each monitor CSV's comment and header lines plus this timeline's episodes."""
+        for file in self.run_dir.glob("monitor_*.monitor.csv"):
+            if file.name not in self.monitor_rows:
+                file.unlink()
+                continue
+            lines = file.read_text().splitlines(keepends=True)
+            file.write_text("".join(lines[: 2 + self.monitor_rows[file.name]]))
+
+    def _tensorboard_logger(self, step: int) -> Any:
+        """SB3's TensorBoard logger on ``tb/run_1``; over an earlier attempt's events it purges
+        those at ``step`` and after, so the scalars hold one timeline with no step going back."""
+        from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+        from torch.utils.tensorboard import SummaryWriter
+
+        folder = self.run_dir / "tb" / "run_1"
+        purge_step = step if folder.exists() else None
+
+        class Output(TensorBoardOutputFormat):
+            def __init__(self) -> None:
+                self.writer = SummaryWriter(log_dir=str(folder), purge_step=purge_step)
+                self._is_closed = False
+
+        return Logger(folder=str(folder), output_formats=[Output()])
+
+    def _make_env(self, phase_index: int, env_seed: int) -> Any:
+        backend = self.phases()[phase_index][0]
+        self.phase_index = phase_index
+        return make_vec_env(
             dataclasses.replace(self.train, backend=backend),
-            self.curriculum_task(start),
-            self.seed,
+            self.curriculum_task(self.env_task_step),
+            env_seed,
             self.run_dir,
         )
+
+    def _load(self, path: Path, state: dict[str, Any], vec_env: Any) -> Any:
+        model = (
+            algorithms.get(self.train.algo)
+            .model_class()
+            .load(
+                path / "model.zip",
+                env=vec_env,
+                device="cpu",
+                tensorboard_log=str(self.run_dir / "tb"),
+            )
+        )
+        model.load_replay_buffer(path / "replay_buffer.pkl")
+        self.eval_history = state["eval_history"]
+        self.best_success = state["best_success"]
+        self.last_eval_step = state["last_eval_step"]
+        self.wall_s_before = state["wall_s"]
+        self.demo_info = state.get("demonstrations")
+        self.last_checkpoint_step = int(model.num_timesteps)
+        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
+        self.log(f"resumed from {path} at step {model.num_timesteps}")
+        return model
+
+    def _run(self, found: tuple[Path, dict[str, Any]] | None) -> Any:
+        phases = self.phases()
+        start, phase, run_state = 0, "start", None
+        if found is None:  # a fresh timeline: an abandoned attempt's outputs go
+            for name in ("eval_history.json", "best_model.zip", "final_model.zip", "summary.json"):
+                (self.run_dir / name).unlink(missing_ok=True)
+        else:
+            path, state = found
+            start = int(state["num_timesteps"])
+            run_state = load_run_state(path)
+            phase = state.get("phase", "rl")
+            self.monitor_rows = dict(state.get("monitor_rows", {}))
+            self.env_task_step = int(state.get("env_task_step", start))
+            if run_state is None:
+                self.log(f"warning: {path} has no run_state.pkl: this resume is not bit-exact")
+        self._truncate_monitors()
+        index = next((i for i, (_, end) in enumerate(phases) if end > start), len(phases) - 1)
+        saved_index = found[1].get("phase_index", index) if found else 0
+        at_switch = phase == "rl" and index != saved_index  # stopped just before the switch
+        if at_switch:
+            self.env_task_step = start
+        vec_env = self._make_env(index, self.seed + start if at_switch else self.seed)
         if found is None:
             model = build_model(self.train, self.task, vec_env, self.seed, self.run_dir / "tb")
-            if self.train.demo_transitions:
+        else:
+            model = self._load(found[0], found[1], vec_env)
+            if at_switch:  # SB3's load seeded the envs with the run's seed; the switch does not
+                vec_env.seed(self.seed + start)
+            if run_state is not None and phase != "rl":
+                restore_rngs(model, {}, run_state["rngs"])
+        if phase == "start" and self.train.demo_transitions:
+            try:
                 self.demo_info = add_demonstrations(
                     model,
-                    dataclasses.replace(self.train, backend=backend),
+                    dataclasses.replace(self.train, backend=phases[index][0]),
                     self.curriculum_task(0),
                     self.train.demo_transitions,
                     self.seed,
+                    should_stop=lambda: self.stop_requested,
                 )
+            except KeyboardInterrupt:
                 self.log(
-                    f"replay buffer seeded with {self.demo_info['transitions']} demonstration transitions "
-                    f"({self.demo_info['episode_outcomes']})"
+                    "interrupted during the demonstrations (no checkpoint needed): --resume "
+                    "starts them again"
                 )
-                if self.train.bc_pretrain_steps or self.train.critic_warmup_steps:
-                    self.demo_info["pretraining"] = pretrain_from_demonstrations(
-                        model,
-                        self.train.bc_pretrain_steps,
-                        self.train.critic_warmup_steps,
-                        self.train.batch_size,
-                    )
-                    self.log(f"pretrained from the demonstrations: {self.demo_info['pretraining']}")
-            reset = True
-        else:
-            path, state = found
-            model = (
-                algorithms.get(self.train.algo)
-                .model_class()
-                .load(
-                    path / "model.zip",
-                    env=vec_env,
-                    device="cpu",
-                    tensorboard_log=str(self.run_dir / "tb"),
-                )
+                raise
+            self.log(
+                f"replay buffer seeded with {self.demo_info['transitions']} demonstration transitions "
+                f"({self.demo_info['episode_outcomes']})"
             )
-            model.load_replay_buffer(path / "replay_buffer.pkl")
-            self.eval_history = state["eval_history"]
-            self.best_success = state["best_success"]
-            self.last_eval_step = state["last_eval_step"]
-            self.wall_s_before = state["wall_s"]
-            self.demo_info = state.get("demonstrations")
-            self.last_checkpoint_step = int(model.num_timesteps)
-            self.log(f"resumed from {path} at step {model.num_timesteps}")
-            reset = False
+            self.checkpoint(model, "demonstrations", "pre_1_demonstrations")
+            phase = "demonstrations"
+        if phase in ("demonstrations", "pretraining") and (
+            self.train.bc_pretrain_steps or self.train.critic_warmup_steps
+        ):
+            assert self.demo_info is not None
+            info = pretrain_from_demonstrations(
+                model,
+                self.train.bc_pretrain_steps,
+                self.train.critic_warmup_steps,
+                self.train.batch_size,
+                progress=self.demo_info.get("pretraining"),
+                should_stop=lambda: self.stop_requested,
+            )
+            self.demo_info["pretraining"] = info
+            if (info["bc_done"], info["critic_done"]) != (
+                self.train.bc_pretrain_steps,
+                self.train.critic_warmup_steps,
+            ):
+                name = f"pre_2_{info['bc_done']:09d}_{info['critic_done']:09d}"
+                path = self.checkpoint(model, "pretraining", name)
+                self.log(
+                    f"interrupted in the pretraining: checkpoint {path}; continue with --resume"
+                )
+                raise KeyboardInterrupt
+            self.log(f"pretrained from the demonstrations: {info}")
+            self.checkpoint(model, "pretrained", "pre_3_pretrained")
         if self.train.bc_weight > 0 and self.train.demo_transitions:
-            install_bc_regularizer(
+            self.bc_rng = install_bc_regularizer(
                 model, self.train.demo_transitions, self.train.bc_weight, self.seed
             )
-        for phase_backend, end in phases:
+        if phase == "rl" and run_state is not None:
+            if at_switch:
+                model._last_obs = None  # as set_env leaves it: learn() resets the new envs
+            else:
+                for name, value in run_state["sb3"].items():
+                    setattr(model, name, value)
+                restore_envs(vec_env, run_state["envs"], model._last_obs)
+            restore_rngs(model, self._generators(), run_state["rngs"])
+        model.set_logger(self._tensorboard_logger(start))
+        reset = phase != "rl"
+        for i, (phase_backend, end) in enumerate(phases):
             remaining = end - int(model.num_timesteps)
             if remaining <= 0:
                 continue
-            if phase_backend != backend:
-                backend = phase_backend
+            if i != self.phase_index:
                 self.log(
-                    f"step {model.num_timesteps}: switching the training env to the {backend} backend"
+                    f"step {model.num_timesteps}: switching the training env to the "
+                    f"{phase_backend} backend"
                 )
-                model.set_env(
-                    make_vec_env(
-                        dataclasses.replace(self.train, backend=backend),
-                        self.curriculum_task(int(model.num_timesteps)),
-                        self.seed + int(model.num_timesteps),
-                        self.run_dir,
-                    )
-                )
+                self.env_task_step = int(model.num_timesteps)
+                model.set_env(self._make_env(i, self.seed + int(model.num_timesteps)))
             self._learn(model, remaining, reset)
             reset = False
+            if self.stop_requested and int(model.num_timesteps) < phases[-1][1]:
+                path = self.checkpoint(model)
+                self.log(
+                    f"interrupted at step {model.num_timesteps}: checkpoint {path}; "
+                    "continue with --resume"
+                )
+                raise KeyboardInterrupt
         self.checkpoint(model)
         tmp = self.run_dir / ".final_model.zip"
         model.save(tmp)
