@@ -7,8 +7,10 @@ mapping (TOML) rejects unknown keys and wrong types with a message that names th
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
+import numbers
 import tomllib
 import types
 import typing
@@ -18,8 +20,109 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 
 
+# Positions in logs and scenario files are bounded: beyond this the arena's distances overflow
+# or lose every digit (a 1e300 m pose diverged MuJoCo); no arena comes near 1000 km.
+COORDINATE_LIMIT_M = 1e6
+
+
 class ConfigError(ValueError):
     """A configuration file or mapping is invalid; the message names the file, table and key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Bound:
+    """The allowed range of one numeric field, with its unit and the reason for the range.
+
+    Each config keeps a table of these next to its fields (``PHYSICS_BOUNDS``, ...); its
+    ``__post_init__`` checks every field against it (:func:`check_fields`), so a file, a keyword
+    override and a direct construction meet the same rule.
+    """
+
+    low: float
+    high: float
+    why: str
+    unit: str = ""
+    low_open: bool = False  # the low end itself is excluded
+    high_open: bool = False
+
+    def contains(self, value: float) -> bool:
+        """Whether ``value`` lies in the range (NaN never does)."""
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return bool(above and below)
+
+    def describe(self) -> str:
+        """``[0.0001, 0.02] s``."""
+        left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
+        text = f"{left}{self.low:g}, {self.high:g}{right}"
+        return f"{text} {self.unit}" if self.unit else text
+
+    def check(self, name: str, value: float) -> None:
+        """Raise :class:`ConfigError` naming ``name`` and the range unless ``value`` is in it."""
+        if not self.contains(value):
+            raise ConfigError(f"{name} must be in {self.describe()} ({self.why}), got {value!r}")
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def check_fields(obj: Any, table: str, bounds: dict[str, Bound]) -> None:
+    """Check every field of the dataclass ``obj`` against its annotation, and the fields named in
+    ``bounds`` (numbers, or [low, high] pairs of numbers) against their range.
+
+    Errors name ``table.field``; :func:`from_mapping` adds the file and table in front.
+    """
+    hints = _hints(type(obj))
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if not _accepts(hints[field.name], value):
+            raise ConfigError(
+                f"{table}.{field.name}: expected {_type_name(hints[field.name])}, got {value!r}"
+            )
+    for name, bound in bounds.items():
+        value = getattr(obj, name)
+        for item in value if isinstance(value, tuple) else (value,):
+            bound.check(f"{table}.{name}", item)
+
+
+def _type_name(annotation: Any) -> str:
+    return annotation.__name__ if isinstance(annotation, type) else str(annotation)
+
+
+def check_choice(table: str, name: str, value: object, choices: tuple[str, ...]) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ConfigError(f"{table}.{name} must be one of {choices}, got {value!r}")
+
+
+def _length(high: float, why: str) -> Bound:
+    """A length in (0, high] m."""
+    return Bound(0.0, high, why, "m", low_open=True)
+
+
+MANY = 10**12  # the upper bound of step counts: no run comes near it, a typo's 1e300 does
+
+_SMALL_UGV = "a small UGV: the arena, capture band and collision distance are sized for it"
+VEHICLE_BOUNDS = {
+    **{
+        name: _length(2.0, _SMALL_UGV)
+        for name in (
+            "chassis_length_m",
+            "chassis_width_m",
+            "chassis_height_m",
+            "wheel_radius_m",
+            "track_m",
+            "wheel_width_m",
+            "caster_radius_m",
+        )
+    },
+    "wheel_mass_kg": Bound(0.0, 50.0, _SMALL_UGV, "kg", low_open=True),
+    "min_speed_mps": Bound(-10.0, 10.0, "a ground robot's speed", "m/s"),
+    "max_speed_mps": Bound(0.0, 10.0, "a ground robot's speed", "m/s", low_open=True),
+    "max_yaw_rate_radps": Bound(0.0, 50.0, "a ground robot's turn rate", "rad/s", low_open=True),
+}
 
 
 # Keywords only: the fields are many look-alike floats, and new ones join among their kin.
@@ -47,25 +150,10 @@ class VehicleSpec:
     max_yaw_rate_radps: float = 1.0
 
     def __post_init__(self) -> None:
-        positive = (
-            "chassis_length_m",
-            "chassis_width_m",
-            "chassis_height_m",
-            "wheel_radius_m",
-            "track_m",
-            "wheel_width_m",
-            "wheel_mass_kg",
-            "caster_radius_m",
-            "max_speed_mps",
-            "max_yaw_rate_radps",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"vehicle.{name} must be a finite number > 0, got {value!r}")
-        if not (math.isfinite(self.min_speed_mps) and self.min_speed_mps < self.max_speed_mps):
+        check_fields(self, "vehicle", VEHICLE_BOUNDS)
+        if not self.min_speed_mps < self.max_speed_mps:
             raise ConfigError(
-                "vehicle.min_speed_mps must be a finite number < vehicle.max_speed_mps "
+                "vehicle.min_speed_mps must be < vehicle.max_speed_mps "
                 f"({self.max_speed_mps!r}), got {self.min_speed_mps!r}"
             )
 
@@ -79,6 +167,25 @@ class VehicleSpec:
 BACKENDS = ("mujoco", "kinematic")
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
+
+
+# Wide enough for every robot the benchmark models (calibrate.py's fit bounds lie inside), narrow
+# enough that MuJoCo's solver and the velocity servos stay in their working range: beyond them the
+# simulation diverges (1e300) or quietly does nothing (a 1e300 s timestep or latency).
+PHYSICS_BOUNDS = {
+    "wheel_friction": Bound(0.0, 10.0, "a sliding friction coefficient; rubber on concrete ~1"),
+    "wheel_torsional_friction_m": Bound(0.0, 0.1, "a length below the wheel's size", "m"),
+    "wheel_rolling_friction": Bound(0.0, 0.1, "a length below the wheel's size", "m"),
+    "actuator_kv": Bound(0.0, 10.0, "the wheel servo's gain", "N*m*s/rad", low_open=True),
+    "wheel_torque_limit_nm": Bound(
+        0.0, 10.0, "a small gear motor's stall torque", "N*m", low_open=True
+    ),
+    "vehicle_mass_kg": Bound(0.0, 100.0, "a small UGV", "kg", low_open=True),
+    "actuation_latency_s": Bound(0.0, 1.0, "a longer delay is a lost link, not latency", "s"),
+    "timestep_s": Bound(1e-4, 0.02, "the wheel servos and contacts need small steps", "s"),
+    "impratio": Bound(1.0, 100.0, "MuJoCo's friction-to-normal impedance ratio"),
+    "noslip_iterations": Bound(0, 1000, "MuJoCo's no-slip solver iterations"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,30 +212,9 @@ class PhysicsParams:
     noslip_iterations: int = 0
 
     def __post_init__(self) -> None:
-        positive = ("actuator_kv", "wheel_torque_limit_nm", "vehicle_mass_kg", "timestep_s")
-        non_negative = (
-            "wheel_friction",
-            "wheel_torsional_friction_m",
-            "wheel_rolling_friction",
-            "actuation_latency_s",
-            "noslip_iterations",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"physics.{name} must be a finite number > 0, got {value!r}")
-        for name in non_negative:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"physics.{name} must be a finite number >= 0, got {value!r}")
-        if self.impratio < 1:
-            raise ConfigError(f"physics.impratio must be >= 1, got {self.impratio!r}")
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(
-                f"physics.integrator must be one of {INTEGRATORS}, got {self.integrator!r}"
-            )
-        if self.cone not in CONES:
-            raise ConfigError(f"physics.cone must be one of {CONES}, got {self.cone!r}")
+        check_fields(self, "physics", PHYSICS_BOUNDS)
+        check_choice("physics", "integrator", self.integrator, INTEGRATORS)
+        check_choice("physics", "cone", self.cone, CONES)
         # That the mass exceeds the wheels' is checked where the vehicle is known too:
         # check_vehicle_mass (TaskConfig and the scene build call it).
 
@@ -156,12 +242,20 @@ def _accepts(annotation: Any, value: Any) -> bool:
         return any(_accepts(arg, value) for arg in typing.get_args(annotation))
     if annotation is type(None):
         return value is None
+    # numbers.*: numpy scalars count too (code computes config values with numpy)
     if annotation is float:
-        return isinstance(value, int | float) and not isinstance(value, bool)
+        return isinstance(value, numbers.Real) and not isinstance(value, bool)
     if annotation is int:
-        return isinstance(value, int) and not isinstance(value, bool)
+        return isinstance(value, numbers.Integral) and not isinstance(value, bool)
     if origin is tuple:
-        return isinstance(value, list | tuple)
+        if not isinstance(value, list | tuple):
+            return False
+        args = typing.get_args(annotation)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return all(_accepts(args[0], v) for v in value)
+        return len(args) == len(value) and all(
+            _accepts(a, v) for a, v in zip(args, value, strict=True)
+        )
     if isinstance(annotation, type):
         return isinstance(value, annotation)
     return True
@@ -175,8 +269,17 @@ def from_mapping(cls: type[T], mapping: dict[str, Any], where: str) -> T:
     """
     if not isinstance(mapping, dict):
         raise ConfigError(f"{where}: expected a table, got {type(mapping).__name__}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    kwargs = _checked_kwargs(cls, mapping, where)
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
+
+
+def _checked_kwargs(cls: type, mapping: dict[str, Any], where: str) -> dict[str, Any]:
+    """The constructor keywords of ``mapping``: known keys of the right type, nested tables built."""
+    hints = _hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(mapping) - set(fields))
     if unknown:
         raise ConfigError(
@@ -189,28 +292,41 @@ def from_mapping(cls: type[T], mapping: dict[str, Any], where: str) -> T:
             kwargs[key] = from_mapping(annotation, value, f"{where}.{key}")  # type: ignore[arg-type]
             continue
         if not _accepts(annotation, value):
-            raise ConfigError(f"{where}.{key}: expected {annotation}, got {value!r}")
-        if annotation is float:
-            value = float(value)
-        elif typing.get_origin(annotation) is tuple:
-            value = tuple(value)
+            raise ConfigError(f"{where}.{key}: expected {_type_name(annotation)}, got {value!r}")
+        try:
+            if annotation is float:
+                value = float(value)
+            elif typing.get_origin(annotation) is tuple:
+                value = tuple(value)
+        except OverflowError:  # an integer of hundreds of digits
+            raise ConfigError(f"{where}.{key}: {str(value)[:20]}... is too large") from None
         kwargs[key] = value
-    try:
-        return cls(**kwargs)
-    except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from None
+    return kwargs
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, turning syntax errors and missing files into :class:`ConfigError`."""
     path = Path(path)
     try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
+        return tomllib.loads(read_utf8(path))
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None
+
+
+def read_utf8(path: str | Path) -> str:
+    """The text of a UTF-8 file, with or without a BOM (spreadsheets and Windows editors write one).
+
+    Other encodings raise :class:`ConfigError` naming the file: guessing one could misread values.
+    """
+    data = Path(path).read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte {err.start}: {err.reason}); save it as UTF-8"
+        ) from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -262,6 +378,14 @@ def physics_to_toml(params: PhysicsParams, vehicle: VehicleSpec | None = None) -
     return to_toml(tables)
 
 
+CAPTURE_BOUNDS = {
+    "d_min_m": Bound(0.0, 10.0, "a distance from the target within the arena", "m"),
+    "d_max_m": _length(10.0, "a distance from the target within the arena"),
+    "angle_tol_deg": Bound(0.0, 180.0, "a tolerance on angles between neighbours", "deg"),
+    "hold_steps": Bound(1, 100_000, "control steps of an episode"),
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class CaptureConfig:
     """Capture condition, eq. (2): every pursuer in the band, neighbour angles 360°/n ± tolerance."""
@@ -272,15 +396,27 @@ class CaptureConfig:
     hold_steps: int = 1  # consecutive control steps the condition must hold
 
     def __post_init__(self) -> None:
-        if not 0 <= self.d_min_m < self.d_max_m:
+        check_fields(self, "capture", CAPTURE_BOUNDS)
+        if not self.d_min_m < self.d_max_m:
             raise ConfigError(
-                f"capture needs 0 <= d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}"
+                f"capture needs d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}"
             )
-        if self.hold_steps < 1 or self.angle_tol_deg < 0:
-            raise ConfigError("capture.hold_steps must be >= 1 and capture.angle_tol_deg >= 0")
 
 
 EVADER_STRATEGIES = ("paper", "straight", "static")
+
+
+EVADER_BOUNDS = {
+    "cruise_speed_mps": Bound(0.0, 0.5, "below the pursuers' 0.5 m/s", "m/s"),
+    "evade_speed_mps": Bound(0.0, 0.5, "below the pursuers' 0.5 m/s", "m/s"),
+    "detection_radius_m": Bound(0.0, 100.0, "a distance within the arena", "m"),
+    "endpoint_distance_m": _length(100.0, "a distance within the arena"),
+    "endpoint_reached_m": _length(10.0, "a distance within the arena"),
+    "goal_weight": Bound(0.0, 1e3, "a finite weight"),
+    "flee_weight": Bound(0.0, 1e3, "a finite weight"),
+    "heading_gain": Bound(0.0, 1e3, "a finite gain", "1/s", low_open=True),
+    "max_yaw_rate_radps": Bound(0.0, 50.0, "a ground robot's turn rate", "rad/s", low_open=True),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -304,9 +440,13 @@ class EvaderConfig:
     max_yaw_rate_radps: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.strategy not in EVADER_STRATEGIES:
+        check_fields(self, "evader", EVADER_BOUNDS)
+        check_choice("evader", "strategy", self.strategy, EVADER_STRATEGIES)
+        if not self.endpoint_reached_m < self.endpoint_distance_m:
+            # otherwise the target starts within reach of its endpoint: "escaped" at step 1
             raise ConfigError(
-                f"evader.strategy must be one of {EVADER_STRATEGIES}, got {self.strategy!r}"
+                "evader.endpoint_reached_m must be < evader.endpoint_distance_m "
+                f"({self.endpoint_distance_m!r}), got {self.endpoint_reached_m!r}"
             )
         if not 0 <= self.cruise_speed_mps <= self.evade_speed_mps < 0.5:
             raise ConfigError(
@@ -317,6 +457,24 @@ class EvaderConfig:
 
 REWARD_KINDS = ("paper", "shaped", "traditional")
 ANGLE_UNITS = ("radians", "degrees")
+
+
+# A NaN or infinite weight makes every return NaN or infinite: learning stops without an error.
+_FINITE = Bound(-1e6, 1e6, "a finite reward weight")
+REWARD_BOUNDS = {
+    **dict.fromkeys(
+        (
+            "distance_weight",
+            "angle_weight",
+            "capture_reward",
+            "collision_penalty",
+            "too_far_penalty",
+            "time_penalty",
+        ),
+        _FINITE,
+    ),
+    "shaping_gamma": Bound(0.0, 1.0, "a discount factor", low_open=True),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -340,15 +498,29 @@ class RewardConfig:
     shaping_gamma: float = 0.99
 
     def __post_init__(self) -> None:
-        if self.kind not in REWARD_KINDS:
-            raise ConfigError(f"reward.kind must be one of {REWARD_KINDS}, got {self.kind!r}")
-        if self.angle_unit not in ANGLE_UNITS:
-            raise ConfigError(
-                f"reward.angle_unit must be one of {ANGLE_UNITS}, got {self.angle_unit!r}"
-            )
+        check_fields(self, "reward", REWARD_BOUNDS)
+        check_choice("reward", "kind", self.kind, REWARD_KINDS)
+        check_choice("reward", "angle_unit", self.angle_unit, ANGLE_UNITS)
 
 
 OBSERVATIONS = ("paper", "paper_bearing", "relative")
+
+
+RANDOMIZATION_BOUNDS = {
+    **{
+        name: PHYSICS_BOUNDS[name]
+        for name in (
+            "wheel_friction",
+            "wheel_rolling_friction",
+            "actuator_kv",
+            "wheel_torque_limit_nm",
+            "vehicle_mass_kg",
+            "actuation_latency_s",
+        )
+    },
+    "position_noise_m": Bound(0.0, 1.0, "a positioning system's error", "m"),
+    "yaw_noise_rad": Bound(0.0, math.pi, "a heading error", "rad"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -372,14 +544,26 @@ class RandomizationConfig:
     yaw_noise_rad: float = 0.01
 
     def __post_init__(self) -> None:
+        # A drawn value must be a valid PhysicsParams value, so the ranges are its ranges.
+        check_fields(self, "randomization", RANDOMIZATION_BOUNDS)
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if isinstance(value, tuple) and not (len(value) == 2 and 0 <= value[0] <= value[1]):
+            if isinstance(value, tuple) and not value[0] <= value[1]:
                 raise ConfigError(
-                    f"randomization.{field.name} must be [low, high] with 0 <= low <= high, got {value}"
+                    f"randomization.{field.name} must be [low, high] with low <= high, got {value}"
                 )
-        if self.position_noise_m < 0 or self.yaw_noise_rad < 0:
-            raise ConfigError("randomization noise levels must be >= 0")
+
+
+TASK_BOUNDS = {
+    # at n = 3 the paper's layout; beyond a few dozen the arena holds no collision-free start
+    "n_pursuers": Bound(3, 32, "pursuers of one group"),
+    # 0.01 s is 100 Hz control; a finer step leaves an episode of max_steps without motion, and
+    # beyond 1 s a held command spans a whole manoeuvre
+    "control_dt_s": Bound(0.01, 1.0, "a control period from 100 Hz to 1 Hz", "s"),
+    "max_steps": Bound(1, 1_000_000, "control steps of an episode"),
+    "collision_distance_m": _length(10.0, "a distance between vehicle centres"),
+    "too_far_distance_m": _length(1000.0, "a distance between vehicle centres"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -401,6 +585,8 @@ class TaskConfig:
     vehicle: VehicleSpec = VehicleSpec()  # every vehicle of the scene: pursuers and target
 
     def __post_init__(self) -> None:
+        check_fields(self, "task", TASK_BOUNDS)
+        check_choice("task", "observation", self.observation, OBSERVATIONS)
         check_vehicle_mass([self.physics.vehicle_mass_kg], self.vehicle)
         if self.randomization.enabled:
             check_vehicle_mass(
@@ -408,14 +594,14 @@ class TaskConfig:
                 self.vehicle,
                 "randomization.vehicle_mass_kg",
             )
-        if self.n_pursuers < 3:
-            raise ConfigError(f"n_pursuers must be >= 3, got {self.n_pursuers}")
-        if self.observation not in OBSERVATIONS:
+        # Whole substeps: every control step then runs the same physics, and the kinematic twin's
+        # step equals the MuJoCo one (a fractional remainder would alternate between step counts).
+        substeps = self.control_dt_s / self.physics.timestep_s
+        if abs(substeps - round(substeps)) > 1e-6 * substeps:
             raise ConfigError(
-                f"observation must be one of {OBSERVATIONS}, got {self.observation!r}"
+                f"task.control_dt_s must be a whole multiple of physics.timestep_s "
+                f"({self.physics.timestep_s!r} s), got {self.control_dt_s!r} s"
             )
-        if self.control_dt_s <= 0 or self.max_steps < 1:
-            raise ConfigError("control_dt_s must be > 0 and max_steps >= 1")
 
 
 def load_task_config(path: str | Path) -> TaskConfig:
@@ -428,17 +614,71 @@ def load_task_config(path: str | Path) -> TaskConfig:
 
 
 def task_overrides(task: TaskConfig, overrides: dict[str, Any]) -> TaskConfig:
-    """``task`` with top-level fields replaced; nested configs may be given as dicts of their fields."""
+    """``task`` with top-level fields replaced; nested configs may be given as dicts of their fields.
+
+    As strict as a TOML file: unknown keys, wrong types and values out of range raise
+    :class:`ConfigError` naming the key (``gym.make(..., reward={"kind": "shaped"})``).
+    """
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"task options: expected a dict, got {type(overrides).__name__}")
     fields = {f.name for f in dataclasses.fields(task)}
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
         if key not in fields:
             raise ConfigError(f"unknown task option {key!r} (known: {', '.join(sorted(fields))})")
         current = getattr(task, key)
-        if dataclasses.is_dataclass(current) and isinstance(value, dict):
-            value = dataclasses.replace(current, **value)
+        if dataclasses.is_dataclass(current) and not isinstance(value, type(current)):
+            if not isinstance(value, dict):
+                raise ConfigError(
+                    f"task option {key!r}: expected a dict of {type(current).__name__} fields "
+                    f"or a {type(current).__name__}, got {value!r}"
+                )
+            kwargs = _checked_kwargs(type(current), value, f"task option {key!r}")
+            try:
+                value = dataclasses.replace(current, **kwargs)
+            except ConfigError as err:
+                raise ConfigError(f"task option {key!r}: {err}") from None
         changes[key] = value
-    return dataclasses.replace(task, **changes)
+    try:
+        return dataclasses.replace(task, **changes)
+    except ConfigError as err:
+        raise ConfigError(f"task options: {err}") from None
+
+
+_STEPS = Bound(0, MANY, "environment steps")
+_AT_LEAST_ONE = Bound(1, MANY, "a count >= 1")
+TRAIN_BOUNDS = {
+    "total_steps": _AT_LEAST_ONE,
+    "n_envs": Bound(1, 1024, "parallel environments"),
+    "learning_rate": Bound(0.0, 1.0, "an Adam step size", low_open=True),
+    "buffer_size": _AT_LEAST_ONE,
+    "batch_size": Bound(1, 10_000_000, "transitions per update"),
+    "gamma": Bound(0.0, 1.0, "a discount factor", low_open=True),
+    "tau": Bound(0.0, 1.0, "a target-network update rate", low_open=True),
+    "train_freq": _AT_LEAST_ONE,
+    # SB3's -1 ("as many as env steps") is not offered: every committed config uses 1
+    "gradient_steps": Bound(1, 1_000_000, "updates per training round"),
+    "learning_starts": _STEPS,
+    "net_arch": Bound(1, 65_536, "a layer width"),
+    "policy_delay": Bound(1, 1_000_000, "critic updates per actor update"),
+    "action_noise_std": Bound(0.0, 10.0, "a noise level in action units"),
+    "demo_transitions": _STEPS,
+    "demo_shrink_speed_mps": Bound(0.0, 10.0, "a ground robot's speed", "m/s"),
+    "demo_action_noise_std": Bound(0.0, 10.0, "a noise level in action units"),
+    "bc_pretrain_steps": _STEPS,
+    "critic_warmup_steps": _STEPS,
+    "bc_weight": Bound(0.0, 1e6, "a finite weight"),
+    "pretrain_kinematic_steps": _STEPS,
+    "curriculum_steps": _STEPS,
+    "curriculum_start_d_max_m": _length(10.0, "a distance from the target"),
+    "curriculum_start_angle_tol_deg": Bound(0.0, 180.0, "a tolerance on angles", "deg"),
+    # eval_every_steps <= 0 used to evaluate after every step
+    "eval_every_steps": _AT_LEAST_ONE,
+    "eval_episodes": Bound(1, 1_000_000, "episodes per evaluation"),
+    "eval_seed": Bound(0, 2**63 - 1, "numpy seeds are >= 0"),
+    "checkpoint_every_steps": _AT_LEAST_ONE,
+    "torch_threads": Bound(1, 1024, "CPU threads"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -493,20 +733,29 @@ class TrainConfig:
     torch_threads: int = 1
 
     def __post_init__(self) -> None:
-        if self.critic not in ("paper", "entity"):
-            raise ConfigError(f"train.critic must be 'paper' or 'entity', got {self.critic!r}")
-        if self.backend not in BACKENDS:
-            raise ConfigError(f"train.backend must be one of {BACKENDS}, got {self.backend!r}")
-        for name in (
-            "total_steps",
-            "n_envs",
-            "batch_size",
-            "train_freq",
-            "checkpoint_every_steps",
-            "torch_threads",
-        ):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
+        check_fields(self, "train", TRAIN_BOUNDS)
+        check_choice("train", "backend", self.backend, BACKENDS)
+        check_choice("train", "critic", self.critic, ("paper", "entity"))
+        check_choice("train", "actor_std_head", self.actor_std_head, ("sb3", "paper"))
+        check_ent_coef(self.ent_coef)
+        if not self.net_arch:
+            raise ConfigError("train.net_arch must list at least one layer width, got []")
+
+
+def check_ent_coef(value: float | str) -> None:
+    """SAC's entropy coefficient: "auto", "auto_<initial value>" or a fixed value, all > 0."""
+    text = value.removeprefix("auto_") if isinstance(value, str) else value
+    if text == "auto":
+        return
+    try:
+        number = float(text)
+    except ValueError:
+        number = math.nan
+    if not (math.isfinite(number) and number > 0):
+        raise ConfigError(
+            'train.ent_coef must be "auto", "auto_<number > 0>" (tuned from that value) or a '
+            f"number > 0, got {value!r}"
+        )
 
 
 def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:

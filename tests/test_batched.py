@@ -31,8 +31,19 @@ WORLD_PHYSICS = {
     2: ([dataclasses.replace(NOMINAL, vehicle_mass_kg=0.35)] * 4, 0.0),
     3: ([dataclasses.replace(NOMINAL, wheel_torque_limit_nm=0.2)] * 4, 0.015),
 }
-# Huge gain and torque make the implicit servo blow up (MuJoCo's mjWARN_BADQACC).
-BLOW_UP = [dataclasses.replace(NOMINAL, actuator_kv=1e12, wheel_torque_limit_nm=1e12)] * 4
+
+
+def _unchecked(params: PhysicsParams, **values: float) -> PhysicsParams:
+    """``params`` with ``values`` written past the range check (config.PHYSICS_BOUNDS refuses them)."""
+    params = dataclasses.replace(params)
+    for name, value in values.items():
+        object.__setattr__(params, name, value)
+    return params
+
+
+# Huge gain and torque make the implicit servo blow up (MuJoCo's mjWARN_BADQACC); validation
+# refuses them, so they are written past it to get a world that diverges.
+BLOW_UP = [_unchecked(NOMINAL, actuator_kv=1e12, wheel_torque_limit_nm=1e12)] * 4
 
 
 def random_poses(rng: np.random.Generator) -> np.ndarray:

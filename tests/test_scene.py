@@ -125,10 +125,10 @@ def test_non_default_vehicle_drives_at_the_commanded_speed_and_yaw_rate():
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("wheel_radius_m", 0.0, "vehicle.wheel_radius_m must be a finite number > 0"),
+        ("wheel_radius_m", 0.0, r"vehicle.wheel_radius_m must be in \(0, 2\] m"),
         ("track_m", float("nan"), "vehicle.track_m must be"),
         ("chassis_height_m", float("inf"), "vehicle.chassis_height_m must be"),
-        ("min_speed_mps", 0.6, "vehicle.min_speed_mps must be a finite number < "),
+        ("min_speed_mps", 0.6, "vehicle.min_speed_mps must be < "),
     ],
 )
 def test_bad_vehicle_values_name_the_key(field, value, message):

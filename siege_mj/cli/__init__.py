@@ -17,6 +17,7 @@ from types import ModuleType
 from siege_mj.cli import bench, calibrate, demo, evaluate, gap, render, replay, train
 from siege_mj.cli.args import UsageError
 from siege_mj.config import ConfigError
+from siege_mj.sim.errors import PhysicsDivergenceError
 from siege_mj.training.checkpoints import CheckpointError  # imports neither torch nor SB3
 
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
@@ -71,10 +72,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler: Callable[[argparse.Namespace], None] = args.handler
     try:
         handler(args)
-    except (ConfigError, UsageError, ValueError, OSError, CheckpointError) as err:
+    except (
+        ConfigError,
+        UsageError,
+        ValueError,
+        OSError,
+        CheckpointError,
+        PhysicsDivergenceError,
+    ) as err:
         if args.debug:
             raise
         message = os_error_message(err) if isinstance(err, OSError) else str(err)
+        if isinstance(err, PhysicsDivergenceError):
+            message += (
+                "; check the physics parameters (--params, [task.physics], [task.randomization]) "
+                "and the poses and commands given (logs, scenario files)"
+            )
         print(f"siege-mj {args.command}: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

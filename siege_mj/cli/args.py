@@ -7,10 +7,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
-from siege_mj.config import BACKENDS
+from siege_mj.config import BACKENDS, Bound
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
@@ -47,16 +47,49 @@ def non_negative_int(text: str) -> int:
     return value
 
 
+def seed(text: str) -> int:
+    """An episode or training seed: a whole number >= 0 (numpy's generators refuse negatives)."""
+    return non_negative_int(text)
+
+
 def positive_int(text: str) -> int:
     """A whole number >= 1."""
-    value = non_negative_int(text)
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
 
 
-def comma_numbers(text: str, option: str) -> list[float]:
-    """``"0.3,0.5"`` -> [0.3, 0.5]: finite numbers >= 0; ValueError names ``--option``.
+def finite_float(text: str, low: float, high: float, *, low_open: bool = False) -> float:
+    """A finite number in [low, high] (in (low, high] when ``low_open``); argparse's error."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    above = value > low if low_open else value >= low
+    if not (math.isfinite(value) and above and value <= high):
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+        raise argparse.ArgumentTypeError(f"must be a finite number in {interval}, got {text!r}")
+    return value
+
+
+def suffix_path(*suffixes: str) -> Callable[[str], str]:
+    """An argparse type: a path ending in one of ``suffixes`` (case-insensitive)."""
+
+    def parse(text: str) -> str:
+        if not text.lower().endswith(suffixes):
+            raise argparse.ArgumentTypeError(f"must end in {' or '.join(suffixes)}, got {text!r}")
+        return text
+
+    return parse
+
+
+def comma_numbers(text: str, option: str, bound: Bound | None = None) -> list[float]:
+    """``"0.3,0.5"`` -> [0.3, 0.5]: finite numbers >= 0 (and within ``bound``, the range of the
+    config field they set); ValueError names ``--option``.
 
     Called by the handler rather than as an argparse ``type``, so that the error is the one-line
     'siege-mj CMD: error: ...' of :func:`siege_mj.cli.main`.
@@ -67,6 +100,9 @@ def comma_numbers(text: str, option: str) -> list[float]:
         raise ValueError(f"--{option}: expected comma-separated numbers, got {text!r}") from None
     if not values or not all(math.isfinite(v) and v >= 0 for v in values):
         raise ValueError(f"--{option}: expected finite numbers >= 0, got {text!r}")
+    for value in values:
+        if bound is not None and not bound.contains(value):
+            raise ValueError(f"--{option}: {value:g} is not in {bound.describe()} ({bound.why})")
     return values
 
 

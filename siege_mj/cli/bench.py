@@ -12,6 +12,7 @@ from siege_mj.cli.args import (
     add_trust_checkpoint,
     comma_list,
     positive_int,
+    seed,
     task_from_args,
 )
 
@@ -41,7 +42,7 @@ def add_parser(subparsers: Any) -> None:
         "--episodes", type=positive_int, default=100, metavar="N", help="episodes (default 100)"
     )
     p.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="first episode seed (default 0)"
+        "--seed", type=seed, default=0, metavar="S", help="first episode seed (default 0)"
     )
     add_task_options(p, scenarios_help="start conditions (default: the --config's, else random)")
     p.add_argument(

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import add_backend, comma_list
+from siege_mj.cli.args import UsageError, add_backend, comma_list
 from siege_mj.sim2real.calibrate import CALIBRATABLE
 
 
@@ -51,11 +51,14 @@ def run(args: argparse.Namespace) -> None:
     from siege_mj.sim2real.calibrate import MIN_ROWS_PER_VEHICLE, calibrate, write_fit
     from siege_mj.sim2real.logio import read_log
 
+    names = comma_list(args.params)
+    if not names:
+        raise UsageError(f"--params: name at least one of {', '.join(CALIBRATABLE)}")
     log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
     start = load_params_file(args.initial) if args.initial else ParamsFile(PhysicsParams(), None)
     result = calibrate(
         log,
-        comma_list(args.params),
+        names,
         backend=args.backend,
         initial=start.physics,
         vehicle=start.vehicle,

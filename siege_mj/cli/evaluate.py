@@ -13,6 +13,7 @@ from siege_mj.cli.args import (
     add_task_options,
     add_trust_checkpoint,
     positive_int,
+    seed,
     task_from_args,
 )
 
@@ -46,7 +47,7 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--seed",
-        type=int,
+        type=seed,
         default=0,
         metavar="S",
         help="seed of the first episode; episode i uses S+i (default: 0)",

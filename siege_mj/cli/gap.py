@@ -12,6 +12,8 @@ from siege_mj.cli.args import (
     add_scenarios,
     add_trust_checkpoint,
     comma_numbers,
+    positive_int,
+    seed,
     task_from_args,
 )
 from siege_mj.sim2real.gap import DEFAULT_FRICTIONS, DEFAULT_LATENCIES_S
@@ -35,8 +37,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--latencies", default=",".join(f"{f:g}" for f in DEFAULT_LATENCIES_S), help="seconds"
     )
-    p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=positive_int, default=50)
+    p.add_argument("--seed", type=seed, default=0)
     add_scenarios(p, None, default="random", metavar=None)
     add_params(p, "base physics (default: nominal)")
     p.add_argument("--out", metavar="DIR", type=Path, default=Path("reports/gap"))
@@ -47,15 +49,17 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> None:
     """Evaluate POLICY under every condition; print the table and write the report."""
+    from siege_mj.config import PHYSICS_BOUNDS
     from siege_mj.sim2real.gap import markdown_table, robustness, write_gap_report
 
-    if args.episodes < 1:
-        raise ValueError("--episodes must be >= 1")
+    # Checked before the task: a bad flag is named even when the files are fine too.
+    frictions = comma_numbers(args.frictions, "frictions", PHYSICS_BOUNDS["wheel_friction"])
+    latencies = comma_numbers(args.latencies, "latencies", PHYSICS_BOUNDS["actuation_latency_s"])
     rows = robustness(
         args.policy,
         task_from_args(args),
-        comma_numbers(args.frictions, "frictions"),
-        comma_numbers(args.latencies, "latencies"),
+        frictions,
+        latencies,
         args.episodes,
         args.seed,
         progress=not args.no_progress,

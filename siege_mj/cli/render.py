@@ -10,10 +10,18 @@ from siege_mj.cli.args import (
     add_task_options,
     add_trust_checkpoint,
     comma_list,
+    finite_float,
     positive_int,
+    seed,
+    suffix_path,
     task_from_args,
 )
-from siege_mj.reporting.video import DEFAULT_FPS, DEFAULT_SIZE
+from siege_mj.reporting.video import DEFAULT_FPS, DEFAULT_SIZE, VIDEO_SUFFIXES
+
+# ffmpeg takes any positive rate; beyond 1000 fps no player shows the frames, and a held frame
+# costs hold x fps frames (60 s at 1000 fps is 60 000 frames already).
+MAX_FPS = 1000.0
+MAX_HOLD_S = 60.0
 
 
 def add_parser(subparsers: Any) -> None:
@@ -37,11 +45,19 @@ def add_parser(subparsers: Any) -> None:
         "several, comma-separated, for a grid",
     )
     add_scenarios(p, "start conditions (default: paper, the Fig. 8 start)", default="paper")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="episode seed (default 0)")
     add_task_options(p, scenarios=False)
-    p.add_argument("--out", metavar="FILE.mp4", help="output video (default POLICY_seedS.mp4)")
     p.add_argument(
-        "--fps", type=float, default=DEFAULT_FPS, help="frames per second (default 10: real time)"
+        "--out",
+        metavar="FILE.mp4",
+        type=suffix_path(*VIDEO_SUFFIXES),
+        help="output video (default POLICY_seedS.mp4)",
+    )
+    p.add_argument(
+        "--fps",
+        type=lambda text: finite_float(text, 0.0, MAX_FPS, low_open=True),
+        default=DEFAULT_FPS,
+        help=f"frames per second, at most {MAX_FPS:g} (default 10: real time)",
     )
     p.add_argument(
         "--size",
@@ -54,12 +70,17 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--max-frames", type=positive_int, metavar="N", help="render at most N frames")
     p.add_argument(
         "--hold",
-        type=float,
+        type=lambda text: finite_float(text, 0.0, MAX_HOLD_S),
         default=1.5,
         metavar="SECONDS",
-        help="hold the last frame (default 1.5 s)",
+        help=f"hold the last frame, at most {MAX_HOLD_S:g} s (default 1.5 s)",
     )
-    p.add_argument("--still", metavar="FILE.png", help="also save the last frame as PNG")
+    p.add_argument(
+        "--still",
+        metavar="FILE.png",
+        type=suffix_path(".png"),
+        help="also save the last frame as PNG",
+    )
     add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
@@ -69,8 +90,8 @@ def run(args: argparse.Namespace) -> None:
     from siege_mj.reporting.video import parse_size, render_video, run_rendering_command
 
     names = comma_list(args.policy)
-    size = parse_size(args.size)
-    tile_size = parse_size(args.tile_size) if args.tile_size else None
+    size = parse_size(args.size, "--size")
+    tile_size = parse_size(args.tile_size, "--tile-size") if args.tile_size else None
     task = task_from_args(args)
     run_rendering_command(
         "render",

@@ -33,16 +33,19 @@ def run(args: argparse.Namespace) -> None:
     """Replay COMMANDS.csv and write the simulated trajectory."""
     from siege_mj.config import load_params_file
     from siege_mj.sim2real.logio import read_log, write_log
-    from siege_mj.sim2real.replay import replay_log
+    from siege_mj.sim2real.replay import StartOverlapError, replay_log
 
     commands = read_log(args.commands, min_rows_per_vehicle=1)
     params = load_params_file(args.params) if args.params else None  # [physics] and [vehicle]
-    trajectory = replay_log(
-        commands,
-        backend=args.backend,
-        physics=params.physics if params else None,
-        vehicle=params.vehicle if params else None,
-    )
+    try:
+        trajectory = replay_log(
+            commands,
+            backend=args.backend,
+            physics=params.physics if params else None,
+            vehicle=params.vehicle if params else None,
+        )
+    except StartOverlapError as err:
+        raise StartOverlapError(f"{args.commands}: {err}") from None
     write_log(args.out, trajectory)
     n_rows = sum(len(track.t) for track in trajectory.tracks.values())
     print(

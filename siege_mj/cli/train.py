@@ -8,7 +8,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import UsageError, add_no_progress, add_params, add_randomize, positive_int
+from siege_mj.cli.args import (
+    UsageError,
+    add_no_progress,
+    add_params,
+    add_randomize,
+    positive_int,
+    seed,
+)
 
 
 def _or_list(names: Sequence[str]) -> str:
@@ -53,7 +60,7 @@ def add_parser(subparsers: Any) -> None:
         metavar="N",
         help="checkpoint every N environment steps (overrides [train] checkpoint_every_steps)",
     )
-    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="training seed (default 0)")
     add_params(p)
     p.add_argument("--out", metavar="DIR", help="run folder (default ~/siege-runs/ALGO_seedS)")
     p.add_argument(

@@ -64,6 +64,11 @@ class VideoError(ValueError):
     """Bad video parameters (size, frame count, output path); the message says which."""
 
 
+# H.264 in an MP4 container is what write_video asks ffmpeg for; another suffix made ffmpeg fail
+# with a traceback (".txt") or pick another container.
+VIDEO_SUFFIXES = (".mp4",)
+
+
 # -- recording -------------------------------------------------------------------------------
 
 
@@ -592,16 +597,19 @@ def check_size(width: int, height: int) -> None:
             )
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """``"480x360"`` -> (480, 360), with a clear error."""
+def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
+    """``"480x360"`` -> (480, 360), with a clear error naming ``option``."""
     parts = text.lower().split("x")
     try:
         width, height = (int(p) for p in parts)
     except ValueError:
         raise VideoError(
-            f"--size must look like WIDTHxHEIGHT (e.g. 480x360), got {text!r}"
+            f"{option} must look like WIDTHxHEIGHT (e.g. 480x360), got {text!r}"
         ) from None
-    check_size(width, height)
+    try:
+        check_size(width, height)
+    except VideoError as err:
+        raise VideoError(f"{option}: {err}") from None
     return width, height
 
 
@@ -688,8 +696,10 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float = DEFAULT_FPS) 
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or len(frames) == 0:
         raise VideoError(f"expected frames of shape (F, H, W, 3) with F >= 1, got {frames.shape}")
-    if not fps > 0:
-        raise VideoError(f"fps must be > 0, got {fps}")
+    if not (math.isfinite(fps) and fps > 0):
+        raise VideoError(f"fps must be a finite number > 0, got {fps}")
+    if path.suffix and path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise VideoError(f"{path}: a video file must end in {' or '.join(VIDEO_SUFFIXES)}")
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     prepare_output(path)
     fd, tmp = tempfile.mkstemp(

@@ -21,6 +21,7 @@ import numpy as np
 from siege_mj.config import BACKENDS, PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
+from siege_mj.sim.errors import PhysicsDivergenceError  # re-exported: its home before
 from siege_mj.sim.inputs import check_commands, check_poses
 from siege_mj.sim.scene import (
     VehicleIndex,
@@ -34,10 +35,6 @@ SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before 
 
 
 _WARNINGS = [w for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"]
-
-
-class PhysicsDivergenceError(RuntimeError):
-    """MuJoCo raised a warning (bad qacc, NaN control, contact buffer full, ...) during a step."""
 
 
 def warning_names(counts: np.ndarray) -> list[str]:

@@ -17,12 +17,14 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 import secrets
 from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
+from siege_mj.config import COORDINATE_LIMIT_M
 from siege_mj.files import prepare_output
 from siege_mj.sim.scene import TARGET, validate_vehicle_name
 
@@ -150,14 +152,37 @@ class _Rows:
         self.cmd: list[tuple[float, float]] = []
 
 
+# A decimal number as spreadsheets and loggers write it. float() also takes "1_0" (as 10),
+# "nan", "infinity" and non-ASCII digits, none of which a log means.
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+MAX_LOG_TIME_S = 3600.0
+"""The latest time a log may hold: one hour, far beyond a session; t = 1e5 replayed for minutes."""
+
+
 def _parse_float(path: str, text: str, line: int, column: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise LogFormatError(path, f"{text!r} is not a number", line=line, column=column) from None
-    if not math.isfinite(value):
+    stripped = text.strip()
+    if not _NUMBER.fullmatch(stripped):
+        problem = "is not finite" if _is_special(stripped) else "is not a number"
+        raise LogFormatError(path, f"{text!r} {problem}", line=line, column=column)
+    value = float(stripped)
+    if not math.isfinite(value):  # "1e999"
         raise LogFormatError(path, f"{text!r} is not finite", line=line, column=column)
+    if column == "yaw":  # any finite angle is one heading (it is wrapped)
+        return value
+    limit = MAX_LOG_TIME_S if column == "t" else COORDINATE_LIMIT_M
+    if not abs(value) <= limit:
+        unit = "s (one hour)" if column == "t" else "(m, m/s or rad/s)"
+        raise LogFormatError(
+            path, f"{text!r} is beyond +-{limit:g} {unit}", line=line, column=column
+        )
     return value
+
+
+def _is_special(text: str) -> bool:
+    try:
+        return not math.isfinite(float(text))
+    except ValueError:
+        return False
 
 
 def _read_header(path: str, reader: csv.Reader) -> dict[str, int]:

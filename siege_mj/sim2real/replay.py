@@ -8,6 +8,7 @@ command file are ignored. The simulated log has a row at each command time of ea
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -31,6 +32,8 @@ def replay_log(
     """
     names = commands.vehicles
     tracks = [commands.track(name) for name in names]
+    if backend == "mujoco":
+        check_start_apart(names, [track.pose[0] for track in tracks], vehicle or VehicleSpec())
     sim = make_backend(backend, names, physics, vehicle)
     sim.reset(np.array([track.pose[0] for track in tracks]))
     times = np.unique(np.concatenate([track.t for track in tracks]))
@@ -54,6 +57,31 @@ def replay_log(
             for name, track in zip(names, tracks, strict=True)
         }
     )
+
+
+class StartOverlapError(ValueError):
+    """Two vehicles of a log start inside each other: contact physics would fling them apart."""
+
+
+def check_start_apart(
+    names: Sequence[str], poses: Sequence[np.ndarray], vehicle: VehicleSpec
+) -> None:
+    """Raise :class:`StartOverlapError` if two start positions are closer than the chassis width.
+
+    Closer than that, two chassis overlap whatever their headings (each contains a disc of that
+    diameter), and MuJoCo's contacts push them apart violently or diverge. The kinematic twin has no
+    contacts and replays such a log as given.
+    """
+    width = min(vehicle.chassis_width_m, vehicle.chassis_length_m)
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            d = float(np.hypot(*(np.asarray(poses[i][:2]) - np.asarray(poses[j][:2]))))
+            if d < width:
+                raise StartOverlapError(
+                    f"{names[i]} and {names[j]} start {d:.3f} m apart, closer than the chassis "
+                    f"({width:.3f} m): their bodies interpenetrate (replay with --backend "
+                    "kinematic, or move them apart)"
+                )
 
 
 def rollout(

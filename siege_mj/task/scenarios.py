@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
-from siege_mj.config import TaskConfig
+from siege_mj.config import COORDINATE_LIMIT_M, ConfigError, TaskConfig, read_utf8
 
 PAPER_TARGET_XY = (0.51, 0.48)
 PAPER_PURSUERS_XY = ((0.91, 1.0), (-0.12, 0.52), (0.0, 0.0))
@@ -120,7 +121,7 @@ def random_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
         )
         if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
             return scenario
-    raise RuntimeError("could not draw a collision-free random scenario in 1000 tries")
+    raise ScenarioError(_crowded(task, "random"))
 
 
 def scenario_around(
@@ -146,7 +147,15 @@ def surround_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
         scenario = scenario_around(task, rng, target_xy, WIDE_PURSUER_RANGE_M)
         if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
             return scenario
-    raise RuntimeError("could not draw a collision-free surround scenario in 1000 tries")
+    raise ScenarioError(_crowded(task, "wide"))
+
+
+def _crowded(task: TaskConfig, kind: str) -> str:
+    return (
+        f"task.n_pursuers = {task.n_pursuers}: no start of the {kind!r} scenarios in 1000 draws "
+        f"keeps every pair more than {task.collision_distance_m + START_CLEARANCE_M:.3f} m apart; "
+        "use fewer pursuers, a smaller collision_distance_m or a scenario file"
+    )
 
 
 def wide_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
@@ -175,18 +184,40 @@ def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.
             problems.append(
                 f"pursuers[{i}] starts {d:.2f} m from the target (too far at >= {task.too_far_distance_m} m)"
             )
+    # An endpoint within reach of the start makes every episode "escaped" at step 1.
+    d = float(np.linalg.norm(scenario.endpoint - scenario.target[:2]))
+    if d <= task.evader.endpoint_reached_m:
+        problems.append(
+            f"endpoint is {d:.3f} m from the target's start (escaped at <= "
+            f"evader.endpoint_reached_m = {task.evader.endpoint_reached_m} m)"
+        )
     return problems
 
 
 def _pose(value: object, where: str, length: int = 3) -> np.ndarray:
     if not isinstance(value, list | tuple) or len(value) != length:
-        raise ScenarioError(f"{where}: expected a list of {length} numbers, got {value!r}")
+        raise ScenarioError(f"{where}: expected a list of {length} numbers, got {_short(value)}")
     if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-        raise ScenarioError(f"{where}: non-numeric value in {value!r}")
-    pose = np.array(value, dtype=float)
-    if not np.all(np.isfinite(pose)):
-        raise ScenarioError(f"{where}: non-finite value in {value!r}")
-    return pose
+        raise ScenarioError(f"{where}: non-numeric value in {_short(value)}")
+    numbers = []
+    for v in value:
+        try:
+            number = float(v)  # a JSON integer may have hundreds of digits
+        except OverflowError:
+            number = math.inf
+        # also |x| > COORDINATE_LIMIT_M: distances of such poses overflow or lose all precision
+        if not abs(number) <= COORDINATE_LIMIT_M:
+            raise ScenarioError(
+                f"{where}: {_short(v)} is not a finite number within "
+                f"+-{COORDINATE_LIMIT_M:g} (m or rad)"
+            )
+        numbers.append(number)
+    return np.array(numbers)
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
@@ -197,9 +228,11 @@ def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
     """
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(read_utf8(path))
     except FileNotFoundError:
         raise ScenarioError(f"{path}: file not found") from None
+    except ConfigError as err:  # not UTF-8
+        raise ScenarioError(str(err)) from None
     except json.JSONDecodeError as err:
         raise ScenarioError(f"{path}: invalid JSON: {err}") from None
     if (
@@ -263,6 +296,18 @@ class ScenarioSource:
         self._file: list[Scenario] | None = None
         if self.kind not in BUILTIN_SCENARIOS:
             self._file = load_scenarios(self.kind, task)
+        elif task.n_pursuers > 3:
+            # The arc that nominal_pursuer_xy spreads n > 3 pursuers over must hold them apart;
+            # "random" and "wide" draw around it, so where it collides they fail too. At n = 3 it
+            # is the paper's own start, kept as given: tests end episodes at once with a large
+            # collision_distance_m (tests/test_dmenv.py, tests/test_multiagent.py).
+            problems = start_problems(paper_scenario(task), task)
+            if problems:
+                raise ScenarioError(
+                    f"task.n_pursuers = {task.n_pursuers} does not fit the built-in starts "
+                    f"({self.kind!r}): in the paper's layout {problems[0]}; use fewer pursuers, "
+                    "a smaller collision_distance_m or a scenario file"
+                )
 
     def __len__(self) -> int:
         """Number of distinct scenarios (0 for the unbounded random distributions)."""

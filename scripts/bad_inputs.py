@@ -1,0 +1,941 @@
+"""Run hundreds of bad or edge-case ``siege-mj`` invocations and classify what each one did.
+
+Usage: ``python scripts/bad_inputs.py [--jobs N] [--only SUBSTRING] [--timeout S]``.
+
+The inputs are written into a temporary folder (:func:`write_inputs`); each case is one subprocess
+of ``python -m siege_mj.cli`` with a time limit. A case either is valid (it must exit 0) or names
+the substrings its error must contain (the file, key, row or flag it is about). Each run is:
+
+- ``ok``: exit 0 on a valid case;
+- ``clean``: exit 2 with exactly one ``siege-mj CMD: error: ...`` line (argparse's usage lines may
+  precede it) that contains every expected substring;
+- ``traceback``: "Traceback" on stderr;
+- ``vague``: exit 2 (or another failure) without the expected names;
+- ``silent``: exit 0 on an invalid case, or a failed train that touched its ``--out`` folder;
+- ``hang``: the time limit passed.
+
+Prints the counts and the failing cases; exits 1 unless every case is ok or clean.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import dataclasses
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+KINDS = ("ok", "clean", "traceback", "vague", "silent", "hang")
+PY = sys.executable
+CLI = (PY, "-m", "siege_mj.cli")
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One invocation: ``argv`` after ``siege-mj`` (``{d}`` is the input folder)."""
+
+    name: str
+    argv: tuple[str, ...]
+    expect: tuple[str, ...] | None  # substrings of the error; None: a valid input (exit 0)
+    untouched: str | None = None  # a path (with {d}) that must not exist afterwards
+    timeout_s: float = 60.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """What one case did."""
+
+    case: Case
+    kind: str
+    detail: str
+    wall_s: float
+
+
+# -- inputs ---------------------------------------------------------------------------------
+
+LOG_HEADER = "t,vehicle,x,y,yaw,cmd_v,cmd_w"
+# 12 time stamps of two vehicles (calibrate needs 10 rows per vehicle); data starts on line 2
+LOG_ROWS = [
+    row
+    for k in range(12)
+    for row in (
+        f"{k / 10!r},pursuer0,{0.03 * k!r},0.0,0.0,0.3,0.0",
+        f"{k / 10!r},target,{1.0 + 0.02 * k!r},0.0,{0.01 * k!r},0.2,0.1",
+    )
+]
+LAST_LINE = f"line {len(LOG_ROWS) + 2}"  # a row appended to LOG_ROWS
+SHORT_TASK = "[task]\nmax_steps = 5\n"  # MuJoCo episodes of 0.5 s keep the physics cases quick
+
+
+def _log(rows: list[str], header: str = LOG_HEADER, newline: str = "\n") -> str:
+    return newline.join([header, *rows]) + newline
+
+
+def _replace_field(row: str, column: str, value: str) -> str:
+    fields = row.split(",")
+    fields[LOG_HEADER.split(",").index(column)] = value
+    return ",".join(fields)
+
+
+def _scenario(target: object = None, pursuers: object = None, endpoint: object = None) -> str:
+    import json
+
+    entry: dict[str, object] = {
+        "target": [0.51, 0.48, 0.0] if target is None else target,
+        "pursuers": (
+            [[0.91, 1.0, 0.0], [-0.12, 0.52, 0.0], [0.0, 0.0, 0.0]]
+            if pursuers is None
+            else pursuers
+        ),
+    }
+    if endpoint is not None:
+        entry["endpoint"] = endpoint
+    return json.dumps({"scenarios": [entry]})
+
+
+def _inputs() -> dict[str, str | bytes]:
+    """File name -> content of every input file (text is written as UTF-8)."""
+    files: dict[str, str | bytes] = {"short.toml": SHORT_TASK, "good_log.csv": _log(LOG_ROWS)}
+    # CSV logs
+    bad_values = {
+        "x_1e300": ("x", "1e300"),
+        "y_neg_1e300": ("y", "-1e300"),
+        "x_2e6": ("x", "2e6"),
+        "yaw_1e300": ("yaw", "1e300"),  # valid: any finite angle is one heading
+        "cmd_v_1e300": ("cmd_v", "1e300"),
+        "cmd_w_neg_1e300": ("cmd_w", "-1e300"),
+        "x_underscore": ("x", "1_0"),
+        "t_underscore": ("t", "0_5"),
+        "x_nan": ("x", "nan"),
+        "x_NaN": ("x", "NaN"),
+        "y_inf": ("y", "inf"),
+        "yaw_neg_infinity": ("yaw", "-Infinity"),
+        "cmd_v_nan": ("cmd_v", "nan"),
+        "x_empty": ("x", ""),
+        "x_word": ("x", "abc"),
+        "x_hex": ("x", "0x10"),
+        "x_comma_decimal": ("x", "1;5"),
+        "vehicle_bad_name": ("vehicle", "pursuer x"),
+        "vehicle_empty": ("vehicle", ""),
+        "t_negative": ("t", "-0.5"),
+    }
+    for name, (column, value) in bad_values.items():
+        rows = list(LOG_ROWS)
+        rows[2] = _replace_field(rows[2], column, value)
+        files[f"log_{name}.csv"] = _log(rows)
+    last_t = {"t_last_1e300": "1e300", "t_last_100000": "100000", "t_last_3601": "3601"}
+    for name, value in last_t.items():
+        rows = [*LOG_ROWS, f"{value},pursuer0,0.3,0.0,0.0,0.0,0.0"]
+        files[f"log_{name}.csv"] = _log(rows)
+    files["log_t_decreasing.csv"] = _log([*LOG_ROWS, "0.2,pursuer0,0,0,0,0,0"])
+    files["log_t_duplicate.csv"] = _log([*LOG_ROWS, "1.1,pursuer0,0,0,0,0,0"])
+    files["log_bom.csv"] = "\ufeff" + _log(LOG_ROWS)
+    files["log_crlf.csv"] = _log(LOG_ROWS, newline="\r\n")
+    files["log_bom_crlf.csv"] = "\ufeff" + _log(LOG_ROWS, newline="\r\n")
+    files["log_spaces_header.csv"] = _log(LOG_ROWS, header=LOG_HEADER.replace(",", ", "))
+    files["log_columns_reordered.csv"] = (
+        "vehicle,t,x,y,yaw,cmd_v,cmd_w\n"
+        + "\n".join(
+            ",".join([r.split(",")[1], r.split(",")[0], *r.split(",")[2:]]) for r in LOG_ROWS
+        )
+        + "\n"
+    )
+    files["log_missing_column.csv"] = _log(
+        [r.rsplit(",", 1)[0] for r in LOG_ROWS], header="t,vehicle,x,y,yaw,cmd_v"
+    )
+    files["log_extra_column.csv"] = _log([r + ",1" for r in LOG_ROWS], header=LOG_HEADER + ",z")
+    files["log_duplicate_column.csv"] = _log([r + ",1" for r in LOG_ROWS], header=LOG_HEADER + ",x")
+    files["log_empty.csv"] = ""
+    files["log_header_only.csv"] = LOG_HEADER + "\n"
+    files["log_no_header.csv"] = "\n".join(LOG_ROWS) + "\n"
+    files["log_blank_inside.csv"] = _log([*LOG_ROWS[:2], "", *LOG_ROWS[2:]])
+    files["log_trailing_blank.csv"] = _log(LOG_ROWS) + "\n\n"
+    files["log_short_row.csv"] = _log([*LOG_ROWS, "1.5,pursuer0,0.3"])
+    files["log_long_row.csv"] = _log([*LOG_ROWS, "1.5,pursuer0,0.3,0,0,0,0,0"])
+    files["log_latin1.csv"] = _log(LOG_ROWS).replace("target", "tärget").encode("latin-1")
+    files["log_utf16.csv"] = _log(LOG_ROWS).encode("utf-16")
+    files["log_binary.csv"] = bytes(range(256))
+    files["log_unclosed_quote.csv"] = _log([*LOG_ROWS, '1.5,"pursuer0,0,0,0,0,0'])
+    files["log_one_row.csv"] = _log(LOG_ROWS[:2])
+    files["log_overlapping.csv"] = _log(
+        [
+            "0.0,pursuer0,0.0,0.0,0.0,0.0,0.0",
+            "0.0,target,0.02,0.0,0.0,0.0,0.0",
+            "0.5,pursuer0,0.0,0.0,0.0,0.0,0.0",
+            "0.5,target,0.02,0.0,0.0,0.0,0.0",
+        ]
+    )
+    files["log_same_spot.csv"] = _log(
+        [
+            "0.0,pursuer0,0.0,0.0,0.0,0.0,0.0",
+            "0.0,target,0.0,0.0,0.0,0.0,0.0",
+            "0.5,pursuer0,0.0,0.0,0.0,0.0,0.0",
+            "0.5,target,0.0,0.0,0.0,0.0,0.0",
+        ]
+    )
+    files["log_30hz.csv"] = _log([f"{k / 30!r},pursuer0,0.0,0.0,0.0,0.3,0.2" for k in range(10)])
+
+    # Physics parameter files ([physics] and [vehicle])
+    for key, value in PHYSICS_BAD.items():
+        files[f"phys_{_slug(key, value)}.toml"] = f"[physics]\n{key} = {value}\n"
+    for key, value in PHYSICS_GOOD.items():
+        files[f"physgood_{_slug(key, value)}.toml"] = f"[physics]\n{key} = {value}\n"
+    for key, value in VEHICLE_BAD.items():
+        files[f"veh_{_slug(key, value)}.toml"] = f"[vehicle]\n{key} = {value}\n"
+    files["phys_unknown_table.toml"] = "[phisics]\nwheel_friction = 1.0\n"
+    files["phys_unknown_key.toml"] = "[physics]\nwheel_frction = 1.0\n"
+    files["phys_syntax.toml"] = "[physics\nwheel_friction = 1.0\n"
+    files["phys_physics_not_table.toml"] = "physics = 3\n"
+    files["phys_empty.toml"] = ""
+    # Task configs ([task])
+    for key, value in TASK_BAD.items():
+        files[f"task_{_slug(key, value)}.toml"] = _task_toml(key, value)
+    for key, value in TASK_GOOD.items():
+        short = "max_steps = 20\n"  # before a sub-table, or it would join it
+        text = f"[task]\n{short}" + _task_toml(key, value) if "." in key else None
+        files[f"taskgood_{_slug(key, value)}.toml"] = text or _task_toml(key, value) + short
+    files["task_unknown_table.toml"] = "[tsk]\nmax_steps = 3\n"
+    files["task_unknown_key.toml"] = "[task]\nmax_step = 3\n"
+    files["task_reward_string.toml"] = '[task]\nreward = "shaped"\n'
+    files["task_reward_bogus.toml"] = "[task.reward]\nbogus = 1\n"
+    files["task_capture_list.toml"] = "[task]\ncapture = [1, 2]\n"
+    # Train configs ([train]); each must fail before the run folder is made
+    for key, value in TRAIN_BAD.items():
+        files[f"train_{_slug(key, value)}.toml"] = f'[train]\nalgo = "sac"\n{key} = {value}\n'
+    files["train_wrong_algo.toml"] = '[train]\nalgo = "td3"\n'
+    files["train_unknown_key.toml"] = '[train]\nalgo = "sac"\ngama = 0.9\n'
+    files["train_unknown_table.toml"] = '[trian]\nalgo = "sac"\n'
+    files["train_bad_task.toml"] = '[train]\nalgo = "sac"\n[task]\nmax_steps = 1.5\n'
+    # Encodings of TOML and JSON
+    comment = "# café, 0.5 m/s\n"
+    for stem, text in (("task", comment + SHORT_TASK), ("phys", comment + "[physics]\n")):
+        files[f"{stem}_latin1.toml"] = text.encode("latin-1")
+        files[f"{stem}_utf16.toml"] = text.encode("utf-16")
+        files[f"{stem}good_bom.toml"] = "\ufeff" + text
+        files[f"{stem}good_crlf.toml"] = text.replace("\n", "\r\n")
+        files[f"{stem}good_bom_crlf.toml"] = "\ufeff" + text.replace("\n", "\r\n")
+    files["train_latin1.toml"] = ('# café\n[train]\nalgo = "sac"\n').encode("latin-1")
+    files["train_utf16.toml"] = ('[train]\nalgo = "sac"\n').encode("utf-16")
+    # Scenario files
+    for name, text in SCENARIOS_BAD.items():
+        files[f"scen_{name}.json"] = text
+    for name, text in SCENARIOS_GOOD.items():
+        files[f"scengood_{name}.json"] = text
+    good = _scenario()
+    files["scen_latin1.json"] = good.replace("}", ', "note": "café"}', 1).encode("latin-1")
+    files["scen_utf16.json"] = good.encode("utf-16")
+    files["scengood_bom.json"] = "\ufeff" + good
+    files["scengood_crlf.json"] = good.replace(", ", ",\r\n")
+    files["scen_n4.json"] = good  # 3 pursuers, read with a 4-pursuer config
+    files["task_n4.toml"] = "[task]\nn_pursuers = 4\nmax_steps = 5\n"
+    files["blocker"] = "a regular file where a folder should be\n"
+    return files
+
+
+def _slug(key: str, value: str) -> str:
+    keep = "".join(c if c.isalnum() else "_" for c in f"{key}_{value}")
+    return keep.strip("_")[:60]
+
+
+def _task_toml(key: str, value: str) -> str:
+    table, _, field = key.rpartition(".")
+    return f"[task{'.' + table if table else ''}]\n{field} = {value}\n"
+
+
+PHYSICS_BAD = {
+    "wheel_friction": "1e300",
+    "wheel_friction ": "-1.0",
+    "wheel_friction  ": "nan",
+    "wheel_friction   ": "inf",
+    "wheel_friction    ": '"high"',
+    "wheel_friction     ": "1000.0",
+    "vehicle_mass_kg": "1e300",
+    "vehicle_mass_kg ": "0.0",
+    "vehicle_mass_kg  ": "0.01",
+    "vehicle_mass_kg   ": "-inf",
+    "vehicle_mass_kg    ": "5000.0",
+    "timestep_s": "0.5",
+    "timestep_s ": "1e300",
+    "timestep_s  ": "1e-9",
+    "timestep_s   ": "0",
+    "timestep_s    ": "-0.005",
+    "timestep_s     ": "0.03",
+    "timestep_s      ": "nan",
+    "actuation_latency_s": "1e300",
+    "actuation_latency_s ": "-0.1",
+    "actuation_latency_s  ": "2.0",
+    "actuation_latency_s   ": "nan",
+    "actuator_kv": "1e300",
+    "actuator_kv ": "0.0",
+    "actuator_kv  ": "-1",
+    "wheel_torque_limit_nm": "1e300",
+    "wheel_torque_limit_nm ": "0",
+    "wheel_rolling_friction": "1e300",
+    "wheel_rolling_friction ": "-1e-3",
+    "wheel_torsional_friction_m": "1e300",
+    "impratio": "0.5",
+    "impratio ": "1e300",
+    "impratio  ": "nan",
+    "noslip_iterations": "-1",
+    "noslip_iterations ": "1.5",
+    "noslip_iterations  ": "1000000000",
+    "integrator": '"bogus"',
+    "integrator ": "3",
+    "cone": '"square"',
+}
+# Keys with trailing spaces keep the dict's entries distinct; TOML ignores the spaces.
+PHYSICS_GOOD = {
+    "timestep_s": "0.01",
+    "timestep_s ": "0.002",
+    "wheel_friction": "0.1",
+    "actuation_latency_s": "0.05",
+    "vehicle_mass_kg": "0.8",
+    "impratio": "10",
+    "noslip_iterations": "5",
+}
+VEHICLE_BAD = {
+    "chassis_length_m": "1e300",
+    "chassis_width_m": "0",
+    "wheel_radius_m": "-0.03",
+    "wheel_radius_m ": "1e300",
+    "track_m": "nan",
+    "wheel_mass_kg": "1e300",
+    "max_speed_mps": "1e300",
+    "max_yaw_rate_radps": "1e300",
+    "min_speed_mps": "1.0",
+    "caster_radius_m": '"small"',
+}
+TASK_BAD = {
+    "collision_distance_m": "-1",
+    "collision_distance_m ": "nan",
+    "collision_distance_m  ": "1e300",
+    "too_far_distance_m": "nan",
+    "too_far_distance_m ": "-2",
+    "control_dt_s": "1e-9",
+    "control_dt_s ": "0",
+    "control_dt_s  ": "-0.1",
+    "control_dt_s   ": "1e300",
+    "control_dt_s    ": "nan",
+    "control_dt_s     ": "0.0123",
+    "max_steps": "1.5",
+    "max_steps ": "0",
+    "max_steps  ": "-3",
+    "max_steps   ": '"300"',
+    "max_steps    ": "1000000000000",
+    "n_pursuers": "2",
+    "n_pursuers ": "1.5",
+    "n_pursuers  ": '"3"',
+    "n_pursuers   ": "1000",
+    "observation": '"bogus"',
+    "scenarios": "3",
+    "reward.capture_reward": "nan",
+    "reward.capture_reward ": "inf",
+    "reward.collision_penalty": "nan",
+    "reward.time_penalty": "-inf",
+    "reward.distance_weight": "nan",
+    "reward.angle_weight": "1e300",
+    "reward.shaping_gamma": "2.0",
+    "reward.shaping_gamma ": "nan",
+    "reward.kind": '"bogus"',
+    "reward.angle_unit": '"grad"',
+    "capture.d_min_m": "nan",
+    "capture.d_max_m": "1e300",
+    "capture.d_max_m ": "0.1",
+    "capture.angle_tol_deg": "nan",
+    "capture.angle_tol_deg ": "-1",
+    "capture.angle_tol_deg  ": "400",
+    "capture.hold_steps": "0",
+    "capture.hold_steps ": "1.5",
+    "evader.strategy": '"run"',
+    "evader.cruise_speed_mps": "nan",
+    "evader.evade_speed_mps": "0.6",
+    "evader.detection_radius_m": "-1",
+    "evader.detection_radius_m ": "nan",
+    "evader.endpoint_distance_m": "0",
+    "evader.endpoint_distance_m ": "nan",
+    "evader.endpoint_distance_m  ": "0.05",
+    "evader.endpoint_reached_m": "0",
+    "evader.endpoint_reached_m ": "nan",
+    "evader.heading_gain": "nan",
+    "evader.goal_weight": "inf",
+    "evader.max_yaw_rate_radps": "1e300",
+    "randomization.wheel_friction": "[0.3, 1e300]",
+    "randomization.wheel_friction ": '["a", "b"]',
+    "randomization.wheel_friction  ": "[1.0]",
+    "randomization.wheel_friction   ": "[1.2, 0.3]",
+    "randomization.wheel_friction    ": "[nan, 1.0]",
+    "randomization.wheel_friction     ": "0.5",
+    "randomization.actuation_latency_s": "[0.0, 1e300]",
+    "randomization.vehicle_mass_kg": "[0.4, 1e300]",
+    "randomization.actuator_kv": "[0.05, 1e300]",
+    "randomization.wheel_torque_limit_nm": "[0.07, 1e300]",
+    "randomization.wheel_rolling_friction": "[1e-4, 1e300]",
+    "randomization.position_noise_m": "nan",
+    "randomization.position_noise_m ": "-1",
+    "randomization.yaw_noise_rad": "1e300",
+    "randomization.enabled": '"yes"',
+}
+TASK_GOOD = {
+    "n_pursuers": "4",
+    "n_pursuers ": "6",
+    "reward.capture_reward": "50.0",
+    "control_dt_s": "0.05",
+    "collision_distance_m": "0.2",
+    "reward.kind": '"shaped"',
+    "evader.strategy": '"static"',
+}
+TRAIN_BAD = {
+    "gamma": "2.0",
+    "gamma ": "0",
+    "gamma  ": "nan",
+    "buffer_size": "0",
+    "buffer_size ": "-1",
+    "eval_every_steps": "-5",
+    "eval_every_steps ": "0",
+    "ent_coef": '"banana"',
+    "ent_coef ": "-1.0",
+    "ent_coef  ": "0",
+    "ent_coef   ": '"auto_x"',
+    "ent_coef    ": '"auto_-1"',
+    "ent_coef     ": "nan",
+    "eval_episodes": "0",
+    "learning_rate": "-1",
+    "learning_rate ": "nan",
+    "learning_rate  ": "0",
+    "net_arch": '["a", "b"]',
+    "net_arch ": "[]",
+    "net_arch  ": "[0, 64]",
+    "net_arch   ": "[-1]",
+    "net_arch    ": "[64.5]",
+    "batch_size": "0",
+    "tau": "2.0",
+    "tau ": "0",
+    "train_freq": "0",
+    "gradient_steps": "0",
+    "learning_starts": "-1",
+    "policy_delay": "0",
+    "action_noise_std": "-1",
+    "action_noise_std ": "nan",
+    "demo_transitions": "-1",
+    "demo_shrink_speed_mps": "nan",
+    "demo_action_noise_std": "-0.1",
+    "bc_weight": "-1",
+    "bc_weight ": "nan",
+    "bc_pretrain_steps": "-1",
+    "critic_warmup_steps": "-1",
+    "pretrain_kinematic_steps": "-1",
+    "curriculum_steps": "-1",
+    "curriculum_start_d_max_m": "nan",
+    "curriculum_start_angle_tol_deg": "-5",
+    "eval_seed": "-1",
+    "checkpoint_every_steps": "0",
+    "torch_threads": "0",
+    "n_envs": "0",
+    "total_steps": "0",
+    "backend": '"bullet"',
+    "critic": '"big"',
+    "actor_std_head": '"wide"',
+}
+HUGE = "1" + "0" * 400  # a 401-digit integer: JSON reads it, float() overflows
+SCENARIOS_BAD = {
+    "huge_int_target": _scenario(target=[f"@{HUGE}", 0.48, 0.0]),
+    "huge_int_pursuer": _scenario(
+        pursuers=[[f"@{HUGE}", 1.0, 0.0], [-0.12, 0.52, 0.0], [0.0, 0.0, 0.0]]
+    ),
+    "huge_int_endpoint": _scenario(endpoint=[f"@{HUGE}", 0.0]),
+    "huge_float": _scenario(target=["@1e400", 0.48, 0.0]),
+    "nan": _scenario(target=["@NaN", 0.48, 0.0]),
+    "infinity": _scenario(pursuers=[["@-Infinity", 1.0, 0.0], [-0.12, 0.52, 0.0], [0, 0, 0]]),
+    "far_1e300": _scenario(target=[1e300, 0.48, 0.0]),
+    "far_2e6": _scenario(endpoint=[2e6, 0.0]),
+    "string": _scenario(target=["0.51", 0.48, 0.0]),
+    "bool": _scenario(target=[True, 0.48, 0.0]),
+    "null": _scenario(target=None).replace("[0.51, 0.48, 0.0]", "null"),
+    "target_short": _scenario(target=[0.51, 0.48]),
+    "target_long": _scenario(target=[0.51, 0.48, 0.0, 1.0]),
+    "target_dict": _scenario(target={"x": 0.5}),
+    "target_nested": _scenario(target=[[0.51], 0.48, 0.0]),
+    "pursuers_two": _scenario(pursuers=[[0.91, 1.0, 0.0], [-0.12, 0.52, 0.0]]),
+    "pursuers_four": _scenario(
+        pursuers=[[0.91, 1.0, 0.0], [-0.12, 0.52, 0.0], [0.0, 0.0, 0.0], [1.2, 0.0, 0.0]]
+    ),
+    "pursuers_dict": _scenario(pursuers={"a": 1}),
+    "pursuers_flat": _scenario(pursuers=[0.91, 1.0, 0.0]),
+    "pursuer_short": _scenario(pursuers=[[0.91, 1.0], [-0.12, 0.52, 0.0], [0.0, 0.0, 0.0]]),
+    "overlapping_pursuers": _scenario(
+        pursuers=[[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.91, 1.0, 0.0]]
+    ),
+    "pursuer_on_target": _scenario(pursuers=[[0.52, 0.48, 0.0], [-0.12, 0.52, 0.0], [0, 0, 0]]),
+    "pursuer_too_far": _scenario(pursuers=[[5.0, 5.0, 0.0], [-0.12, 0.52, 0.0], [0, 0, 0]]),
+    "endpoint_at_target": _scenario(endpoint=[0.51, 0.48]),
+    "endpoint_near_target": _scenario(endpoint=[0.55, 0.48]),
+    "endpoint_long": _scenario(endpoint=[1.0, 2.0, 3.0]),
+    "unknown_field": _scenario().replace('"target"', '"goal": 1, "target"'),
+    "missing_target": '{"scenarios": [{"pursuers": [[0.91, 1.0, 0.0]]}]}',
+    "empty_list": '{"scenarios": []}',
+    "not_list": '{"scenarios": 3}',
+    "top_list": "[1, 2]",
+    "entry_list": '{"scenarios": [[1, 2]]}',
+    "syntax": '{"scenarios": [',
+    "empty": "",
+}
+SCENARIOS_GOOD = {"paper": _scenario(), "endpoint": _scenario(endpoint=[3.0, 0.0])}
+
+
+def write_inputs(d: Path) -> None:
+    """Write every input file into ``d`` (``@`` marks a raw JSON number in scenario files)."""
+    import re
+
+    for name, content in _inputs().items():
+        path = d / name
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            if name.endswith(".json"):
+                content = re.sub(r'"@([^"]+)"', r"\1", content)
+            path.write_bytes(content.encode("utf-8"))
+    (d / "a_dir").mkdir()
+    (d / "a_dir.csv").mkdir()
+    (d / "a_dir.toml").mkdir()
+    (d / "a_dir.json").mkdir()
+    (d / "a_dir.mp4").mkdir()
+    unreadable = d / "unreadable.csv"
+    unreadable.write_text(_log(LOG_ROWS))
+    unreadable.chmod(0)
+    readonly = d / "readonly"
+    readonly.mkdir()
+    readonly.chmod(0o555)
+
+
+# -- cases ----------------------------------------------------------------------------------
+
+EVAL_K = ("eval", "traditional", "--episodes", "1", "--backend", "kinematic", "--no-progress")
+EVAL_M = ("eval", "traditional", "--episodes", "1", "--backend", "mujoco", "--no-progress")
+RENDER = ("render", "traditional", "--backend", "kinematic", "--max-frames", "2", "--hold", "0")
+BENCH = ("bench", "--algos", "traditional", "--episodes", "1", "--backend", "kinematic")
+BENCH += ("--no-video", "--no-progress")
+GAP = ("gap", "traditional", "--episodes", "1", "--no-progress", "--scenarios", "paper")
+GAP += ("--frictions", "1.0", "--latencies", "0")
+
+
+def _key(spaced: str) -> str:
+    return spaced.strip().rpartition(".")[2]
+
+
+def cases() -> list[Case]:
+    """Every case (names are unique)."""
+    out: list[Case] = []
+
+    def add(name: str, argv: tuple[str, ...], expect: tuple[str, ...] | None, **kw) -> None:
+        out.append(Case(name, argv, expect, **kw))
+
+    # File-system errors
+    for flag in ("--params", "--config", "--scenarios"):
+        add(f"fs eval {flag} dir", (*EVAL_K, flag, "{d}/a_dir.toml"), ("a_dir.toml", "directory"))
+        add(f"fs eval {flag} missing", (*EVAL_K, flag, "{d}/nope.toml"), ("nope.toml",))
+    add("fs replay csv dir", ("replay", "{d}/a_dir.csv", "--out", "{d}/o.csv"), ("a_dir.csv",))
+    add("fs replay csv missing", ("replay", "{d}/nope.csv", "--out", "{d}/o.csv"), ("nope.csv",))
+    add("fs replay params dir", ("replay", "{d}/good_log.csv", "--params", "{d}/a_dir.toml",
+        "--out", "{d}/o.csv"), ("a_dir.toml",))  # fmt: skip
+    add("fs calibrate log dir", ("calibrate", "{d}/a_dir.csv", "--out", "{d}/f.toml"), ("a_dir",))
+    add("fs calibrate initial dir", ("calibrate", "{d}/good_log.csv", "--initial",
+        "{d}/a_dir.toml", "--out", "{d}/f.toml"), ("a_dir.toml",))  # fmt: skip
+    if os.geteuid() != 0:  # root reads mode-000 files and writes read-only folders
+        add("fs replay unreadable", ("replay", "{d}/unreadable.csv", "--out", "{d}/o.csv"),
+            ("unreadable.csv", "Permission denied"))  # fmt: skip
+        add("fs replay out readonly", ("replay", "{d}/good_log.csv", "--out",
+            "{d}/readonly/o.csv"), ("readonly", "Permission denied"))  # fmt: skip
+        add("fs eval json readonly", (*EVAL_K, "--json", "{d}/readonly/r.json"), ("readonly",))
+    add("fs replay out dir", ("replay", "{d}/good_log.csv", "--out", "{d}/a_dir"), ("a_dir",))
+    add("fs replay out under file", ("replay", "{d}/good_log.csv", "--out", "{d}/blocker/o.csv"),
+        ("blocker",))  # fmt: skip
+    add("fs eval json dir", (*EVAL_K, "--json", "{d}/a_dir"), ("a_dir", "directory"))
+    add("fs eval json under file", (*EVAL_K, "--json", "{d}/blocker/r.json"), ("blocker",))
+    add("fs render out dir", (*RENDER, "--out", "{d}/a_dir.mp4"), ("a_dir.mp4",))
+    add("fs render out under file", (*RENDER, "--out", "{d}/blocker/v.mp4"), ("blocker",))
+    add("fs render still under file", (*RENDER, "--out", "{d}/v1.mp4", "--still",
+        "{d}/blocker/s.png"), ("blocker",))  # fmt: skip
+    add("fs calibrate out dir", ("calibrate", "{d}/good_log.csv", "--out", "{d}/a_dir"),
+        ("a_dir",))  # fmt: skip
+    add("fs calibrate out under file", ("calibrate", "{d}/good_log.csv", "--out",
+        "{d}/blocker/f.toml"), ("blocker",))  # fmt: skip
+    add("fs gap out file", (*GAP, "--out", "{d}/blocker"), ("blocker",))
+    add("fs gap out under file", (*GAP, "--out", "{d}/blocker/g"), ("blocker",))
+    add("fs bench out file", (*BENCH, "--out", "{d}/blocker"), ("blocker",))
+    add("fs train out file", ("train", "sac", "--steps", "1", "--no-progress", "--out",
+        "{d}/blocker"), ("blocker",))  # fmt: skip
+    # Outputs that should just work
+    add("ok replay nested out", ("replay", "{d}/good_log.csv", "--backend", "kinematic", "--out",
+        "{d}/new/deeper/o.csv"), None)  # fmt: skip
+    add("ok eval nested json", (*EVAL_K, "--json", "{d}/new2/x/r.json"), None)
+    add("ok render nested out", (*RENDER, "--out", "{d}/new3/a/v.mp4"), None)
+
+    # Physics values: eval in MuJoCo, replay, calibrate's --initial, gap's --params
+    for key, value in PHYSICS_BAD.items():
+        f = f"phys_{_slug(key, value)}.toml"
+        add(f"physics eval {f}", (*EVAL_M, "--config", "{d}/short.toml", "--params", f"{{d}}/{f}"),
+            (f, key.strip()))  # fmt: skip
+    for key in ("wheel_friction", "vehicle_mass_kg", "timestep_s ", "actuation_latency_s"):
+        f = f"phys_{_slug(key, PHYSICS_BAD[key])}.toml"
+        add(f"physics replay {f}", ("replay", "{d}/good_log.csv", "--params", f"{{d}}/{f}",
+            "--out", "{d}/o.csv"), (f, key.strip()))  # fmt: skip
+        add(f"physics calibrate {f}", ("calibrate", "{d}/good_log.csv", "--initial", f"{{d}}/{f}",
+            "--out", "{d}/fit.toml"), (f, key.strip()))  # fmt: skip
+        add(f"physics gap {f}", (*GAP, "--params", f"{{d}}/{f}", "--out", "{d}/gap"),
+            (f, key.strip()))  # fmt: skip
+        add(f"physics train {f}", ("train", "sac", "--steps", "1", "--params", f"{{d}}/{f}",
+            "--out", "{d}/run_p"), (f, key.strip()), untouched="{d}/run_p")  # fmt: skip
+    for key, value in PHYSICS_GOOD.items():
+        f = f"physgood_{_slug(key, value)}.toml"
+        add(f"physics ok {f}", (*EVAL_M, "--config", "{d}/short.toml", "--params", f"{{d}}/{f}"),
+            None)  # fmt: skip
+    for key, value in VEHICLE_BAD.items():
+        f = f"veh_{_slug(key, value)}.toml"
+        add(f"vehicle eval {f}", (*EVAL_M, "--config", "{d}/short.toml", "--params", f"{{d}}/{f}"),
+            (f, key.strip()))  # fmt: skip
+    for f, what in (("phys_unknown_table.toml", "phisics"), ("phys_unknown_key.toml",
+                    "wheel_frction"), ("phys_syntax.toml", "invalid TOML"),
+                    ("phys_physics_not_table.toml", "physics")):  # fmt: skip
+        add(f"physics eval {f}", (*EVAL_K, "--params", f"{{d}}/{f}"), (f, what))
+    add("physics ok empty file", (*EVAL_K, "--params", "{d}/phys_empty.toml"), None)
+    for value, what in (("1e300", "frictions"), ("-1", "frictions"), ("nan", "frictions"),
+                        ("abc", "frictions"), ("", "frictions"), (",", "frictions"),
+                        ("100", "frictions")):  # fmt: skip
+        add(f"gap --frictions {value!r}", (*GAP[:7], "--latencies", "0", "--frictions", value,
+            "--out", "{d}/gap"), (what,))  # fmt: skip
+    for value in ("1e300", "5", "-0.1", "nan", "x"):
+        add(f"gap --latencies {value!r}", (*GAP[:7], "--frictions", "1", "--latencies", value,
+            "--out", "{d}/gap"), ("latencies",))  # fmt: skip
+
+    # CSV logs, replayed (kinematic unless the case needs contacts) and calibrated
+    csv_bad = {
+        "x_1e300": ("line 4", "x"),
+        "y_neg_1e300": ("line 4", "y"),
+        "x_2e6": ("line 4", "x"),
+        "cmd_v_1e300": ("line 4", "cmd_v"),
+        "cmd_w_neg_1e300": ("line 4", "cmd_w"),
+        "x_underscore": ("line 4", "x"),
+        "t_underscore": ("line 4", "'t'"),
+        "x_nan": ("line 4", "x"),
+        "x_NaN": ("line 4", "x"),
+        "y_inf": ("line 4", "y"),
+        "yaw_neg_infinity": ("line 4", "yaw"),
+        "cmd_v_nan": ("line 4", "cmd_v"),
+        "x_empty": ("line 4", "x"),
+        "x_word": ("line 4", "x"),
+        "x_hex": ("line 4", "x"),
+        "x_comma_decimal": ("line 4", "x"),
+        "vehicle_bad_name": ("line 4", "vehicle"),
+        "vehicle_empty": ("line 4", "vehicle"),
+        "t_negative": ("line 4", "'t'"),
+        "t_last_1e300": (LAST_LINE, "'t'"),
+        "t_last_100000": (LAST_LINE, "'t'"),
+        "t_last_3601": (LAST_LINE, "'t'"),
+        "t_decreasing": (LAST_LINE, "'t'"),
+        "t_duplicate": (LAST_LINE, "'t'"),
+        "missing_column": ("line 1", "cmd_w"),
+        "extra_column": ("line 1", "z"),
+        "duplicate_column": ("line 1", "x"),
+        "empty": ("empty",),
+        "header_only": ("no data rows",),
+        "no_header": ("line 1", "header"),
+        "blank_inside": ("line 4", "blank"),
+        "short_row": (LAST_LINE, "fields"),
+        "long_row": (LAST_LINE, "fields"),
+        "latin1": ("UTF-8",),
+        "utf16": ("UTF-8",),
+        "binary": ("UTF-8",),
+        "unclosed_quote": ("log_unclosed_quote.csv",),
+    }
+    for name, expect in csv_bad.items():
+        f = f"log_{name}.csv"
+        add(f"csv replay {f}", ("replay", f"{{d}}/{f}", "--backend", "kinematic", "--out",
+            "{d}/o.csv"), (f, *expect))  # fmt: skip
+    for name in ("x_1e300", "t_last_1e300", "t_last_100000", "x_underscore", "x_nan"):
+        f = f"log_{name}.csv"
+        add(f"csv replay mujoco {f}", ("replay", f"{{d}}/{f}", "--out", "{d}/o.csv"),
+            (f, *csv_bad[name]))  # fmt: skip
+        add(f"csv calibrate {f}", ("calibrate", f"{{d}}/{f}", "--out", "{d}/fit.toml"),
+            (f, *csv_bad[name]))  # fmt: skip
+    add("csv calibrate one row", ("calibrate", "{d}/log_one_row.csv", "--out", "{d}/fit.toml"),
+        ("log_one_row.csv", "row"))  # fmt: skip
+    add("csv calibrate bad param", ("calibrate", "{d}/good_log.csv", "--params", "bogus",
+        "--out", "{d}/fit.toml"), ("bogus",))  # fmt: skip
+    add("csv calibrate empty params", ("calibrate", "{d}/good_log.csv", "--params", ",",
+        "--out", "{d}/fit.toml"), ("--params",))  # fmt: skip
+    for name in ("overlapping", "same_spot"):
+        f = f"log_{name}.csv"
+        add(f"csv replay mujoco {f}", ("replay", f"{{d}}/{f}", "--out", "{d}/o.csv"),
+            (f, "apart"))  # fmt: skip
+    for name in ("bom", "crlf", "bom_crlf", "spaces_header", "columns_reordered",
+                 "trailing_blank", "30hz", "yaw_1e300"):  # fmt: skip
+        f = f"log_{name}.csv"
+        add(f"csv ok replay {f}", ("replay", f"{{d}}/{f}", "--backend", "kinematic", "--out",
+            "{d}/o.csv"), None)  # fmt: skip
+    add("csv ok replay mujoco", ("replay", "{d}/log_bom_crlf.csv", "--out", "{d}/o.csv"), None)
+
+    # Scenario files
+    scen_expect = {
+        "huge_int_target": "target",
+        "huge_int_pursuer": "pursuers[0]",
+        "huge_int_endpoint": "endpoint",
+        "huge_float": "target",
+        "nan": "target",
+        "infinity": "pursuers[0]",
+        "far_1e300": "target",
+        "far_2e6": "endpoint",
+        "string": "target",
+        "bool": "target",
+        "null": "target",
+        "target_short": "target",
+        "target_long": "target",
+        "target_dict": "target",
+        "target_nested": "target",
+        "pursuers_two": "pursuers",
+        "pursuers_four": "pursuers",
+        "pursuers_dict": "pursuers",
+        "pursuers_flat": "pursuers[0]",
+        "pursuer_short": "pursuers[0]",
+        "overlapping_pursuers": "pursuers[0]",
+        "pursuer_on_target": "pursuers[0]",
+        "pursuer_too_far": "pursuers[0]",
+        "endpoint_at_target": "endpoint",
+        "endpoint_near_target": "endpoint",
+        "endpoint_long": "endpoint",
+        "unknown_field": "goal",
+        "missing_target": "target",
+        "empty_list": "scenarios",
+        "not_list": "scenarios",
+        "top_list": "scenarios",
+        "entry_list": "scenarios[0]",
+        "syntax": "invalid JSON",
+        "empty": "invalid JSON",
+    }
+    for name, what in scen_expect.items():
+        f = f"scen_{name}.json"
+        index = () if what in ("invalid JSON", "scenarios") else ("scenarios[0]",)
+        add(f"scenario eval {f}", (*EVAL_K, "--scenarios", f"{{d}}/{f}"), (f, *index, what))
+    for f in ("scen_huge_int_target.json", "scen_overlapping_pursuers.json",
+              "scen_endpoint_at_target.json"):  # fmt: skip
+        add(f"scenario bench {f}", (*BENCH, "--scenarios", f"{{d}}/{f}", "--out", "{d}/b"), (f,))
+        add(f"scenario render {f}", (*RENDER, "--scenarios", f"{{d}}/{f}", "--out", "{d}/v.mp4"),
+            (f,))  # fmt: skip
+    add("scenario wrong n", (*EVAL_K, "--scenarios", "{d}/scen_n4.json", "--config",
+        "{d}/task_n4.toml"), ("scen_n4.json", "scenarios[0]", "pursuers"))  # fmt: skip
+    for f, what in (("scen_latin1.json", "UTF-8"), ("scen_utf16.json", "UTF-8")):
+        add(f"scenario eval {f}", (*EVAL_K, "--scenarios", f"{{d}}/{f}"), (f, what))
+    for f in ("scengood_paper.json", "scengood_endpoint.json", "scengood_bom.json",
+              "scengood_crlf.json"):  # fmt: skip
+        add(f"scenario ok {f}", (*EVAL_K, "--scenarios", f"{{d}}/{f}"), None)
+    add("scenario ok mujoco", (*EVAL_M, "--config", "{d}/short.toml", "--scenarios",
+        "{d}/scengood_bom.json"), None)  # fmt: skip
+    add("scenario builtin bogus", (*EVAL_K, "--scenarios", "bogus"), ("bogus",))
+
+    # TOML / JSON encodings
+    for stem, flag in (("task", "--config"), ("phys", "--params")):
+        for enc in ("latin1", "utf16"):
+            f = f"{stem}_{enc}.toml"
+            add(f"encoding eval {f}", (*EVAL_K, flag, f"{{d}}/{f}"), (f, "UTF-8"))
+        for enc in ("bom", "crlf", "bom_crlf"):
+            add(f"encoding ok {stem} {enc}", (*EVAL_K, flag, f"{{d}}/{stem}good_{enc}.toml"), None)
+    for enc in ("latin1", "utf16"):
+        f = f"train_{enc}.toml"
+        add(f"encoding train {f}", ("train", "sac", "--steps", "1", "--config", f"{{d}}/{f}",
+            "--out", "{d}/run_e"), (f, "UTF-8"), untouched="{d}/run_e")  # fmt: skip
+
+    # Task values
+    for key, value in TASK_BAD.items():
+        f = f"task_{_slug(key, value)}.toml"
+        add(f"task eval {f}", (*EVAL_K, "--config", f"{{d}}/{f}"), (f, _key(key)))
+    for f, what in (("task_unknown_table.toml", "tsk"), ("task_unknown_key.toml", "max_step"),
+                    ("task_reward_string.toml", "reward"), ("task_reward_bogus.toml", "bogus"),
+                    ("task_capture_list.toml", "capture")):  # fmt: skip
+        add(f"task eval {f}", (*EVAL_K, "--config", f"{{d}}/{f}"), (f, what))
+    for key, value in TASK_GOOD.items():
+        f = f"taskgood_{_slug(key, value)}.toml"
+        add(f"task ok {f}", (*EVAL_K, "--config", f"{{d}}/{f}"), None)
+    add("task ok n4 mujoco", (*EVAL_M, "--config", "{d}/task_n4.toml"), None)
+    for scen in ("random", "paper", "wide"):
+        add(f"task n10 {scen}", (*EVAL_K, "--config", "{d}/task_n10.toml", "--scenarios", scen),
+            ("n_pursuers",))  # fmt: skip
+    for f in ("task_control_dt_s_1e_9.toml", "task_max_steps_1_5.toml"):
+        add(f"task bench {f}", (*BENCH, "--config", f"{{d}}/{f}", "--out", "{d}/b"), (f,))
+        add(f"task render {f}", (*RENDER, "--config", f"{{d}}/{f}", "--out", "{d}/v.mp4"), (f,))
+
+    # Train values: each must fail on loading, before the run folder exists
+    for key, value in TRAIN_BAD.items():
+        f = f"train_{_slug(key, value)}.toml"
+        add(f"train {f}", ("train", "sac", "--steps", "1", "--config", f"{{d}}/{f}", "--out",
+            "{d}/run_t"), (f, key.strip()), untouched="{d}/run_t")  # fmt: skip
+    for f, what in (
+        ("train_wrong_algo.toml", "td3"),
+        ("train_unknown_key.toml", "gama"),
+        ("train_unknown_table.toml", "trian"),
+        ("train_bad_task.toml", "max_steps"),
+    ):
+        add(f"train {f}", ("train", "sac", "--steps", "1", "--config", f"{{d}}/{f}", "--out",
+            "{d}/run_t"), (f, what), untouched="{d}/run_t")  # fmt: skip
+    add("train bogus algo", ("train", "bogus", "--steps", "1", "--out", "{d}/run_t"), ("bogus",),
+        untouched="{d}/run_t")  # fmt: skip
+    add("train --steps 0", ("train", "sac", "--steps", "0", "--out", "{d}/run_t"), ("--steps",),
+        untouched="{d}/run_t")  # fmt: skip
+    add("train --seed -5", ("train", "sac", "--steps", "1", "--seed", "-5", "--out",
+        "{d}/run_t"), ("--seed",), untouched="{d}/run_t")  # fmt: skip
+
+    # CLI flags
+    for cmd, base in (("eval", EVAL_K), ("bench", (*BENCH, "--out", "{d}/b")),
+                      ("render", (*RENDER, "--out", "{d}/v.mp4")),
+                      ("gap", (*GAP, "--out", "{d}/gap"))):  # fmt: skip
+        for value in ("-5", "abc", "1.5", "nan"):
+            add(f"flag {cmd} --seed {value}", (*base, "--seed", value), ("--seed",))
+    for cmd, base in (
+        ("eval", EVAL_K[:2] + EVAL_K[4:]),
+        ("bench", (*BENCH[:3], *BENCH[5:], "--out", "{d}/b")),
+        ("gap", (*GAP[:2], *GAP[4:], "--out", "{d}/gap")),
+    ):
+        for value in ("0", "-1", "abc", "1e3"):
+            add(f"flag {cmd} --episodes {value}", (*base, "--episodes", value), ("--episodes",))
+    for value in ("nan", "inf", "0", "-1", "abc", "1e300"):
+        add(f"flag render --fps {value}", (*RENDER, "--out", "{d}/v.mp4", "--fps", value),
+            ("--fps",))  # fmt: skip
+    for value in ("-5", "nan", "inf", "abc", "1e300"):
+        add(f"flag render --hold {value}", (*RENDER, "--out", "{d}/v.mp4", "--hold", value),
+            ("--hold",))  # fmt: skip
+    for flag in ("--size", "--tile-size"):
+        for value in ("0x0", "1x1", "481x360", "-2x2", "abc", "480", "480x360x2", "100000x100000"):
+            add(f"flag render {flag} {value}", (*RENDER, "--out", "{d}/v.mp4", flag, value),
+                (flag,))  # fmt: skip
+    for value in ("0", "-1", "abc"):
+        add(f"flag render --max-frames {value}", (*RENDER[:4], "--max-frames", value, "--out",
+            "{d}/v.mp4"), ("--max-frames",))  # fmt: skip
+        add(f"flag demo --max-frames {value}", ("demo", "--max-frames", value, "--out",
+            "{d}/demo"), ("--max-frames",))  # fmt: skip
+    add("flag demo --episodes -1", ("demo", "--episodes", "-1", "--out", "{d}/demo"),
+        ("--episodes",))  # fmt: skip
+    for value in ("a.txt", "a", "a.png", "a.MP4x"):
+        add(f"flag render --out {value}", (*RENDER, "--out", f"{{d}}/{value}"), ("--out", value))
+    add("flag render --still a.txt", (*RENDER, "--out", "{d}/v2.mp4", "--still", "{d}/s.txt"),
+        ("--still",))  # fmt: skip
+    add("flag render bogus policy", ("render", "bogus", "--backend", "kinematic", "--max-frames",
+        "2", "--out", "{d}/v.mp4"), ("bogus",))  # fmt: skip
+    add("flag eval bogus policy", ("eval", "bogus", "--episodes", "1"), ("bogus",))
+    add("flag bench bogus algo", (*BENCH[:1], "--algos", "bogus", *BENCH[3:], "--out", "{d}/b"),
+        ("bogus",))  # fmt: skip
+    add("flag bench --gap-episodes 0", (*BENCH, "--gap", "--gap-episodes", "0", "--out",
+        "{d}/b"), ("--gap-episodes",))  # fmt: skip
+    add("flag eval --backend bullet", (*EVAL_K[:4], "--backend", "bullet"), ("--backend",))
+    add("flag replay --backend bullet", ("replay", "{d}/good_log.csv", "--backend", "bullet",
+        "--out", "{d}/o.csv"), ("--backend",))  # fmt: skip
+    add("flag calibrate kinematic", ("calibrate", "{d}/good_log.csv", "--backend", "kinematic",
+        "--out", "{d}/fit.toml"), ("--backend",))  # fmt: skip
+    add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
+    add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
+    add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
+    return out
+
+
+def _extra_inputs(d: Path) -> None:
+    (d / "task_n10.toml").write_text("[task]\nn_pursuers = 10\nmax_steps = 5\n")
+
+
+# -- running --------------------------------------------------------------------------------
+
+
+def classify(case: Case, rc: int | None, stderr: str, d: Path) -> tuple[str, str]:
+    """(kind, detail) of a finished run (``rc`` None: it hit the time limit)."""
+    last = stderr.strip().splitlines()[-1] if stderr.strip() else ""
+    if rc is None:
+        return "hang", f"no exit after {case.timeout_s:g} s"
+    if "Traceback" in stderr:
+        return "traceback", last
+    if case.untouched and Path(case.untouched.format(d=d)).exists():
+        return "silent", f"exit {rc} but {case.untouched.format(d=d)} was created"
+    if case.expect is None:
+        return ("ok", "") if rc == 0 else ("vague", f"exit {rc}: {last}")
+    if rc == 0:
+        return "silent", "exit 0"
+    command = case.argv[0]
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    errors = [line for line in lines if line.startswith(f"siege-mj {command}: error: ")]
+    # argparse prints its usage lines before the error line; nothing else may appear
+    others = [line for line in lines if line not in errors and not _usage_line(line)]
+    missing = [s for s in case.expect if s.format(d=d) not in "".join(errors)]
+    if rc != 2 or len(errors) != 1 or others or missing:
+        why = f"exit {rc}, {len(errors)} error line(s), missing {missing}, other {others[:2]}"
+        return "vague", f"{why}: {last}"
+    return "clean", errors[0]
+
+
+def _usage_line(line: str) -> bool:
+    return line.startswith("usage: ") or line.startswith(" ")
+
+
+def run_case(case: Case, d: Path) -> Outcome:
+    """Run one case as a subprocess with its time limit."""
+    argv = [*CLI, *(a.format(d=d) for a in case.argv)]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    start = time.perf_counter()
+    try:
+        proc = subprocess.run(
+            argv, capture_output=True, text=True, timeout=case.timeout_s, env=env, cwd=d
+        )
+        rc: int | None = proc.returncode
+        stderr = proc.stderr
+    except subprocess.TimeoutExpired as err:
+        rc, stderr = None, err.stderr.decode() if isinstance(err.stderr, bytes) else ""
+    kind, detail = classify(case, rc, stderr, d)
+    return Outcome(case, kind, detail, time.perf_counter() - start)
+
+
+def run_all(selected: list[Case], jobs: int, d: Path) -> list[Outcome]:
+    """Run ``selected`` cases ``jobs`` at a time, in the given folder."""
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(lambda c: run_case(c, d), selected))
+
+
+def prepare(d: Path) -> None:
+    """Write every input of :func:`cases` into ``d``."""
+    write_inputs(d)
+    _extra_inputs(d)
+
+
+def main() -> int:
+    """Run the cases and print the counts; exit 1 unless all are ok or clean."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
+    parser.add_argument("--only", help="run the cases whose name contains this")
+    parser.add_argument("--timeout", type=float, help="time limit per case (default 60 s)")
+    parser.add_argument("-v", "--verbose", action="store_true", help="print every case")
+    args = parser.parse_args()
+    all_cases = cases()
+    names = [c.name for c in all_cases]
+    assert len(names) == len(set(names)), "case names must be unique"
+    selected = [c for c in all_cases if not args.only or args.only in c.name]
+    if args.timeout:
+        selected = [dataclasses.replace(c, timeout_s=args.timeout) for c in selected]
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="siege_bad_inputs_") as tmp:
+        d = Path(tmp)
+        prepare(d)
+        try:
+            outcomes = run_all(selected, args.jobs, d)
+        finally:
+            (d / "readonly").chmod(0o755)
+            (d / "unreadable.csv").chmod(0o644)
+    counts = collections.Counter(o.kind for o in outcomes)
+    for o in outcomes:
+        if args.verbose or o.kind not in ("ok", "clean"):
+            print(f"{o.kind:9s} {o.case.name}: {o.detail}")
+    total = sum(counts.values())
+    print(f"{total} cases in {time.perf_counter() - start:.0f} s: " + ", ".join(
+        f"{counts.get(k, 0)} {k}" for k in KINDS))  # fmt: skip
+    return 0 if counts["ok"] + counts["clean"] == total else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

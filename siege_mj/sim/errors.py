@@ -1,0 +1,7 @@
+"""The simulator's own errors, in a module without MuJoCo so the CLI can catch them cheaply."""
+
+from __future__ import annotations
+
+
+class PhysicsDivergenceError(RuntimeError):
+    """MuJoCo raised a warning (bad qacc, NaN control, contact buffer full, ...) during a step."""
