@@ -15,6 +15,7 @@ from siege_mj.reporting.report import policy_label
         ("baselines/checkpoints/sac.policy.pt", "sac"),
         ("elsewhere/td3.zip", "td3"),
         ("runs/sac_seed0/best_model.zip", "sac_seed0/best_model"),
+        ("runs/sac_seed0/best.policy.pt", "sac_seed0/best"),
         ("runs/sac_seed0/checkpoints/step_000020000/model.zip", "sac_seed0/step_000020000"),
     ],
 )

@@ -15,6 +15,8 @@ pytest.importorskip("stable_baselines3")
 
 from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml, load_train_config
+from siege_mj.envs.gym_env import SiegeEnv
+from siege_mj.evaluation.policies import resolve_policy
 from siege_mj.training import checkpoints as checkpoint_module
 from siege_mj.training import demonstrations
 from siege_mj.training import run as train_module
@@ -65,6 +67,20 @@ def test_uninterrupted_run_reaches_its_budget(tmp_path, algo):
     assert model.num_timesteps == 200
     summary = json.loads((tmp_path / algo / "summary.json").read_text())
     assert summary["num_timesteps"] == 200 and (tmp_path / algo / "final_model.zip").exists()
+
+
+@pytest.mark.parametrize("algo", algorithms.names())
+def test_run_writes_policy_only_files_that_act_like_its_models(tmp_path, algo):
+    """best.policy.pt / final.policy.pt load without trust and act exactly as the zips do."""
+    config = dataclasses.replace(TINY, algo=algo, total_steps=200)
+    run(tmp_path / algo, config)
+    env = SiegeEnv("kinematic", task=TASK)
+    observations = [env.reset(seed=seed)[0] for seed in range(4)]
+    for name in ("best", "final"):
+        policy_only = resolve_policy(str(tmp_path / algo / f"{name}.policy.pt"), TASK)
+        zipped = resolve_policy(str(tmp_path / algo / f"{name}_model.zip"), TASK, trust=True)
+        for obs in observations:
+            np.testing.assert_array_equal(policy_only.fn(obs), zipped.fn(obs))
 
 
 def test_interrupted_then_resumed_run_ends_like_an_uninterrupted_one(tmp_path, monkeypatch):

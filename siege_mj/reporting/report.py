@@ -77,7 +77,7 @@ details { margin: 0.6em 0; } .captured { color: #2a8a4a; } .failed { color: #b33
 
 # -- formatting ------------------------------------------------------------------------------
 
-_GENERIC_STEMS = ("model", "best_model", "final_model")
+_GENERIC_STEMS = ("model", "best_model", "final_model", "best", "final")
 
 
 def policy_label(text: str) -> str:

@@ -10,7 +10,10 @@ A run folder holds:
   and renamed, so a checkpoint is either complete or absent; the last two valid ones are kept;
 - ``tb/``: TensorBoard scalars (SB3's rollout/train scalars plus ``eval/success_rate``, ...);
 - ``monitor.csv``: every training episode's reward and length; ``eval_history.json``;
-- ``best_model.zip`` (best periodic evaluation) and ``final_model.zip``.
+- ``best_model.zip`` (best periodic evaluation) and ``final_model.zip``, each also written as a
+  policy-only file (``best.policy.pt``/``final.policy.pt`` with its ``.policy.json``: the actor's
+  weights and a JSON description, loaded without unpickling, so it can be shared and evaluated
+  without ``--trust-checkpoint``).
 
 Ctrl-C or SIGTERM asks the run to stop at the next point a checkpoint reproduces exactly (the start
 of an SB3 rollout, an update of the pretraining; the demonstrations are simply redone), so a
@@ -33,7 +36,7 @@ from typing import Any
 
 from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml
-from siege_mj.files import make_folder
+from siege_mj.files import make_folder, sha256_file
 from siege_mj.training.checkpoints import (
     CheckpointError,
     checkpoint_folders,
@@ -56,6 +59,15 @@ from siege_mj.training.resume_state import (
 )
 
 CURRICULUM_UPDATE_STEPS = 1_000
+# What a run writes besides its checkpoints; a fresh start removes an abandoned attempt's.
+OUTPUT_FILES = (
+    "best_model.zip",
+    "best.policy.pt",
+    "best.policy.json",
+    "final_model.zip",
+    "final.policy.pt",
+    "final.policy.json",
+)
 # SB3's state between two iterations of learn(): the observation it acts on next, and so on
 SB3_ROLLOUT_STATE = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 
@@ -248,6 +260,23 @@ class TrainingRun:
         self.last_checkpoint_step = int(model.num_timesteps)
         return path
 
+    def _export_policy(self, model: Any, name: str) -> None:
+        """``NAME.policy.pt`` + ``.policy.json`` beside ``NAME_model.zip``, which it came from."""
+        from siege_mj.algorithms.policy_file import save_policy_file, zip_policy_sha256
+
+        model_zip = self.run_dir / f"{name}_model.zip"
+        source = {
+            "file": model_zip.name,
+            "sha256": sha256_file(model_zip),
+            "policy_pth_sha256": zip_policy_sha256(model_zip),
+        }
+        command = (
+            f"siege-mj train {self.train.algo} --seed {self.seed} (step {model.num_timesteps})"
+        )
+        save_policy_file(
+            model, self.train, self.task, self.run_dir / f"{name}.policy.pt", source, command
+        )
+
     def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
         from siege_mj.evaluation.policies import SB3Policy
         from siege_mj.evaluation.runner import evaluate
@@ -285,6 +314,7 @@ class TrainingRun:
             tmp = self.run_dir / ".best_model.zip"
             model.save(tmp)
             os.replace(tmp, self.run_dir / "best_model.zip")
+            self._export_policy(model, "best")
         self.log(
             f"step {point['step']}: eval success {summary['success_rate']:.0%} "
             f"(best {self.best_success:.0%}), wall {point['wall_s'] / 60:.1f} min"
@@ -474,7 +504,7 @@ class TrainingRun:
         phases = self.phases()
         start, phase, run_state = 0, "start", None
         if found is None:  # a fresh timeline: an abandoned attempt's outputs go
-            for name in ("eval_history.json", "best_model.zip", "final_model.zip", "summary.json"):
+            for name in (*OUTPUT_FILES, "eval_history.json", "summary.json"):
                 (self.run_dir / name).unlink(missing_ok=True)
         else:
             path, state = found
@@ -585,6 +615,7 @@ class TrainingRun:
         tmp = self.run_dir / ".final_model.zip"
         model.save(tmp)
         os.replace(tmp, self.run_dir / "final_model.zip")
+        self._export_policy(model, "final")
         summary = {
             "algo": self.train.algo,
             "num_timesteps": int(model.num_timesteps),
