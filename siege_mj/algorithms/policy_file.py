@@ -64,8 +64,9 @@ def _box(entry: dict[str, Any]) -> Any:
 
     dtype = np.dtype(entry["dtype"])
     shape = tuple(entry["shape"])
-    low = np.asarray(entry["low"], dtype=dtype).reshape(shape)
-    high = np.asarray(entry["high"], dtype=dtype).reshape(shape)
+    with np.errstate(over="raise"):  # a bound beyond the dtype (1e300 as float32) is not inf
+        low = np.asarray(entry["low"], dtype=dtype).reshape(shape)
+        high = np.asarray(entry["high"], dtype=dtype).reshape(shape)
     return spaces.Box(low=low, high=high, shape=shape, dtype=dtype)
 
 
@@ -137,7 +138,62 @@ def read_metadata(weights: Path) -> dict[str, Any]:
         raise PolicyFileError(f"{weights}: not found")
     if sha256_file(weights) != metadata.get("weights_sha256"):
         raise PolicyFileError(f"{weights}: does not match the checksum in {path.name}")
+    for key, kind in _REQUIRED.items():
+        if not isinstance(metadata.get(key), kind):
+            raise PolicyFileError(
+                f"{path}: {key!r} must be a JSON {_JSON_NAMES[kind]}, got {_short(metadata.get(key))}"
+            )
+    trained = metadata["trained_on"]
+    for key, kind in (("observation", str), ("n_pursuers", int), ("reward", str)):
+        value = trained.get(key)
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise PolicyFileError(
+                f"{path}: 'trained_on.{key}' must be a JSON {_JSON_NAMES[kind]}, got {_short(value)}"
+            )
     return metadata
+
+
+# The fields a rebuild and its checks (evaluation/policies.py) read; a hand-edited or truncated
+# JSON without them would otherwise raise KeyError or TypeError deep inside SB3.
+_REQUIRED: dict[str, type] = {
+    "algorithm": str,
+    "policy_options": dict,
+    "policy_kwargs": dict,
+    "observation_space": dict,
+    "action_space": dict,
+    "trained_on": dict,
+}
+_JSON_NAMES = {str: "string", dict: "object", int: "integer"}
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _check_widths(where: str, options: dict[str, Any], state: dict[str, Any]) -> None:
+    """Every ``net_arch`` width must be an integer no larger than the weights' largest dimension.
+
+    A legitimate width is some tensor's dimension; checking before the rebuild keeps a typo such as
+    ``[1000000000]`` from allocating gigabytes (or being killed for memory) before the mismatch shows.
+    """
+    largest = max((max(t.shape, default=1) for t in state.values()), default=0)
+    arch = options.get("net_arch")
+    if arch is None:
+        return
+    # SB3 takes one list for actor and critic, or {"pi": [...], "qf": [...]} (attn_sac's kwargs)
+    lists = list(arch.values()) if isinstance(arch, dict) else [arch]
+    if not all(
+        isinstance(widths, list)
+        and all(
+            isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= largest for w in widths
+        )
+        for widths in lists
+    ):
+        raise PolicyFileError(
+            f"{where}.net_arch must list layer widths in [1, {largest}] (the weights' largest "
+            f"dimension), got {_short(arch)}"
+        )
 
 
 def load_policy_file(weights: Path) -> tuple[Any, dict[str, Any]]:
@@ -149,21 +205,43 @@ def load_policy_file(weights: Path) -> tuple[Any, dict[str, Any]]:
     import torch
 
     metadata = read_metadata(weights)
+    path = metadata_path(weights)
     try:
         algorithm = algorithms.get(metadata["algorithm"])
     except algorithms.UnknownAlgorithmError as err:
-        raise PolicyFileError(f"{metadata_path(weights)}: {err}") from None
-    policy_class, _ = algorithm.policy_spec(metadata["policy_options"])
-    policy = policy_class(
-        _box(metadata["observation_space"]),
-        _box(metadata["action_space"]),
-        lambda _progress: 0.0,  # optimizers are built but never step: the policy only acts
-        **metadata["policy_kwargs"],
-    )
+        raise PolicyFileError(f"{path}: {err}") from None
     try:
         state = torch.load(weights, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises several kinds on a corrupt file
+        raise PolicyFileError(f"{weights}: cannot load the actor weights ({err})") from None
+    if not isinstance(state, dict) or not all(isinstance(t, torch.Tensor) for t in state.values()):
+        raise PolicyFileError(f"{weights}: not a state dict of tensors")
+    _check_widths(f"{path}: policy_options", metadata["policy_options"], state)
+    _check_widths(f"{path}: policy_kwargs", metadata["policy_kwargs"], state)
+    spaces = {}
+    for key in ("observation_space", "action_space"):
+        try:
+            spaces[key] = _box(metadata[key])
+        except (KeyError, TypeError, ValueError, ArithmeticError, AssertionError) as err:
+            raise PolicyFileError(f"{path}: {key!r} is not a valid Box ({err!r})") from None
+    # The options and kwargs are JSON values of any shape: the registry's policy_spec and SB3's
+    # constructor reject wrong ones with whatever error they raise, named here as the file's fault.
+    try:
+        policy_class, _ = algorithm.policy_spec(metadata["policy_options"])
+        policy = policy_class(
+            spaces["observation_space"],
+            spaces["action_space"],
+            lambda _progress: 0.0,  # optimizers are built but never step: the policy only acts
+            **metadata["policy_kwargs"],
+        )
+    except (KeyError, TypeError, ValueError, AttributeError, AssertionError, RuntimeError) as err:
+        raise PolicyFileError(
+            f"{path}: policy_options/policy_kwargs do not build a {metadata['algorithm']} policy "
+            f"({type(err).__name__}: {err})"
+        ) from None
+    try:
         policy.actor.load_state_dict(state)
-    except Exception as err:  # torch raises several kinds on a corrupt or mismatched file
+    except Exception as err:  # missing, unexpected or mis-shaped tensors
         raise PolicyFileError(f"{weights}: cannot load the actor weights ({err})") from None
     policy.set_training_mode(False)
     return policy, metadata

@@ -56,7 +56,12 @@ def action_to_commands(
     (n, 2) array, would otherwise drive the team without a word. NaN or inf raises ValueError naming
     the entry.
     """
-    raw = np.asarray(action)
+    try:
+        raw = np.asarray(action)
+    except (ValueError, TypeError) as err:  # a ragged list: numpy's message names no action
+        raise ValueError(
+            f"action must be a flat array of numbers, got {action!r:.60} ({err})"
+        ) from None
     if raw.dtype.kind not in "biuf":
         raise ValueError(f"action must be numbers, got an array of {raw.dtype}")
     expected = None if n_pursuers is None else (2 * n_pursuers,)
