@@ -29,7 +29,7 @@ from siege_mj.sim.scene import (
     build_model,
     validate_vehicle_name,
 )
-from siege_mj.sim.vector_kinematic import ArcWorkspace, arc_step
+from siege_mj.sim.vector_kinematic import ArcWorkspace, KinematicReadout, arc_step
 
 SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
 
@@ -160,7 +160,7 @@ class Backend(Protocol):
         """(m, 2) left/right wheel angular speed times wheel radius, m/s."""
 
 
-class KinematicBackend:
+class KinematicBackend(KinematicReadout):
     """The paper's unicycle model, eq. (1), integrated exactly over each held command."""
 
     def __init__(self, vehicles: Sequence[str], vehicle_spec: VehicleSpec | None = None) -> None:
@@ -191,21 +191,6 @@ class KinematicBackend:
         arc_step(self._poses, cmd, duration_s, self._poses, self._arc_workspace)
         self._velocities = cmd
         self._time_s += duration_s
-
-    def poses(self) -> np.ndarray:
-        return self._poses.copy()
-
-    def body_velocities(self) -> np.ndarray:
-        return self._velocities.copy()
-
-    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._poses.copy(), self._velocities.copy()
-
-    def wheel_rim_speeds(self) -> np.ndarray:
-        return (
-            drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec)
-            * self.vehicle_spec.wheel_radius_m
-        )
 
 
 class MujocoBackend:

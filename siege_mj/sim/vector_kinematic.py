@@ -97,7 +97,38 @@ def arc_step(
     return out
 
 
-class VectorKinematicBackend:
+class KinematicReadout:
+    """The read-outs both kinematic backends share: copies of the held poses and velocities.
+
+    ``(..., 3)`` poses [x, y, yaw] and ``(..., 2)`` velocities [forward speed m/s, yaw rate rad/s],
+    with ``...`` the vehicles (``KinematicBackend``) or worlds × vehicles (``VectorKinematicBackend``).
+    """
+
+    _poses: np.ndarray
+    _velocities: np.ndarray
+    vehicle_spec: VehicleSpec
+
+    def poses(self) -> np.ndarray:
+        """[x, y, yaw] of every vehicle."""
+        return self._poses.copy()
+
+    def body_velocities(self) -> np.ndarray:
+        """[forward speed m/s, yaw rate rad/s]: the commands held, as eq. (1) follows them exactly."""
+        return self._velocities.copy()
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """Both of the above at once."""
+        return self._poses.copy(), self._velocities.copy()
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        """Left/right wheel angular speed times wheel radius, m/s."""
+        return (
+            drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec)
+            * self.vehicle_spec.wheel_radius_m
+        )
+
+
+class VectorKinematicBackend(KinematicReadout):
     """W independent worlds of m vehicles each, every one following eq. (1) exactly.
 
     The batched interface of ``sim/batched.py``: ``reset`` places a subset of worlds, ``step``
@@ -165,22 +196,3 @@ class VectorKinematicBackend:
             self._flat_poses, self._flat_velocities, duration_s, self._flat_poses, self._workspace
         )
         self._time_s += duration_s
-
-    def poses(self) -> np.ndarray:
-        """(W, m, 3) [x, y, yaw]."""
-        return self._poses.copy()
-
-    def body_velocities(self) -> np.ndarray:
-        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
-        return self._velocities.copy()
-
-    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
-        """Both of the above at once."""
-        return self._poses.copy(), self._velocities.copy()
-
-    def wheel_rim_speeds(self) -> np.ndarray:
-        """(W, m, 2) left/right wheel angular speed times wheel radius, m/s."""
-        return (
-            drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec)
-            * self.vehicle_spec.wheel_radius_m
-        )
