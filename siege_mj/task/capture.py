@@ -20,7 +20,6 @@ pursuer strictly inside the distance band ``d_min < d_Pi < d_max``; every neighb
 from __future__ import annotations
 
 import dataclasses
-import functools
 import itertools
 import math
 import operator
@@ -29,7 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from siege_mj.config import CaptureConfig
-from siege_mj.geometry import TWO_PI, wrap_angle
+from siege_mj.geometry import TWO_PI
+from siege_mj.task import rules
 
 __all__ = [
     "CaptureHold",
@@ -47,12 +47,6 @@ __all__ = [
     "target_inside_polygon",
 ]
 
-# Inclusive angle bounds of the capture test are widened by this much (degrees) so that a
-# configuration built to sit exactly on a bound is accepted despite float rounding.
-_ANGLE_EDGE_TOL_DEG = 1e-9
-# "Strictly inside" needs every neighbour angle below pi by more than this (radians), so that a
-# target lying on an edge is reported as on the edge despite float rounding.
-_INSIDE_TOL_RAD = 1e-12
 # The default band, tolerance and hold of the functions below are the task's (one home for them).
 _DEFAULT = CaptureConfig()
 
@@ -79,17 +73,11 @@ def _as_pursuers(pursuers_xy: ArrayLike, min_n: int) -> NDArray[np.float64]:
     return p
 
 
-@functools.cache
-def _pairs(n: int) -> tuple[tuple[int, int], ...]:
-    return tuple(itertools.combinations(range(n), 2))
-
-
 @dataclasses.dataclass(frozen=True, slots=True)
 class Geometry:
-    """Every capture quantity of one configuration, computed once (the env's per-step path).
+    """Every capture quantity of one configuration, computed once by the task's own kernel.
 
     Tuples of floats indexed by pursuer (or in :func:`pair_indices` order for the pair fields).
-    Plain Python floats: for a handful of pursuers this is several times faster than numpy calls.
     """
 
     distances: tuple[float, ...]
@@ -101,46 +89,35 @@ class Geometry:
 
     def encircled(self, angle_tol_deg: float) -> bool:
         """Every neighbour angle within 360°/n ± ``angle_tol_deg`` and T inside the polygon."""
-        if not self.inside:
-            return False
-        ideal = 360.0 / len(self.distances)
-        slack = angle_tol_deg + _ANGLE_EDGE_TOL_DEG
-        return all(abs(math.degrees(a) - ideal) <= slack for a in self.neighbour_angles)
+        return rules.encircled_row(np.array(self.neighbour_angles), self.inside, angle_tol_deg)
 
     def captured(self, d_min: float, d_max: float, angle_tol_deg: float) -> bool:
         """Eq. (2): every distance strictly inside (d_min, d_max), and :meth:`encircled`."""
-        return all(d_min < d < d_max for d in self.distances) and self.encircled(angle_tol_deg)
+        return self.encircled(angle_tol_deg) and rules.in_band_row(
+            np.array(self.distances), d_min, d_max
+        )
 
 
 def geometry(target_xy: ArrayLike, pursuers_xy: ArrayLike) -> Geometry:
     """:class:`Geometry` of a configuration; inputs are not validated (the public functions are).
 
     ``pursuers_xy`` may be an (n, 2) array or a list of (x, y) (or longer, e.g. pose) sequences.
+    The task's kernel (:mod:`siege_mj.task.rules`) computes it, the same code every step runs.
     """
-    tx, ty = float(target_xy[0]), float(target_xy[1])  # type: ignore[index]
-    points = pursuers_xy.tolist() if isinstance(pursuers_xy, np.ndarray) else pursuers_xy
+    target = np.asarray(target_xy, dtype=np.float64)[:2].reshape(1, 2)
+    points = np.asarray(pursuers_xy, dtype=np.float64)
     n = len(points)
-    distances = tuple(math.hypot(p[0] - tx, p[1] - ty) for p in points)
-    raw = [math.atan2(p[1] - ty, p[0] - tx) for p in points]
-    # atan2 returns (-pi, pi]; fold +pi onto -pi to get the half-open range [-pi, pi).
-    bearings_ = tuple(b - TWO_PI if b >= math.pi else b for b in raw)
-    order = sorted(range(n), key=bearings_.__getitem__)  # stable: ties keep index order
-    angles = [0.0] * n
-    for k in range(n - 1):
-        angles[order[k]] = bearings_[order[k + 1]] - bearings_[order[k]]
-    # The wrap-around gap closes the circle, so the gaps always sum to 2*pi.
-    angles[order[-1]] = TWO_PI - (bearings_[order[-1]] - bearings_[order[0]])
-    pairs = _pairs(n)
-    pair_distances = tuple(
-        math.hypot(points[i][0] - points[j][0], points[i][1] - points[j][1]) for i, j in pairs
+    pursuers = np.ascontiguousarray(points.reshape(n, -1)[:, :2]).reshape(1, n, 2)
+    out = rules.Judgement(1, n)
+    rules.measure_geometry(target, pursuers, np.zeros(1, dtype=np.int64), out.geometry)
+    return Geometry(
+        tuple(out.distances[0].tolist()),
+        tuple(out.bearings[0].tolist()),
+        tuple(out.neighbour_angles[0].tolist()),
+        tuple(out.pair_distances[0].tolist()),
+        tuple(out.pair_angles[0].tolist()),
+        bool(out.inside[0]),
     )
-    pair_angles = tuple(abs(wrap_angle(bearings_[j] - bearings_[i])) for i, j in pairs)
-    inside = (
-        n >= 3
-        and all(d > 0.0 for d in distances)
-        and all(a < math.pi - _INSIDE_TOL_RAD for a in angles)
-    )
-    return Geometry(distances, bearings_, tuple(angles), pair_distances, pair_angles, inside)
 
 
 def _bearings(t: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -22,12 +22,11 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
 from siege_mj.geometry import wrap_angle
-from siege_mj.task import capture
+from siege_mj.task import capture, rules
 
 
 def observation_parts(kind: str, n_pursuers: int) -> dict[str, tuple[int, ...]]:
@@ -100,36 +99,6 @@ def target_bearing_in_pursuer_frame(target_xy: np.ndarray, pursuer_poses: np.nda
     return wrap_angle(np.arctan2(offset[:, 1], offset[:, 0]) - pursuer_poses[:, 2])
 
 
-def observe_geometry(
-    kind: str,
-    geometry: capture.Geometry,
-    target_pose: Sequence[float],
-    pursuer_poses: Sequence[Sequence[float]],
-    target_speed_mps: float,
-    pursuer_speeds_mps: Sequence[float],
-) -> np.ndarray:
-    """The observation vector (float32) from an already computed :class:`capture.Geometry`."""
-    values = [
-        *geometry.distances,
-        *geometry.pair_distances,
-        *geometry.pair_angles,
-        *(v - target_speed_mps for v in pursuer_speeds_mps),
-    ]
-    if kind != "relative":
-        values += (*(wrap_angle(p[2]) for p in pursuer_poses), wrap_angle(target_pose[2]))
-    if kind != "paper":
-        for (_, _, yaw), bearing in zip(pursuer_poses, geometry.bearings, strict=True):
-            # The pursuer -> target direction is the target -> pursuer bearing plus pi.
-            relative = bearing + math.pi - yaw
-            values += (math.sin(relative), math.cos(relative))
-    if kind == "relative":
-        for bearing in geometry.bearings:
-            side = bearing - target_pose[2]
-            values += (math.sin(side), math.cos(side))
-    low, high = observation_bounds(kind, len(pursuer_poses))
-    return np.minimum(np.maximum(np.array(values, dtype=np.float32), low), high)
-
-
 def observe(
     kind: str,
     target_pose: np.ndarray,
@@ -137,15 +106,22 @@ def observe(
     target_speed_mps: float,
     pursuer_speeds_mps: np.ndarray,
 ) -> np.ndarray:
-    """The observation vector (float32) of ``kind`` (``paper``, ``paper_bearing`` or ``relative``)."""
-    target_pose = np.asarray(target_pose, dtype=float)
-    pursuer_poses = np.asarray(pursuer_poses, dtype=float)
-    g = capture.geometry(target_pose[:2], pursuer_poses[:, :2])
-    return observe_geometry(
-        kind,
-        g,
-        target_pose.tolist(),
-        pursuer_poses.tolist(),
-        float(target_speed_mps),
-        np.asarray(pursuer_speeds_mps, dtype=float).tolist(),
-    )
+    """The observation vector (float32) of ``kind`` (``paper``, ``paper_bearing`` or ``relative``).
+
+    One world's case of the task's own kernel (:func:`siege_mj.task.rules.observe`).
+    """
+    target = np.asarray(target_pose, dtype=float).reshape(1, 3)
+    pursuers = np.asarray(pursuer_poses, dtype=float)
+    n = len(pursuers)
+    pursuers = pursuers.reshape(1, n, 3)
+    speeds = np.asarray(pursuer_speeds_mps, dtype=float).reshape(1, n)
+    judgement = rules.Judgement(1, n)
+    worlds = np.zeros(1, dtype=np.int64)
+    rules.measure_geometry(target, pursuers, worlds, judgement.geometry)
+    low, high = observation_bounds(kind, n)
+    out = np.empty((1, observation_size(kind, n)), np.float32)
+    rules.observe(
+        rules.observation_params(kind), target, pursuers, np.array([float(target_speed_mps)]),
+        speeds, judgement.geometry, worlds, low, high, out,
+    )  # fmt: skip
+    return out[0]

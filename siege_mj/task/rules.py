@@ -1,0 +1,561 @@
+"""The siege task's rules over W worlds at once: the one copy of them.
+
+The evader, the capture geometry, the capture test, the terminations, the reward terms, the episode
+bookkeeping and the observation are numba kernels over arrays with a leading world axis. The single
+task (:class:`siege_mj.task.task.SiegeTask`) runs them with W = 1 and the batched task
+(:class:`siege_mj.task.worlds.SiegeWorlds`) with W worlds, so there is no second copy to drift.
+
+Each kernel loops over the worlds and computes a world from that world's rows alone, in the same
+scalar operations whatever W is, so world w of a batch is bit for bit the single task given the
+same state (``tests/test_worlds.py``). The scalar formulas are the ones docs/design.md section 1
+defines; :mod:`siege_mj.task.capture`, :mod:`siege_mj.task.reward` and :mod:`siege_mj.task.evader`
+document them and keep their public, validated one-configuration functions.
+
+A configuration is passed as :class:`RuleParams`, a float64 vector with named slots, so that a
+kernel takes one array instead of twenty scalars (a numba call costs per argument).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numba
+import numpy as np
+
+from siege_mj.config import TaskConfig
+from siege_mj.geometry import TWO_PI
+
+# Inclusive angle bounds of the capture test are widened by this much (degrees) so that a
+# configuration built to sit exactly on a bound is accepted despite float rounding.
+ANGLE_EDGE_TOL_DEG = 1e-9
+# "Strictly inside" needs every neighbour angle below π by more than this (radians).
+INSIDE_TOL_RAD = 1e-12
+# CPython's math.degrees and math.radians multiply by these constants.
+_RAD_TO_DEG = 180.0 / math.pi
+_DEG_TO_RAD = math.pi / 180.0
+
+REWARD_KINDS = ("traditional", "paper", "shaped")
+OBSERVATION_KINDS = ("paper", "paper_bearing", "relative")
+EVADER_STRATEGIES = ("paper", "straight", "static")
+# Outcome codes of the kernels; 0 is "running". "diverged" is set by the batched task, not here.
+OUTCOME_CODES = ("", "collision", "too_far", "captured", "escaped", "timeout", "diverged")
+RUNNING, COLLISION, TOO_FAR, CAPTURED, ESCAPED, TIMEOUT, DIVERGED = range(7)
+# The reward terms of each kind, in the order the reward sums them.
+REWARD_TERMS = {
+    "traditional": ("distance_sum", "capture", "collision", "too_far"),
+    "paper": ("distance", "angle", "time", "capture", "collision", "too_far"),
+    "shaped": ("shaping", "capture", "collision", "too_far"),
+}
+MAX_TERMS = 6
+
+# Slots of the parameter vector.
+(
+    D_MIN,
+    D_MAX,
+    ANGLE_TOL_DEG,
+    HOLD_STEPS,
+    COLLISION_M,
+    TOO_FAR_M,
+    ENDPOINT_REACHED_M,
+    MAX_STEPS,
+    REWARD_KIND,
+    ANGLE_IN_DEGREES,
+    DISTANCE_WEIGHT,
+    ANGLE_WEIGHT,
+    TIME_PENALTY,
+    CAPTURE_REWARD,
+    COLLISION_PENALTY,
+    TOO_FAR_PENALTY,
+    SHAPING_GAMMA,
+    STRATEGY,
+    CRUISE_MPS,
+    EVADE_MPS,
+    DETECTION_M,
+    GOAL_WEIGHT,
+    FLEE_WEIGHT,
+    HEADING_GAIN,
+    MAX_YAW_RATE,
+    OBSERVATION_KIND,
+    N_PARAMS,
+) = range(27)
+
+
+def rule_params(task: TaskConfig) -> np.ndarray:
+    """The (N_PARAMS,) parameter vector of a task configuration (read-only)."""
+    cap, reward, evader = task.capture, task.reward, task.evader
+    p = np.zeros(N_PARAMS)
+    p[D_MIN], p[D_MAX], p[ANGLE_TOL_DEG] = cap.d_min_m, cap.d_max_m, cap.angle_tol_deg
+    p[HOLD_STEPS] = cap.hold_steps
+    p[COLLISION_M], p[TOO_FAR_M] = task.collision_distance_m, task.too_far_distance_m
+    p[ENDPOINT_REACHED_M], p[MAX_STEPS] = evader.endpoint_reached_m, task.max_steps
+    p[REWARD_KIND] = REWARD_KINDS.index(reward.kind)
+    p[ANGLE_IN_DEGREES] = reward.angle_unit == "degrees"
+    p[DISTANCE_WEIGHT], p[ANGLE_WEIGHT] = reward.distance_weight, reward.angle_weight
+    p[TIME_PENALTY], p[CAPTURE_REWARD] = reward.time_penalty, reward.capture_reward
+    p[COLLISION_PENALTY], p[TOO_FAR_PENALTY] = reward.collision_penalty, reward.too_far_penalty
+    p[SHAPING_GAMMA] = reward.shaping_gamma
+    p[STRATEGY] = EVADER_STRATEGIES.index(evader.strategy)
+    p[CRUISE_MPS], p[EVADE_MPS] = evader.cruise_speed_mps, evader.evade_speed_mps
+    p[DETECTION_M], p[GOAL_WEIGHT] = evader.detection_radius_m, evader.goal_weight
+    p[FLEE_WEIGHT], p[HEADING_GAIN] = evader.flee_weight, evader.heading_gain
+    p[MAX_YAW_RATE] = evader.max_yaw_rate_radps
+    p[OBSERVATION_KIND] = OBSERVATION_KINDS.index(task.observation)
+    p.setflags(write=False)
+    return p
+
+
+@functools.cache
+def observation_params(kind: str) -> np.ndarray:
+    """A parameter vector that sets only the observation kind (what :func:`observe` reads)."""
+    p = np.zeros(N_PARAMS)
+    p[OBSERVATION_KIND] = OBSERVATION_KINDS.index(kind)
+    p.setflags(write=False)
+    return p
+
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _wrap(angle: float) -> float:
+    """wrap_angle of one float: Python's floor modulo, as ``siege_mj.geometry.wrap_angle``."""
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+# -- capture geometry ------------------------------------------------------------------------
+
+
+@_jit
+def _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order) -> bool:
+    """World w's distances, bearings, neighbour angles, pair distances and pair angles into the
+    output rows; returns whether the target is strictly inside the pursuers' polygon."""
+    n = pursuers.shape[1]
+    tx, ty = target[w, 0], target[w, 1]
+    for i in range(n):
+        dx, dy = pursuers[w, i, 0] - tx, pursuers[w, i, 1] - ty
+        dist[w, i] = math.hypot(dx, dy)
+        b = math.atan2(dy, dx)
+        # atan2 returns (-π, π]; fold +π onto -π for the half-open range [-π, π).
+        bear[w, i] = b - TWO_PI if b >= math.pi else b
+    # Stable insertion sort by bearing: ties keep pursuer index order.
+    for i in range(n):
+        order[i] = i
+    for i in range(1, n):
+        k, j = order[i], i - 1
+        while j >= 0 and bear[w, order[j]] > bear[w, k]:
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = k
+    for k in range(n - 1):
+        angles[w, order[k]] = bear[w, order[k + 1]] - bear[w, order[k]]
+    # The wrap-around gap closes the circle, so the gaps always sum to 2π.
+    angles[w, order[n - 1]] = TWO_PI - (bear[w, order[n - 1]] - bear[w, order[0]])
+    k = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            pair_d[w, k] = math.hypot(
+                pursuers[w, i, 0] - pursuers[w, j, 0], pursuers[w, i, 1] - pursuers[w, j, 1]
+            )
+            pair_a[w, k] = abs(_wrap(bear[w, j] - bear[w, i]))
+            k += 1
+    inside = n >= 3
+    for i in range(n):
+        if not (dist[w, i] > 0.0 and angles[w, i] < math.pi - INSIDE_TOL_RAD):
+            inside = False
+    return inside
+
+
+@_jit
+def encircled_row(angles, inside, angle_tol_deg) -> bool:
+    """Every neighbour angle of (n,) ``angles`` within 360°/n ± ``angle_tol_deg`` (inclusive), and
+    the target inside the polygon: the capture formation."""
+    if not inside:
+        return False
+    ideal = 360.0 / angles.shape[0]
+    slack = angle_tol_deg + ANGLE_EDGE_TOL_DEG
+    for a in angles:  # noqa: SIM110 (numba compiles loops, not generators)
+        if not abs(a * _RAD_TO_DEG - ideal) <= slack:
+            return False
+    return True
+
+
+@_jit
+def in_band_row(distances, d_min, d_max) -> bool:
+    """Every distance of (n,) ``distances`` strictly inside (d_min, d_max): eq. (2)'s band."""
+    for d in distances:  # noqa: SIM110
+        if not (d_min < d < d_max):
+            return False
+    return True
+
+
+@_jit
+def _capture_flags(params, geometry, w) -> None:
+    """World w's encircled and captured-now flags from its geometry."""
+    dist, _, angles, _, _, inside, encircled, captured_now = geometry
+    encircled[w] = encircled_row(angles[w], inside[w], params[ANGLE_TOL_DEG])
+    captured_now[w] = encircled[w] and in_band_row(dist[w], params[D_MIN], params[D_MAX])
+
+
+# -- reward ----------------------------------------------------------------------------------
+
+
+@_jit
+def _distance_reward(d: float, d_min: float, d_max: float) -> float:
+    """R_Pi of eq. (13), typos fixed (docs/design.md): ≤ 0 outside the band, a small bump inside."""
+    if d <= d_min:
+        return -(d_min - d)
+    if d <= d_max:
+        return -(d - d_min) * (d - d_max)
+    return -(math.exp(d - d_max) - 1.0)
+
+
+@_jit
+def _angle_reward(theta: float, low: float, high: float) -> float:
+    """R_angle_i of eq. (14): 1 inside [low, high], minus the squared excess outside."""
+    if theta < low:
+        return -((theta - low) ** 2)
+    if theta > high:
+        return -((theta - high) ** 2)
+    return 1.0
+
+
+@_jit
+def _paper_parts(params, dist, angles, w, r_distance, r_angle) -> None:
+    """(R_Pi, R_angle_i) per pursuer; the ideal neighbour angle is 360°/n ± the tolerance."""
+    n = dist.shape[1]
+    ideal = 360.0 / n
+    low_deg, high_deg = ideal - params[ANGLE_TOL_DEG], ideal + params[ANGLE_TOL_DEG]
+    degrees = params[ANGLE_IN_DEGREES] != 0.0
+    low, high = (low_deg, high_deg) if degrees else (low_deg * _DEG_TO_RAD, high_deg * _DEG_TO_RAD)
+    for i in range(n):
+        r_distance[i] = _distance_reward(dist[w, i], params[D_MIN], params[D_MAX])
+        a = angles[w, i] * _RAD_TO_DEG if degrees else angles[w, i]
+        r_angle[i] = _angle_reward(a, low, high)
+
+
+@_jit
+def _dense(params, dist, angles, w, out, r_distance, r_angle) -> None:
+    """The paper's dense individual reward per pursuer, 0.6 R_Pi + 0.4 R_angle_i (Φ of shaped)."""
+    _paper_parts(params, dist, angles, w, r_distance, r_angle)
+    for i in range(dist.shape[1]):
+        out[w, i] = params[DISTANCE_WEIGHT] * r_distance[i] + params[ANGLE_WEIGHT] * r_angle[i]
+
+
+@_jit
+def _reward(
+    params,
+    dist,
+    angles,
+    w,
+    captured,
+    collided,
+    too_far,
+    terminal,
+    previous_dense,
+    terms,
+    weights,
+    individual,
+    cooperative,
+    r_distance,
+    r_angle,
+    dense,
+) -> float:
+    """One step's reward of world w: its terms and weights (REWARD_TERMS order), the
+    individual/cooperative split; updates ``previous_dense`` for the shaped reward."""
+    n = dist.shape[1]
+    kind = int(params[REWARD_KIND])
+    events = (1.0 if captured else 0.0, 1.0 if collided else 0.0, 1.0 if too_far else 0.0)
+    event_weights = (params[CAPTURE_REWARD], params[COLLISION_PENALTY], params[TOO_FAR_PENALTY])
+    coop = 0.0
+    for k in range(3):
+        coop += event_weights[k] * events[k]
+    if kind == 0:  # traditional
+        total = 0.0
+        for i in range(n):
+            total += dist[w, i]
+            individual[w, i] = -dist[w, i]
+        terms[w, 0], weights[w, 0], first = total, -1.0, 1
+    else:
+        _paper_parts(params, dist, angles, w, r_distance, r_angle)
+        for i in range(n):
+            dense[i] = params[DISTANCE_WEIGHT] * r_distance[i] + params[ANGLE_WEIGHT] * r_angle[i]
+        if kind == 1:  # paper
+            sum_distance, sum_angle = 0.0, 0.0
+            for i in range(n):
+                sum_distance += r_distance[i]
+                sum_angle += r_angle[i]
+                individual[w, i] = dense[i]
+            terms[w, 0], terms[w, 1], terms[w, 2] = sum_distance, sum_angle, 1.0
+            weights[w, 0], weights[w, 1] = params[DISTANCE_WEIGHT], params[ANGLE_WEIGHT]
+            weights[w, 2], first = params[TIME_PENALTY], 3
+            coop += params[TIME_PENALTY]
+        else:  # shaped: γΦ(s') − Φ(s) per pursuer, Φ = 0 at a terminal state (Ng et al., 1999)
+            total = 0.0
+            gamma = params[SHAPING_GAMMA]
+            for i in range(n):
+                individual[w, i] = (0.0 if terminal else gamma * dense[i]) - previous_dense[w, i]
+                total += individual[w, i]
+                previous_dense[w, i] = dense[i]
+            terms[w, 0], weights[w, 0], first = total, 1.0, 1
+    for k in range(3):
+        terms[w, first + k], weights[w, first + k] = events[k], event_weights[k]
+    cooperative[w] = coop
+    reward = 0.0
+    for k in range(first + 3):
+        reward += weights[w, k] * terms[w, k]
+    return reward
+
+
+# -- kernels ---------------------------------------------------------------------------------
+
+
+@_jit
+def evade(params, target, pursuers, endpoint, active, command, evading) -> None:
+    """The scripted target's [v m/s, ω rad/s] of each active world into ``command`` (W, 2).
+
+    ``paper``: cruise toward the endpoint; when pursuers are within the detection radius, flee at
+    the evade speed along a blend of the goal direction (``goal_weight``) and away from each close
+    pursuer (``flee_weight`` × how far inside the radius it is), with a proportional heading law,
+    slowing while turning sharply. ``straight``: the initial heading at cruise speed. ``static``:
+    stand still. ``evading[w]``: whether world w's command fled from a pursuer.
+    """
+    strategy = int(params[STRATEGY])
+    radius = params[DETECTION_M]
+    for w in range(target.shape[0]):
+        if not active[w]:
+            continue
+        evading[w] = False
+        if strategy == 2:
+            command[w, 0], command[w, 1] = 0.0, 0.0
+            continue
+        if strategy == 1:
+            command[w, 0], command[w, 1] = params[CRUISE_MPS], 0.0
+            continue
+        tx, ty, yaw = target[w, 0], target[w, 1], target[w, 2]
+        gx, gy = endpoint[w, 0] - tx, endpoint[w, 1] - ty
+        norm = max(math.hypot(gx, gy), 1e-9)
+        dx, dy = params[GOAL_WEIGHT] * gx / norm, params[GOAL_WEIGHT] * gy / norm
+        speed = params[CRUISE_MPS]
+        for i in range(pursuers.shape[1]):
+            ox, oy = tx - pursuers[w, i, 0], ty - pursuers[w, i, 1]
+            distance = math.hypot(ox, oy)
+            if distance <= radius:
+                push = params[FLEE_WEIGHT] * (radius - distance) / radius / max(distance, 1e-9)
+                dx, dy = dx + push * ox, dy + push * oy
+                speed = params[EVADE_MPS]
+                evading[w] = True
+        error = _wrap(math.atan2(dy, dx) - yaw)
+        limit = params[MAX_YAW_RATE]
+        command[w, 1] = min(max(params[HEADING_GAIN] * error, -limit), limit)
+        command[w, 0] = speed * max(0.0, math.cos(error))
+
+
+@_jit
+def begin(params, target, pursuers, worlds, previous_dense, out) -> None:
+    """At the start of the episodes of ``worlds``: their geometry into ``out`` (a
+    :class:`Judgement`'s arrays) and the shaped reward's first potential into ``previous_dense``."""
+    dist, bear, angles, pair_d, pair_a, inside, _, _ = out
+    n = pursuers.shape[1]
+    order = np.empty(n, np.int64)
+    r_distance, r_angle = np.empty(n), np.empty(n)
+    for w in worlds:
+        inside[w] = _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order)
+        _capture_flags(params, out, w)
+        _dense(params, dist, angles, w, previous_dense, r_distance, r_angle)
+
+
+@_jit
+def judge(
+    params,
+    target,
+    pursuers,
+    before,
+    endpoint,
+    time_s,
+    active,
+    steps,
+    streak,
+    path_length,
+    formation_time,
+    capture_time,
+    previous_dense,
+    geometry,
+    outcome,
+    reward,
+    terms,
+    weights,
+    individual,
+    cooperative,
+) -> None:
+    """After a control step of the active worlds: capture, terminations, reward and bookkeeping.
+
+    ``target`` (W, 3) and ``pursuers`` (W, n, 3) are the true poses now, ``before`` (W, n, 3) the
+    pursuers' poses before the step, ``time_s`` (W,) the clocks. Updates the episode state
+    (``steps``, the capture ``streak``, ``path_length``, the first ``formation_time`` and the
+    ``capture_time``, NaN until they happen, and ``previous_dense``) and writes ``geometry`` (the
+    :class:`Judgement` arrays), ``outcome`` (an OUTCOME_CODES index), ``reward``, ``terms``,
+    ``weights``, ``individual`` and ``cooperative``.
+
+    Terminations in priority order: collision (any distance ≤ collision_distance_m), too_far (any
+    pursuer ≥ too_far_distance_m from the target), captured (eq. 2 held for hold_steps steps in a
+    row), escaped (target at its endpoint); timeout after max_steps steps.
+    """
+    dist, bear, angles, pair_d, pair_a, inside, encircled, captured_now = geometry
+    n = pursuers.shape[1]
+    order = np.empty(n, np.int64)
+    r_distance, r_angle, dense = np.empty(n), np.empty(n), np.empty(n)
+    for w in range(target.shape[0]):
+        if not active[w]:
+            continue
+        steps[w] += 1
+        for i in range(n):
+            path_length[w, i] += math.hypot(
+                pursuers[w, i, 0] - before[w, i, 0], pursuers[w, i, 1] - before[w, i, 1]
+            )
+        inside[w] = _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order)
+        _capture_flags(params, geometry, w)
+        if encircled[w] and math.isnan(formation_time[w]):
+            formation_time[w] = time_s[w]
+        closest, farthest = math.inf, -math.inf
+        for i in range(n):
+            closest, farthest = min(closest, dist[w, i]), max(farthest, dist[w, i])
+        for k in range(pair_d.shape[1]):
+            closest = min(closest, pair_d[w, k])
+        collided = closest <= params[COLLISION_M]
+        too_far = farthest >= params[TOO_FAR_M]
+        streak[w] = streak[w] + 1 if captured_now[w] else 0
+        captured = streak[w] >= params[HOLD_STEPS] and not collided and not too_far
+        escaped = (
+            math.hypot(endpoint[w, 0] - target[w, 0], endpoint[w, 1] - target[w, 1])
+            <= params[ENDPOINT_REACHED_M]
+        )
+        if collided:
+            outcome[w] = COLLISION
+        elif too_far:
+            outcome[w] = TOO_FAR
+        elif captured:
+            outcome[w] = CAPTURED
+        elif escaped:
+            outcome[w] = ESCAPED
+        elif steps[w] >= params[MAX_STEPS]:
+            outcome[w] = TIMEOUT
+        else:
+            outcome[w] = RUNNING
+        terminal = outcome[w] != RUNNING and outcome[w] != TIMEOUT
+        if captured:
+            capture_time[w] = time_s[w]
+        reward[w] = _reward(
+            params,
+            dist,
+            angles,
+            w,
+            captured,
+            collided,
+            too_far,
+            terminal,
+            previous_dense,
+            terms,
+            weights,
+            individual,
+            cooperative,
+            r_distance,
+            r_angle,
+            dense,
+        )
+
+
+@_jit
+def observe(
+    params, target, pursuers, target_speed, pursuer_speeds, geometry, worlds, low, high, out
+) -> None:
+    """The observation (eq. 12 or a variant, :mod:`siege_mj.task.observation`) of ``worlds``.
+
+    ``target``/``pursuers`` are the poses the pursuers observe, and ``geometry`` (a
+    :class:`Judgement`'s arrays) must be theirs: the true poses' geometry without measurement
+    noise, else :func:`measure_geometry` of the measured ones. Values are computed in float64, cast
+    to float32 and clipped to [``low``, ``high``].
+    """
+    dist, bear, _, pair_d, pair_a, _, _, _ = geometry
+    kind = int(params[OBSERVATION_KIND])
+    n, pairs = pursuers.shape[1], pair_d.shape[1]
+    for w in worlds:
+        k = 0
+        for i in range(n):
+            out[w, k] = dist[w, i]
+            k += 1
+        for i in range(pairs):
+            out[w, k] = pair_d[w, i]
+            k += 1
+        for i in range(pairs):
+            out[w, k] = pair_a[w, i]
+            k += 1
+        for i in range(n):
+            out[w, k] = pursuer_speeds[w, i] - target_speed[w]
+            k += 1
+        if kind != 2:
+            for i in range(n):
+                out[w, k] = _wrap(pursuers[w, i, 2])
+                k += 1
+            out[w, k] = _wrap(target[w, 2])
+            k += 1
+        if kind != 0:
+            for i in range(n):
+                # The pursuer -> target direction is the target -> pursuer bearing plus π.
+                relative = bear[w, i] + math.pi - pursuers[w, i, 2]
+                out[w, k], out[w, k + 1] = math.sin(relative), math.cos(relative)
+                k += 2
+        if kind == 2:
+            for i in range(n):
+                side = bear[w, i] - target[w, 2]
+                out[w, k], out[w, k + 1] = math.sin(side), math.cos(side)
+                k += 2
+        for k in range(out.shape[1]):
+            if out[w, k] < low[k]:
+                out[w, k] = low[k]
+            if out[w, k] > high[k]:
+                out[w, k] = high[k]
+
+
+@_jit
+def measure_geometry(target, pursuers, worlds, out) -> None:
+    """The geometry of ``worlds`` into ``out`` (a :class:`Judgement`'s arrays; capture flags
+    untouched): what :func:`observe` needs of measured poses."""
+    dist, bear, angles, pair_d, pair_a, inside, _, _ = out
+    order = np.empty(pursuers.shape[1], np.int64)
+    for w in worlds:
+        inside[w] = _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order)
+
+
+class Judgement:
+    """Preallocated (W, ...) outputs of the kernels for W worlds of n pursuers.
+
+    ``geometry`` is the tuple the kernels take: distances, bearings, neighbour angles (n each), pair
+    distances and pair angles (n(n−1)/2 each, ``itertools.combinations`` order), and the inside,
+    encircled and captured-now flags.
+    """
+
+    def __init__(self, n_worlds: int, n_pursuers: int) -> None:
+        pairs = n_pursuers * (n_pursuers - 1) // 2
+        shape, pair_shape = (n_worlds, n_pursuers), (n_worlds, pairs)
+        self.distances, self.bearings, self.neighbour_angles = (np.zeros(shape) for _ in range(3))
+        self.pair_distances, self.pair_angles = np.zeros(pair_shape), np.zeros(pair_shape)
+        self.inside, self.encircled, self.captured_now = (
+            np.zeros(n_worlds, dtype=bool) for _ in range(3)
+        )
+        self.geometry = (
+            self.distances,
+            self.bearings,
+            self.neighbour_angles,
+            self.pair_distances,
+            self.pair_angles,
+            self.inside,
+            self.encircled,
+            self.captured_now,
+        )
+        self.outcome = np.zeros(n_worlds, dtype=np.int64)
+        self.reward = np.zeros(n_worlds)
+        self.terms = np.zeros((n_worlds, MAX_TERMS))
+        self.weights = np.zeros((n_worlds, MAX_TERMS))
+        self.individual = np.zeros(shape)
+        self.cooperative = np.zeros(n_worlds)

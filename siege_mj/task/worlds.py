@@ -1,0 +1,392 @@
+"""The siege task in W worlds at once: episodes, domain randomization and results per world.
+
+:class:`SiegeWorlds` runs the rules of :mod:`siege_mj.task.rules` over a backend of W worlds
+(:class:`~siege_mj.sim.batched.BatchedMujocoBackend`, :class:`~siege_mj.sim.vector_kinematic.
+VectorKinematicBackend`, or :class:`SingleWorld` around one single backend). The single task
+(:class:`siege_mj.task.task.SiegeTask`) is its W = 1 case, so world w seeded s plays exactly the
+episode the single task seeded s plays.
+
+Worlds run their own episodes: :meth:`SiegeWorlds.reset` starts episodes in some worlds,
+:meth:`SiegeWorlds.step` advances the active ones; a world whose episode ended stays ended until it
+is reset. A world whose MuJoCo simulation fails (batched backend) ends with outcome ``diverged``
+(truncated, reward 0, observation of its last good state); the other worlds go on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from siege_mj.config import TaskConfig
+from siege_mj.sim.randomization import episode_rng, noisy_poses, sample_physics
+from siege_mj.sim.scene import vehicle_names
+from siege_mj.task import rules
+from siege_mj.task.observation import observation_bounds, observation_size
+from siege_mj.task.scenarios import Scenario, ScenarioSource
+
+OUTCOMES = ("captured", "collision", "too_far", "escaped", "timeout", "diverged")
+BATCHED_BACKENDS = ("mujoco", "kinematic")
+
+
+@dataclasses.dataclass(frozen=True)
+class SiegeState:
+    """Everything a scripted controller may look at: poses and velocities of every vehicle.
+
+    Exact, unless domain randomization adds pose measurement noise (then the poses are measured).
+    """
+
+    time_s: float
+    target_pose: np.ndarray  # [x, y, yaw]
+    pursuer_poses: np.ndarray  # (n, 3)
+    target_velocity: np.ndarray  # [forward m/s, yaw rate rad/s]
+    pursuer_velocities: np.ndarray  # (n, 2)
+    endpoint: np.ndarray  # [x, y]
+
+
+class SingleWorld:
+    """One single backend (``MujocoBackend`` or ``KinematicBackend``) seen as a batch of 1 world.
+
+    A failed MuJoCo simulation raises ``PhysicsDivergenceError`` here, as the single backend does.
+    """
+
+    n_worlds = 1
+
+    def __init__(self, backend: Any) -> None:
+        self.backend = backend
+        self.vehicles = backend.vehicles
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return np.array([self.backend.time_s])
+
+    def set_world_physics(self, world: int, physics: Sequence[Any], latency_s: float) -> None:
+        if hasattr(self.backend, "set_vehicle_physics"):
+            self.backend.set_vehicle_physics(physics, latency_s)
+
+    def reset(self, worlds: np.ndarray, poses: np.ndarray) -> None:
+        self.backend.reset(poses[0])
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        self.backend.step(commands[0], duration_s)
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        poses, velocities = self.backend.poses_and_velocities()
+        return poses[None], velocities[None]
+
+
+def make_world_backend(
+    name: str, task: TaskConfig, n_worlds: int, nthread: int | None = None
+) -> Any:
+    """The batched backend ``name`` (``mujoco`` or ``kinematic``) of ``n_worlds`` worlds."""
+    vehicles = vehicle_names(task.n_pursuers)
+    if name == "mujoco":
+        from siege_mj.sim.batched import BatchedMujocoBackend
+
+        return BatchedMujocoBackend(vehicles, n_worlds, task.physics, task.vehicle, nthread)
+    if name == "kinematic":
+        from siege_mj.sim.vector_kinematic import VectorKinematicBackend
+
+        return VectorKinematicBackend(vehicles, n_worlds, task.vehicle)
+    raise ValueError(f"unknown backend {name!r}: expected one of {BATCHED_BACKENDS}")
+
+
+class SiegeWorlds:
+    """n pursuers against one scripted evader, in each of W worlds.
+
+    ``backend`` is a name (``mujoco``/``kinematic``: a batched backend of ``n_worlds`` worlds on
+    ``nthread`` threads) or a backend object with the batched interface. Per-world results after
+    each :meth:`step` are arrays: :attr:`observations` (W, obs), :attr:`rewards`,
+    :attr:`terminated`, :attr:`truncated`, :attr:`outcome_codes` (``rules.OUTCOME_CODES``), and
+    :meth:`info` builds a world's info dict.
+    """
+
+    def __init__(
+        self,
+        task: TaskConfig,
+        backend: str | Any = "mujoco",
+        n_worlds: int = 1,
+        nthread: int | None = None,
+    ) -> None:
+        self.config = task
+        self.n = n = task.n_pursuers
+        self.vehicles = vehicle_names(n)
+        if isinstance(backend, str):
+            self.backend_name = backend
+            backend = make_world_backend(backend, task, n_worlds, nthread)
+        self.backend = backend
+        self.n_worlds = w = backend.n_worlds
+        self.scenarios = ScenarioSource(task)
+        self.params = rules.rule_params(task)
+        self._low, self._high = observation_bounds(task.observation, n)
+        self._noisy = task.randomization.enabled and (
+            task.randomization.position_noise_m != 0 or task.randomization.yaw_noise_rad != 0
+        )
+        self.seeds = np.full(w, -1, dtype=np.int64)
+        self.scenario: list[Scenario | None] = [None] * w
+        self.episode_physics: list[dict[str, Any] | None] = [None] * w
+        self._noise_rngs: list[np.random.Generator | None] = [None] * w
+        self.endpoints = np.zeros((w, 2))
+        # Episode state.
+        self.steps = np.zeros(w, dtype=np.int64)
+        self.streak = np.zeros(w, dtype=np.int64)
+        self.path_length_m = np.zeros((w, n))
+        self.formation_time_s = np.full(w, np.nan)
+        self.capture_time_s = np.full(w, np.nan)
+        self.previous_dense = np.zeros((w, n))
+        self.started = np.zeros(w, dtype=bool)
+        # Per-step results.
+        self.judgement = rules.Judgement(w, n)
+        self._measured_geometry = rules.Judgement(w, n) if self._noisy else self.judgement
+        self.observations = np.zeros((w, observation_size(task.observation, n)), np.float32)
+        self.target_commands = np.zeros((w, 2))
+        self.target_evading = np.zeros(w, dtype=bool)
+        self.poses = np.zeros((w, n + 1, 3))  # true poses, the target last
+        self.velocities = np.zeros((w, n + 1, 2))
+        self.measured_poses = self.poses
+        self.time_s = np.zeros(w)
+        self._commands = np.zeros((w, n + 1, 2))
+        self._all = np.ones(w, dtype=bool)
+        self._all_ids = np.arange(w)
+
+    # -- configuration ---------------------------------------------------------------------------
+    def set_config(self, task: TaskConfig) -> None:
+        """Change the rules' parameters (capture band, reward, ...) from the next step on."""
+        self.config = task
+        self.params = rules.rule_params(task)
+
+    # -- results ---------------------------------------------------------------------------------
+    @property
+    def outcome_codes(self) -> np.ndarray:
+        """(W,) ``rules.OUTCOME_CODES`` index of each world's last step (0: running)."""
+        return self.judgement.outcome
+
+    @property
+    def rewards(self) -> np.ndarray:
+        """(W,) each world's reward of the last step."""
+        return self.judgement.reward
+
+    @property
+    def terminated(self) -> np.ndarray:
+        """(W,) bool: the last step ended the world's episode in a terminal state."""
+        code = self.judgement.outcome
+        return (code >= rules.COLLISION) & (code <= rules.ESCAPED)
+
+    @property
+    def truncated(self) -> np.ndarray:
+        """(W,) bool: the last step cut the episode short (timeout, or the simulation diverged)."""
+        code = self.judgement.outcome
+        return (code == rules.TIMEOUT) | (code == rules.DIVERGED)
+
+    @property
+    def ended(self) -> np.ndarray:
+        """(W,) bool: the world's episode has ended (reset it before stepping it again)."""
+        return self.judgement.outcome != rules.RUNNING
+
+    def outcome(self, world: int) -> str | None:
+        """World ``world``'s outcome, None while its episode runs."""
+        code = int(self.judgement.outcome[world])
+        return rules.OUTCOME_CODES[code] if code else None
+
+    def state(self, world: int) -> SiegeState:
+        """World ``world``'s state as measured (pose noise under randomization)."""
+        poses, velocities = self.measured_poses[world], self.velocities[world]
+        scenario = self.scenario[world]
+        assert scenario is not None, "call reset() first"
+        return SiegeState(
+            time_s=float(self.time_s[world]),
+            target_pose=poses[-1],
+            pursuer_poses=poses[:-1],
+            target_velocity=velocities[-1],
+            pursuer_velocities=velocities[:-1],
+            endpoint=scenario.endpoint,
+        )
+
+    def geometry_info(self, world: int) -> dict[str, Any]:
+        """World ``world``'s capture geometry as the info dicts carry it."""
+        j = self.judgement
+        return {
+            "distances_m": j.distances[world].copy(),
+            "neighbour_angles_deg": np.degrees(j.neighbour_angles[world]),
+            "target_inside_polygon": bool(j.inside[world]),
+            "encircled": bool(j.encircled[world]),
+            "captured_now": bool(j.captured_now[world]),
+        }
+
+    def reset_info(self, world: int) -> dict[str, Any]:
+        """The info dict of world ``world``'s episode start."""
+        scenario = self.scenario[world]
+        assert scenario is not None
+        info = {
+            "scenario": scenario.to_json(),
+            "seed": int(self.seeds[world]),
+            **self.geometry_info(world),
+        }
+        if self.episode_physics[world] is not None:
+            info["randomized_physics"] = self.episode_physics[world]
+        return info
+
+    def info(self, world: int) -> dict[str, Any]:
+        """The info dict of world ``world``'s last step (``outcome`` and ``episode`` at its end)."""
+        j = self.judgement
+        names = rules.REWARD_TERMS[self.config.reward.kind]
+        terms, weights = j.terms[world].tolist(), j.weights[world].tolist()
+        info: dict[str, Any] = {
+            "time_s": float(self.time_s[world]),
+            "reward_terms": dict(zip(names, terms, strict=False)),
+            "reward_weights": dict(zip(names, weights, strict=False)),
+            "individual_rewards": j.individual[world].copy(),
+            "cooperative_reward": float(j.cooperative[world]),
+            "target_evading": bool(self.target_evading[world]),
+            **self.geometry_info(world),
+        }
+        outcome = self.outcome(world)
+        if outcome is not None:
+            info["outcome"] = outcome
+            info["episode"] = self.episode_metrics(world)
+            if outcome == "diverged":
+                info["divergence"] = self.backend.divergence_reasons().get(world, "")
+        return info
+
+    def episode_metrics(self, world: int) -> dict[str, Any]:
+        """Metrics of world ``world``'s episode so far: docs/design.md section 1's definitions."""
+        outcome = self.outcome(world)
+        steps = int(self.steps[world])
+        capture, formation = self.capture_time_s[world], self.formation_time_s[world]
+        return {
+            "seed": int(self.seeds[world]),
+            "outcome": outcome,
+            "success": outcome == "captured",
+            "steps": steps,
+            "duration_s": steps * self.config.control_dt_s,
+            "capture_time_s": None if np.isnan(capture) else float(capture),
+            "formation_time_s": None if np.isnan(formation) else float(formation),
+            "path_length_m": self.path_length_m[world].tolist(),
+        }
+
+    # -- episodes --------------------------------------------------------------------------------
+    def reset(self, worlds: Sequence[int] | np.ndarray, seeds: Sequence[int] | np.ndarray) -> None:
+        """Start the episode of scenario ``seeds[k]`` in world ``worlds[k]``.
+
+        Their observations are then in :attr:`observations` and their infos in :meth:`reset_info`.
+        """
+        worlds = np.asarray(worlds, dtype=np.int64).reshape(-1)
+        seeds = [int(s) for s in np.asarray(seeds).reshape(-1)]
+        if len(seeds) != len(worlds):
+            raise ValueError(f"got {len(seeds)} seeds for {len(worlds)} worlds")
+        if len(set(worlds.tolist())) != len(worlds):
+            raise ValueError(f"each world may be reset once per call, got {worlds.tolist()}")
+        cfg = self.config
+        starts = np.empty((len(worlds), self.n + 1, 3))
+        for k, (world, seed) in enumerate(zip(worlds.tolist(), seeds, strict=True)):
+            scenario = self.scenarios.get(seed)
+            self.scenario[world], self.seeds[world] = scenario, seed
+            self.endpoints[world] = scenario.endpoint
+            starts[k, : self.n], starts[k, self.n] = scenario.pursuers, scenario.target
+            self.episode_physics[world] = None
+            if cfg.randomization.enabled:
+                rng = episode_rng(seed)
+                draws, latency = sample_physics(
+                    cfg.randomization, cfg.physics, len(self.vehicles), rng
+                )
+                set_physics = getattr(self.backend, "set_world_physics", None)
+                if set_physics is not None:  # the kinematic twin has no physics to randomize
+                    set_physics(world, draws, latency)
+                self.episode_physics[world] = {
+                    "actuation_latency_s": latency,
+                    "vehicles": {
+                        name: dataclasses.asdict(p)
+                        for name, p in zip(self.vehicles, draws, strict=True)
+                    },
+                }
+                self._noise_rngs[world] = rng
+        self.backend.reset(worlds, starts)
+        self.steps[worlds] = 0
+        self.streak[worlds] = 0
+        self.path_length_m[worlds] = 0.0
+        self.formation_time_s[worlds] = np.nan
+        self.capture_time_s[worlds] = np.nan
+        self.judgement.outcome[worlds] = rules.RUNNING
+        self.started[worlds] = True
+        self._read(worlds)
+        p = self.poses
+        rules.begin(
+            self.params, p[:, -1], p[:, :-1], worlds, self.previous_dense, self.judgement.geometry
+        )
+        self._observe(worlds)
+
+    def step(self, pursuer_commands: np.ndarray, active: np.ndarray | None = None) -> None:
+        """Advance the ``active`` worlds (default: all) one control step.
+
+        ``pursuer_commands`` (W, n, 2) [v, ω]; the rows of inactive worlds are ignored, but each
+        world is simulated (a batched backend steps every world; an ended one is reset before it
+        counts again). Raises RuntimeError if an active world's episode has ended.
+        """
+        act = self._all if active is None else active
+        if (self.judgement.outcome[act] != rules.RUNNING).any() or not self.started[act].all():
+            ended = np.flatnonzero(act & (self.ended | ~self.started)).tolist()
+            raise RuntimeError(f"the episode of world(s) {ended} has ended; call reset()")
+        p, params, j = self.poses, self.params, self.judgement
+        rules.evade(
+            params, p[:, -1], p[:, :-1], self.endpoints, act, self.target_commands,
+            self.target_evading,
+        )  # fmt: skip
+        commands = self._commands
+        commands[:, : self.n] = pursuer_commands
+        commands[:, self.n] = self.target_commands
+        before = p[:, :-1].copy()
+        self.backend.step(commands, self.config.control_dt_s)
+        self._read(None if active is None else np.flatnonzero(act))
+        live = act
+        diverged = getattr(self.backend, "diverged", None)
+        if diverged is not None and diverged.any():
+            lost = act & diverged
+            live = act & ~diverged
+        p = self.poses
+        rules.judge(
+            params, p[:, -1], p[:, :-1], before, self.endpoints, self.time_s, live,
+            self.steps, self.streak, self.path_length_m, self.formation_time_s,
+            self.capture_time_s, self.previous_dense, j.geometry, j.outcome, j.reward, j.terms,
+            j.weights, j.individual, j.cooperative,
+        )  # fmt: skip
+        if live is not act:
+            self._lose(np.flatnonzero(lost))
+        ids = self._all_ids if live is self._all else np.flatnonzero(live)
+        self._observe(ids)
+
+    def _lose(self, worlds: np.ndarray) -> None:
+        """Worlds whose simulation failed this step: outcome diverged, nothing else counts."""
+        j = self.judgement
+        self.steps[worlds] += 1
+        j.outcome[worlds] = rules.DIVERGED
+        for array in (j.reward, j.terms, j.weights, j.individual, j.cooperative):
+            array[worlds] = 0.0
+
+    def _read(self, worlds: np.ndarray | None) -> None:
+        """Poses, velocities and clocks from the backend (all worlds); measure ``worlds``' poses."""
+        poses, velocities = self.backend.poses_and_velocities()
+        self.poses[:], self.velocities[:] = poses, velocities
+        self.time_s[:] = self.backend.time_s
+        if not self._noisy:
+            return
+        if self.measured_poses is self.poses:
+            self.measured_poses = self.poses.copy()
+        ids = self._all_ids if worlds is None else worlds
+        for world in ids.tolist():
+            rng = self._noise_rngs[world]
+            if rng is not None and self.started[world]:
+                self.measured_poses[world] = noisy_poses(
+                    poses[world], self.config.randomization, rng
+                )
+
+    def _observe(self, worlds: np.ndarray) -> None:
+        m, v = self.measured_poses, self.velocities
+        geometry = self._measured_geometry.geometry
+        if self._noisy:
+            rules.measure_geometry(m[:, -1], m[:, :-1], worlds, geometry)
+        rules.observe(
+            self.params, m[:, -1], m[:, :-1], v[:, -1, 0], v[:, :-1, 0], geometry, worlds,
+            self._low, self._high, self.observations,
+        )  # fmt: skip
