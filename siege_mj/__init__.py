@@ -16,11 +16,13 @@ __version__ = "0.1.0"
 register(
     id="siege_mj/Siege-v0",
     entry_point="siege_mj.envs.gym_env:SiegeEnv",
+    vector_entry_point="siege_mj.envs.vector:make_vector_env",
     kwargs={"backend": "mujoco"},
 )
 register(
     id="siege_mj/SiegeKinematic-v0",
     entry_point="siege_mj.envs.gym_env:SiegeEnv",
+    vector_entry_point="siege_mj.envs.vector:make_vector_env",
     kwargs={"backend": "kinematic"},
 )
 

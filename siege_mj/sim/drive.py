@@ -56,29 +56,55 @@ def action_to_commands(
     (n, 2) array, would otherwise drive the team without a word. NaN or inf raises ValueError naming
     the entry.
     """
+    return _map_actions(action, spec, n_pursuers, worlds=False)
+
+
+def actions_to_commands(
+    actions: np.ndarray, spec: VehicleSpec = NOMINAL_VEHICLE, n_pursuers: int | None = None
+) -> np.ndarray:
+    """:func:`action_to_commands` of every row of (W, 2n) ``actions``: (W, n, 2) commands.
+
+    Row w's commands are bit for bit ``action_to_commands(actions[w])`` (the same elementwise
+    operations); a bad entry raises ValueError naming its world.
+    """
+    return _map_actions(actions, spec, n_pursuers, worlds=True)
+
+
+def _map_actions(
+    action: np.ndarray, spec: VehicleSpec, n_pursuers: int | None, worlds: bool
+) -> np.ndarray:
+    name = "actions" if worlds else "action"
     try:
         raw = np.asarray(action)
     except (ValueError, TypeError) as err:  # a ragged list: numpy's message names no action
         raise ValueError(
-            f"action must be a flat array of numbers, got {action!r:.60} ({err})"
+            f"{name} must be an array of numbers, got {action!r:.60} ({err})"
         ) from None
     if raw.dtype.kind not in "biuf":
-        raise ValueError(f"action must be numbers, got an array of {raw.dtype}")
-    expected = None if n_pursuers is None else (2 * n_pursuers,)
-    if raw.ndim != 1 or raw.size % 2 or (expected is not None and raw.shape != expected):
-        wanted = f"shape {expected}" if expected else "a flat, even number of values"
+        raise ValueError(f"{name} must be numbers, got an array of {raw.dtype}")
+    length = raw.shape[-1] if raw.ndim else 0
+    bad_length = length % 2 or (n_pursuers is not None and length != 2 * n_pursuers)
+    if raw.ndim != (2 if worlds else 1) or bad_length:
+        expected = "(W, 2n)" if worlds else "(2n,)"
+        if n_pursuers is not None:
+            expected = f"({'W, ' if worlds else ''}{2 * n_pursuers}{'' if worlds else ','})"
         raise ValueError(
-            f"action must have {wanted} (v, ω per pursuer, pursuer by pursuer), got shape {raw.shape}"
+            f"{name} must have shape {expected} (v, ω per pursuer, pursuer by pursuer), "
+            f"got shape {raw.shape}"
         )
     action = raw.astype(float, copy=False)
     if not np.isfinite(action).all():
-        i = int(np.flatnonzero(~np.isfinite(action))[0])
+        index = np.argwhere(~np.isfinite(action))[0]
+        i = int(index[-1])
+        where = f"world {int(index[0])}, " if worlds else ""
         raise ValueError(
-            f"action[{i}] (pursuer {i // 2} {'v' if i % 2 == 0 else 'ω'}) is {action[i]}: actions must be finite"
+            f"{name}{list(index.tolist())} ({where}pursuer {i // 2} {'v' if i % 2 == 0 else 'ω'}) "
+            f"is {action[tuple(index)]}: actions must be finite"
         )
     scale, offset = _action_map(spec)
     # np.minimum/np.maximum: np.clip's Python wrapper costs more than the work on a few values.
-    return np.minimum(np.maximum(action, -1.0), 1.0).reshape(-1, 2) * scale + offset
+    clipped = np.minimum(np.maximum(action, -1.0), 1.0)
+    return clipped.reshape(*clipped.shape[:-1], -1, 2) * scale + offset
 
 
 @functools.cache

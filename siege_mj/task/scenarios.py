@@ -51,12 +51,18 @@ class Scenario:
         }
 
 
+def _norm(vector: np.ndarray) -> float:
+    """``np.linalg.norm`` of a 1-D float vector, bit for bit (it is sqrt(x·x)), without its
+    wrapper's cost: scenarios are drawn at every reset of thousands of worlds."""
+    return math.sqrt(vector.dot(vector))
+
+
 def default_endpoint(
     target_xy: np.ndarray, pursuers_xy: np.ndarray, distance_m: float
 ) -> np.ndarray:
     """The point ``distance_m`` from the target, on the side away from the pursuers' centroid."""
     away = np.asarray(target_xy, float) - np.mean(pursuers_xy, axis=0)
-    norm = np.linalg.norm(away)
+    norm = _norm(away)
     direction = away / norm if norm > 1e-9 else np.array([1.0, 0.0])
     return np.asarray(target_xy, float) + distance_m * direction
 
@@ -173,19 +179,19 @@ def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.
     names = [f"pursuers[{i}]" for i in range(len(scenario.pursuers))] + ["target"]
     for i in range(len(xy)):
         for j in range(i + 1, len(xy)):
-            d = float(np.linalg.norm(xy[i] - xy[j]))
+            d = _norm(xy[i] - xy[j])
             if d <= limit:
                 problems.append(
                     f"{names[i]} and {names[j]} start {d:.3f} m apart (collision at <= {limit:.3f} m)"
                 )
     for i, p in enumerate(scenario.pursuers):
-        d = float(np.linalg.norm(p[:2] - scenario.target[:2]))
+        d = _norm(p[:2] - scenario.target[:2])
         if d >= task.too_far_distance_m:
             problems.append(
                 f"pursuers[{i}] starts {d:.2f} m from the target (too far at >= {task.too_far_distance_m} m)"
             )
     # An endpoint within reach of the start makes every episode "escaped" at step 1.
-    d = float(np.linalg.norm(scenario.endpoint - scenario.target[:2]))
+    d = _norm(scenario.endpoint - scenario.target[:2])
     if d <= task.evader.endpoint_reached_m:
         problems.append(
             f"endpoint is {d:.3f} m from the target's start (escaped at <= "

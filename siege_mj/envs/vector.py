@@ -1,0 +1,342 @@
+"""The siege task as vector environments: W worlds in one batched simulation.
+
+- :class:`SiegeVectorEnv`: a ``gymnasium.vector.VectorEnv`` (``gymnasium.make_vec("siege_mj/Siege-v0",
+  num_envs=W)`` builds it through the ids' ``vector_entry_point``).
+- :class:`SiegeVecEnv`: a stable-baselines3 ``VecEnv``, so SB3 algorithms train on W worlds.
+
+Both run :class:`WorldRunner`: world w seeded s plays exactly the episodes a ``SiegeEnv`` seeded s
+plays, across autoresets (its episode seeds come from a generator seeded s, as the single env's
+``reset()`` draws them), with the same observations, rewards and outcomes.
+
+Autoreset is **same-step** (``gymnasium.vector.AutoresetMode.SAME_STEP``, SB3's convention): when a
+world's episode ends, ``step`` returns the first observation of its next episode, and the last
+observation of the ended one is in the infos (Gymnasium: ``infos["final_obs"]`` with the single
+env's whole last info in ``infos["final_info"]``, masked by ``infos["_final_obs"]``; SB3:
+``infos[w]["terminal_observation"]``).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.sim.drive import actions_to_commands
+from siege_mj.task.observation import observation_bounds
+from siege_mj.task.worlds import SiegeWorlds
+
+_EPISODE_SEED_BOUND = 2**31 - 1  # SiegeEnv.reset draws episode seeds below this
+
+
+class WorldRunner:
+    """W worlds with per-world episode seeds and same-step autoreset.
+
+    ``seed(s)`` gives world w the generator a ``SiegeEnv`` gets from ``reset(seed=s + w)``; the
+    first episode of world w is then scenario s + w and each later one a draw of that generator.
+    """
+
+    def __init__(
+        self,
+        config: TaskConfig,
+        backend: str,
+        n_worlds: int,
+        nthread: int | None = None,
+    ) -> None:
+        if isinstance(n_worlds, bool) or not isinstance(n_worlds, int | np.integer) or n_worlds < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {n_worlds!r}")
+        self.config = config
+        self.backend = backend
+        self.worlds = SiegeWorlds(config, backend, int(n_worlds), nthread)
+        self.n_worlds = self.worlds.n_worlds
+        self.rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(n_worlds)]
+
+    def reset(self, seed: int | Sequence[int | None] | None = None) -> np.ndarray:
+        """Start an episode in every world; ``seed``: an int (world w gets seed + w), one seed
+        (or None) per world, or None (each world draws from its generator)."""
+        w = self.n_worlds
+        if seed is None or isinstance(seed, int | np.integer):
+            seeds: list[int | None] = (
+                [None] * w if seed is None else [int(seed) + i for i in range(w)]
+            )
+        else:
+            seeds = list(seed)
+            if len(seeds) != w:
+                raise ValueError(f"got {len(seeds)} seeds for {w} worlds")
+        episode_seeds = []
+        for world, s in enumerate(seeds):
+            if s is not None:
+                self.rngs[world] = seeding.np_random(int(s))[0]
+            episode_seeds.append(int(s) if s is not None else self._draw(world))
+        self.worlds.reset(np.arange(w), episode_seeds)
+        return self.worlds.observations.copy()
+
+    def _draw(self, world: int) -> int:
+        return int(self.rngs[world].integers(_EPISODE_SEED_BOUND))
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One control step of every world with (W, 2n) actions in [-1, 1].
+
+        Returns observations (next episodes' first ones where an episode ended), rewards,
+        terminated, truncated, the ended worlds' indices and their last observations.
+        """
+        worlds = self.worlds
+        commands = actions_to_commands(actions, self.config.vehicle, self.config.n_pursuers)
+        if commands.shape[0] != self.n_worlds:
+            raise ValueError(
+                f"actions must have one row per world ({self.n_worlds}), got {commands.shape[0]}"
+            )
+        worlds.step(commands)
+        rewards = worlds.rewards.copy()
+        terminated, truncated = worlds.terminated, worlds.truncated
+        ended = np.flatnonzero(terminated | truncated)
+        final_observations = worlds.observations[ended].copy()
+        return worlds.observations, rewards, terminated, truncated, ended, final_observations
+
+    def restart(self, ended: np.ndarray) -> None:
+        """Start the next episode of each of ``ended`` (after their infos were read)."""
+        if ended.size:
+            self.worlds.reset(ended, [self._draw(int(w)) for w in ended])
+
+    def step_infos(self) -> dict[str, Any]:
+        """Gymnasium-style infos of the last step: per-world arrays, each with its ``_key`` mask
+        (the keys every step has; the full single-env info of world w is ``worlds.info(w)``)."""
+        worlds, j = self.worlds, self.worlds.judgement
+        values: dict[str, Any] = {
+            "time_s": worlds.time_s.copy(),
+            "reward_terms": {
+                name: j.terms[:, k].copy() for k, name in enumerate(_term_names(self.config))
+            },
+            "individual_rewards": j.individual.copy(),
+            "cooperative_reward": j.cooperative.copy(),
+            "target_evading": worlds.target_evading.copy(),
+            "distances_m": j.distances.copy(),
+            "target_inside_polygon": j.inside.copy(),
+            "encircled": j.encircled.copy(),
+            "captured_now": j.captured_now.copy(),
+            "episode_seed": worlds.seeds.copy(),
+        }
+        return _masked(values, np.ones(self.n_worlds, dtype=bool))
+
+    def final_infos(self, ended: np.ndarray) -> dict[str, Any]:
+        """Gymnasium-style ``final_info`` of the ``ended`` worlds: ``outcome`` and the ``episode``
+        metrics as arrays (``None`` times are NaN), masked to those worlds."""
+        worlds, w = self.worlds, self.n_worlds
+        outcome = np.full(w, None, dtype=object)
+        outcome[ended] = [worlds.outcome(int(k)) for k in ended]
+        episode = {
+            "seed": worlds.seeds.copy(),
+            "outcome": outcome,
+            "success": outcome == "captured",
+            "steps": worlds.steps.copy(),
+            "duration_s": worlds.steps * self.config.control_dt_s,
+            "capture_time_s": worlds.capture_time_s.copy(),
+            "formation_time_s": worlds.formation_time_s.copy(),
+            "path_length_m": worlds.path_length_m.copy(),
+        }
+        mask = np.zeros(w, dtype=bool)
+        mask[ended] = True
+        return _masked({"outcome": outcome, "episode": episode}, mask)
+
+
+def _masked(values: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """``values`` with Gymnasium's ``_key`` mask beside every key, nested dicts included."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        out[key] = _masked(value, mask) if isinstance(value, dict) else value
+        out[f"_{key}"] = mask
+    return out
+
+
+def _term_names(config: TaskConfig) -> tuple[str, ...]:
+    from siege_mj.task.rules import REWARD_TERMS
+
+    return REWARD_TERMS[config.reward.kind]
+
+
+def _spaces(config: TaskConfig) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    low, high = observation_bounds(config.observation, config.n_pursuers)
+    observation = gym.spaces.Box(low, high, dtype=np.float32)
+    action = gym.spaces.Box(-1.0, 1.0, shape=(2 * config.n_pursuers,), dtype=np.float32)
+    return observation, action
+
+
+class SiegeVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` siege worlds as one ``gymnasium.vector.VectorEnv`` (same-step autoreset).
+
+    ``backend``: ``mujoco`` (one ``mujoco.batch.Batch`` on ``nthread`` threads, default all cores)
+    or ``kinematic`` (eq. 1 in numpy). Task options are keyword arguments, as for ``SiegeEnv``.
+    Infos hold per-world arrays of the step just taken, each with its ``_key`` mask (``time_s``,
+    ``reward_terms``, ``individual_rewards``, ``cooperative_reward``, ``target_evading``,
+    ``distances_m``, ``target_inside_polygon``, ``encircled``, ``captured_now``,
+    ``episode_seed``); where an episode ended this step, ``final_obs`` (its last observation) and
+    ``final_info`` (``outcome`` and the ``episode`` metrics, NaN for a time that did not occur),
+    masked by ``_final_obs``/``_final_info``. The whole single-env info of world w's last step is
+    ``env.worlds.info(w)`` until the next step. A world whose MuJoCo simulation fails ends
+    truncated with outcome ``diverged``.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": AutoresetMode.SAME_STEP,
+        "render_modes": [],
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        backend: str = "mujoco",
+        task: TaskConfig | None = None,
+        nthread: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        self.config = task_overrides(task or TaskConfig(), overrides)
+        self.runner = WorldRunner(self.config, backend, num_envs, nthread)
+        self.num_envs = self.runner.n_worlds
+        self.single_observation_space, self.single_action_space = _spaces(self.config)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+
+    @property
+    def worlds(self) -> SiegeWorlds:
+        """The task in every world (its per-world state and results)."""
+        return self.runner.worlds
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            self._np_random, self._np_random_seed = seeding.np_random(
+                seed if isinstance(seed, int) else None
+            )
+        observations = self.runner.reset(seed)
+        return observations, {"episode_seed": self.worlds.seeds.copy()}
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        runner = self.runner
+        _, rewards, terminated, truncated, ended, final = runner.step(actions)
+        infos = runner.step_infos()
+        if ended.size:
+            final_obs = np.zeros_like(self.worlds.observations)
+            final_obs[ended] = final
+            infos["final_info"] = runner.final_infos(ended)
+            infos["final_obs"] = final_obs
+            infos["_final_obs"] = infos["_final_info"] = infos["final_info"]["_outcome"]
+        runner.restart(ended)
+        return self.worlds.observations.copy(), rewards, terminated, truncated, infos
+
+
+def make_vector_env(num_envs: int = 1, backend: str = "mujoco", **kwargs: Any) -> SiegeVectorEnv:
+    """The ids' ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=W, **task_options)``."""
+    kwargs.pop("max_episode_steps", None)  # the task's own max_steps bounds an episode
+    return SiegeVectorEnv(num_envs, backend, **kwargs)
+
+
+@functools.cache
+def _sb3_vec_env_class() -> type:
+    from stable_baselines3.common.vec_env import VecEnv
+
+    class _SiegeVecEnv(VecEnv):
+        """``n_envs`` siege worlds as one stable-baselines3 ``VecEnv`` (batched simulation).
+
+        Infos are SB3's list of dicts: ``terminal_observation`` and ``TimeLimit.truncated`` where
+        an episode ended, with the single env's last info (``outcome``, ``episode`` metrics) merged
+        in; running worlds get empty dicts, since SB3 reads only those keys.
+        """
+
+        def __init__(
+            self,
+            n_envs: int,
+            backend: str = "mujoco",
+            task: TaskConfig | None = None,
+            nthread: int | None = None,
+            seed: int = 0,
+        ) -> None:
+            self.config = task or TaskConfig()
+            self.runner = WorldRunner(self.config, backend, n_envs, nthread)
+            observation_space, action_space = _spaces(self.config)
+            super().__init__(self.runner.n_worlds, observation_space, action_space)
+            self._seeds: int | list[int | None] | None = seed
+            self._actions: np.ndarray | None = None
+
+        @property
+        def worlds(self) -> SiegeWorlds:
+            return self.runner.worlds
+
+        def reset(self) -> np.ndarray:
+            observations = self.runner.reset(self._seeds)
+            self._seeds = None  # later resets draw from each world's generator
+            self._reset_seeds()
+            self._reset_options()
+            return observations
+
+        def seed(self, seed: int | None = None) -> list[int | None]:
+            self._seeds = seed
+            return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+        def step_async(self, actions: np.ndarray) -> None:
+            self._actions = actions
+
+        def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+            assert self._actions is not None, "step_async first"
+            runner = self.runner
+            _, rewards, terminated, truncated, ended, final = runner.step(self._actions)
+            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            for k, world in enumerate(ended.tolist()):
+                info = self.worlds.info(world)
+                info["terminal_observation"] = final[k]
+                info["TimeLimit.truncated"] = bool(truncated[world] and not terminated[world])
+                infos[world] = info
+            runner.restart(ended)
+            dones = terminated | truncated
+            return self.worlds.observations.copy(), rewards.astype(np.float32), dones, infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self, attr_name, value)
+
+        def env_method(
+            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+        ) -> list[Any]:
+            raise AttributeError(
+                f"SiegeVecEnv has no per-world env objects; {method_name!r} cannot be called"
+            )
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            return [False] * len(self._indices(indices))
+
+        def _indices(self, indices: Any) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    _SiegeVecEnv.__name__ = _SiegeVecEnv.__qualname__ = "SiegeVecEnv"
+    return _SiegeVecEnv
+
+
+def SiegeVecEnv(
+    n_envs: int,
+    backend: str = "mujoco",
+    task: TaskConfig | None = None,
+    nthread: int | None = None,
+    seed: int = 0,
+) -> Any:
+    """A stable-baselines3 ``VecEnv`` of ``n_envs`` batched siege worlds (world w seeded seed + w)."""
+    return _sb3_vec_env_class()(n_envs, backend, task, nthread, seed)
