@@ -165,11 +165,14 @@ class BatchedMujocoBackend:
         settled = self._step_worlds(ids, self._settle_steps, None, "settling after reset")
         self._time[settled] = 0.0
 
-    def step(self, commands: np.ndarray, duration_s: float) -> None:
-        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged.
+    def step(
+        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
+    ) -> None:
+        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged
+        (or in those of ``worlds``, indices; the others keep their state and clock).
 
-        Per world exactly ``MujocoBackend.step``; the commands of diverged worlds are ignored (they
-        may be anything, NaN included).
+        Per world exactly ``MujocoBackend.step``; the commands of diverged or unstepped worlds are
+        ignored (they may be anything, NaN included).
         """
         commands = np.asarray(commands, dtype=float)
         m = len(self.vehicles)
@@ -177,7 +180,10 @@ class BatchedMujocoBackend:
             raise ValueError(
                 f"commands must have shape ({self.n_worlds}, {m}, 2), got {commands.shape}"
             )
-        live = np.flatnonzero(~self._diverged)
+        chosen = (
+            np.arange(self.n_worlds) if worlds is None else world_indices(worlds, self.n_worlds)
+        )
+        live = np.unique(chosen[~self._diverged[chosen]])
         bad = ~np.isfinite(commands[live])
         if bad.any():
             k, row, col = np.argwhere(bad)[0]

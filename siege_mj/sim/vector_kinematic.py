@@ -176,8 +176,12 @@ class VectorKinematicBackend(KinematicReadout):
         self._velocities[index] = 0.0
         self._time_s[index] = 0.0
 
-    def step(self, commands: np.ndarray, duration_s: float) -> None:
-        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world."""
+    def step(
+        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
+    ) -> None:
+        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world (or in those
+        of ``worlds``, indices: the others keep their state, clock and the rows of ``commands``
+        are ignored)."""
         if not (np.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
         commands = np.asarray(commands, dtype=float)
@@ -185,14 +189,35 @@ class VectorKinematicBackend(KinematicReadout):
             raise ValueError(
                 f"commands must have shape {self._velocities.shape}, got {commands.shape}"
             )
-        if not np.isfinite(commands).all():
-            world, vehicle, col = np.argwhere(~np.isfinite(commands))[0]
-            raise ValueError(
-                f"command for world {world} vehicle {vehicle} ({'v' if col == 0 else 'w'}) "
-                f"is {commands[world, vehicle, col]}"
-            )
+        if worlds is not None:
+            self._step_some(commands, duration_s, world_indices(worlds, self.n_worlds))
+            return
+        _check_finite(commands, np.arange(self.n_worlds))
         drive.saturate(commands, self.vehicle_spec, out=self._velocities)
         arc_step(
             self._flat_poses, self._flat_velocities, duration_s, self._flat_poses, self._workspace
         )
         self._time_s += duration_s
+
+    def _step_some(self, commands: np.ndarray, duration_s: float, ids: np.ndarray) -> None:
+        """:meth:`step` of worlds ``ids`` only: the same elementwise operations on their rows."""
+        ids = np.unique(ids)
+        _check_finite(commands[ids], ids)
+        velocities = drive.saturate(commands[ids], self.vehicle_spec)
+        poses = self._poses[ids].reshape(-1, 3)
+        flat = velocities.reshape(-1, 2)
+        arc_step(poses, flat, duration_s, poses, ArcWorkspace((poses.shape[0],)))
+        self._poses[ids] = poses.reshape(len(ids), -1, 3)
+        self._velocities[ids] = velocities
+        self._time_s[ids] += duration_s
+
+
+def _check_finite(commands: np.ndarray, ids: np.ndarray) -> None:
+    """Raise ValueError naming the first non-finite command of (k, m, 2) ``commands`` of worlds
+    ``ids``."""
+    if not np.isfinite(commands).all():
+        k, vehicle, col = np.argwhere(~np.isfinite(commands))[0]
+        raise ValueError(
+            f"command for world {ids[k]} vehicle {vehicle} ({'v' if col == 0 else 'w'}) "
+            f"is {commands[k, vehicle, col]}"
+        )

@@ -69,8 +69,11 @@ class SingleWorld:
     def reset(self, worlds: np.ndarray, poses: np.ndarray) -> None:
         self.backend.reset(poses[0])
 
-    def step(self, commands: np.ndarray, duration_s: float) -> None:
-        self.backend.step(commands[0], duration_s)
+    def step(
+        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
+    ) -> None:
+        if worlds is None or len(worlds):
+            self.backend.step(commands[0], duration_s)
 
     def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
         poses, velocities = self.backend.poses_and_velocities()
@@ -320,9 +323,9 @@ class SiegeWorlds:
     def step(self, pursuer_commands: np.ndarray, active: np.ndarray | None = None) -> None:
         """Advance the ``active`` worlds (default: all) one control step.
 
-        ``pursuer_commands`` (W, n, 2) [v, ω]; the rows of inactive worlds are ignored, but each
-        world is simulated (a batched backend steps every world; an ended one is reset before it
-        counts again). Raises RuntimeError if an active world's episode has ended.
+        ``pursuer_commands`` (W, n, 2) [v, ω]; the rows of inactive worlds are ignored and those
+        worlds are not simulated (they keep their state). Raises RuntimeError if an active world's
+        episode has ended.
         """
         act = self._all if active is None else active
         if (self.judgement.outcome[act] != rules.RUNNING).any() or not self.started[act].all():
@@ -337,7 +340,10 @@ class SiegeWorlds:
         commands[:, : self.n] = pursuer_commands
         commands[:, self.n] = self.target_commands
         before = p[:, :-1].copy()
-        self.backend.step(commands, self.config.control_dt_s)
+        if active is None:
+            self.backend.step(commands, self.config.control_dt_s)
+        else:
+            self.backend.step(commands, self.config.control_dt_s, np.flatnonzero(act))
         self._read(None if active is None else np.flatnonzero(act))
         live = act
         diverged = getattr(self.backend, "diverged", None)
