@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
@@ -25,3 +26,10 @@ def wrap_angle(angle: np.ndarray | float, out: np.ndarray | None = None) -> np.n
     if isinstance(angle, float | int):
         return (angle + math.pi) % TWO_PI - math.pi
     return (np.asarray(angle) + np.pi) % TWO_PI - np.pi
+
+
+@numba.vectorize(["float64(float64, float64)"], cache=True)
+def libm_atan2(y: float, x: float) -> float:
+    """Elementwise ``math.atan2`` (the C library's): numpy's own ``arctan2`` rounds differently
+    in a few percent of cases, and the scalar code this replaces used ``math.atan2``."""
+    return math.atan2(y, x)

@@ -47,9 +47,9 @@ import math
 import numpy as np
 
 from siege_mj.config import TaskConfig
-from siege_mj.geometry import wrap_angle
+from siege_mj.geometry import libm_atan2, wrap_angle
 from siege_mj.sim import drive
-from siege_mj.task import capture
+from siege_mj.task import rules
 from siege_mj.task.task import SiegeState
 
 __all__ = ["TraditionalController", "TraditionalGains", "default_capture_radius"]
@@ -148,22 +148,26 @@ def default_capture_radius(task: TaskConfig, clearance_m: float = 0.27) -> float
 def predict_arcs(
     poses: np.ndarray, velocities: np.ndarray, tau_s: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Positions (m, 2) after ``tau_s`` on each vehicle's (v, ω) arc, and world velocities then.
+    """Positions (..., 2) after ``tau_s`` on each vehicle's (v, ω) arc, and world velocities then.
 
-    ``poses`` (m, 3) [x, y, yaw], ``velocities`` (m, 2) [forward m/s, yaw rate rad/s]; a negative
-    forward speed (physics noise) counts as 0.
+    ``poses`` (..., 3) [x, y, yaw], ``velocities`` (..., 2) [forward m/s, yaw rate rad/s] (one
+    vehicle, m vehicles, or worlds × vehicles; a single pose gives (1, 2) results); a negative
+    forward speed (physics noise) counts as 0. Elementwise, so a row's result does not depend on
+    the others.
     """
-    poses = np.atleast_2d(np.asarray(poses, dtype=float))
-    velocities = np.atleast_2d(np.asarray(velocities, dtype=float))
-    x, y, yaw = poses[:, 0], poses[:, 1], poses[:, 2]
-    v, w = np.maximum(velocities[:, 0], 0.0), velocities[:, 1]
+    poses = np.asarray(poses, dtype=float)
+    velocities = np.asarray(velocities, dtype=float)
+    if poses.ndim == 1:
+        poses, velocities = poses[None], velocities[None]
+    x, y, yaw = poses[..., 0], poses[..., 1], poses[..., 2]
+    v, w = np.maximum(velocities[..., 0], 0.0), velocities[..., 1]
     turning = np.abs(w) > 1e-6
     safe_w = np.where(turning, w, 1.0)
     new_yaw = yaw + w * tau_s
     dx = np.where(turning, v / safe_w * (np.sin(new_yaw) - np.sin(yaw)), v * np.cos(yaw) * tau_s)
     dy = np.where(turning, v / safe_w * (np.cos(yaw) - np.cos(new_yaw)), v * np.sin(yaw) * tau_s)
-    world_velocity = v[:, None] * np.stack([np.cos(new_yaw), np.sin(new_yaw)], axis=1)
-    return np.stack([x + dx, y + dy], axis=1), world_velocity
+    world_velocity = v[..., None] * np.stack([np.cos(new_yaw), np.sin(new_yaw)], axis=-1)
+    return np.stack([x + dx, y + dy], axis=-1), world_velocity
 
 
 class TraditionalController:
@@ -175,9 +179,13 @@ class TraditionalController:
     or a whole ``gains=TraditionalGains(...)``. The state kept between steps is the gathering /
     closing phase and the current slot radius: call :meth:`reset` at the start of every episode,
     and one of :meth:`commands` / :meth:`act` once per control step (each call advances the phase).
+
+    With ``n_worlds`` > 1 it drives W worlds at once (:meth:`world_commands`, a phase and radius
+    per world); the one-world controller is that computation with W = 1, and each world's commands
+    are bit for bit those of a one-world controller given that world's states.
     """
 
-    def __init__(self, task: TaskConfig, **gains: object) -> None:
+    def __init__(self, task: TaskConfig, n_worlds: int = 1, **gains: object) -> None:
         base = gains.pop("gains", None)
         if base is not None and not isinstance(base, TraditionalGains):
             raise TypeError(f"gains must be a TraditionalGains, got {type(base).__name__}")
@@ -188,6 +196,7 @@ class TraditionalController:
         self.gains: TraditionalGains = dataclasses.replace(base or TraditionalGains(), **gains)  # type: ignore[arg-type]
         self.task = task
         self.n = task.n_pursuers
+        self.n_worlds = int(n_worlds)
         self.spec = task.vehicle  # commands stay inside the task's vehicle envelope
         g = self.gains
         self.capture_radius_m = (
@@ -199,65 +208,108 @@ class TraditionalController:
         # Repulsion must not fight the formation itself: start it below the slots' spacing.
         chord = 2.0 * self.capture_radius_m * math.sin(math.pi / self.n)
         self.separation_m = min(g.separation_m, chord - 0.02)
+        self._closing = np.zeros(self.n_worlds, dtype=bool)
+        self._radius_m = np.zeros(self.n_worlds)
         self.reset()
 
-    def reset(self) -> None:
-        """Start a new episode: back to the gathering phase on the standoff circle."""
-        self.closing = self.gains.standoff_radius_m is None
-        self.radius_m = self.capture_radius_m if self.closing else self.standoff_radius_m
+    def for_worlds(self, n_worlds: int) -> TraditionalController:
+        """A controller with the same task and gains for ``n_worlds`` worlds (fresh phases)."""
+        return TraditionalController(self.task, n_worlds, gains=self.gains)
+
+    @property
+    def closing(self) -> bool:
+        """Whether (world 0) is closing in on the capture radius, not gathering on the standoff."""
+        return bool(self._closing[0])
+
+    @property
+    def radius_m(self) -> float:
+        """(World 0's) current slot radius."""
+        return float(self._radius_m[0])
+
+    def reset(self, worlds: np.ndarray | None = None) -> None:
+        """Start a new episode (in ``worlds``, default all): back to gathering on the standoff."""
+        index = slice(None) if worlds is None else worlds
+        closing = self.gains.standoff_radius_m is None
+        self._closing[index] = closing
+        self._radius_m[index] = self.capture_radius_m if closing else self.standoff_radius_m
 
     # -- geometry ----------------------------------------------------------------------------
     def slot_bearings(self, target_xy: np.ndarray, pursuers_xy: np.ndarray) -> np.ndarray:
         """Slot bearing (radians, world frame, seen from the target) of each pursuer, by index.
 
         Slots are evenly spaced, assigned in the pursuers' counter-clockwise bearing order, the set
-        rotated to the circular mean of the pursuers' offsets from it.
+        rotated to the circular mean of the pursuers' offsets from it. ``target_xy`` (2,) and
+        ``pursuers_xy`` (n, 2) give (n,); (W, 2) and (W, n, 2) give (W, n).
         """
-        b = capture.bearings(target_xy, pursuers_xy)
-        order = np.argsort(b, kind="stable")
-        offsets = b[order] - _TWO_PI * np.arange(self.n) / self.n
-        first = math.atan2(float(np.sin(offsets).sum()), float(np.cos(offsets).sum()))
-        slots = capture.ideal_capture_positions(np.zeros(2), 1.0, self.n, first)
-        out = np.empty(self.n)
-        out[order] = np.arctan2(slots[:, 1], slots[:, 0])
+        target_xy, pursuers_xy = np.asarray(target_xy, float), np.asarray(pursuers_xy, float)
+        if target_xy.ndim == 1:
+            return self.slot_bearings(target_xy[None], pursuers_xy[None])[0]
+        w, n = pursuers_xy.shape[:2]
+        judgement = rules.Judgement(w, n)
+        rules.measure_geometry(
+            np.ascontiguousarray(target_xy[:, :2]),
+            np.ascontiguousarray(pursuers_xy[..., :2]),
+            np.arange(w),
+            judgement.geometry,
+        )
+        b = judgement.bearings
+        order = np.argsort(b, axis=-1, kind="stable")
+        offsets = np.take_along_axis(b, order, axis=-1) - _TWO_PI * np.arange(n) / n
+        first = libm_atan2(np.sin(offsets).sum(axis=-1), np.cos(offsets).sum(axis=-1))
+        a = first[:, None] + _TWO_PI * np.arange(n) / n  # capture.ideal_capture_positions' slots
+        slots = 0.0 + 1.0 * np.stack([np.cos(a), np.sin(a)], axis=-1)
+        out = np.empty((w, n))
+        np.put_along_axis(out, order, np.arctan2(slots[..., 1], slots[..., 0]), axis=-1)
         return out
 
-    def _update_radius(self, angle_error: np.ndarray, r: np.ndarray) -> float:
-        """Advance the gathering/closing phase and return the common slot radius for this step."""
+    def _update_radius(
+        self, rows: np.ndarray, angle_error: np.ndarray, r: np.ndarray
+    ) -> np.ndarray:
+        """Advance the gathering/closing phase of worlds ``rows``; their common slot radius now."""
         g = self.gains
+        closing = self._closing[rows]
         if g.standoff_radius_m is not None:
-            worst_deg = math.degrees(float(np.max(np.abs(angle_error))))
-            if self.closing and worst_deg > g.regroup_angle_deg:
-                self.closing = False
-            elif not self.closing and worst_deg < g.shrink_angle_deg:
-                self.closing = bool(
-                    np.all(np.abs(r - self.standoff_radius_m) < g.shrink_radius_tol_m)
-                )
-        goal = self.capture_radius_m if self.closing else self.standoff_radius_m
+            worst_deg = np.degrees(np.max(np.abs(angle_error), axis=-1))
+            near = np.all(np.abs(r - self.standoff_radius_m) < g.shrink_radius_tol_m, axis=-1)
+            closing = np.where(
+                closing, ~(worst_deg > g.regroup_angle_deg), (worst_deg < g.shrink_angle_deg) & near
+            )
+            self._closing[rows] = closing
+        goal = np.where(closing, self.capture_radius_m, self.standoff_radius_m)
         if g.shrink_speed_mps is None:
-            self.radius_m = goal
+            radius = goal
         else:
             step = g.shrink_speed_mps * self.task.control_dt_s
-            self.radius_m = float(np.clip(goal, self.radius_m - step, self.radius_m + step))
-        return self.radius_m
+            radius = self._radius_m[rows]
+            radius = np.minimum(np.maximum(goal, radius - step), radius + step)
+        self._radius_m[rows] = radius
+        return radius
 
     # -- control -----------------------------------------------------------------------------
     def desired_velocities(self, state: SiegeState) -> np.ndarray:
         """(n, 2) desired world-frame pursuer velocities (the drive law's input); advances phase."""
+        return self._desired(_ONE_WORLD, *_world_arrays(state))[0]
+
+    def _desired(
+        self,
+        rows: np.ndarray,
+        target_pose: np.ndarray,
+        target_velocity: np.ndarray,
+        pursuer_poses: np.ndarray,
+        pursuer_velocities: np.ndarray,
+    ) -> np.ndarray:
+        """(k, n, 2) desired velocities of worlds ``rows`` from their (k, ...) states."""
         g = self.gains
-        centres, target_velocities = predict_arcs(
-            state.target_pose, state.target_velocity, g.lead_time_s
-        )
-        centre, target_vel = centres[0], target_velocities[0]
-        p, _ = predict_arcs(state.pursuer_poses, state.pursuer_velocities, g.lead_time_s)
-        rel = p - centre
-        r = np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)
-        e_r = rel / r[:, None]
-        e_t = np.stack([-e_r[:, 1], e_r[:, 0]], axis=1)  # counter-clockwise tangent
-        bearing = np.arctan2(rel[:, 1], rel[:, 0])
+        centre, target_vel = predict_arcs(target_pose, target_velocity, g.lead_time_s)
+        p, _ = predict_arcs(pursuer_poses, pursuer_velocities, g.lead_time_s)
+        rel = p - centre[:, None, :]
+        r = np.maximum(np.hypot(rel[..., 0], rel[..., 1]), 1e-9)
+        e_r = rel / r[..., None]
+        e_t = np.stack([-e_r[..., 1], e_r[..., 0]], axis=-1)  # counter-clockwise tangent
+        bearing = np.arctan2(rel[..., 1], rel[..., 0])
         slot_bearing = self.slot_bearings(centre, p)
         angle_error = wrap_angle(slot_bearing - bearing)
-        radius = self._update_radius(angle_error, r)
+        radius = self._update_radius(rows, angle_error, r)[:, None]
 
         if g.path == "arc":
             radial = np.clip(
@@ -268,42 +320,84 @@ class TraditionalController:
                 -g.max_tangential_speed_mps,
                 g.max_tangential_speed_mps,
             )
-            correction = radial[:, None] * e_r + arc[:, None] * e_t
+            correction = radial[..., None] * e_r + arc[..., None] * e_t
         else:
-            slot = centre + radius * np.stack([np.cos(slot_bearing), np.sin(slot_bearing)], axis=1)
+            slot = centre[:, None, :] + radius[..., None] * np.stack(
+                [np.cos(slot_bearing), np.sin(slot_bearing)], axis=-1
+            )
             correction = g.radial_gain * (slot - p)
-            norm = np.hypot(correction[:, 0], correction[:, 1])
+            norm = np.hypot(correction[..., 0], correction[..., 1])
             correction *= np.minimum(1.0, g.max_tangential_speed_mps / np.maximum(norm, 1e-9))[
-                :, None
+                ..., None
             ]
-        u = g.feedforward * target_vel + correction
+        u = g.feedforward * target_vel[:, None, :] + correction
 
         # Short-range repulsion (between predicted positions): from the other pursuers, the target.
         if g.separation_gain > 0 and self.separation_m > 0:
-            diff = p[:, None, :] - p[None, :, :]
+            diff = p[:, :, None, :] - p[:, None, :, :]
             dist = np.hypot(diff[..., 0], diff[..., 1])
-            np.fill_diagonal(dist, np.inf)
+            diagonal = np.arange(self.n)
+            dist[:, diagonal, diagonal] = np.inf
             push = g.separation_gain * np.clip(self.separation_m - dist, 0.0, None)
-            u += (push[..., None] * diff / np.maximum(dist, 1e-9)[..., None]).sum(axis=1)
+            u += (push[..., None] * diff / np.maximum(dist, 1e-9)[..., None]).sum(axis=2)
         if g.target_clearance_gain > 0 and g.target_clearance_m > 0:
             u += (g.target_clearance_gain * np.clip(g.target_clearance_m - r, 0.0, None))[
-                :, None
+                ..., None
             ] * e_r
         return u
 
     def commands(self, state: SiegeState) -> np.ndarray:
         """(n, 2) [v m/s, ω rad/s] per pursuer, within the vehicle's envelope."""
+        return self._commands(_ONE_WORLD, *_world_arrays(state))[0]
+
+    def world_commands(
+        self,
+        rows: np.ndarray,
+        target_pose: np.ndarray,
+        target_velocity: np.ndarray,
+        pursuer_poses: np.ndarray,
+        pursuer_velocities: np.ndarray,
+    ) -> np.ndarray:
+        """(k, n, 2) commands of worlds ``rows`` (indices) from their states: (k, 3) target
+        poses, (k, 2) target velocities, (k, n, 3) pursuer poses and (k, n, 2) velocities."""
+        return self._commands(
+            np.asarray(rows), target_pose, target_velocity, pursuer_poses, pursuer_velocities
+        )
+
+    def _commands(
+        self,
+        rows: np.ndarray,
+        target_pose: np.ndarray,
+        target_velocity: np.ndarray,
+        pursuer_poses: np.ndarray,
+        pursuer_velocities: np.ndarray,
+    ) -> np.ndarray:
         g = self.gains
-        u = self.desired_velocities(state)
-        yaw = np.asarray(state.pursuer_poses, dtype=float)[:, 2]
-        speed = np.hypot(u[:, 0], u[:, 1])
+        u = self._desired(rows, target_pose, target_velocity, pursuer_poses, pursuer_velocities)
+        yaw = np.asarray(pursuer_poses, dtype=float)[..., 2]
+        speed = np.hypot(u[..., 0], u[..., 1])
         moving = speed >= g.deadband_mps
-        goal_heading = np.where(moving, np.arctan2(u[:, 1], u[:, 0]), float(state.target_pose[2]))
+        goal_heading = np.where(
+            moving, np.arctan2(u[..., 1], u[..., 0]), np.asarray(target_pose, float)[:, 2:3]
+        )
         error = wrap_angle(goal_heading - yaw)
         ahead = np.clip(np.cos(error), 0.0, 1.0)  # 0 when the goal is behind: turn in place
         v = np.where(moving, speed * ahead**g.speed_exponent, 0.0)
-        return drive.saturate(np.stack([v, g.heading_gain * error], axis=1), self.spec)
+        return drive.saturate(np.stack([v, g.heading_gain * error], axis=-1), self.spec)
 
     def act(self, state: SiegeState) -> np.ndarray:
         """:meth:`commands` as a flat float32 env action in [-1, 1]^(2n)."""
         return drive.commands_to_action(self.commands(state), self.spec)
+
+
+_ONE_WORLD = np.zeros(1, dtype=np.intp)
+
+
+def _world_arrays(state: SiegeState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One state as the (1, ...) arrays of a one-world batch."""
+    return (
+        np.asarray(state.target_pose, dtype=float)[None],
+        np.asarray(state.target_velocity, dtype=float)[None],
+        np.asarray(state.pursuer_poses, dtype=float)[None],
+        np.asarray(state.pursuer_velocities, dtype=float)[None],
+    )

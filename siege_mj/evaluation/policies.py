@@ -18,6 +18,7 @@ This module is the one home of checkpoint lookup: :func:`find_checkpoint`,
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import sys
@@ -37,9 +38,10 @@ from siege_mj.algorithms.policy_file import (
 )
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.resources import checkpoint_dir
-from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands
-from siege_mj.task.observation import observation_size, observe
+from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands, actions_to_commands
+from siege_mj.task.observation import observation_size, observe, observe_worlds
 from siege_mj.task.task import SiegeState
+from siege_mj.task.worlds import SiegeWorlds
 
 
 class PolicyError(ValueError):
@@ -135,6 +137,96 @@ class SB3Policy(ActionPolicy):
                 state.pursuer_velocities[:, 0],
             )
         return super().commands(state, observation)
+
+
+# -- many worlds -----------------------------------------------------------------------------
+
+
+class WorldPolicy(Protocol):
+    """A policy driving W worlds of a :class:`~siege_mj.task.worlds.SiegeWorlds` at once."""
+
+    def reset(self, worlds: np.ndarray) -> None:
+        """Forget the per-episode state of ``worlds`` (indices; their episodes start)."""
+
+    def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
+        """(k, n, 2) commands of ``worlds`` (indices, k of them) from their states now."""
+
+
+class _ControllerWorlds:
+    """A scripted controller that drives W worlds itself (``world_commands``)."""
+
+    def __init__(self, controller: Any) -> None:
+        self.controller = controller
+
+    def reset(self, worlds: np.ndarray) -> None:
+        self.controller.reset(worlds)
+
+    def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
+        poses, velocities = task.measured_poses[worlds], task.velocities[worlds]
+        return self.controller.world_commands(
+            worlds, poses[:, -1], velocities[:, -1], poses[:, :-1], velocities[:, :-1]
+        )
+
+
+class _ActionWorlds:
+    """An :class:`ActionPolicy` per world: one ``fn`` call per world and step.
+
+    Not one call on the whole batch: torch's batched matrix products round differently from
+    one-row ones (up to 1.4e-6 on the shipped policies), so a batch would not replay the loop's
+    episodes; one row at a time, world w acts exactly as the single-env evaluation does.
+    """
+
+    def __init__(self, policy: ActionPolicy) -> None:
+        self.policy = policy
+
+    def reset(self, worlds: np.ndarray) -> None:
+        pass
+
+    def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
+        kind = getattr(self.policy, "observation_kind", None)
+        if kind is None:
+            observations = task.observations[worlds]
+        else:
+            poses, velocities = task.measured_poses[worlds], task.velocities[worlds]
+            observations = observe_worlds(
+                kind, poses[:, -1], poses[:, :-1], velocities[:, -1, 0], velocities[:, :-1, 0]
+            )
+        actions = np.stack([np.asarray(self.policy.fn(o), dtype=float) for o in observations])
+        return actions_to_commands(actions, self.policy.vehicle_spec, task.n)
+
+
+class _CopiedWorlds:
+    """Any :class:`Policy`: one deep copy per world (its per-episode state apart)."""
+
+    def __init__(self, policy: Policy, n_worlds: int) -> None:
+        self.copies = [copy.deepcopy(policy) for _ in range(n_worlds)]
+
+    def reset(self, worlds: np.ndarray) -> None:
+        for world in worlds.tolist():
+            self.copies[world].reset()
+
+    def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
+        return np.stack(
+            [
+                np.asarray(
+                    self.copies[w].commands(task.state(w), task.observations[w]), dtype=float
+                )
+                for w in worlds.tolist()
+            ]
+        )
+
+
+def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy:
+    """``policy`` for W worlds: each world acts exactly as ``policy`` does in one env.
+
+    A scripted controller with a ``for_worlds(W)`` method drives every world in one computation;
+    an :class:`ActionPolicy` without per-episode state acts per world; anything else is copied.
+    """
+    if isinstance(policy, ScriptedPolicy) and hasattr(policy.controller, "for_worlds"):
+        return _ControllerWorlds(policy.controller.for_worlds(n_worlds))
+    if isinstance(policy, ActionPolicy) and policy.reset_fn is None:
+        return _ActionWorlds(policy)
+    return _CopiedWorlds(policy, n_worlds)
 
 
 def _traditional(task: TaskConfig) -> Policy:

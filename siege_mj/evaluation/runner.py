@@ -18,11 +18,15 @@ import numpy as np
 
 from siege_mj import __version__
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation.policies import Policy, resolve_policy
+from siege_mj.evaluation.policies import Policy, resolve_policy, world_policy
 from siege_mj.evaluation.statistics import episode_record, summarize
 from siege_mj.files import sha256_file, write_json_atomic
 from siege_mj.task.scenarios import BUILTIN_SCENARIOS
 from siege_mj.task.task import SiegeTask
+from siege_mj.task.worlds import SiegeWorlds
+
+# Batched worlds of an evaluation: enough to keep every core busy and amortize the per-step cost.
+DEFAULT_WORLDS = 100
 
 # -- running ---------------------------------------------------------------------------------
 
@@ -51,6 +55,61 @@ def run_episode(
             on_step()
         if result.terminated or result.truncated:
             return result.info["episode"]
+
+
+def run_episodes(
+    policy: Policy,
+    task_config: TaskConfig,
+    backend: str,
+    seeds: Sequence[int],
+    n_worlds: int,
+    nthread: int | None = None,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Play one episode per seed on ``n_worlds`` batched worlds; the episode metrics, in seed order.
+
+    A world that finishes takes the next seed, so the worlds stay busy until the last episodes.
+    World w plays seed s exactly as :func:`run_episode` on a single task does (the batched task's
+    worlds are the single task, bit for bit, and :func:`world_policy` makes each world act as the
+    policy does alone). A world whose MuJoCo simulation fails ends with outcome ``diverged``.
+    ``on_episode`` is called with each episode's metrics as it ends.
+    """
+    seeds = [int(s) for s in seeds]
+    n_worlds = min(n_worlds, len(seeds))
+    worlds = SiegeWorlds(task_config, backend, n_worlds, nthread)
+    driver = world_policy(policy, n_worlds)
+    shape = (n_worlds, worlds.n, 2)
+    episode_of = np.arange(n_worlds)  # which seed's episode each world plays
+    results: list[dict[str, Any] | None] = [None] * len(seeds)
+    ids = np.arange(n_worlds)
+    worlds.reset(ids, seeds[:n_worlds])
+    driver.reset(ids)
+    next_episode = n_worlds
+    active = np.ones(n_worlds, dtype=bool)
+    commands = np.zeros(shape)
+    while active.any():
+        rows = np.flatnonzero(active)
+        given = np.asarray(driver.commands(worlds, rows), dtype=float)
+        if given.shape != (len(rows), *shape[1:]):
+            raise ValueError(
+                f"the policy returned commands of shape {given.shape[1:]}, expected {shape[1:]}"
+            )
+        commands[rows] = given
+        worlds.step(commands, active=None if len(rows) == n_worlds else active)
+        done = rows[worlds.ended[rows]]
+        for world in done.tolist():
+            metrics = worlds.episode_metrics(world)
+            results[episode_of[world]] = metrics
+            if on_episode is not None:
+                on_episode(metrics)
+        refill = done[: len(seeds) - next_episode]
+        if refill.size:
+            worlds.reset(refill, seeds[next_episode : next_episode + len(refill)])
+            driver.reset(refill)
+            episode_of[refill] = np.arange(next_episode, next_episode + len(refill))
+            next_episode += len(refill)
+        active[done[len(refill) :]] = False
+    return [r for r in results if r is not None]
 
 
 def _seed_block(seeds: Sequence[int]) -> dict[str, Any]:
@@ -118,12 +177,16 @@ def evaluate(
     progress: bool = True,
     policy_name: str | None = None,
     trust: bool = False,
+    n_worlds: int | None = None,
+    nthread: int | None = None,
 ) -> EvalResult:
-    """Run one episode per seed on a single :class:`SiegeTask` (reset per episode).
+    """Run one episode per seed, on ``n_worlds`` batched worlds (default: up to
+    :data:`DEFAULT_WORLDS`; 1: a single :class:`SiegeTask`, reset per episode).
 
-    ``policy`` is a :class:`Policy` or a name/path for :func:`resolve_policy` (``trust``: let it
-    load an SB3 zip). The progress bar is shown only when ``progress`` is true and stderr is a
-    terminal.
+    Either way the per-episode records are the same (:func:`run_episodes`). ``nthread``: the
+    batched MuJoCo backend's threads (default all cores). ``policy`` is a :class:`Policy` or a
+    name/path for :func:`resolve_policy` (``trust``: let it load an SB3 zip). The progress bar is
+    shown only when ``progress`` is true and stderr is a terminal.
     """
     from tqdm import tqdm
 
@@ -134,17 +197,31 @@ def evaluate(
         policy_name = policy_name or os.fspath(policy)
         policy = resolve_policy(policy, task_config, trust=trust)
     policy_name = policy_name or type(policy).__name__
-    task = SiegeTask(task_config, backend)
-    records: list[dict[str, Any]] = []
+    if n_worlds is not None and (isinstance(n_worlds, bool) or n_worlds < 1):
+        raise ValueError(f"n_worlds must be an integer >= 1, got {n_worlds!r}")
+    n_worlds = min(n_worlds or DEFAULT_WORLDS, len(seeds))
     successes = 0
     with tqdm(
-        seeds, desc=f"eval {policy_name}", unit="ep", disable=None if progress else True
+        total=len(seeds), desc=f"eval {policy_name}", unit="ep", disable=None if progress else True
     ) as bar:
-        for seed in bar:
-            record = episode_record(run_episode(task, policy, seed))
-            records.append(record)
-            successes += record["success"]
-            bar.set_postfix(success=f"{successes}/{len(records)}", refresh=False)
+
+        def count(metrics: dict[str, Any]) -> None:
+            nonlocal successes
+            successes += metrics["outcome"] == "captured"
+            bar.update()
+            bar.set_postfix(success=f"{successes}/{bar.n}", refresh=False)
+
+        if n_worlds == 1:
+            task = SiegeTask(task_config, backend)
+            episodes = []
+            for seed in seeds:
+                episodes.append(run_episode(task, policy, seed))
+                count(episodes[-1])
+        else:
+            episodes = run_episodes(
+                policy, task_config, backend, seeds, n_worlds, nthread, on_episode=count
+            )
+    records = [episode_record(e) for e in episodes]
     return EvalResult(records, run_config(policy_name, task_config, backend, seeds))
 
 

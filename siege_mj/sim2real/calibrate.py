@@ -15,6 +15,9 @@ sysid also needs the optional ``mujoco[sysid]`` dependencies.)
 - Uncertainty: the formal 1σ from the covariance σ²(JᵀJ)⁻¹, with J a central difference over
   ±10 % and σ² from the final residual. Residuals along a trajectory are correlated, so treat it
   as a lower bound.
+- Batched: every residual call of the fit, the grid scan, the latency scan and the uncertainty's
+  differences replay all their parameter sets at once as worlds of one ``mujoco.batch`` batch
+  (:class:`siege_mj.sim2real.replay.BatchedReplay`), each world bit-identical to its own replay.
 - A parameter is **not identifiable** when its 1σ exceeds ``IDENTIFIABLE_REL_STD`` of its value (or
   the log does not move the residual at all when it changes); its fitted number is not written out,
   the initial value is kept, and the report says why.
@@ -35,7 +38,7 @@ from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.files import prepare_output, save_figure
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim2real.logio import TrajectoryLog
-from siege_mj.sim2real.replay import replay_log
+from siege_mj.sim2real.replay import BatchedReplay, replay_log
 
 # name -> (lower bound, upper bound, fitted in log space)
 BOUNDS: dict[str, tuple[float, float, bool]] = {
@@ -121,7 +124,11 @@ def _rmse(values: np.ndarray) -> float:
 
 
 class _Problem:
-    """Maps the fit's coordinates z to PhysicsParams and evaluates the residual by replay."""
+    """Maps the fit's coordinates z to PhysicsParams and evaluates residuals by replay.
+
+    With ``batched``, each call's parameter sets replay at once as worlds of one batch (built with
+    ``initial`` and kept for the whole fit); otherwise one :func:`replay_log` each.
+    """
 
     def __init__(
         self,
@@ -130,11 +137,14 @@ class _Problem:
         initial: PhysicsParams,
         backend: str,
         vehicle: VehicleSpec | None,
+        batched: bool = True,
+        nthread: int | None = None,
     ) -> None:
         self.log, self.names, self.initial, self.backend = log, list(names), initial, backend
         self.vehicle = vehicle
         self.evaluations = 0
         self.reference, _ = _rows(log)
+        self._batch = BatchedReplay(log, initial, vehicle, nthread) if batched else None
 
     def to_params(self, z: np.ndarray, latency_s: float | None = None) -> PhysicsParams:
         changes: dict[str, float] = {}
@@ -158,14 +168,39 @@ class _Problem:
         high = [math.log(BOUNDS[n][1]) if BOUNDS[n][2] else BOUNDS[n][1] for n in self.names]
         return np.array(low), np.array(high)
 
+    def simulate_many(self, params: Sequence[PhysicsParams]) -> list[TrajectoryLog]:
+        """One replay per parameter set; each counts as one rollout in ``evaluations``."""
+        self.evaluations += len(params)
+        if self._batch is not None:
+            return self._batch.replay(params)
+        return [
+            replay_log(self.log, backend=self.backend, physics=p, vehicle=self.vehicle)
+            for p in params
+        ]
+
     def simulate(self, params: PhysicsParams) -> TrajectoryLog:
-        self.evaluations += 1
-        return replay_log(self.log, backend=self.backend, physics=params, vehicle=self.vehicle)
+        return self.simulate_many([params])[0]
+
+    def residuals_of(self, params: Sequence[PhysicsParams]) -> np.ndarray:
+        """(rows, k) residuals, one column per parameter set."""
+        columns = []
+        for simulated_log in self.simulate_many(params):
+            d = _rows(simulated_log)[0] - self.reference
+            columns.append(
+                np.concatenate([d[:, 0], d[:, 1], YAW_WEIGHT_M_PER_RAD * wrap_angle(d[:, 2])])
+            )
+        return np.stack(columns, axis=1)
 
     def residual_of(self, params: PhysicsParams) -> np.ndarray:
-        simulated, _ = _rows(self.simulate(params))
-        d = simulated - self.reference
-        return np.concatenate([d[:, 0], d[:, 1], YAW_WEIGHT_M_PER_RAD * wrap_angle(d[:, 2])])
+        return self.residuals_of([params])[:, 0]
+
+    def residuals_at(self, z: np.ndarray) -> np.ndarray:
+        """(rows, k) residuals at the columns of z (n, k), in the fit's coordinates."""
+        return self.residuals_of([self.to_params(column) for column in z.T])
+
+    def costs_at(self, z: np.ndarray) -> np.ndarray:
+        """(k,) sums of squared residuals at the columns of z (n, k)."""
+        return np.sum(self.residuals_at(z) ** 2, axis=0)
 
 
 def calibrate(
@@ -175,10 +210,15 @@ def calibrate(
     initial: PhysicsParams | None = None,
     max_iter: int = 30,
     vehicle: VehicleSpec | None = None,
+    batched: bool = True,
+    nthread: int | None = None,
 ) -> CalibrationResult:
     """Fit ``params`` (names from :data:`CALIBRATABLE`) so that replaying ``log`` reproduces it.
 
     ``vehicle`` is the logged robot's geometry (default: the paper's); it is not fitted.
+    ``batched`` replays the parameter sets of each residual evaluation as worlds of one batch on
+    ``nthread`` threads (default: all cores); ``batched=False`` replays them one by one. Both give
+    the same fit: bit for bit unless ``vehicle_mass_kg`` is fitted (see docs/decisions.md).
     """
     from mujoco import minimize
 
@@ -199,7 +239,7 @@ def calibrate(
         )
     initial = initial or PhysicsParams()
     continuous = [p for p in params if p != "actuation_latency_s"]
-    problem = _Problem(log, continuous, initial, backend, vehicle)
+    problem = _Problem(log, continuous, initial, backend, vehicle, batched, nthread)
     before = problem.simulate(initial)
 
     def fit_continuous(base: PhysicsParams) -> tuple[np.ndarray, PhysicsParams]:
@@ -210,35 +250,32 @@ def calibrate(
         starts = _grid_starts(problem, problem.to_z(base), low, high)
 
         def residual(z: np.ndarray) -> np.ndarray:
-            z = np.atleast_2d(z.T).T  # (n, k): minimize evaluates one or several points
-            return np.stack([problem.residual_of(problem.to_params(col)) for col in z.T], axis=1)
+            # minimize passes (n, 1) points and (n, n) finite-difference stencils: one batch each.
+            return problem.residuals_at(np.atleast_2d(z.T).T)
 
-        best: tuple[float, np.ndarray] | None = None
-        for z0 in starts:
-            z, _ = minimize.least_squares(
+        ends = [
+            minimize.least_squares(
                 z0,
                 residual,
                 bounds=(low, high),
                 eps=FINITE_DIFFERENCE_STEP,
                 max_iter=max_iter,
                 verbose=0,
-            )
-            cost = float(np.sum(problem.residual_of(problem.to_params(z)) ** 2))
-            if best is None or cost < best[0]:
-                best = (cost, z)
-        assert best is not None
-        return best[1], problem.to_params(best[1])
+            )[0]
+            for z0 in starts
+        ]
+        # argmin keeps the first of equal costs, as the former running minimum did.
+        z = ends[int(np.argmin(problem.costs_at(np.stack(ends, axis=1))))]
+        return z, problem.to_params(z)
 
     if "actuation_latency_s" in params:
         dt = initial.timestep_s
-        best: tuple[float, np.ndarray, PhysicsParams] | None = None
-        for steps in range(round(BOUNDS["actuation_latency_s"][1] / dt) + 1):
-            candidate = dataclasses.replace(initial, actuation_latency_s=steps * dt)
-            cost = float(np.sum(problem.residual_of(candidate) ** 2))
-            if best is None or cost < best[0]:
-                best = (cost, np.zeros(0), candidate)
-        assert best is not None
-        z, fitted = fit_continuous(best[2])
+        candidates = [
+            dataclasses.replace(initial, actuation_latency_s=steps * dt)
+            for steps in range(round(BOUNDS["actuation_latency_s"][1] / dt) + 1)
+        ]
+        costs = np.sum(problem.residuals_of(candidates) ** 2, axis=0)
+        z, fitted = fit_continuous(candidates[int(np.argmin(costs))])
     else:
         z, fitted = fit_continuous(initial)
 
@@ -274,25 +311,27 @@ def _grid_starts(
     axes = [np.linspace(low[i], high[i], GRID_POINTS) for i in range(n)]
     scored: list[tuple[float, np.ndarray]] = []
 
-    def score(z: np.ndarray) -> float:
-        cost = float(np.sum(problem.residual_of(problem.to_params(z)) ** 2))
-        scored.append((cost, z))
-        return cost
+    def score(points: list[np.ndarray]) -> np.ndarray:
+        """Costs of ``points``, evaluated as one batch, and recorded in order."""
+        costs = problem.costs_at(np.stack(points, axis=1))
+        scored.extend(zip(costs.tolist(), points, strict=True))
+        return costs
 
-    score(z_initial)
     if n <= 2:
-        for point in itertools.product(*axes):
-            score(np.array(point))
+        # The start and the whole grid in one batch.
+        score([z_initial, *(np.array(point) for point in itertools.product(*axes))])
     else:
+        score([z_initial])
         current = z_initial.copy()
         for _ in range(2):
             for i in range(n):
-                costs = []
+                candidates = []
                 for value in axes[i]:
                     candidate = current.copy()
                     candidate[i] = value
-                    costs.append((score(candidate), candidate))
-                current = min(costs, key=lambda item: item[0])[1]
+                    candidates.append(candidate)
+                # Each scan starts from the previous one's best, so only a scan is one batch.
+                current = candidates[int(np.argmin(score(candidates)))]
     scored.sort(key=lambda item: item[0])
     return [z for _, z in scored[:MULTI_STARTS]]
 
@@ -309,13 +348,12 @@ def _uncertainty(
     n = len(problem.names)
     if n:
         problem.initial = fitted
-        jacobian = np.empty((len(residual), n))
-        for i in range(n):
-            step = np.zeros(n)
-            step[i] = UNCERTAINTY_STEP
-            plus = problem.residual_of(problem.to_params(z + step))
-            minus = problem.residual_of(problem.to_params(z - step))
-            jacobian[:, i] = (plus - minus) / (2 * UNCERTAINTY_STEP)
+        # Columns z + step_i, z - step_i for every i, all replayed in one batch.
+        steps = UNCERTAINTY_STEP * np.eye(n)
+        both = problem.residuals_at(
+            np.concatenate([z[:, None] + steps, z[:, None] - steps], axis=1)
+        )
+        jacobian = (both[:, :n] - both[:, n:]) / (2 * UNCERTAINTY_STEP)
         dof = max(len(residual) - n, 1)
         sigma2 = float(residual @ residual) / dof
         information = jacobian.T @ jacobian

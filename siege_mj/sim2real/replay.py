@@ -8,6 +8,7 @@ command file are ignored. The simulated log has a row at each command time of ea
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -15,6 +16,8 @@ import numpy as np
 from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim.backends import Backend, make_backend
+from siege_mj.sim.batched import BatchedMujocoBackend
+from siege_mj.sim.errors import PhysicsDivergenceError
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
 
@@ -34,7 +37,14 @@ def replay_log(
     tracks = [commands.track(name) for name in names]
     if backend == "mujoco":
         check_start_apart(names, [track.pose[0] for track in tracks], vehicle or VehicleSpec())
-    sim = make_backend(backend, names, physics, vehicle)
+    return replay_on(make_backend(backend, names, physics, vehicle), commands)
+
+
+def replay_on(sim: Backend, commands: TrajectoryLog) -> TrajectoryLog:
+    """:func:`replay_log` on a given simulator of ``commands``' vehicles (reset here), e.g. a
+    :class:`MujocoBackend` whose per-vehicle physics were set with ``set_vehicle_physics``."""
+    names = commands.vehicles
+    tracks = [commands.track(name) for name in names]
     sim.reset(np.array([track.pose[0] for track in tracks]))
     times = np.unique(np.concatenate([track.t for track in tracks]))
     poses_at = {
@@ -82,6 +92,141 @@ def check_start_apart(
                     f"({width:.3f} m): their bodies interpenetrate (replay with --backend "
                     "kinematic, or move them apart)"
                 )
+
+
+# PhysicsParams fields that live in the model's options, shared by all worlds of one batch.
+_OPTION_FIELDS = ("timestep_s", "integrator", "cone", "impratio", "noslip_iterations")
+
+
+class BatchedReplay:
+    """Replays one command log under many physics parameter sets at once: one world each.
+
+    Every call of :meth:`replay` runs its parameter sets as worlds of a
+    :class:`~siege_mj.sim.batched.BatchedMujocoBackend` (the same commands in every world, each
+    world's physics and latency through ``set_world_physics``). The backends are kept between
+    calls, one per number of worlds, so that a caller evaluating batches of the same sizes (a
+    least-squares fit) builds each MuJoCo model once.
+
+    World w's log is bit-identical to :func:`replay_on` of a :class:`MujocoBackend` built with
+    ``base`` whose physics were set to ``physics[w]`` with ``set_vehicle_physics``, and to
+    :func:`replay_log` with ``physics[w]`` when its ``vehicle_mass_kg`` equals ``base``'s: a model
+    compiled with another mass holds inertias that differ in the last bits from the written ones.
+
+    A world whose simulation diverges raises :class:`PhysicsDivergenceError` naming its parameters
+    (as :func:`replay_log` raises for one), never a silent reset or a made-up residual.
+    """
+
+    def __init__(
+        self,
+        commands: TrajectoryLog,
+        base: PhysicsParams | None = None,
+        vehicle: VehicleSpec | None = None,
+        nthread: int | None = None,
+        max_worlds: int = 128,
+    ) -> None:
+        if max_worlds < 1:
+            raise ValueError(f"max_worlds must be >= 1, got {max_worlds}")
+        self.commands = commands
+        self.base = base or PhysicsParams()
+        self.vehicle = vehicle or VehicleSpec()
+        self.nthread = nthread or os.cpu_count() or 1
+        self.max_worlds = max_worlds
+        self._tracks = [commands.track(name) for name in commands.vehicles]
+        self._starts = np.array([track.pose[0] for track in self._tracks])
+        check_start_apart(commands.vehicles, list(self._starts), self.vehicle)
+        self._times = np.unique(np.concatenate([track.t for track in self._tracks]))
+        self._backends: dict[int, BatchedMujocoBackend] = {}
+
+    def replay(self, physics: Sequence[PhysicsParams]) -> list[TrajectoryLog]:
+        """One simulated log per parameter set (in order); every vehicle gets that set's physics."""
+        for params in physics:
+            changed = [f for f in _OPTION_FIELDS if getattr(params, f) != getattr(self.base, f)]
+            if changed:
+                raise ValueError(
+                    f"physics.{changed[0]} differs from the batch's ({getattr(params, changed[0])!r}"
+                    f" vs {getattr(self.base, changed[0])!r}): option fields are shared by all "
+                    "worlds; replay it with replay_log"
+                )
+        logs: list[TrajectoryLog] = []
+        for first in range(0, len(physics), self.max_worlds):
+            logs += self._replay_chunk(physics[first : first + self.max_worlds], first)
+        return logs
+
+    def _backend(self, n_worlds: int) -> BatchedMujocoBackend:
+        if n_worlds not in self._backends:
+            self._backends[n_worlds] = BatchedMujocoBackend(
+                self.commands.vehicles, n_worlds, self.base, self.vehicle, self.nthread
+            )
+        return self._backends[n_worlds]
+
+    def _replay_chunk(self, physics: Sequence[PhysicsParams], offset: int) -> list[TrajectoryLog]:
+        k, names, tracks = len(physics), self.commands.vehicles, self._tracks
+        sim = self._backend(k)
+        for world, params in enumerate(physics):
+            # Rewritten on every call: a world keeps no physics from an earlier call.
+            sim.set_world_physics(world, [params] * len(names), params.actuation_latency_s)
+        sim.reset(np.arange(k), np.broadcast_to(self._starts, (k, *self._starts.shape)))
+        self._raise_if_diverged(sim, physics, offset)
+        # The loop of replay_on, with (k, m, 3) poses and the same commands in every world.
+        poses_at = [np.empty((k, len(track.t), 3)) for track in tracks]
+        row = [0] * len(names)
+        active = np.zeros((len(names), 2))
+        for step, t in enumerate(self._times):
+            pose_now = sim.poses()
+            for i, track in enumerate(tracks):
+                if row[i] < len(track.t) and track.t[row[i]] == t:
+                    poses_at[i][:, row[i]] = pose_now[:, i]
+                    active[i] = track.cmd[row[i]]
+                    row[i] += 1
+            if step + 1 < len(self._times):
+                sim.step(
+                    np.broadcast_to(active, (k, *active.shape)), float(self._times[step + 1] - t)
+                )
+                self._raise_if_diverged(sim, physics, offset)
+        return [
+            TrajectoryLog(
+                {
+                    name: VehicleTrack(name=name, t=track.t, pose=poses[w], cmd=track.cmd)
+                    for name, track, poses in zip(names, tracks, poses_at, strict=True)
+                }
+            )
+            for w in range(k)
+        ]
+
+    def _raise_if_diverged(
+        self, sim: BatchedMujocoBackend, physics: Sequence[PhysicsParams], offset: int
+    ) -> None:
+        reasons = sim.divergence_reasons()
+        if not reasons:
+            return
+        world, reason = next(iter(reasons.items()))
+        params = physics[world]
+        # The fields that set this world apart, so the message stays one readable line.
+        changed = [
+            f"{f.name}={getattr(params, f.name):g}"
+            for f in dataclasses.fields(params)
+            if f.name not in _OPTION_FIELDS
+            and getattr(params, f.name) != getattr(self.base, f.name)
+        ]
+        others = f"; {len(reasons) - 1} other set(s) diverged too" if len(reasons) > 1 else ""
+        raise PhysicsDivergenceError(
+            f"replay diverged under physics set {offset + world} "
+            f"({', '.join(changed) or 'the base physics'}): {reason}{others} (the simulation "
+            "diverged or was given invalid input; it was not silently reset)"
+        )
+
+
+def replay_log_batched(
+    commands: TrajectoryLog,
+    physics: Sequence[PhysicsParams],
+    vehicle: VehicleSpec | None = None,
+    nthread: int | None = None,
+) -> list[TrajectoryLog]:
+    """:func:`replay_log` of ``commands`` under each of ``physics`` at once, as worlds of one batch
+    (:class:`BatchedReplay` with ``physics[0]`` as its base; ``nthread`` default: all cores)."""
+    if not physics:
+        return []
+    return BatchedReplay(commands, physics[0], vehicle, nthread).replay(physics)
 
 
 def rollout(

@@ -106,22 +106,44 @@ def observe(
     target_speed_mps: float,
     pursuer_speeds_mps: np.ndarray,
 ) -> np.ndarray:
-    """The observation vector (float32) of ``kind`` (``paper``, ``paper_bearing`` or ``relative``).
-
-    One world's case of the task's own kernel (:func:`siege_mj.task.rules.observe`).
-    """
-    target = np.asarray(target_pose, dtype=float).reshape(1, 3)
+    """The observation vector (float32) of ``kind`` (``paper``, ``paper_bearing`` or ``relative``)."""
     pursuers = np.asarray(pursuer_poses, dtype=float)
-    n = len(pursuers)
-    pursuers = pursuers.reshape(1, n, 3)
-    speeds = np.asarray(pursuer_speeds_mps, dtype=float).reshape(1, n)
-    judgement = rules.Judgement(1, n)
-    worlds = np.zeros(1, dtype=np.int64)
+    return observe_worlds(
+        kind,
+        np.asarray(target_pose, dtype=float).reshape(1, 3),
+        pursuers.reshape(1, len(pursuers), 3),
+        np.array([float(target_speed_mps)]),
+        np.asarray(pursuer_speeds_mps, dtype=float).reshape(1, len(pursuers)),
+    )[0]
+
+
+def observe_worlds(
+    kind: str,
+    target_poses: np.ndarray,
+    pursuer_poses: np.ndarray,
+    target_speeds_mps: np.ndarray,
+    pursuer_speeds_mps: np.ndarray,
+) -> np.ndarray:
+    """(W, obs) observations of ``kind`` for W worlds: (W, 3) target poses, (W, n, 3) pursuer
+    poses, (W,) and (W, n) forward speeds; the task's own kernel (:func:`siege_mj.task.rules.observe`)."""
+    target = np.ascontiguousarray(target_poses, dtype=float)
+    pursuers = np.ascontiguousarray(pursuer_poses, dtype=float)
+    w, n = pursuers.shape[:2]
+    judgement = rules.Judgement(w, n)
+    worlds = np.arange(w)
     rules.measure_geometry(target, pursuers, worlds, judgement.geometry)
     low, high = observation_bounds(kind, n)
-    out = np.empty((1, observation_size(kind, n)), np.float32)
+    out = np.empty((w, observation_size(kind, n)), np.float32)
     rules.observe(
-        rules.observation_params(kind), target, pursuers, np.array([float(target_speed_mps)]),
-        speeds, judgement.geometry, worlds, low, high, out,
-    )  # fmt: skip
-    return out[0]
+        rules.observation_params(kind),
+        target,
+        pursuers,
+        np.ascontiguousarray(target_speeds_mps, dtype=float),
+        np.ascontiguousarray(pursuer_speeds_mps, dtype=float),
+        judgement.geometry,
+        worlds,
+        low,
+        high,
+        out,
+    )
+    return out

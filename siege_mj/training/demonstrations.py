@@ -170,9 +170,13 @@ def install_bc_regularizer(
     optimizer = model.actor.optimizer
     sb3_step = optimizer.step
     rng = np.random.default_rng(seed)
+    # The buffer holds n_envs transitions per position (add_demonstrations fills them n_envs at a
+    # time), and _get_samples draws the env column itself; n_envs = 1: n_demonstrations positions.
+    n_envs = model.replay_buffer.n_envs
+    positions = -(-n_demonstrations // n_envs)
 
     def step_with_bc(*args: Any, **kwargs: Any) -> Any:
-        demo = model.replay_buffer._get_samples(rng.integers(0, n_demonstrations, model.batch_size))
+        demo = model.replay_buffer._get_samples(rng.integers(0, positions, model.batch_size))
         loss = weight * th.mean((_actor_actions(model, demo.observations) - demo.actions) ** 2)
         loss.backward()
         return sb3_step(*args, **kwargs)

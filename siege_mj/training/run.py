@@ -9,7 +9,9 @@ A run folder holds:
   wall time, evaluation history, monitor row counts, checksums), written into a temporary folder
   and renamed, so a checkpoint is either complete or absent; the last two valid ones are kept;
 - ``tb/``: TensorBoard scalars (SB3's rollout/train scalars plus ``eval/success_rate``, ...);
-- ``monitor.csv``: every training episode's reward and length; ``eval_history.json``;
+- ``monitor_<backend>_<k>.monitor.csv`` (``n_envs`` = 1) or ``monitor_<backend>_worlds.monitor.csv``
+  (``n_envs`` > 1, all worlds): every training episode's reward, length and outcome;
+  ``eval_history.json``;
 - ``best_model.zip`` (best periodic evaluation) and ``final_model.zip``, each also written as a
   policy-only file (``best.policy.pt``/``final.policy.pt`` with its ``.policy.json``: the actor's
   weights and a JSON description, loaded without unpickling, so it can be shared and evaluated
@@ -19,6 +21,10 @@ Ctrl-C or SIGTERM asks the run to stop at the next point a checkpoint reproduces
 of an SB3 rollout, an update of the pretraining; the demonstrations are simply redone), so a
 resumed run equals the uninterrupted one bit for bit; a second one aborts without a checkpoint.
 
+With ``n_envs`` > 1 the run steps one :func:`~siege_mj.envs.vector.SiegeVecEnv` of ``n_envs``
+batched worlds; ``[train] train_freq`` and ``gradient_steps`` keep their meaning per env step
+(:func:`sb3_update_schedule`; docs/decisions.md, "Training on batched worlds").
+
 Periodic evaluation uses seeds from ``eval_seed`` on (1,000,000 by default), disjoint from the
 seeds 0..99 that reports and regression tests use, so checkpoint selection never sees the test set.
 """
@@ -27,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import signal
 import threading
@@ -52,6 +59,8 @@ from siege_mj.training.demonstrations import (
 )
 from siege_mj.training.resume_state import (
     EpisodeLog,
+    WorldLog,
+    monitor_rows,
     restore_envs,
     restore_rngs,
     snapshot_envs,
@@ -86,8 +95,20 @@ def baseline_config_path(algo: str) -> Path:
 # -- model construction ----------------------------------------------------------------------
 
 
+def sb3_update_schedule(train: TrainConfig) -> tuple[int, int]:
+    """SB3's (``train_freq``, ``gradient_steps``) for ``train``: SB3 counts both per *vec-env* step
+    (``n_envs`` env steps), ``[train]`` per env step, so that a config learns as many updates per
+    env step whatever ``n_envs`` is: every ``train_freq / g`` vec steps, ``gradient_steps * n_envs
+    / g`` updates, with g = gcd(train_freq, n_envs) (n_envs = 1: the config's values)."""
+    common = math.gcd(train.train_freq, train.n_envs)
+    return train.train_freq // common, train.gradient_steps * (train.n_envs // common)
+
+
 def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path | None) -> Any:
-    """``n_envs`` Gymnasium siege envs in a DummyVecEnv (one process: the learner needs the other core)."""
+    """The training env: ``n_envs`` = 1, one Gymnasium siege env in a DummyVecEnv (the shipped
+    runs); more, :func:`make_batched_vec_env`."""
+    if train.n_envs > 1:
+        return make_batched_vec_env(train, task, seed, run_dir)
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -113,11 +134,42 @@ def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path 
     return vec_env
 
 
+def make_batched_vec_env(
+    train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path | None
+) -> Any:
+    """``VecMonitor(WorldLog(SiegeVecEnv))``: ``n_envs`` batched worlds (world w's first episode is
+    scenario seed + w, as env w's is in a DummyVecEnv), replayable on --resume, one monitor CSV."""
+    from stable_baselines3.common.monitor import ResultsWriter
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from siege_mj.envs.vector import SiegeVecEnv
+
+    # MuJoCo threads = the learner's torch threads: SB3 alternates simulating and learning, so the
+    # run never uses more cores than torch_threads (1 on the shared 2-core machine), and 2 threads
+    # gave only ~13 % more env steps/s at 8 worlds (docs/decisions.md).
+    worlds = SiegeVecEnv(train.n_envs, train.backend, task, nthread=train.torch_threads, seed=seed)
+    vec_env = VecMonitor(WorldLog(worlds), None, info_keywords=("outcome",))
+    if run_dir is not None:
+        # VecMonitor always truncates its file; appending on --resume needs our own writer.
+        monitor_file = run_dir / f"monitor_{train.backend}_worlds.monitor.csv"
+        vec_env.results_writer = ResultsWriter(
+            str(monitor_file),
+            header={"t_start": vec_env.t_start, "env_id": f"SiegeVecEnv({train.n_envs})"},
+            extra_keys=("outcome",),
+            override_existing=not monitor_file.exists(),
+        )
+    vec_env.seed(seed)
+    return vec_env
+
+
 def build_model(
     train: TrainConfig, task: TaskConfig, vec_env: Any, seed: int, tensorboard_dir: Path | None
 ) -> Any:
-    """A fresh SB3 model of ``train.algo`` for ``task``, built by its registry entry."""
-    return algorithms.get(train.algo).build(train, task, vec_env, seed, tensorboard_dir)
+    """A fresh SB3 model of ``train.algo`` for ``task``, built by its registry entry (with
+    :func:`sb3_update_schedule`'s train_freq and gradient_steps)."""
+    train_freq, gradient_steps = sb3_update_schedule(train)
+    sb3_train = dataclasses.replace(train, train_freq=train_freq, gradient_steps=gradient_steps)
+    return algorithms.get(train.algo).build(sb3_train, task, vec_env, seed, tensorboard_dir)
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -171,10 +223,12 @@ def _callback_class() -> Any:
             train = self.run.train
             if n - self.run.last_eval_step >= train.eval_every_steps:
                 self.run.evaluate(self.model, self.logger)
+            # n grows by n_envs a step: update where it passes a multiple (n_envs = 1: at it)
+            passed = n // CURRICULUM_UPDATE_STEPS * CURRICULUM_UPDATE_STEPS
             if (
                 train.curriculum_steps
-                and n % CURRICULUM_UPDATE_STEPS == 0
-                and n <= train.curriculum_steps
+                and passed > n - self.training_env.num_envs
+                and passed <= train.curriculum_steps
             ):
                 capture = self.run.curriculum_task(n).capture
                 self.training_env.env_method("set_capture", capture)
@@ -244,11 +298,7 @@ class TrainingRun:
     def checkpoint(self, model: Any, phase: str = "rl", name: str | None = None) -> Path:
         """Write a checkpoint of ``phase``; in RL (between two SB3 iterations) with the envs."""
         vec_env = model.get_env()
-        for env in vec_env.envs if vec_env is not None else ():
-            if env.results_writer is not None:
-                self.monitor_rows[Path(env.results_writer.file_handler.name).name] = len(
-                    env.episode_returns
-                )
+        self.monitor_rows.update(monitor_rows(vec_env))
         run_state = {
             "phase": phase,
             "rngs": snapshot_rngs(model, self._generators()),
@@ -328,6 +378,14 @@ class TrainingRun:
 
         path = self.run_dir / "config.toml"
         text = config_to_toml(self.train, self.task)
+        if self.train.n_envs > 1:  # a comment: what SB3 was given (load_train_config ignores it)
+            train_freq, gradient_steps = sb3_update_schedule(self.train)
+            text += (
+                f"\n# n_envs = {self.train.n_envs} batched worlds: SB3 train_freq = {train_freq} "
+                f"vec-env step(s) ({train_freq * self.train.n_envs} env steps), gradient_steps = "
+                f"{gradient_steps}\n# (train_freq/gradient_steps above are per env step: "
+                "docs/decisions.md, 'Training on batched worlds')\n"
+            )
         if found is not None and path.exists():
             old_train, old_task = load_train_config(path)
             same = dataclasses.replace(
@@ -623,6 +681,13 @@ class TrainingRun:
             "best_eval_success": self.best_success,
             "seed": self.seed,
         }
+        if self.train.n_envs > 1:
+            train_freq, gradient_steps = sb3_update_schedule(self.train)
+            summary["sb3_schedule"] = {
+                "n_envs": self.train.n_envs,
+                "train_freq_vec_steps": train_freq,
+                "gradient_steps": gradient_steps,
+            }
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
         self.log(
             f"done: {summary['num_timesteps']} steps in {summary['wall_s'] / 60:.1f} min -> {self.run_dir}"
