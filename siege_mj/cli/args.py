@@ -167,6 +167,28 @@ def add_randomize(parser: argparse.ArgumentParser, help: str = RANDOMIZE_HELP) -
     parser.add_argument("--randomize", action="store_true", help=help)
 
 
+def add_worlds(parser: argparse.ArgumentParser) -> None:
+    """``--worlds N`` and ``--threads N``: how many episodes run at once as batched worlds."""
+    from siege_mj.evaluation.runner import DEFAULT_WORLDS
+
+    parser.add_argument(
+        "--worlds",
+        type=positive_int,
+        default=DEFAULT_WORLDS,
+        metavar="N",
+        help="episodes played at once as batched worlds (one mujoco.batch.Batch, or one numpy "
+        "array for the kinematic twin); a world that finishes takes the next seed. The results "
+        f"do not depend on it; 1 plays one episode at a time (default: {DEFAULT_WORLDS})",
+    )
+    parser.add_argument(
+        "--threads",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="threads of the batched MuJoCo simulation (default: all cores)",
+    )
+
+
 def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
     """``--trust-checkpoint``: let the command load SB3 zips (``trust=True``,
     :func:`siege_mj.evaluation.policies.require_trust`)."""

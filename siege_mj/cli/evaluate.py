@@ -12,6 +12,7 @@ from siege_mj.cli.args import (
     add_randomize,
     add_task_options,
     add_trust_checkpoint,
+    add_worlds,
     positive_int,
     seed,
     task_from_args,
@@ -71,6 +72,7 @@ def add_parser(subparsers: Any) -> None:
     )
     add_no_progress(p, "no progress bar (it is also hidden when not on a terminal)")
     add_randomize(p)
+    add_worlds(p)
     add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
@@ -86,7 +88,14 @@ def run(args: argparse.Namespace) -> None:
     policy = resolve_policy(args.policy, task, trust=args.trust)
     seeds = range(args.seed, args.seed + args.episodes)
     result = evaluate(
-        policy, task, args.backend, seeds, progress=not args.no_progress, policy_name=args.policy
+        policy,
+        task,
+        args.backend,
+        seeds,
+        progress=not args.no_progress,
+        policy_name=args.policy,
+        n_worlds=args.worlds,
+        nthread=args.threads,
     )
     print(result.format_summary())
     if args.json:

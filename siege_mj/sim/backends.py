@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from typing import Protocol
 
 import mujoco
+import numba
 import numpy as np
 
 from siege_mj.config import BACKENDS, PhysicsParams, VehicleSpec
@@ -116,20 +117,32 @@ class ActuationQueue:
 def read_poses_and_velocities(
     free_qpos: np.ndarray, free_qvel: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(m, 3) [x, y, yaw] and (m, 2) [forward speed, yaw rate] from the vehicles' free joints.
+    """(..., 3) [x, y, yaw] and (..., 2) [forward speed, yaw rate] from the vehicles' free joints.
 
-    ``free_qpos`` is (m, 7) and ``free_qvel`` (m, 6): each vehicle's free-joint qpos and qvel.
+    ``free_qpos`` is (..., 7) and ``free_qvel`` (..., 6): each vehicle's free-joint qpos and qvel,
+    for m vehicles (m, ·) or W worlds of them (W, m, ·). One compiled loop over the vehicles, so a
+    world reads the same bits alone or in a batch.
     """
-    poses, velocities = [], []
-    # Plain floats: for a few vehicles, numpy's per-call overhead would cost more than the maths.
-    for (x, y, _, qw, qx, qy, qz), (vx, vy, _, _, _, wz) in zip(
-        free_qpos.tolist(), free_qvel.tolist(), strict=True
-    ):
+    qpos = np.ascontiguousarray(free_qpos, dtype=float)
+    qvel = np.ascontiguousarray(free_qvel, dtype=float)
+    poses = np.empty((*qpos.shape[:-1], 3))
+    velocities = np.empty((*qvel.shape[:-1], 2))
+    _read_free_joints(
+        qpos.reshape(-1, 7), qvel.reshape(-1, 6), poses.reshape(-1, 3), velocities.reshape(-1, 2)
+    )
+    return poses, velocities
+
+
+@numba.njit(cache=True, nogil=True)
+def _read_free_joints(qpos, qvel, poses, velocities) -> None:
+    for k in range(qpos.shape[0]):
+        qw, qx, qy, qz = qpos[k, 3], qpos[k, 4], qpos[k, 5], qpos[k, 6]
         yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-        poses.append((x, y, yaw - 2 * math.pi if yaw >= math.pi else yaw))
+        poses[k, 0], poses[k, 1] = qpos[k, 0], qpos[k, 1]
+        poses[k, 2] = yaw - 2 * math.pi if yaw >= math.pi else yaw
         # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
-        velocities.append((vx * math.cos(yaw) + vy * math.sin(yaw), wz))
-    return np.array(poses), np.array(velocities)
+        velocities[k, 0] = qvel[k, 0] * math.cos(yaw) + qvel[k, 1] * math.sin(yaw)
+        velocities[k, 1] = qvel[k, 5]
 
 
 class Backend(Protocol):

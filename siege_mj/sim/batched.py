@@ -193,27 +193,43 @@ class BatchedMujocoBackend:
             )
         if not (np.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
-        # Each world's wheel targets before each of its substeps; the worlds with the same number
-        # of substeps then run in one rollout call, whatever their latencies.
+        # Worlds without latency hold one target over the step: write it into ctrl and step them
+        # with those of the same substep count, as MujocoBackend does. The others get each
+        # substep's targets from their latency queue, and the worlds with the same number of
+        # substeps then run in one rollout call, whatever their latencies.
+        held: dict[int, list[int]] = {}
         by_steps: dict[int, list[tuple[int, np.ndarray]]] = {}
-        for world in live:
-            ctrl = self._wheel_commands(commands[world])
+        actuators = self.index.actuator_ids
+        # One stacked matmul: numpy runs the (m, 2) @ (2, 2) product of each world as its own
+        # BLAS call, the single backend's call.
+        wheel = self._wheel_commands(commands[live])
+        for world, ctrl in zip(live.tolist(), wheel, strict=True):
+            queue = self._queues[world]
+            if queue.latency_steps == 0:
+                ((_, steps),) = queue.advance(ctrl, duration_s)
+                self._ctrl[world, actuators] = ctrl
+                if steps:
+                    held.setdefault(steps, []).append(world)
+                continue
             current = self._ctrl[world].copy()
             rows = []
-            for wheel_ctrl, steps in self._queues[world].advance(ctrl, duration_s):
+            for wheel_ctrl, steps in queue.advance(ctrl, duration_s):
                 if wheel_ctrl is not None:
-                    current[self.index.actuator_ids] = wheel_ctrl
+                    current[actuators] = wheel_ctrl
                 rows.append(np.broadcast_to(current, (steps, current.size)))
                 current = current.copy()
             total = sum(len(r) for r in rows)
             if total == 0:
                 self._ctrl[world] = current  # no physics step: the targets wait in ctrl
                 continue
-            by_steps.setdefault(total, []).append((int(world), np.concatenate(rows)))
+            by_steps.setdefault(total, []).append((world, np.concatenate(rows)))
+        when = "step ending at t = {t:.3f} s"
+        for total, worlds_held in sorted(held.items()):
+            self._step_worlds(np.array(worlds_held), total, None, when)
         for total, members in sorted(by_steps.items()):
             ids = np.array([world for world, _ in members])
             control = np.stack([rows for _, rows in members])
-            self._step_worlds(ids, total, control, "step ending at t = {t:.3f} s")
+            self._step_worlds(ids, total, control, when)
 
     def _step_worlds(
         self, ids: np.ndarray, nstep: int, control: np.ndarray | None, when: str
@@ -231,7 +247,8 @@ class BatchedMujocoBackend:
             failed.update({int(w): f"MuJoCo error: {self.batch.error(int(w))}" for w in error.ids})
         counts = self.batch.warning[ids, :, 1]  # (k, mjNWARNING) warning counters since the reset
         finite = np.isfinite(self._qpos[ids]).all(axis=1) & np.isfinite(self._qvel[ids]).all(axis=1)
-        for k, world in enumerate(ids.tolist()):
+        suspect = np.flatnonzero(counts.any(axis=1) | ~finite)
+        for k, world in zip(suspect.tolist(), ids[suspect].tolist(), strict=True):
             if world in failed:
                 continue
             moment = when.format(t=self._queues[world].clock_s)
@@ -248,12 +265,12 @@ class BatchedMujocoBackend:
     def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
         """(W, m, 3) [x, y, yaw] and (W, m, 2) [forward speed, yaw rate] of every world.
 
-        Per world the single backend's scalar read-out (``read_poses_and_velocities``), so that
+        The single backend's read-out (``read_poses_and_velocities``) over every world, so that
         each world's values are bit-identical to it; a diverged world reads its frozen state.
         """
-        qpos, qvel = self._qpos[:, self._free_qpos], self._qvel[:, self._free_qvel]
-        read = [read_poses_and_velocities(p, v) for p, v in zip(qpos, qvel, strict=True)]
-        return np.stack([p for p, _ in read]), np.stack([v for _, v in read])
+        return read_poses_and_velocities(
+            self._qpos[:, self._free_qpos], self._qvel[:, self._free_qvel]
+        )
 
     def poses(self) -> np.ndarray:
         """(W, m, 3) [x, y, yaw]."""

@@ -29,7 +29,8 @@ import dataclasses
 import io
 import itertools
 import math
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -119,6 +120,15 @@ def pose_errors(
     return np.linalg.norm(sim[:, :2] - ref[:, :2], axis=1), wrap_angle(sim[:, 2] - ref[:, 2])
 
 
+def _costs(residuals: np.ndarray) -> np.ndarray:
+    """(k,) sums of squares of the columns of (rows, k) ``residuals``.
+
+    Column by column, contiguous: numpy sums one vector pairwise but the rows of a 2-D array in
+    sequence, and these costs must rank the points exactly as one evaluation at a time did.
+    """
+    return np.array([np.sum(np.ascontiguousarray(column) ** 2) for column in residuals.T])
+
+
 def _rmse(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(values))))
 
@@ -200,7 +210,7 @@ class _Problem:
 
     def costs_at(self, z: np.ndarray) -> np.ndarray:
         """(k,) sums of squared residuals at the columns of z (n, k)."""
-        return np.sum(self.residuals_at(z) ** 2, axis=0)
+        return _costs(self.residuals_at(z))
 
 
 def calibrate(
@@ -253,8 +263,8 @@ def calibrate(
             # minimize passes (n, 1) points and (n, n) finite-difference stencils: one batch each.
             return problem.residuals_at(np.atleast_2d(z.T).T)
 
-        ends = [
-            minimize.least_squares(
+        def fit_from(z0: np.ndarray, residual: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+            return minimize.least_squares(
                 z0,
                 residual,
                 bounds=(low, high),
@@ -262,8 +272,11 @@ def calibrate(
                 max_iter=max_iter,
                 verbose=0,
             )[0]
-            for z0 in starts
-        ]
+
+        if batched:
+            ends = _in_lockstep(fit_from, starts, residual)
+        else:
+            ends = [fit_from(z0, residual) for z0 in starts]
         # argmin keeps the first of equal costs, as the former running minimum did.
         z = ends[int(np.argmin(problem.costs_at(np.stack(ends, axis=1))))]
         return z, problem.to_params(z)
@@ -274,7 +287,7 @@ def calibrate(
             dataclasses.replace(initial, actuation_latency_s=steps * dt)
             for steps in range(round(BOUNDS["actuation_latency_s"][1] / dt) + 1)
         ]
-        costs = np.sum(problem.residuals_of(candidates) ** 2, axis=0)
+        costs = _costs(problem.residuals_of(candidates))
         z, fitted = fit_continuous(candidates[int(np.argmin(costs))])
     else:
         z, fitted = fit_continuous(initial)
@@ -298,6 +311,88 @@ def calibrate(
         before=before,
         after=after,
     )
+
+
+class _Lockstep:
+    """Residual calls of several fits, gathered until every fit still running has made one, then
+    evaluated as one batch (one column block per fit). Each fit sees exactly the residuals it
+    would see alone: a column's replay does not depend on the others in its batch."""
+
+    def __init__(self, evaluate: Callable[[np.ndarray], np.ndarray], runs: int) -> None:
+        self._evaluate = evaluate
+        self._running = runs
+        self._pending: dict[int, np.ndarray] = {}
+        self._answers: dict[int, np.ndarray | BaseException] = {}
+        self._condition = threading.Condition()
+
+    def residual(self, run: int, z: np.ndarray) -> np.ndarray:
+        """Called from fit ``run``'s thread: wait for its columns' residuals."""
+        with self._condition:
+            self._pending[run] = np.atleast_2d(z.T).T
+            self._condition.notify_all()
+            self._condition.wait_for(lambda: run in self._answers)
+            answer = self._answers.pop(run)
+        if isinstance(answer, BaseException):
+            raise answer
+        return answer
+
+    def finished(self) -> None:
+        """Called from a fit's thread when it returns or raises."""
+        with self._condition:
+            self._running -= 1
+            self._condition.notify_all()
+
+    def serve(self) -> None:
+        """Evaluate the gathered calls until every fit has finished (on the caller's thread)."""
+        with self._condition:
+            while True:
+                self._condition.wait_for(lambda: len(self._pending) == self._running)
+                if not self._running:
+                    return
+                runs = sorted(self._pending)
+                blocks = [self._pending.pop(run) for run in runs]
+                try:
+                    out = self._evaluate(np.concatenate(blocks, axis=1))
+                    edges = np.cumsum([block.shape[1] for block in blocks])[:-1]
+                    # Contiguous copies, as a fit alone gets: BLAS may round a strided r.T @ r
+                    # differently.
+                    parts = [np.ascontiguousarray(p) for p in np.split(out, edges, axis=1)]
+                    self._answers.update(zip(runs, parts, strict=True))
+                except Exception as error:  # a divergence: every waiting fit stops with it
+                    self._answers.update(dict.fromkeys(runs, error))
+                self._condition.notify_all()
+
+
+def _in_lockstep(
+    fit: Callable[[np.ndarray, Callable[[np.ndarray], np.ndarray]], np.ndarray],
+    starts: Sequence[np.ndarray],
+    evaluate: Callable[[np.ndarray], np.ndarray],
+) -> list[np.ndarray]:
+    """``[fit(z0, residual) for z0 in starts]`` with the fits run side by side, one thread each, so
+    that their residual calls share batches; the same results, in the same order."""
+    lockstep = _Lockstep(evaluate, len(starts))
+    ends: list[np.ndarray | None] = [None] * len(starts)
+    errors: list[BaseException] = []
+
+    def run(i: int, z0: np.ndarray) -> None:
+        try:
+            ends[i] = fit(z0, lambda z: lockstep.residual(i, z))
+        except BaseException as error:  # re-raised on the caller's thread below
+            errors.append(error)
+        finally:
+            lockstep.finished()
+
+    threads = [
+        threading.Thread(target=run, args=(i, z0), daemon=True) for i, z0 in enumerate(starts)
+    ]
+    for thread in threads:
+        thread.start()
+    lockstep.serve()
+    for thread in threads:
+        thread.join()
+    if errors:
+        raise errors[0]
+    return [end for end in ends if end is not None]
 
 
 def _grid_starts(

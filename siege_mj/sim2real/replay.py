@@ -107,10 +107,11 @@ class BatchedReplay:
     calls, one per number of worlds, so that a caller evaluating batches of the same sizes (a
     least-squares fit) builds each MuJoCo model once.
 
-    World w's log is bit-identical to :func:`replay_on` of a :class:`MujocoBackend` built with
-    ``base`` whose physics were set to ``physics[w]`` with ``set_vehicle_physics``, and to
-    :func:`replay_log` with ``physics[w]`` when its ``vehicle_mass_kg`` equals ``base``'s: a model
-    compiled with another mass holds inertias that differ in the last bits from the written ones.
+    World w's log is bit-identical, whatever the batch replayed before, to :func:`replay_on` of a
+    fresh :class:`MujocoBackend` built with ``base`` whose physics were set once to ``physics[w]``
+    with ``set_vehicle_physics``, and to :func:`replay_log` with ``physics[w]`` when its
+    ``vehicle_mass_kg`` equals ``base``'s: a model compiled with another mass holds inertias that
+    differ in the last bits from the written ones.
 
     A world whose simulation diverges raises :class:`PhysicsDivergenceError` naming its parameters
     (as :func:`replay_log` raises for one), never a silent reset or a made-up residual.
@@ -129,7 +130,7 @@ class BatchedReplay:
         self.commands = commands
         self.base = base or PhysicsParams()
         self.vehicle = vehicle or VehicleSpec()
-        self.nthread = nthread or os.cpu_count() or 1
+        self.nthread = (os.cpu_count() or 1) if nthread is None else nthread
         self.max_worlds = max_worlds
         self._tracks = [commands.track(name) for name in commands.vehicles]
         self._starts = np.array([track.pose[0] for track in self._tracks])
@@ -162,8 +163,11 @@ class BatchedReplay:
     def _replay_chunk(self, physics: Sequence[PhysicsParams], offset: int) -> list[TrajectoryLog]:
         k, names, tracks = len(physics), self.commands.vehicles, self._tracks
         sim = self._backend(k)
+        mass, inertia = sim.batch.expand("body_mass"), sim.batch.expand("body_inertia")
         for world, params in enumerate(physics):
-            # Rewritten on every call: a world keeps no physics from an earlier call.
+            # The writer scales the inertia by the new mass over the current one, so a world
+            # starts from the base model's values: its bits then do not depend on earlier calls.
+            mass[world], inertia[world] = sim.model.body_mass, sim.model.body_inertia
             sim.set_world_physics(world, [params] * len(names), params.actuation_latency_s)
         sim.reset(np.arange(k), np.broadcast_to(self._starts, (k, *self._starts.shape)))
         self._raise_if_diverged(sim, physics, offset)

@@ -659,6 +659,8 @@ class TrainingRun:
                     f"{phase_backend} backend"
                 )
                 self.env_task_step = int(model.num_timesteps)
+                # the old env's episodes stay in the timeline even without a checkpoint in its phase
+                self.monitor_rows.update(monitor_rows(model.get_env()))
                 model.set_env(self._make_env(i, self.seed + int(model.num_timesteps)))
             self._learn(model, remaining, reset)
             reset = False
