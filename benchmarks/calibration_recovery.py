@@ -7,11 +7,14 @@ Cases (each one vehicle, 12 s at 10 Hz):
 - gentle: a slow log (nothing slips) fitted for friction: must be reported as not identifiable.
 
     python benchmarks/calibration_recovery.py
+    python benchmarks/calibration_recovery.py --timing   # one calibration, single-world vs batched
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import os
 import time
 
 import numpy as np
@@ -88,5 +91,30 @@ def main() -> None:
         )
 
 
+def timing(case: str = "slip+torque") -> None:
+    """Wall time of one calibration of ``case``'s log replayed one world at a time and batched
+    (all cores), on the same log; the two results must be the same fit."""
+    _, truth, params = next(c for c in CASES if c[0] == case)
+    log = make_log("aggressive", truth, seed=1)
+    results, seconds = {}, {}
+    for batched in (False, True):
+        start = time.perf_counter()
+        results[batched] = calibrate(log, params, batched=batched)
+        seconds[batched] = time.perf_counter() - start
+    same = results[True].summary() == results[False].summary()
+    # The batch's threads only help on idle cores: the load says how many others were using.
+    print(
+        f"== timing {case}: fit {', '.join(params)}, {results[True].evaluations} rollouts, "
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}"
+    )
+    print(f"   single-world {seconds[False]:.2f} s, batched {seconds[True]:.2f} s")
+    print(f"   ratio single/batched {seconds[False] / seconds[True]:.2f}x; same fit: {same}")
+
+
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--timing", action="store_true", help="time single-world vs batched")
+    if parser.parse_args().timing:
+        timing()
+    else:
+        main()

@@ -146,3 +146,43 @@ def test_unknown_parameter_is_named(tmp_path, capsys):
     )
     assert "'wheel_grip'" in capsys.readouterr().err
     assert read_log(path).vehicles == ("pursuer0",)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        ["wheel_torque_limit_nm"],
+        ["wheel_friction", "wheel_torque_limit_nm", "actuation_latency_s"],
+    ],
+)
+def test_batched_calibration_equals_the_single_world_one(params):
+    """Each batched world replays bit-identically, so the optimizer takes the same path: the same
+    fits, physics, errors, rollout count and printed summary as one replay per evaluation."""
+    truth = dataclasses.replace(
+        PhysicsParams(), wheel_torque_limit_nm=0.05, wheel_friction=0.3, actuation_latency_s=0.02
+    )
+    log = logged(bang_bang(2.0), truth)
+    single = calibrate(log, params, max_iter=5, batched=False)
+    batched = calibrate(log, params, max_iter=5, batched=True, nthread=2)
+    assert batched.fits == single.fits and batched.physics == single.physics
+    assert batched.position_rmse_after_m == single.position_rmse_after_m
+    assert batched.heading_rmse_after_rad == single.heading_rmse_after_rad
+    assert batched.evaluations == single.evaluations
+    assert batched.summary() == single.summary()
+    for name in log.vehicles:
+        assert np.array_equal(batched.after.track(name).pose, single.after.track(name).pose)
+
+
+def test_batched_mass_fit_equals_the_single_world_one_to_rounding():
+    """A fitted mass is written into the batch's model, not compiled in as replay_log does; the
+    inertias then differ in the last bits (~1e-16 relative), and the optimizer may stop an
+    iteration earlier or later (171 vs 173 rollouts here, fits 3e-11 apart). 1e-6 is above the
+    solver's own stopping step (xtol = 1e-8 relative) and far below the 10 % a fit is trusted to."""
+    log = logged(bang_bang(2.0), dataclasses.replace(PhysicsParams(), vehicle_mass_kg=0.9))
+    single = calibrate(log, ["vehicle_mass_kg"], max_iter=5, batched=False)
+    batched = calibrate(log, ["vehicle_mass_kg"], max_iter=5, batched=True, nthread=2)
+    (fit_single,), (fit_batched,) = single.fits, batched.fits
+    assert fit_batched.value == pytest.approx(fit_single.value, rel=1e-6)
+    assert fit_batched.std == pytest.approx(fit_single.std, rel=1e-6)
+    assert fit_batched.identifiable == fit_single.identifiable
+    assert batched.position_rmse_after_m == pytest.approx(single.position_rmse_after_m, rel=1e-6)

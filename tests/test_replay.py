@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -14,9 +15,12 @@ import numpy as np
 import pytest
 
 from siege_mj.cli import main
+from siege_mj.config import PhysicsParams
 from siege_mj.resources import example_path
+from siege_mj.sim.backends import MujocoBackend
+from siege_mj.sim.errors import PhysicsDivergenceError
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log
-from siege_mj.sim2real.replay import replay_log
+from siege_mj.sim2real.replay import BatchedReplay, replay_log, replay_log_batched, replay_on
 
 EXAMPLE = example_path("commands.csv")
 
@@ -238,3 +242,123 @@ def test_built_wheel_ships_the_assets_and_replays_outside_the_repo(tmp_path):
             text=True,
         )
         assert "attn_sac: 2 episode(s)" in evaluation.stdout
+
+
+def _bang_bang_log(
+    vehicles: tuple[str, ...] = ("pursuer0",), seconds: float = 3.0
+) -> TrajectoryLog:
+    """Full-speed steps and turns (wheels slip and saturate), vehicles 1 m apart on y."""
+    t = np.arange(0, seconds, 0.1)
+    cmd = np.c_[
+        np.where((t % 3) < 1.5, 0.5, 0.0),
+        np.select([(t % 4) < 1, (t % 4) < 2, (t % 4) < 3], [1.0, 0.0, -1.0], 0.0),
+    ]
+    return TrajectoryLog(
+        {
+            name: VehicleTrack(
+                name=name,
+                t=t,
+                pose=np.tile([0.0, float(i), 0.0], (len(t), 1)),
+                cmd=cmd * (1 - i / 4),
+            )
+            for i, name in enumerate(vehicles)
+        }
+    )
+
+
+NOMINAL = PhysicsParams()
+# Three differing sets: friction, torque limit and servo gain, and three latencies (0, 3, 8 steps).
+THREE = [
+    dataclasses.replace(NOMINAL, wheel_friction=0.15),
+    dataclasses.replace(NOMINAL, wheel_torque_limit_nm=0.05, actuation_latency_s=0.015),
+    dataclasses.replace(
+        NOMINAL, actuator_kv=0.3, wheel_rolling_friction=1e-3, actuation_latency_s=0.04
+    ),
+]
+
+
+def _poses(log: TrajectoryLog) -> list[np.ndarray]:
+    return [log.track(name).pose for name in log.vehicles]
+
+
+def _assert_logs_equal(a: TrajectoryLog, b: TrajectoryLog) -> None:
+    assert a.vehicles == b.vehicles
+    for pose_a, pose_b in zip(_poses(a), _poses(b), strict=True):
+        assert np.array_equal(pose_a, pose_b)  # exact, bit for bit
+
+
+@pytest.mark.parametrize("nthread", [1, 2])
+def test_batched_replay_worlds_are_bit_identical_to_single_replays(nthread):
+    log = _bang_bang_log(("pursuer0", "target"))
+    batch = BatchedReplay(log, NOMINAL, nthread=nthread)
+    singles = [replay_log(log, "mujoco", params) for params in THREE]
+    assert len({_poses(s)[0][-1].tobytes() for s in singles}) == 3  # the sets do differ
+    for simulated, single in zip(batch.replay(THREE), singles, strict=True):
+        _assert_logs_equal(simulated, single)
+    # The batch is reused: another order (other worlds, other physics history) gives the same bits.
+    for simulated, single in zip(batch.replay(THREE[::-1]), singles[::-1], strict=True):
+        _assert_logs_equal(simulated, single)
+    assert batch.replay(THREE[1:2])[0].track("target").pose.tobytes() == (
+        singles[1].track("target").pose.tobytes()
+    )
+    for simulated, single in zip(
+        replay_log_batched(log, THREE, nthread=nthread), singles, strict=True
+    ):
+        _assert_logs_equal(simulated, single)
+
+
+def test_a_batched_mass_is_the_written_mass_of_a_single_backend():
+    """A mass other than the batch's base is written into the model, not compiled in: its world
+    equals a MujocoBackend with that mass set by set_vehicle_physics, bit for bit."""
+    log = _bang_bang_log()
+    heavy = dataclasses.replace(NOMINAL, vehicle_mass_kg=0.9, actuation_latency_s=0.01)
+    single = MujocoBackend(log.vehicles, NOMINAL)
+    single.set_vehicle_physics([heavy], heavy.actuation_latency_s)
+    batch = BatchedReplay(log, NOMINAL, nthread=2)
+    (simulated,) = batch.replay([heavy])
+    _assert_logs_equal(simulated, replay_on(single, log))
+    # Other masses written into the same worlds before leave no trace in the bits.
+    light = dataclasses.replace(NOMINAL, vehicle_mass_kg=0.3)
+    for simulated in batch.replay([light, heavy])[1:] + batch.replay([heavy, light])[:1]:
+        _assert_logs_equal(simulated, replay_on(single, log))
+    np.testing.assert_allclose(
+        simulated.track("pursuer0").pose,
+        replay_log(log, "mujoco", heavy).track("pursuer0").pose,
+        atol=1e-6,
+    )
+
+
+def test_batched_replay_chunks_beyond_max_worlds():
+    log = _bang_bang_log(seconds=1.0)
+    chunked = BatchedReplay(log, NOMINAL, nthread=1, max_worlds=2).replay(THREE)
+    for simulated, params in zip(chunked, THREE, strict=True):
+        _assert_logs_equal(simulated, replay_log(log, "mujoco", params))
+
+
+def _unchecked(params: PhysicsParams, **values: float) -> PhysicsParams:
+    """``params`` with ``values`` written past the range check."""
+    params = dataclasses.replace(params)
+    for name, value in values.items():
+        object.__setattr__(params, name, value)
+    return params
+
+
+def test_a_diverged_world_is_an_error_naming_its_physics():
+    """A world that diverges raises (as a single replay does); the batch then replays anew."""
+    log = _bang_bang_log(seconds=1.0)
+    blow_up = _unchecked(NOMINAL, actuator_kv=1e12, wheel_torque_limit_nm=1e12)
+    batch = BatchedReplay(log, NOMINAL, nthread=2)
+    with pytest.raises(
+        PhysicsDivergenceError,
+        match=r"set 1 \(actuator_kv=1e\+12, wheel_torque_limit_nm=1e\+12\).*mjWARN_BADQACC",
+    ):
+        batch.replay([THREE[0], blow_up, THREE[2]])
+    with pytest.raises(PhysicsDivergenceError):
+        replay_log(log, "mujoco", blow_up)
+    _assert_logs_equal(batch.replay(THREE)[1], replay_log(log, "mujoco", THREE[1]))
+
+
+def test_batched_replay_refuses_a_different_timestep():
+    batch = BatchedReplay(_bang_bang_log(seconds=1.0), NOMINAL, nthread=1)
+    with pytest.raises(ValueError, match="timestep_s"):
+        batch.replay([dataclasses.replace(NOMINAL, timestep_s=0.002)])

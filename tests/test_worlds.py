@@ -175,3 +175,15 @@ def test_bad_actions_name_the_world():
         env.step(np.zeros((2, 4)))
     with pytest.raises(ValueError, match="one row per world"):
         env.step(np.zeros((3, 6)))
+
+
+def test_batched_evaluation_replays_the_loop_with_randomized_physics():
+    """World w plays its seeds in another order than one env does; the randomized physics (mass
+    included) must not carry over from one episode to the next."""
+    from siege_mj.evaluation.runner import evaluate
+
+    randomization = RandomizationConfig(enabled=True, vehicle_mass_kg=(0.4, 0.8))
+    task = TaskConfig(randomization=randomization, max_steps=40)
+    loop = evaluate("traditional", task, "mujoco", range(7), False, n_worlds=1)
+    batched = evaluate("traditional", task, "mujoco", range(7), False, n_worlds=3, nthread=2)
+    assert batched.per_episode == loop.per_episode

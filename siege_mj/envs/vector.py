@@ -256,6 +256,8 @@ def _sb3_vec_env_class() -> type:
         in; running worlds get empty dicts, since SB3 reads only those keys.
         """
 
+        render_mode = None  # nothing to render: SB3 asks every VecEnv
+
         def __init__(
             self,
             n_envs: int,
@@ -267,6 +269,7 @@ def _sb3_vec_env_class() -> type:
             self.config = task or TaskConfig()
             self.runner = WorldRunner(self.config, backend, n_envs, nthread)
             observation_space, action_space = _spaces(self.config)
+            self.num_envs = self.runner.n_worlds  # SB3's __init__ reads get_attr("render_mode")
             super().__init__(self.runner.n_worlds, observation_space, action_space)
             self._seeds: int | list[int | None] | None = seed
             self._actions: np.ndarray | None = None

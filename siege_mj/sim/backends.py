@@ -224,6 +224,7 @@ class MujocoBackend:
         self.vehicle_spec = vehicle_spec or VehicleSpec()
         self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
         self.data = mujoco.MjData(self.model)
+        self._nominal_mass_inertia = (self.model.body_mass.copy(), self.model.body_inertia.copy())
         self.index = VehicleIndex.from_model(self.model, self.vehicles)
         self._dt = self.model.opt.timestep
         self._queue = ActuationQueue(self._dt, round(self.physics.actuation_latency_s / self._dt))
@@ -249,7 +250,9 @@ class MujocoBackend:
         Only the fields :func:`siege_mj.sim.scene.apply_vehicle_physics` writes are per vehicle; the
         timestep, integrator and cone stay those of the model the backend was built with.
         """
-        apply_vehicle_physics(self.model, self.vehicles, physics, self.vehicle_spec)
+        apply_vehicle_physics(
+            self.model, self.vehicles, physics, self.vehicle_spec, self._nominal_mass_inertia
+        )
         self._queue.latency_steps = round(actuation_latency_s / self._dt)
 
     @property

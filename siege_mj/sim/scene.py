@@ -200,12 +200,15 @@ def _write_vehicle_physics(
     vehicles: Sequence[str],
     physics: Sequence[PhysicsParams],
     vehicle: VehicleSpec,
+    nominal: tuple[np.ndarray, np.ndarray],
 ) -> None:
     """Write each vehicle's physics into ``fields``, arrays shaped like ``model``'s fields of those
     names: the model's own arrays or one simulation's row of a batch's per-simulation fields.
 
     One writer for both, so that a batch world and a single model given the same draws hold
-    bit-identical values (``model`` only resolves names to ids).
+    bit-identical values (``model`` only resolves names to ids). ``nominal`` is (body_mass,
+    body_inertia) of the model as compiled: the inertia is scaled from it, not from the last draw,
+    so the values written never depend on the draws before (an episode's physics is its seed's).
     """
     check_vehicle_mass([p.vehicle_mass_kg for p in physics], vehicle)
     friction, gain, bias = (
@@ -232,7 +235,8 @@ def _write_vehicle_physics(
             forcerange[actuator] = [-params.wheel_torque_limit_nm, params.wheel_torque_limit_nm]
         body = model.body(f"{name}/{BASE_BODY}").id
         chassis_mass = params.vehicle_mass_kg - vehicle.wheels_mass_kg
-        inertia[body] *= chassis_mass / mass[body]  # a uniform box: inertia scales with mass
+        # A uniform box: inertia scales with mass.
+        inertia[body] = nominal[1][body] * (chassis_mass / nominal[0][body])
         mass[body] = chassis_mass
 
 
@@ -241,16 +245,20 @@ def apply_vehicle_physics(
     vehicles: Sequence[str],
     physics: Sequence[PhysicsParams],
     vehicle: VehicleSpec | None = None,
+    nominal: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> None:
     """Write each vehicle's friction, servo gain, torque limit and mass into a compiled model.
 
     The per-episode path of domain randomization (no recompilation). It writes the same fields as
     :func:`apply_physics` does in the spec; ``tests/test_randomization.py`` checks the two agree.
     Option-level fields (timestep, integrator, cone) are not per vehicle and are left alone.
-    ``vehicle`` must be the one the model was built with.
+    ``vehicle`` must be the one the model was built with; ``nominal`` its (body_mass, body_inertia)
+    as compiled (default: the model's now, right for a model not written to before).
     """
     fields = {name: getattr(model, name) for name in VEHICLE_PHYSICS_FIELDS}
-    _write_vehicle_physics(model, fields, vehicles, physics, vehicle or VehicleSpec())
+    if nominal is None:
+        nominal = (model.body_mass.copy(), model.body_inertia.copy())
+    _write_vehicle_physics(model, fields, vehicles, physics, vehicle or VehicleSpec(), nominal)
     mujoco.mj_setConst(model, mujoco.MjData(model))  # derived quantities (subtree masses, ...)
 
 
@@ -269,7 +277,15 @@ def apply_world_vehicle_physics(
     if not 0 <= world < batch.nsim:
         raise ValueError(f"world must be in [0, {batch.nsim}), got {world}")
     fields = {name: batch.expand(name)[world] for name in VEHICLE_PHYSICS_FIELDS}
-    _write_vehicle_physics(batch.model, fields, vehicles, physics, vehicle or VehicleSpec())
+    base = batch.model  # the batch's own fields are never written: they stay as compiled
+    _write_vehicle_physics(
+        base,
+        fields,
+        vehicles,
+        physics,
+        vehicle or VehicleSpec(),
+        (base.body_mass, base.body_inertia),
+    )
     batch.set_const([world])
 
 
