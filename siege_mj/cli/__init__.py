@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
-from siege_mj.cli import bench, calibrate, demo, evaluate, gap, render, replay, train
+from siege_mj.cli import bench, calibrate, demo, evaluate, gap, perf, render, replay, train
 from siege_mj.cli.args import UsageError
 from siege_mj.config import ConfigError
 from siege_mj.sim.errors import PhysicsDivergenceError
@@ -23,7 +23,17 @@ from siege_mj.training.checkpoints import CheckpointError  # imports neither tor
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
 
 # In the order `siege-mj --help` lists them.
-COMMANDS: tuple[ModuleType, ...] = (replay, evaluate, train, render, calibrate, gap, bench, demo)
+COMMANDS: tuple[ModuleType, ...] = (
+    replay,
+    evaluate,
+    train,
+    render,
+    calibrate,
+    gap,
+    bench,
+    perf,
+    demo,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -32,6 +32,7 @@ from siege_mj.config import TaskConfig
 # 8 s to reach its endpoint). The rules do the same work whether or not an episode ends.
 MEASURE_STEPS = 40
 PERF_TASK = TaskConfig(collision_distance_m=0.01, too_far_distance_m=10.0)
+SINGLE_EPISODES = 5  # the single env's window: these many episodes of MEASURE_STEPS steps
 KINEMATIC_WORLDS = (1, 64, 1024, 4096)
 
 
@@ -88,30 +89,34 @@ def single_env_vs_bare(task: TaskConfig, repeats: int) -> Row:
     model, data = env.model, env.data
     substeps = env.task.backend.substeps_for(task.control_dt_s)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    start = np.empty(mujoco.mj_stateSize(model, spec))
-    ctrls: list[np.ndarray] = []
+    starts = [np.empty(mujoco.mj_stateSize(model, spec)) for _ in range(SINGLE_EPISODES)]
+    ctrls: list[list[np.ndarray]] = [[] for _ in range(SINGLE_EPISODES)]
 
     def run_env() -> tuple[int, float]:
-        env.reset(seed=0)  # not timed: a reset (with 0.2 s of settling) is not a step
-        mujoco.mj_getState(model, data, start, spec)
-        ctrls.clear()
         elapsed = 0.0
-        for _ in range(MEASURE_STEPS):
-            t0 = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(actions[0])
-            elapsed += time.perf_counter() - t0
-            ctrls.append(data.ctrl.copy())
-            if terminated or truncated:
-                raise RuntimeError("a perf episode ended early; MEASURE_STEPS is too long")
-        return MEASURE_STEPS, elapsed
+        for seed, (start, episode) in enumerate(zip(starts, ctrls, strict=True)):
+            env.reset(seed=seed)  # not timed: a reset (with 0.2 s of settling) is not a step
+            mujoco.mj_getState(model, data, start, spec)
+            episode.clear()
+            for _ in range(MEASURE_STEPS):
+                t0 = time.perf_counter()
+                _, _, terminated, truncated, _ = env.step(actions[0])
+                elapsed += time.perf_counter() - t0
+                episode.append(data.ctrl.copy())
+                if terminated or truncated:
+                    raise RuntimeError("a perf episode ended early; MEASURE_STEPS is too long")
+        return SINGLE_EPISODES * MEASURE_STEPS, elapsed
 
     def run_bare() -> tuple[int, float]:
-        mujoco.mj_setState(model, data, start, spec)
-        t0 = time.perf_counter()
-        for ctrl in ctrls:
-            data.ctrl[:] = ctrl
-            mujoco.mj_step(model, data, nstep=substeps)
-        return len(ctrls), time.perf_counter() - t0
+        elapsed = 0.0
+        for start, episode in zip(starts, ctrls, strict=True):
+            mujoco.mj_setState(model, data, start, spec)
+            t0 = time.perf_counter()
+            for ctrl in episode:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data, nstep=substeps)
+            elapsed += time.perf_counter() - t0
+        return SINGLE_EPISODES * MEASURE_STEPS, elapsed
 
     env_rate = best_rate(run_env, repeats)
     bare_rate = best_rate(run_bare, repeats)
@@ -228,11 +233,11 @@ def evaluation_rows(episodes: int, repeats: int) -> list[Row]:
     from siege_mj.evaluation.runner import evaluate
 
     task = TaskConfig(scenarios="random")
+    seeds = range(episodes)
     rows = []
     for backend in ("mujoco", "kinematic"):
-        seeds = range(episodes)
 
-        def run(n_worlds: int) -> Callable[[], int]:
+        def run(n_worlds: int, backend: str = backend) -> Callable[[], int]:
             return lambda: len(
                 evaluate("traditional", task, backend, seeds, False, n_worlds=n_worlds).per_episode
             )
@@ -266,17 +271,34 @@ def resident_memory_mb() -> float:
 
 
 def memory_row(n_worlds: int) -> dict[str, float]:
-    """Resident memory added by ``n_worlds`` MuJoCo worlds of the task (built, reset, stepped)."""
+    """Resident memory added by ``n_worlds`` MuJoCo worlds of the task (built, reset, stepped).
+
+    Measured in a fresh interpreter: in this one, memory freed by the other parts would be reused
+    and hide the worlds' cost.
+    """
+    import json
+    import subprocess
+    import sys
+
+    code = f"from siege_mj.reporting.perf import _memory_child; _memory_child({int(n_worlds)})"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _memory_child(n_worlds: int) -> None:
+    """Print the JSON of :func:`memory_row`, measured in this (fresh) process."""
+    import json
+
     from siege_mj.task.worlds import SiegeWorlds
 
+    SiegeWorlds(TaskConfig(), "mujoco", 1).reset([0], [0])  # imports and compiled kernels first
     before = resident_memory_mb()
     worlds = SiegeWorlds(TaskConfig(), "mujoco", n_worlds)
     ids = np.arange(n_worlds)
     worlds.reset(ids, ids)
     worlds.step(_steady_commands(n_worlds, worlds.n))
     after = resident_memory_mb()
-    del worlds
-    return {"worlds": n_worlds, "rss_added_mb": after - before, "rss_mb": after}
+    print(json.dumps({"worlds": n_worlds, "rss_added_mb": after - before, "rss_mb": after}))
 
 
 def training_rate(algo: str, n_envs: int, steps: int, threads: int = 1) -> float:
@@ -378,6 +400,9 @@ def format_perf(results: dict[str, Any]) -> str:
             f"process {memory['rss_mb']:.0f} MB)"
         )
     units = sorted({r["unit"] for r in results["rows"]})
-    lines.append(f"rates in {', '.join(units)}; best of {results['repeats']} per figure, "
-                 f"{results['cpu_count']} cores")  # fmt: skip
+    if units:
+        lines.append(
+            f"rates in {', '.join(units)}; best of {results['repeats']} per figure, "
+            f"{results['cpu_count']} cores"
+        )
     return "\n".join(lines)

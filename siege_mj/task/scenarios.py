@@ -103,7 +103,9 @@ def paper_scenario(task: TaskConfig) -> Scenario:
 
 
 def _uniform_in_disc(rng: np.random.Generator, centre: np.ndarray, radius: float) -> np.ndarray:
-    r = radius * np.sqrt(rng.uniform())
+    # random() is uniform(0, 1) bit for bit (0 + 1·x), and math.sqrt numpy's sqrt, at less cost:
+    # scenarios are drawn at every reset of thousands of worlds.
+    r = radius * math.sqrt(rng.random())
     phi = rng.uniform(-np.pi, np.pi)
     return centre + r * np.array([np.cos(phi), np.sin(phi)])
 
@@ -112,20 +114,22 @@ def random_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
     """A start drawn around the paper's (module constants give the widths), free of collisions."""
     nominal = nominal_pursuer_xy(task.n_pursuers)
     paper_target = np.array(PAPER_TARGET_XY)
+    pursuers = np.empty((task.n_pursuers, 3))
     for _ in range(1000):
-        pursuers_xy = np.array([_uniform_in_disc(rng, p, RANDOM_PURSUER_RADIUS_M) for p in nominal])
-        headings = rng.uniform(-np.pi, np.pi, task.n_pursuers)
+        for i, p in enumerate(nominal):
+            pursuers[i, :2] = _uniform_in_disc(rng, p, RANDOM_PURSUER_RADIUS_M)
+        pursuers[:, 2] = rng.uniform(-np.pi, np.pi, task.n_pursuers)
         target_xy = _uniform_in_disc(rng, paper_target, RANDOM_TARGET_RADIUS_M)
-        endpoint = default_endpoint(target_xy, pursuers_xy, task.evader.endpoint_distance_m)
-        heading_offset = np.radians(
+        endpoint = default_endpoint(target_xy, pursuers[:, :2], task.evader.endpoint_distance_m)
+        heading_offset = math.radians(
             rng.uniform(-RANDOM_TARGET_HEADING_DEG, RANDOM_TARGET_HEADING_DEG)
         )
         scenario = Scenario(
             target=np.array([*target_xy, _heading_to(target_xy, endpoint) + heading_offset]),
-            pursuers=np.c_[pursuers_xy, headings],
+            pursuers=pursuers.copy(),
             endpoint=endpoint,
         )
-        if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
+        if _start_is_valid(scenario, task, START_CLEARANCE_M):
             return scenario
     raise ScenarioError(_crowded(task, "random"))
 
@@ -151,7 +155,7 @@ def surround_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
     for _ in range(1000):
         target_xy = _uniform_in_disc(rng, paper_target, RANDOM_TARGET_RADIUS_M)
         scenario = scenario_around(task, rng, target_xy, WIDE_PURSUER_RANGE_M)
-        if not start_problems(scenario, task, clearance_m=START_CLEARANCE_M):
+        if _start_is_valid(scenario, task, START_CLEARANCE_M):
             return scenario
     raise ScenarioError(_crowded(task, "wide"))
 
@@ -169,6 +173,20 @@ def wide_scenario(task: TaskConfig, rng: np.random.Generator) -> Scenario:
     if rng.uniform() < 0.5:
         return random_scenario(task, rng)
     return surround_scenario(task, rng)
+
+
+def _start_is_valid(scenario: Scenario, task: TaskConfig, clearance_m: float) -> bool:
+    """``not start_problems(...)``, without building the messages (the common case of a draw)."""
+    limit = task.collision_distance_m + clearance_m
+    xy = np.vstack([scenario.pursuers[:, :2], scenario.target[None, :2]])
+    for i in range(len(xy)):
+        for j in range(i + 1, len(xy)):
+            if _norm(xy[i] - xy[j]) <= limit:
+                return False
+    target = scenario.target[:2]
+    if any(_norm(p[:2] - target) >= task.too_far_distance_m for p in scenario.pursuers):
+        return False
+    return _norm(scenario.endpoint - target) > task.evader.endpoint_reached_m
 
 
 def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.0) -> list[str]:

@@ -328,7 +328,13 @@ class SiegeWorlds:
         episode has ended.
         """
         act = self._all if active is None else active
-        if (self.judgement.outcome[act] != rules.RUNNING).any() or not self.started[act].all():
+        if active is None:
+            stale = self.judgement.outcome.any() or not self.started.all()
+        else:
+            stale = (self.judgement.outcome[act] != rules.RUNNING).any() or not self.started[
+                act
+            ].all()
+        if stale:
             ended = np.flatnonzero(act & (self.ended | ~self.started)).tolist()
             raise RuntimeError(f"the episode of world(s) {ended} has ended; call reset()")
         p, params, j = self.poses, self.params, self.judgement

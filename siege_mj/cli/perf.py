@@ -1,0 +1,71 @@
+"""``siege-mj perf``: what the task costs over its physics and what batching buys
+(siege_mj/reporting/perf.py)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from siege_mj.cli.args import add_no_progress, comma_list, positive_int
+
+SECTIONS = ("single", "batched", "threads", "kinematic", "eval", "memory", "train")
+
+
+def add_parser(subparsers: Any) -> None:
+    """The ``perf`` sub-command."""
+    p = subparsers.add_parser(
+        "perf",
+        help="measure the task's overhead over bare physics and the speed-up of batched worlds",
+        description=(
+            "Measure, in one run: the single env against its bare physics (the same trajectory "
+            "stepped with mj_step); 64 batched worlds against bare Batch.step; thread scaling at "
+            "64 worlds; the kinematic twin at 1, 64, 1024 and 4096 worlds; 100 Traditional "
+            "evaluation episodes batched against one at a time; the resident memory of 1024 "
+            "MuJoCo worlds; and SB3 training env-steps/s of every algorithm at n_envs 1 and 8. "
+            "Prints ratios, each with the two rates it divides; every figure is the best of "
+            "--repeats timed windows. Takes a few minutes; other load on the machine lowers the "
+            "ratios that use several cores."
+        ),
+    )
+    p.add_argument(
+        "--json", metavar="OUT", type=Path, help="also write the figures as JSON (atomically)"
+    )
+    p.add_argument(
+        "--repeats",
+        type=positive_int,
+        default=3,
+        metavar="N",
+        help="timed windows per figure, the best kept (default: 3)",
+    )
+    p.add_argument(
+        "--only",
+        type=comma_list,
+        metavar="PARTS",
+        help=f"comma-separated parts to run, of {', '.join(SECTIONS)} (default: all)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="tiny sizes (8 batched worlds, short windows): checks that everything runs",
+    )
+    add_no_progress(p)
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run the measurements and print (and optionally write) them."""
+    from siege_mj.cli.args import UsageError
+    from siege_mj.files import write_json_atomic
+    from siege_mj.reporting.perf import format_perf, run_perf
+
+    unknown = sorted(set(args.only or ()) - set(SECTIONS))
+    if unknown:
+        raise UsageError(f"--only: unknown part {unknown[0]!r} (parts: {', '.join(SECTIONS)})")
+    results = run_perf(
+        quick=args.quick, repeats=args.repeats, progress=not args.no_progress, sections=args.only
+    )
+    print(format_perf(results))
+    if args.json:
+        write_json_atomic(args.json, results)
+        print(f"wrote {args.json}")
