@@ -688,7 +688,7 @@ class TrainConfig:
     algo: str = "attn_sac"
     total_steps: int = 300_000
     backend: str = "mujoco"
-    n_envs: int = 1
+    n_envs: int = 1  # > 1: one SiegeVecEnv of batched worlds (1: a single env, the shipped runs)
     learning_rate: float = 3e-4
     buffer_size: int = 1_000_000
     batch_size: int = 256
@@ -697,6 +697,8 @@ class TrainConfig:
     ent_coef: float | str = (
         "auto"  # SAC: "auto" (tuned), "auto_0.1" (tuned from 0.1) or a fixed float
     )
+    # Both per env step at any n_envs: on n_envs > 1 batched worlds, SB3 gets the same updates per
+    # env step (training/run.sb3_update_schedule; 2 and 1 on 8 worlds: 4 updates per vec step).
     train_freq: int = 2  # Table 1: update every 2 env steps
     gradient_steps: int = 1
     learning_starts: int = 5_000

@@ -348,7 +348,7 @@ class TraditionalController:
 
     def commands(self, state: SiegeState) -> np.ndarray:
         """(n, 2) [v m/s, ω rad/s] per pursuer, within the vehicle's envelope."""
-        return self._commands(_ONE_WORLD, *_world_arrays(state))[0]
+        return self.world_commands(_ONE_WORLD, *_world_arrays(state))[0]
 
     def world_commands(
         self,
@@ -360,18 +360,6 @@ class TraditionalController:
     ) -> np.ndarray:
         """(k, n, 2) commands of worlds ``rows`` (indices) from their states: (k, 3) target
         poses, (k, 2) target velocities, (k, n, 3) pursuer poses and (k, n, 2) velocities."""
-        return self._commands(
-            np.asarray(rows), target_pose, target_velocity, pursuer_poses, pursuer_velocities
-        )
-
-    def _commands(
-        self,
-        rows: np.ndarray,
-        target_pose: np.ndarray,
-        target_velocity: np.ndarray,
-        pursuer_poses: np.ndarray,
-        pursuer_velocities: np.ndarray,
-    ) -> np.ndarray:
         g = self.gains
         u = self._desired(rows, target_pose, target_velocity, pursuer_poses, pursuer_velocities)
         yaw = np.asarray(pursuer_poses, dtype=float)[..., 2]

@@ -30,6 +30,7 @@ from gymnasium.vector.utils import batch_space
 from siege_mj.config import TaskConfig, task_overrides
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
+from siege_mj.task.rules import REWARD_TERMS
 from siege_mj.task.worlds import SiegeWorlds
 
 _EPISODE_SEED_BOUND = 2**31 - 1  # SiegeEnv.reset draws episode seeds below this
@@ -56,6 +57,11 @@ class WorldRunner:
         self.worlds = SiegeWorlds(config, backend, int(n_worlds), nthread)
         self.n_worlds = self.worlds.n_worlds
         self.rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(n_worlds)]
+        # The infos' fixed parts: every key's mask (all worlds; read-only, shared) and term names.
+        self._every_world = np.ones(self.n_worlds, dtype=bool)
+        self._every_world.setflags(write=False)
+        self._term_names = REWARD_TERMS[config.reward.kind]
+        self._term_masks = {f"_{name}": self._every_world for name in self._term_names}
 
     def reset(self, seed: int | Sequence[int | None] | None = None) -> np.ndarray:
         """Start an episode in every world; ``seed``: an int (world w gets seed + w), one seed
@@ -109,22 +115,31 @@ class WorldRunner:
     def step_infos(self) -> dict[str, Any]:
         """Gymnasium-style infos of the last step: per-world arrays, each with its ``_key`` mask
         (the keys every step has; the full single-env info of world w is ``worlds.info(w)``)."""
-        worlds, j = self.worlds, self.worlds.judgement
-        values: dict[str, Any] = {
+        worlds, j, every = self.worlds, self.worlds.judgement, self._every_world
+        terms = {name: j.terms[:, k].copy() for k, name in enumerate(self._term_names)}
+        terms.update(self._term_masks)
+        return {
             "time_s": worlds.time_s.copy(),
-            "reward_terms": {
-                name: j.terms[:, k].copy() for k, name in enumerate(_term_names(self.config))
-            },
+            "_time_s": every,
+            "reward_terms": terms,
+            "_reward_terms": every,
             "individual_rewards": j.individual.copy(),
+            "_individual_rewards": every,
             "cooperative_reward": j.cooperative.copy(),
+            "_cooperative_reward": every,
             "target_evading": worlds.target_evading.copy(),
+            "_target_evading": every,
             "distances_m": j.distances.copy(),
+            "_distances_m": every,
             "target_inside_polygon": j.inside.copy(),
+            "_target_inside_polygon": every,
             "encircled": j.encircled.copy(),
+            "_encircled": every,
             "captured_now": j.captured_now.copy(),
+            "_captured_now": every,
             "episode_seed": worlds.seeds.copy(),
+            "_episode_seed": every,
         }
-        return _masked(values, np.ones(self.n_worlds, dtype=bool))
 
     def final_infos(self, ended: np.ndarray) -> dict[str, Any]:
         """Gymnasium-style ``final_info`` of the ``ended`` worlds: ``outcome`` and the ``episode``
@@ -154,12 +169,6 @@ def _masked(values: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
         out[key] = _masked(value, mask) if isinstance(value, dict) else value
         out[f"_{key}"] = mask
     return out
-
-
-def _term_names(config: TaskConfig) -> tuple[str, ...]:
-    from siege_mj.task.rules import REWARD_TERMS
-
-    return REWARD_TERMS[config.reward.kind]
 
 
 def _spaces(config: TaskConfig) -> tuple[gym.spaces.Box, gym.spaces.Box]:

@@ -21,8 +21,11 @@ def saturate(
     commands = np.asarray(commands, dtype=float)
     if out is None:
         out = np.empty_like(commands)
-    np.clip(commands[..., 0], spec.min_speed_mps, spec.max_speed_mps, out=out[..., 0])
-    np.clip(commands[..., 1], -spec.max_yaw_rate_radps, spec.max_yaw_rate_radps, out=out[..., 1])
+    # np.clip's value, min(max(x, low), high), without its Python wrapper's cost.
+    np.maximum(commands[..., 0], spec.min_speed_mps, out=out[..., 0])
+    np.minimum(out[..., 0], spec.max_speed_mps, out=out[..., 0])
+    np.maximum(commands[..., 1], -spec.max_yaw_rate_radps, out=out[..., 1])
+    np.minimum(out[..., 1], spec.max_yaw_rate_radps, out=out[..., 1])
     return out
 
 
