@@ -18,7 +18,6 @@ This module is the one home of checkpoint lookup: :func:`find_checkpoint`,
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 import sys
@@ -195,38 +194,22 @@ class _ActionWorlds:
         return actions_to_commands(actions, self.policy.vehicle_spec, task.n)
 
 
-class _CopiedWorlds:
-    """Any :class:`Policy`: one deep copy per world (its per-episode state apart)."""
+def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy | None:
+    """``policy`` for W worlds, each acting exactly as ``policy`` does in one env; None if it
+    cannot be (then evaluation plays one episode at a time).
 
-    def __init__(self, policy: Policy, n_worlds: int) -> None:
-        self.copies = [copy.deepcopy(policy) for _ in range(n_worlds)]
-
-    def reset(self, worlds: np.ndarray) -> None:
-        for world in worlds.tolist():
-            self.copies[world].reset()
-
-    def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
-        return np.stack(
-            [
-                np.asarray(
-                    self.copies[w].commands(task.state(w), task.observations[w]), dtype=float
-                )
-                for w in worlds.tolist()
-            ]
-        )
-
-
-def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy:
-    """``policy`` for W worlds: each world acts exactly as ``policy`` does in one env.
-
-    A scripted controller with a ``for_worlds(W)`` method drives every world in one computation;
-    an :class:`ActionPolicy` without per-episode state acts per world; anything else is copied.
+    A scripted controller with a ``for_worlds(W)`` method drives every world in one computation; an
+    :class:`ActionPolicy` without per-episode state acts per world; a policy object that has its own
+    ``for_worlds(W)`` returns its :class:`WorldPolicy`. Any other policy may keep per-episode state
+    or record what it sees, which copies per world would hide from its caller: it gets None.
     """
     if isinstance(policy, ScriptedPolicy) and hasattr(policy.controller, "for_worlds"):
         return _ControllerWorlds(policy.controller.for_worlds(n_worlds))
     if isinstance(policy, ActionPolicy) and policy.reset_fn is None:
         return _ActionWorlds(policy)
-    return _CopiedWorlds(policy, n_worlds)
+    if hasattr(policy, "for_worlds"):
+        return policy.for_worlds(n_worlds)  # type: ignore[no-any-return]
+    return None
 
 
 def _traditional(task: TaskConfig) -> Policy:

@@ -76,8 +76,10 @@ def run_episodes(
     """
     seeds = [int(s) for s in seeds]
     n_worlds = min(n_worlds, len(seeds))
-    worlds = SiegeWorlds(task_config, backend, n_worlds, nthread)
     driver = world_policy(policy, n_worlds)
+    if driver is None:
+        raise ValueError(f"{type(policy).__name__} cannot act in several worlds (world_policy)")
+    worlds = SiegeWorlds(task_config, backend, n_worlds, nthread)
     shape = (n_worlds, worlds.n, 2)
     episode_of = np.arange(n_worlds)  # which seed's episode each world plays
     results: list[dict[str, Any] | None] = [None] * len(seeds)
@@ -181,7 +183,8 @@ def evaluate(
     nthread: int | None = None,
 ) -> EvalResult:
     """Run one episode per seed, on ``n_worlds`` batched worlds (default: up to
-    :data:`DEFAULT_WORLDS`; 1: a single :class:`SiegeTask`, reset per episode).
+    :data:`DEFAULT_WORLDS`; 1, or a policy :func:`world_policy` cannot spread over worlds: a single
+    :class:`SiegeTask`, reset per episode).
 
     Either way the per-episode records are the same (:func:`run_episodes`). ``nthread``: the
     batched MuJoCo backend's threads (default all cores). ``policy`` is a :class:`Policy` or a
@@ -211,7 +214,7 @@ def evaluate(
             bar.update()
             bar.set_postfix(success=f"{successes}/{bar.n}", refresh=False)
 
-        if n_worlds == 1:
+        if n_worlds == 1 or world_policy(policy, n_worlds) is None:
             task = SiegeTask(task_config, backend)
             episodes = []
             for seed in seeds:
