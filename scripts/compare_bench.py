@@ -5,8 +5,11 @@
 
 REFERENCE and NEW are ``siege-mj bench`` results.json files. Without NEW, every algorithm of the
 reference is evaluated again in this process on the reference's episodes (seeds, scenarios,
-backend). Every per-episode field (outcome, steps, capture and formation times, path length) must
-match exactly; the script prints one line per algorithm and exits 1 on any difference.
+backend). Every per-episode field (outcome, steps, capture and formation times) must match
+exactly and the path length to 1 µm, the rule of tests/test_regression.py (path lengths sum
+hypotenuses, whose last bit C's ``hypot`` and CPython's ``math.hypot`` round differently, and
+float32 policy outputs, which differ between CPUs); the script prints one line per algorithm, with
+the largest path-length difference, and exits 1 on any difference.
 """
 
 from __future__ import annotations
@@ -32,6 +35,14 @@ def rerun(reference: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
     }
 
 
+def same_episode(old: dict[str, Any], new: dict[str, Any]) -> bool:
+    """Every field equal, the path length to 1 µm."""
+    exact = [key for key in old if key != "path_length_m"]
+    return all(old[k] == new.get(k) for k in exact) and (
+        abs(old["path_length_m"] - new["path_length_m"]) < 1e-6
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -54,14 +65,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: missing from the new results")
             differences += 1
             continue
-        changed = [o["seed"] for o, n in zip(old_episodes, new_episodes, strict=False) if o != n]
+        pairs = list(zip(old_episodes, new_episodes, strict=False))
+        changed = [o["seed"] for o, n in pairs if not same_episode(o, n)]
+        path_delta = max(
+            (abs(o["path_length_m"] - n["path_length_m"]) for o, n in pairs), default=0
+        )
         changed += [e["seed"] for e in old_episodes[len(new_episodes) :]]
         outcomes = sum(
             o["outcome"] == n["outcome"] for o, n in zip(old_episodes, new_episodes, strict=False)
         )
         print(
             f"{name}: {len(old_episodes) - len(changed)}/{len(old_episodes)} episodes identical, "
-            f"{outcomes}/{len(old_episodes)} outcomes equal"
+            f"{outcomes}/{len(old_episodes)} outcomes equal, path lengths within {path_delta:.1e} m"
             + (f"; differing seeds {changed[:10]}" if changed else "")
         )
         differences += len(changed)
