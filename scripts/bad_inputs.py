@@ -833,6 +833,14 @@ def cases() -> list[Case]:
         "--out", "{d}/o.csv"), ("--backend",))  # fmt: skip
     add("flag calibrate kinematic", ("calibrate", "{d}/good_log.csv", "--backend", "kinematic",
         "--out", "{d}/fit.toml"), ("--backend",))  # fmt: skip
+    for flag in ("--worlds", "--threads"):
+        for value in ("0", "-1", "abc", "1.5"):
+            add(f"flag eval {flag} {value}", (*EVAL_K, flag, value), (flag,))
+    add("ok eval batched worlds", (*EVAL_K[:3], "3", *EVAL_K[4:], "--worlds", "2", "--threads",
+        "1"), None)  # fmt: skip
+    add("flag perf --only bogus", ("perf", "--only", "bogus"), ("--only", "bogus"))
+    for value in ("0", "abc"):
+        add(f"flag perf --repeats {value}", ("perf", "--repeats", value), ("--repeats",))
     add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
