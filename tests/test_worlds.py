@@ -187,3 +187,21 @@ def test_batched_evaluation_replays_the_loop_with_randomized_physics():
     loop = evaluate("traditional", task, "mujoco", range(7), False, n_worlds=1)
     batched = evaluate("traditional", task, "mujoco", range(7), False, n_worlds=3, nthread=2)
     assert batched.per_episode == loop.per_episode
+
+
+def test_gymnasium_vector_episode_statistics_count_the_worlds_episodes():
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+
+    env = RecordEpisodeStatistics(SiegeVectorEnv(4, "kinematic", max_steps=15))
+    env.reset(seed=0)
+    actions = np.random.default_rng(2).uniform(-1, 1, (40, 4, 6))
+    seen = 0
+    for action in actions:
+        _, _, terminated, truncated, infos = env.step(action)
+        ended = terminated | truncated
+        if ended.any():
+            assert infos["_episode"].tolist() == ended.tolist()
+            lengths = infos["episode"]["l"][ended]
+            assert lengths.tolist() == infos["final_info"]["episode"]["steps"][ended].tolist()
+            seen += int(ended.sum())
+    assert seen >= 4
