@@ -387,6 +387,7 @@ def judge(
     weights,
     individual,
     cooperative,
+    observation,
 ) -> None:
     """After a control step of the active worlds: capture, terminations, reward and bookkeeping.
 
@@ -400,6 +401,10 @@ def judge(
     Terminations in priority order: collision (any distance ≤ collision_distance_m), too_far (any
     pursuer ≥ too_far_distance_m from the target), captured (eq. 2 held for hold_steps steps in a
     row), escaped (target at its endpoint); timeout after max_steps steps.
+
+    ``observation`` is () or, when the pursuers observe the true poses, (target speeds (W,),
+    pursuer speeds (W, n), low, high, out): then each world's observation is written too (one call
+    instead of two: every call's cost grows after the physics has evicted the caches).
     """
     dist, bear, angles, pair_d, pair_a, inside, encircled, captured_now = geometry
     n = pursuers.shape[1]
@@ -463,6 +468,11 @@ def judge(
             r_angle,
             dense,
         )
+        if len(observation):
+            target_speed, pursuer_speeds, low, high, out = observation
+            _observe_world(
+                params, target, pursuers, target_speed, pursuer_speeds, geometry, w, low, high, out
+            )
 
 
 @_jit
@@ -476,45 +486,55 @@ def observe(
     noise, else :func:`measure_geometry` of the measured ones. Values are computed in float64, cast
     to float32 and clipped to [``low``, ``high``].
     """
+    for w in worlds:
+        _observe_world(
+            params, target, pursuers, target_speed, pursuer_speeds, geometry, w, low, high, out
+        )
+
+
+@_jit
+def _observe_world(
+    params, target, pursuers, target_speed, pursuer_speeds, geometry, w, low, high, out
+) -> None:
+    """:func:`observe` of world w."""
     dist, bear, _, pair_d, pair_a, _, _, _ = geometry
     kind = int(params[OBSERVATION_KIND])
     n, pairs = pursuers.shape[1], pair_d.shape[1]
-    for w in worlds:
-        k = 0
+    k = 0
+    for i in range(n):
+        out[w, k] = dist[w, i]
+        k += 1
+    for i in range(pairs):
+        out[w, k] = pair_d[w, i]
+        k += 1
+    for i in range(pairs):
+        out[w, k] = pair_a[w, i]
+        k += 1
+    for i in range(n):
+        out[w, k] = pursuer_speeds[w, i] - target_speed[w]
+        k += 1
+    if kind != 2:
         for i in range(n):
-            out[w, k] = dist[w, i]
+            out[w, k] = _wrap(pursuers[w, i, 2])
             k += 1
-        for i in range(pairs):
-            out[w, k] = pair_d[w, i]
-            k += 1
-        for i in range(pairs):
-            out[w, k] = pair_a[w, i]
-            k += 1
+        out[w, k] = _wrap(target[w, 2])
+        k += 1
+    if kind != 0:
         for i in range(n):
-            out[w, k] = pursuer_speeds[w, i] - target_speed[w]
-            k += 1
-        if kind != 2:
-            for i in range(n):
-                out[w, k] = _wrap(pursuers[w, i, 2])
-                k += 1
-            out[w, k] = _wrap(target[w, 2])
-            k += 1
-        if kind != 0:
-            for i in range(n):
-                # The pursuer -> target direction is the target -> pursuer bearing plus π.
-                relative = bear[w, i] + math.pi - pursuers[w, i, 2]
-                out[w, k], out[w, k + 1] = math.sin(relative), math.cos(relative)
-                k += 2
-        if kind == 2:
-            for i in range(n):
-                side = bear[w, i] - target[w, 2]
-                out[w, k], out[w, k + 1] = math.sin(side), math.cos(side)
-                k += 2
-        for k in range(out.shape[1]):
-            if out[w, k] < low[k]:
-                out[w, k] = low[k]
-            if out[w, k] > high[k]:
-                out[w, k] = high[k]
+            # The pursuer -> target direction is the target -> pursuer bearing plus π.
+            relative = bear[w, i] + math.pi - pursuers[w, i, 2]
+            out[w, k], out[w, k + 1] = math.sin(relative), math.cos(relative)
+            k += 2
+    if kind == 2:
+        for i in range(n):
+            side = bear[w, i] - target[w, 2]
+            out[w, k], out[w, k + 1] = math.sin(side), math.cos(side)
+            k += 2
+    for k in range(out.shape[1]):
+        if out[w, k] < low[k]:
+            out[w, k] = low[k]
+        if out[w, k] > high[k]:
+            out[w, k] = high[k]
 
 
 @_jit

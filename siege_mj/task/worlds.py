@@ -356,17 +356,21 @@ class SiegeWorlds:
         if diverged is not None and diverged.any():
             lost = act & diverged
             live = act & ~diverged
-        p = self.poses
+        p, v = self.poses, self.velocities
+        # Without pose noise the observation is of the true poses: judge writes it as well.
+        observation = () if self._noisy else (
+            v[:, -1, 0], v[:, :-1, 0], self._low, self._high, self.observations
+        )  # fmt: skip
         rules.judge(
             params, p[:, -1], p[:, :-1], before, self.endpoints, self.time_s, live,
             self.steps, self.streak, self.path_length_m, self.formation_time_s,
             self.capture_time_s, self.previous_dense, j.geometry, j.outcome, j.reward, j.terms,
-            j.weights, j.individual, j.cooperative,
+            j.weights, j.individual, j.cooperative, observation,
         )  # fmt: skip
         if live is not act:
             self._lose(np.flatnonzero(lost))
-        ids = self._all_ids if live is self._all else np.flatnonzero(live)
-        self._observe(ids)
+        if self._noisy:
+            self._observe(self._all_ids if live is self._all else np.flatnonzero(live))
 
     def _lose(self, worlds: np.ndarray) -> None:
         """Worlds whose simulation failed this step: outcome diverged, nothing else counts."""
