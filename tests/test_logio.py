@@ -194,7 +194,7 @@ def test_track_rejects_bad_shapes_names_and_times():
     with pytest.raises(ValueError, match="strictly increasing"):
         VehicleTrack("target", np.array([0.0, 0.0]), np.zeros((2, 3)), np.zeros((2, 2)))
     with pytest.raises(ValueError, match="NaN"):
-        VehicleTrack("target", np.zeros(1), np.full((1, 3), np.nan), np.zeros((1, 2)))
+        VehicleTrack("target", np.array([np.nan]), np.zeros((1, 3)), np.zeros((1, 2)))
 
 
 def test_track_lookup_error_lists_known_vehicles(tmp_path):
@@ -264,14 +264,9 @@ def test_not_a_number_message_matches_the_documented_example(tmp_path):
     assert read_error(path) == f"{path} line 7, column 'yaw': 'abc' is not a number"
 
 
-@pytest.mark.parametrize("column", ["t", "x", "y", "yaw", "cmd_v", "cmd_w"])
-def test_empty_value_is_not_a_number(tmp_path, column):
-    values = dict(zip(COLUMNS, ["0", "target", "1", "2", "3", "4", "5"], strict=True))
-    values[column] = ""
-    path = write_text(tmp_path, f"{HEADER}\n{','.join(values.values())}\n")
-    msg = read_error(path)
-    assert_where(msg, path, 2, column)
-    assert "not a number" in msg
+def test_empty_time_is_not_a_number(tmp_path):
+    path = write_text(tmp_path, f"{HEADER}\n,target,1,2,3,4,5\n")
+    assert read_error(path) == f"{path} line 2, column 't': '' is not a number"
 
 
 @pytest.mark.parametrize("bad", ["nan", "NaN", "inf", "-inf", "Infinity", "1e999"])
@@ -448,3 +443,239 @@ def test_path_given_as_str_is_named_as_given(tmp_path):
     path = write_text(tmp_path, f"{HEADER}\n0,target,x,0,0,0,0\n")
     msg = read_error(str(path))
     assert_where(msg, str(path), 2, "x")
+
+
+# --- sparse rows: poses and commands logged as separate streams ------------------------------
+
+NAN3, NAN2 = [np.nan] * 3, [np.nan] * 2
+
+
+def test_pose_only_rows_hold_the_previous_command(tmp_path):
+    path = write_text(
+        tmp_path,
+        f"{HEADER}\n"
+        "0.0,target,0,0,0,0.3,0.1\n"
+        "0.1,target,0.03,0,0.01,,\n"
+        "0.2,target,0.06,0,0.02, , \n"  # whitespace-only is empty too
+        "0.3,target,0.09,0,0.03,0.2,0\n"
+        "0.4,target,0.11,0,0.03,,\n",
+    )
+    track = read_log(path).track("target")
+    np.testing.assert_array_equal(track.has_pose, [True] * 5)
+    np.testing.assert_array_equal(track.has_cmd, [True, False, False, True, False])
+    np.testing.assert_array_equal(track.pose[:, 0], [0, 0.03, 0.06, 0.09, 0.11])
+    np.testing.assert_array_equal(
+        track.cmd, [[0.3, 0.1], NAN2, NAN2, [0.2, 0.0], NAN2]
+    )  # NaN rows compare equal here
+    np.testing.assert_array_equal(
+        track.held_cmd, [[0.3, 0.1], [0.3, 0.1], [0.3, 0.1], [0.2, 0.0], [0.2, 0.0]]
+    )
+
+
+def test_command_only_rows(tmp_path):
+    path = write_text(
+        tmp_path,
+        f"{HEADER}\n0.0,pursuer0,1,2,0.5,0.1,0\n0.5,pursuer0,,,,0.2,0.3\n1.0,pursuer0,1.1,2,0.6,,\n",
+    )
+    track = read_log(path).track("pursuer0")
+    np.testing.assert_array_equal(track.has_pose, [True, False, True])
+    np.testing.assert_array_equal(track.has_cmd, [True, True, False])
+    assert np.isnan(track.pose[1]).all()
+    np.testing.assert_array_equal(track.pose[[0, 2]], [[1, 2, 0.5], [1.1, 2, 0.6]])
+    np.testing.assert_array_equal(track.held_cmd, [[0.1, 0], [0.2, 0.3], [0.2, 0.3]])
+
+
+def test_commands_at_5hz_and_poses_at_20hz_interleaved(tmp_path):
+    """A command stream at 5 Hz starting at 0.02 s, a pose stream at 20 Hz from 0 s, merged."""
+    pose_t = [round(0.05 * k, 2) for k in range(21)]
+    cmd_t = [round(0.02 + 0.2 * k, 2) for k in range(5)]
+    rows = [(t, f"{t},target,{t},0,0,,") for t in pose_t]
+    rows += [(t, f"{t},target,,,,{k / 10},-{k / 10}") for k, t in enumerate(cmd_t)]
+    path = write_text(tmp_path, HEADER + "\n" + "".join(r + "\n" for _, r in sorted(rows)))
+    track = read_log(path).track("target")
+    np.testing.assert_array_equal(track.t, sorted(pose_t + cmd_t))
+    np.testing.assert_array_equal(track.t[track.has_pose], pose_t)
+    np.testing.assert_array_equal(track.t[track.has_cmd], cmd_t)
+    assert not (track.has_pose & track.has_cmd).any()
+    np.testing.assert_array_equal(track.pose[track.has_pose, 0], pose_t)
+    # In effect at each row: the latest command at or before it, (0, 0) before the first.
+    latest = np.searchsorted(cmd_t, track.t, side="right") - 1
+    expected = np.where((latest >= 0)[:, None], np.c_[latest / 10, -latest / 10], 0.0)
+    np.testing.assert_array_equal(track.held_cmd, expected)
+    assert track.held_cmd[0].tolist() == [0.0, 0.0]  # t=0: pose only, not yet commanded
+
+
+def test_irregular_pose_times_and_a_2s_gap(tmp_path):
+    pose_t = [0.0, 0.07, 0.19, 0.2, 2.2, 2.23, 2.4]  # irregular, and nothing for 2 s
+    rows = [f"{t},pursuer1,{t},1,0,,\n" for t in pose_t]
+    rows[0] = "0.0,pursuer1,0.0,1,0,0.4,0\n"
+    path = write_text(tmp_path, HEADER + "\n" + "".join(rows))
+    track = read_log(path).track("pursuer1")
+    np.testing.assert_array_equal(track.t, pose_t)
+    np.testing.assert_array_equal(track.pose[:, 0], pose_t)
+    assert track.has_pose.all() and track.has_cmd.tolist() == [True] + [False] * 6
+    np.testing.assert_array_equal(track.held_cmd, np.tile([0.4, 0.0], (7, 1)))
+
+
+def test_two_vehicles_with_different_time_stamps(tmp_path):
+    path = write_text(
+        tmp_path,
+        f"{HEADER}\n"
+        "0.0,pursuer0,0,0,0,0.1,0\n"
+        "0.03,target,1,1,0,,\n"  # the target is not commanded until 0.31 s
+        "0.25,pursuer0,0.02,0,0,,\n"
+        "0.31,target,,,,0.2,0.5\n"
+        "0.5,pursuer0,,,,0.3,0\n"
+        "0.62,target,1.05,1,0.1,,\n",
+    )
+    log = read_log(path)
+    assert log.vehicles == ("pursuer0", "target")
+    p0, target = log.track("pursuer0"), log.track("target")
+    np.testing.assert_array_equal(p0.t, [0.0, 0.25, 0.5])
+    np.testing.assert_array_equal(p0.has_pose, [True, True, False])
+    np.testing.assert_array_equal(p0.held_cmd, [[0.1, 0], [0.1, 0], [0.3, 0]])
+    np.testing.assert_array_equal(target.t, [0.03, 0.31, 0.62])
+    np.testing.assert_array_equal(target.has_pose, [True, False, True])
+    np.testing.assert_array_equal(target.held_cmd, [[0, 0], [0.2, 0.5], [0.2, 0.5]])
+
+
+@pytest.mark.parametrize(
+    ("cells", "column", "given"),
+    [
+        ("1,,3", "y", "x"),
+        (",2,3", "x", "y"),
+        (",,3", "x", "yaw"),
+        ("1, ,", "y", "x"),
+    ],
+)
+def test_partial_pose_cells(tmp_path, cells, column, given):
+    path = write_text(tmp_path, f"{HEADER}\n0,target,1,2,3,4,5\n1,target,{cells},4,5\n")
+    assert read_error(path) == (
+        f"{path} line 3, column {column!r}: empty while {given!r} is given: pose cells "
+        "(x, y, yaw) must be all given or all empty"
+    )
+
+
+@pytest.mark.parametrize(
+    ("cells", "column", "given"), [("4,", "cmd_w", "cmd_v"), (" ,5", "cmd_v", "cmd_w")]
+)
+def test_partial_cmd_cells(tmp_path, cells, column, given):
+    path = write_text(tmp_path, f"{HEADER}\n0,target,1,2,3,4,5\n1,target,,,,{cells}\n")
+    assert read_error(path) == (
+        f"{path} line 3, column {column!r}: empty while {given!r} is given: command cells "
+        "(cmd_v, cmd_w) must be all given or all empty"
+    )
+
+
+def test_partial_cells_are_named_in_a_shuffled_header(tmp_path):
+    path = write_text(tmp_path, "cmd_w,yaw,vehicle,y,t,cmd_v,x\n5,,target,,0,4,1\n")
+    assert read_error(path) == (
+        f"{path} line 2, column 'y': empty while 'x' is given: pose cells (x, y, yaw) must be "
+        "all given or all empty"
+    )
+
+
+@pytest.mark.parametrize("cells", [",,,,", " , ,\t, ,  "])
+def test_row_with_neither_pose_nor_command(tmp_path, cells):
+    path = write_text(tmp_path, f"{HEADER}\n0,target,1,2,3,4,5\n1,target,{cells}\n")
+    assert read_error(path) == f"{path} line 3: row has neither a pose nor a command"
+
+
+def test_a_given_cell_of_a_sparse_row_is_still_checked(tmp_path):
+    path = write_text(tmp_path, f"{HEADER}\n0,target,1,2,3,4,5\n1,target,,,,nan,0\n")
+    assert read_error(path) == f"{path} line 3, column 'cmd_v': 'nan' is not finite"
+
+
+def test_round_trip_of_a_sparse_log_is_bit_for_bit(tmp_path):
+    tracks = [
+        VehicleTrack(
+            "pursuer0",
+            np.array([0.0, 0.1, 1 / 3, 2.5]),
+            np.array([[0.1, -0.0, math.pi], NAN3, [1e-300, 2.0, -1.0], [5e-324, 0.0, 7.0]]),
+            np.array([[1 / 7, 0.0], [0.2, -0.3], NAN2, NAN2]),
+        ),
+        VehicleTrack(
+            "target",
+            np.array([0.05, 0.1]),
+            np.array([NAN3, [1.0, 2.0, 3.0]]),
+            np.array([[0.0, 0.1], NAN2]),
+        ),
+    ]
+    first = tmp_path / "a.csv"
+    write_log(first, tracks)
+    assert first.read_text().splitlines() == [
+        HEADER,
+        "0.0,pursuer0,0.1,-0.0,3.141592653589793,0.14285714285714285,0.0",
+        "0.05,target,,,,0.0,0.1",
+        "0.1,pursuer0,,,,0.2,-0.3",
+        "0.1,target,1.0,2.0,3.0,,",
+        "0.3333333333333333,pursuer0,1e-300,2.0,-1.0,,",
+        "2.5,pursuer0,5e-324,0.0,7.0,,",
+    ]
+    log = read_log(first)
+    for tr in tracks:
+        back = log.track(tr.name)
+        for a, b in ((back.t, tr.t), (back.pose, tr.pose), (back.cmd, tr.cmd)):
+            assert a.tobytes() == b.tobytes()  # NaN and -0.0 bits included
+        assert back.held_cmd.tobytes() == tr.held_cmd.tobytes()
+    second = tmp_path / "b.csv"
+    write_log(second, log)
+    assert second.read_text() == first.read_text()
+
+
+def test_min_rows_per_vehicle_counts_sparse_rows(tmp_path):
+    path = write_text(
+        tmp_path, f"{HEADER}\n0,target,1,2,3,,\n0.5,target,,,,0.1,0\n1,target,1,2,3,,\n"
+    )
+    assert len(read_log(path, min_rows_per_vehicle=3).track("target")) == 3
+    msg = read_error(path, min_rows_per_vehicle=4)
+    assert msg == (
+        f"{path} line 2, column 'vehicle': vehicle 'target' has 3 row(s): too short to form a "
+        "trajectory (need at least 4)"
+    )
+
+
+def test_dense_track_held_cmd_is_cmd_itself():
+    track = make_track("target", [0.0, 0.5, 1.0], 3)
+    assert track.held_cmd is track.cmd
+    assert track.has_pose.all() and track.has_cmd.all()
+
+
+def test_sparse_properties_are_cached_and_read_only():
+    track = VehicleTrack(
+        "target", np.array([0.0, 1.0]), np.array([NAN3, [1, 2, 3]]), np.array([[1, 2], NAN2])
+    )
+    for name in ("has_pose", "has_cmd", "held_cmd"):
+        a = getattr(track, name)
+        assert getattr(track, name) is a
+        assert not a.flags.writeable
+        with pytest.raises(AttributeError):
+            setattr(track, name, a)
+    assert track.has_pose.dtype == bool and track.has_pose.tolist() == [False, True]
+    np.testing.assert_array_equal(track.held_cmd, [[1, 2], [1, 2]])
+
+
+def test_track_before_its_first_command_holds_zero():
+    track = VehicleTrack(
+        "pursuer4",
+        np.array([0.0, 0.1, 0.2]),
+        np.array([[1, 1, 1], [2, 2, 2], NAN3]),
+        np.array([NAN2, NAN2, [0.5, -0.5]]),
+    )
+    np.testing.assert_array_equal(track.held_cmd, [[0, 0], [0, 0], [0.5, -0.5]])
+
+
+@pytest.mark.parametrize(
+    ("pose", "cmd", "message"),
+    [
+        ([[0, 0, 0], [1, np.nan, 1]], [[0, 0], [0, 0]], "pose row 1 is partly NaN"),
+        ([[0, 0, 0], [0, 0, 0]], [[0, 0], [np.nan, 1]], "cmd row 1 is partly NaN"),
+        ([[0, 0, 0], [0, 0, np.inf]], [[0, 0], [0, 0]], "pose row 1 contains inf"),
+        ([NAN3, NAN3], [[0, 0], [-np.inf, 0]], "cmd row 1 contains inf"),
+        ([[0, 0, 0], NAN3], [[0, 0], NAN2], "row 1 has neither a pose nor a command"),
+    ],
+)
+def test_track_accepts_only_whole_nan_rows(pose, cmd, message):
+    with pytest.raises(ValueError) as info:
+        VehicleTrack("pursuer2", np.array([0.0, 1.0]), np.array(pose), np.array(cmd))
+    assert str(info.value).startswith(f"track 'pursuer2': {message}")

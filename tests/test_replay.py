@@ -362,3 +362,103 @@ def test_batched_replay_refuses_a_different_timestep():
     batch = BatchedReplay(_bang_bang_log(seconds=1.0), NOMINAL, nthread=1)
     with pytest.raises(ValueError, match="timestep_s"):
         batch.replay([dataclasses.replace(NOMINAL, timestep_s=0.002)])
+
+
+# --- sparse command files: commands written only when they change -----------------------------
+
+
+def _sparse(log: TrajectoryLog) -> TrajectoryLog:
+    """``log`` with each command written only where it changes: pose-only rows in between."""
+    tracks = {}
+    for name in log.vehicles:
+        track = log.track(name)
+        cmd = track.cmd.copy()
+        same = np.r_[False, (cmd[1:] == cmd[:-1]).all(axis=1)]
+        cmd[same] = np.nan
+        tracks[name] = VehicleTrack(name=name, t=track.t, pose=track.pose, cmd=cmd)
+    return TrajectoryLog(tracks)
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "kinematic"])
+def test_replay_of_commands_written_on_change_equals_the_dense_replay(backend):
+    dense = _bang_bang_log(("pursuer0", "target"), seconds=2.0)
+    sparse = _sparse(dense)
+    assert 0 < sparse.track("pursuer0").has_cmd.sum() < len(dense.track("pursuer0"))
+    simulated = replay_log(sparse, backend)
+    _assert_logs_equal(simulated, replay_log(dense, backend))
+    for name in sparse.vehicles:
+        # Poses at every row; the commands as given, NaN where none was.
+        assert np.isfinite(simulated.track(name).pose).all()
+        assert simulated.track(name).cmd.tobytes() == sparse.track(name).cmd.tobytes()
+
+
+def test_batched_replay_of_commands_written_on_change_equals_the_dense_replay():
+    dense = _bang_bang_log(("pursuer0", "target"), seconds=2.0)
+    sparse, dense_batch = (
+        BatchedReplay(_sparse(dense), NOMINAL, nthread=1),
+        BatchedReplay(dense, NOMINAL, nthread=1),
+    )
+    for a, b in zip(sparse.replay(THREE[:2]), dense_batch.replay(THREE[:2]), strict=True):
+        _assert_logs_equal(a, b)
+
+
+def test_replay_through_command_only_rows_and_a_gap(tmp_path):
+    """A command-only row changes the command and gets a simulated pose; a 2 s gap between rows
+    is one long step under the held command."""
+    path = tmp_path / "sparse.csv"
+    path.write_text(
+        "t,vehicle,x,y,yaw,cmd_v,cmd_w\n"
+        "0.0,pursuer0,0,0,0,,\n"  # stands still until its first command
+        "0.5,pursuer0,,,,0.2,0\n"
+        "1.0,pursuer0,9,9,9,,\n"
+        "3.0,pursuer0,9,9,9,,\n"
+        "3.5,pursuer0,,,,0,0\n"
+        "4.0,pursuer0,9,9,9,,\n"
+    )
+    commands = read_log(path)
+    track = replay_log(commands, backend="kinematic").track("pursuer0")
+    np.testing.assert_allclose(track.pose[:, 0], [0.0, 0.0, 0.1, 0.5, 0.6, 0.6], atol=1e-9)
+    np.testing.assert_array_equal(track.cmd, commands.track("pursuer0").cmd)
+
+
+def _posed_late() -> TrajectoryLog:
+    target = VehicleTrack(
+        name="target", t=np.array([0.0, 0.2]), pose=np.zeros((2, 3)), cmd=np.zeros((2, 2))
+    )
+    late = VehicleTrack(
+        name="pursuer0",
+        t=np.array([0.1, 0.2]),
+        pose=np.array([[np.nan] * 3, [2.0, 0.0, 0.0]]),
+        cmd=np.array([[0.1, 0.0], [np.nan] * 2]),
+    )
+    return TrajectoryLog({"target": target, "pursuer0": late})
+
+
+FIRST_ROW_WITHOUT_POSE = (
+    "vehicle 'pursuer0': its first row (t=0.1 s) has no pose; a replay starts from the first "
+    "row's pose"
+)
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "kinematic"])
+def test_replay_refuses_a_first_row_without_pose(backend):
+    with pytest.raises(ValueError) as info:
+        replay_log(_posed_late(), backend)
+    assert str(info.value) == FIRST_ROW_WITHOUT_POSE
+    with pytest.raises(ValueError) as info:
+        replay_on(MujocoBackend(_posed_late().vehicles), _posed_late())
+    assert str(info.value) == FIRST_ROW_WITHOUT_POSE
+    with pytest.raises(ValueError) as info:
+        BatchedReplay(_posed_late(), NOMINAL, nthread=1)
+    assert str(info.value) == FIRST_ROW_WITHOUT_POSE
+
+
+def test_replay_cli_refuses_a_first_row_without_pose_in_one_line(tmp_path, capsys):
+    path = tmp_path / "late.csv"
+    path.write_text(
+        "t,vehicle,x,y,yaw,cmd_v,cmd_w\n0.0,target,0,0,0,0,0\n0.1,pursuer0,,,,0.1,0\n"
+        "0.2,pursuer0,2,0,0,,\n"
+    )
+    assert main(["replay", str(path), "--out", str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.rstrip().endswith(FIRST_ROW_WITHOUT_POSE)

@@ -9,7 +9,27 @@ A log is a CSV file with a header and one row per vehicle per time stamp, in SI 
 ``t`` in s, ``x``/``y`` in m, ``yaw`` in rad, ``cmd_v`` in m/s, ``cmd_w`` in rad/s. A command file
 has the same format. Columns may come in any order; rows of different vehicles may interleave and
 need not share time stamps. Every malformed input raises :class:`LogFormatError` naming the file,
-the 1-based line (header = line 1) and the column, never a silent NaN.
+the 1-based line (header = line 1) and the column, never a silent NaN (NaN stands only for a
+whole missing pose or command, below).
+
+Sparse rows, as robots log poses and commands in separate streams: a row may leave all three pose
+cells empty (a command was given, no pose measured) or both command cells empty (a pose was
+measured, no new command); whitespace counts as empty. Some but not all cells of a group empty, or
+all five empty, is an error. Here commands come at 2 Hz and poses at 4 Hz, with one command-only
+row (t=1.0)::
+
+    t,vehicle,x,y,yaw,cmd_v,cmd_w
+    0.0,pursuer0,0.0,0.0,0.0,0.3,0.0
+    0.25,pursuer0,0.07,0.0,0.0,,
+    0.5,pursuer0,0.15,0.0,0.0,0.2,0.1
+    0.75,pursuer0,0.2,0.0,0.02,,
+    1.0,pursuer0,,,,0.0,0.0
+
+In a :class:`VehicleTrack` a missing group is a row of NaN (``has_pose`` / ``has_cmd`` say which
+rows carry one). A command holds until the vehicle's next command: :attr:`VehicleTrack.held_cmd`
+is the command in effect at every row, and rows before the vehicle's first command hold
+``(0, 0)``, as the vehicle stands still until commanded. :func:`write_log` writes NaN cells
+empty, so sparse logs round-trip.
 """
 
 from __future__ import annotations
@@ -21,6 +41,7 @@ import re
 import secrets
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -33,7 +54,6 @@ COLUMNS: tuple[str, ...] = ("t", "vehicle", "x", "y", "yaw", "cmd_v", "cmd_w")
 
 _POSE_COLUMNS = ("x", "y", "yaw")
 _CMD_COLUMNS = ("cmd_v", "cmd_w")
-_NUMERIC_COLUMNS = ("t", *_POSE_COLUMNS, *_CMD_COLUMNS)
 
 
 class LogFormatError(ValueError):
@@ -63,13 +83,39 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _first_bad_row(bad: np.ndarray) -> int | None:
+    """Index of the first True in ``bad`` (k,), None if there is none."""
+    rows = np.flatnonzero(bad)
+    return int(rows[0]) if rows.size else None
+
+
+def _check_group(name: str, label: str, a: np.ndarray) -> np.ndarray:
+    """``has`` (k,) of a pose or cmd array whose rows must be all finite or all NaN (no inf)."""
+    row = _first_bad_row(np.isinf(a).any(axis=1))
+    if row is not None:
+        raise ValueError(f"track {name!r}: {label} row {row} contains inf")
+    nan = np.isnan(a)
+    missing = nan.all(axis=1)
+    row = _first_bad_row(nan.any(axis=1) & ~missing)
+    if row is not None:
+        raise ValueError(
+            f"track {name!r}: {label} row {row} is partly NaN (a row is all finite, or all NaN "
+            "where the log has none)"
+        )
+    if missing.any():
+        a[missing] = np.nan  # one NaN bit pattern, so that a write/read round trip is bit for bit
+    return ~missing
+
+
 @dataclass(frozen=True, eq=False)  # eq=False: element-wise array == has no single truth value
 class VehicleTrack:
     """One vehicle's samples: ``t`` (k,), ``pose`` [x, y, yaw] (k, 3), ``cmd`` [v, w] (k, 2).
 
     The arrays are float64 copies and read-only, so a track can be shared without defensive copies.
     ``t`` must be finite, non-negative and strictly increasing (what :func:`read_log` accepts), so
-    that whatever can be built can also be written and read back.
+    that whatever can be built can also be written and read back. A row of ``pose`` or ``cmd`` is
+    all finite, or all NaN where the log has no pose or no command (a sparse row, module
+    docstring); no row lacks both.
     """
 
     name: str
@@ -88,9 +134,14 @@ class VehicleTrack:
                 f"track {self.name!r}: expected t (k,), pose (k, 3), cmd (k, 2) with k >= 1, "
                 f"got {t.shape}, {pose.shape}, {cmd.shape}"
             )
-        for label, a in (("t", t), ("pose", pose), ("cmd", cmd)):
-            if not np.isfinite(a).all():
-                raise ValueError(f"track {self.name!r}: {label} contains NaN or inf")
+        row = _first_bad_row(~np.isfinite(t))
+        if row is not None:
+            raise ValueError(f"track {self.name!r}: t row {row} is NaN or inf")
+        has_pose = _check_group(self.name, "pose", pose)
+        has_cmd = _check_group(self.name, "cmd", cmd)
+        row = _first_bad_row(~has_pose & ~has_cmd)
+        if row is not None:
+            raise ValueError(f"track {self.name!r}: row {row} has neither a pose nor a command")
         if t[0] < 0.0 or (k > 1 and not (np.diff(t) > 0.0).all()):
             raise ValueError(f"track {self.name!r}: t must be >= 0 and strictly increasing")
         object.__setattr__(self, "t", _readonly(t))
@@ -99,6 +150,32 @@ class VehicleTrack:
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+    # cached_property writes the instance __dict__ directly, so it works on a frozen dataclass,
+    # while assigning to the attribute still raises FrozenInstanceError.
+    @cached_property
+    def has_pose(self) -> np.ndarray:
+        """(k,) bool, read-only: whether each row carries a pose."""
+        return _readonly(~np.isnan(self.pose[:, 0]))
+
+    @cached_property
+    def has_cmd(self) -> np.ndarray:
+        """(k,) bool, read-only: whether each row carries a command."""
+        return _readonly(~np.isnan(self.cmd[:, 0]))
+
+    @cached_property
+    def held_cmd(self) -> np.ndarray:
+        """(k, 2), read-only: the command in effect at each row, the latest given at or before it.
+
+        Rows before the vehicle's first command hold (0, 0): it stands still until commanded. A
+        track with a command on every row returns ``cmd`` itself.
+        """
+        has = self.has_cmd
+        if has.all():
+            return self.cmd
+        last = np.maximum.accumulate(np.where(has, np.arange(len(has)), -1))
+        held = np.where((last >= 0)[:, None], self.cmd[np.maximum(last, 0)], 0.0)
+        return _readonly(held)
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,8 +225,8 @@ class _Rows:
         self.first_line = line
         self.last_line = line
         self.t: list[float] = []
-        self.pose: list[tuple[float, float, float]] = []
-        self.cmd: list[tuple[float, float]] = []
+        self.pose: list[tuple[float, ...]] = []  # NaN rows where the row has none
+        self.cmd: list[tuple[float, ...]] = []
 
 
 # A decimal number as spreadsheets and loggers write it. float() also takes "1_0" (as 10),
@@ -176,6 +253,36 @@ def _parse_float(path: str, text: str, line: int, column: str) -> float:
             path, f"{text!r} is beyond +-{limit:g} {unit}", line=line, column=column
         )
     return value
+
+
+_NO_POSE = (math.nan,) * 3
+_NO_CMD = (math.nan,) * 2
+
+
+def _parse_group(
+    path: str,
+    fields: list[str],
+    col: dict[str, int],
+    line: int,
+    columns: tuple[str, ...],
+    what: str,
+) -> tuple[float, ...] | None:
+    """The values of a row's pose or command cells, or None where all of them are empty."""
+    texts = [fields[col[c]] for c in columns]
+    empty = [not text.strip() for text in texts]
+    if all(empty):
+        return None
+    if any(empty):
+        first = columns[empty.index(True)]
+        given = columns[empty.index(False)]
+        raise LogFormatError(
+            path,
+            f"empty while {given!r} is given: {what} cells ({', '.join(columns)}) must be all "
+            "given or all empty",
+            line=line,
+            column=first,
+        )
+    return tuple(_parse_float(path, text, line, c) for text, c in zip(texts, columns, strict=True))
 
 
 def _is_special(text: str) -> bool:
@@ -218,8 +325,8 @@ def _read_header(path: str, reader: csv.Reader) -> dict[str, int]:
 def read_log(path: str | os.PathLike[str], *, min_rows_per_vehicle: int = 2) -> TrajectoryLog:
     """Read and validate a log file (format in the module docstring).
 
-    ``min_rows_per_vehicle`` is the fewest rows a vehicle may have; 2 by default because one
-    sample defines no motion. Raises :class:`LogFormatError` for any malformed content, and
+    ``min_rows_per_vehicle`` is the fewest rows a vehicle may have, pose-only and command-only
+    rows included; 2 by default because one sample defines no motion. Raises :class:`LogFormatError` for any malformed content, and
     ``OSError`` if the file cannot be opened.
     """
     if min_rows_per_vehicle < 1:
@@ -257,8 +364,11 @@ def read_log(path: str | os.PathLike[str], *, min_rows_per_vehicle: int = 2) -> 
                     validate_vehicle_name(name)
                 except ValueError as e:
                     raise LogFormatError(spath, str(e), line=line, column="vehicle") from None
-                v = {c: _parse_float(spath, fields[col[c]], line, c) for c in _NUMERIC_COLUMNS}
-                t = v["t"]
+                t = _parse_float(spath, fields[col["t"]], line, "t")
+                pose = _parse_group(spath, fields, col, line, _POSE_COLUMNS, "pose")
+                cmd = _parse_group(spath, fields, col, line, _CMD_COLUMNS, "command")
+                if pose is None and cmd is None:
+                    raise LogFormatError(spath, "row has neither a pose nor a command", line=line)
                 if t < 0.0:
                     raise LogFormatError(
                         spath, f"negative time {t!r} (times must be >= 0)", line=line, column="t"
@@ -277,8 +387,8 @@ def read_log(path: str | os.PathLike[str], *, min_rows_per_vehicle: int = 2) -> 
                     )
                 acc.last_line = line
                 acc.t.append(t)
-                acc.pose.append((v["x"], v["y"], v["yaw"]))
-                acc.cmd.append((v["cmd_v"], v["cmd_w"]))
+                acc.pose.append(pose or _NO_POSE)
+                acc.cmd.append(cmd or _NO_CMD)
         except UnicodeDecodeError as e:
             raise LogFormatError(spath, f"not UTF-8 text ({e.reason})") from None
         except csv.Error as e:
@@ -308,8 +418,8 @@ def write_log(
     """Write tracks as a log file in the canonical column order, atomically.
 
     Rows are sorted by time, then pursuers by index, then the target. Floats are written with
-    ``repr`` (shortest exact round-trip), so ``read_log(write_log(x))`` reproduces the arrays
-    bit for bit. The parent directory is created; the file appears complete or not at all.
+    ``repr`` (shortest exact round-trip) and NaN cells (no pose, no command) empty, so
+    ``read_log(write_log(x))`` reproduces the arrays bit for bit, sparse rows included. The parent directory is created; the file appears complete or not at all.
     """
     log = (
         log_or_tracks
@@ -340,11 +450,10 @@ def write_log(
                 which[perm].tolist(),
                 data[perm].tolist(),
             )
-            for ti, wi, (x, y, yaw, cv, cw) in zip(t_list, which_list, data_list, strict=True):
-                # tolist() gives Python floats, whose repr is the shortest exact representation.
-                writer.writerow(
-                    (repr(ti), names[wi], repr(x), repr(y), repr(yaw), repr(cv), repr(cw))
-                )
+            for ti, wi, values in zip(t_list, which_list, data_list, strict=True):
+                # tolist() gives Python floats, whose repr is the shortest exact representation;
+                # NaN (v != v) marks a missing pose or command, written as an empty cell.
+                writer.writerow((repr(ti), names[wi], *("" if v != v else repr(v) for v in values)))
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, dest)

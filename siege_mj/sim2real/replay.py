@@ -1,8 +1,10 @@
 """Open-loop replay of logged commands, and the kinematic-vs-physics gap.
 
-A command file is a trajectory log (``siege_mj.sim2real.logio``): each vehicle's first row is its start pose,
-and its command ``(cmd_v, cmd_w)`` is held from that row's time until its next row. Later poses in a
-command file are ignored. The simulated log has a row at each command time of each vehicle.
+A command file is a trajectory log (``siege_mj.sim2real.logio``): each vehicle's first row is its
+start pose (it must have one), and a command ``(cmd_v, cmd_w)`` is held from its row's time until
+the vehicle's next command (:attr:`~siege_mj.sim2real.logio.VehicleTrack.held_cmd`; a vehicle
+stands still until its first). Later poses in a command file are ignored. The simulated log has a
+pose at every row of each vehicle and the command file's commands (empty where it had none).
 """
 
 from __future__ import annotations
@@ -34,10 +36,22 @@ def replay_log(
     still, at its first pose, until then.
     """
     names = commands.vehicles
-    tracks = [commands.track(name) for name in names]
+    starts = start_poses(commands)
     if backend == "mujoco":
-        check_start_apart(names, [track.pose[0] for track in tracks], vehicle or VehicleSpec())
+        check_start_apart(names, list(starts), vehicle or VehicleSpec())
     return replay_on(make_backend(backend, names, physics, vehicle), commands)
+
+
+def start_poses(commands: TrajectoryLog) -> np.ndarray:
+    """The first row's pose of each vehicle (m, 3), in log order; ValueError if one has none."""
+    for name in commands.vehicles:
+        track = commands.track(name)
+        if not track.has_pose[0]:
+            raise ValueError(
+                f"vehicle {name!r}: its first row (t={float(track.t[0])!r} s) has no pose; a "
+                "replay starts from the first row's pose"
+            )
+    return np.array([commands.track(name).pose[0] for name in commands.vehicles])
 
 
 def replay_on(sim: Backend, commands: TrajectoryLog) -> TrajectoryLog:
@@ -45,7 +59,7 @@ def replay_on(sim: Backend, commands: TrajectoryLog) -> TrajectoryLog:
     :class:`MujocoBackend` whose per-vehicle physics were set with ``set_vehicle_physics``."""
     names = commands.vehicles
     tracks = [commands.track(name) for name in names]
-    sim.reset(np.array([track.pose[0] for track in tracks]))
+    sim.reset(start_poses(commands))
     times = np.unique(np.concatenate([track.t for track in tracks]))
     poses_at = {
         name: np.empty((len(track.t), 3)) for name, track in zip(names, tracks, strict=True)
@@ -57,7 +71,7 @@ def replay_on(sim: Backend, commands: TrajectoryLog) -> TrajectoryLog:
         for i, (name, track) in enumerate(zip(names, tracks, strict=True)):
             if row[name] < len(track.t) and track.t[row[name]] == t:
                 poses_at[name][row[name]] = pose_now[i]
-                active[i] = track.cmd[row[name]]
+                active[i] = track.held_cmd[row[name]]
                 row[name] += 1
         if k + 1 < len(times):
             sim.step(active, float(times[k + 1] - t))
@@ -133,7 +147,7 @@ class BatchedReplay:
         self.nthread = (os.cpu_count() or 1) if nthread is None else nthread
         self.max_worlds = max_worlds
         self._tracks = [commands.track(name) for name in commands.vehicles]
-        self._starts = np.array([track.pose[0] for track in self._tracks])
+        self._starts = start_poses(commands)
         check_start_apart(commands.vehicles, list(self._starts), self.vehicle)
         self._times = np.unique(np.concatenate([track.t for track in self._tracks]))
         self._backends: dict[int, BatchedMujocoBackend] = {}
@@ -180,7 +194,7 @@ class BatchedReplay:
             for i, track in enumerate(tracks):
                 if row[i] < len(track.t) and track.t[row[i]] == t:
                     poses_at[i][:, row[i]] = pose_now[:, i]
-                    active[i] = track.cmd[row[i]]
+                    active[i] = track.held_cmd[row[i]]
                     row[i] += 1
             if step + 1 < len(self._times):
                 sim.step(
