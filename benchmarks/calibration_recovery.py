@@ -1,120 +1,220 @@
-"""Does `calibrate` recover hidden physics? Logs are made by replay with parameters the fitter is
-not told, plus pose noise (5 mm, 0.01 rad), then fitted from the nominal parameters.
+"""Does `calibrate` find hidden physics? The recovery sweep of issue 14.
 
-Cases (each one vehicle, 12 s at 10 Hz):
-- slip: sliding friction 0.15; full-speed steps and tight turns make the wheels slip.
-- torque: torque limit 0.05 N*m on grippy wheels; hard accelerations saturate the motors.
-- gentle: a slow log (nothing slips) fitted for friction: must be reported as not identifiable.
+Logs are made by replaying a command log in MuJoCo with parameters the fitter is not told, plus
+Gaussian pose noise of 5 mm / 0.01 rad, then fitted from the nominal parameters. Command logs:
 
-    python benchmarks/calibration_recovery.py
-    python benchmarks/calibration_recovery.py --timing   # one calibration, single-world vs batched
+- aggressive: 24 random segments of 0.5-1 s, speed 0 or 0.5 m/s, yaw rate -1, 0 or +1 rad/s (16 s)
+- excite:     ``siege-mj excite --params <the fitted ones>`` (20 s)
+- gentle:     0.1 m/s with a slow 0.2 rad/s weave (16 s): nothing slips or saturates
+
+Cases: wheel friction at 6 values in 0.1-1.0, torque limit at 3 in 0.02-0.1 N*m, latency at 3 in
+0-0.1 s, each fitted alone on each log; friction + torque jointly at 2 pairs; and a poor-fit case
+(the logged robot drives at 80 % of its logged commands: no friction explains it).
+
+Checks printed at the end: every parameter reported identifiable within 5 %, its fit's position
+RMSE within 1.5x the noise floor, gentle-log parameters that the log does not excite reported not
+identifiable, joint fits within 10 %, the poor fit flagged, and the time of each fit.
+
+    python benchmarks/calibration_recovery.py [--quick] [--json OUT.json]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
+import json
 import time
 
 import numpy as np
 
 from siege_mj.config import PhysicsParams
-from siege_mj.sim2real.calibrate import calibrate
+from siege_mj.sim2real.calibrate import MIN_POSITION_NOISE_M, CalibrationResult, calibrate
+from siege_mj.sim2real.excite import excitation_log
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 from siege_mj.sim2real.replay import replay_log
 
 RATE_HZ = 10
 POSITION_NOISE_M = 0.005
 YAW_NOISE_RAD = 0.01
+FRICTIONS = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
+TORQUES_NM = (0.02, 0.05, 0.1)
+LATENCIES_S = (0.0, 0.05, 0.1)
+JOINT = ((0.3, 0.05), (0.6, 0.03))
+LOGS = ("aggressive", "excite", "gentle")
 
 
-def commands(kind: str) -> np.ndarray:
-    t = np.arange(0, 12, 1 / RATE_HZ)
-    if kind == "gentle":
-        return np.c_[np.full_like(t, 0.1), 0.2 * np.sin(0.5 * t)]
-    # Bang-bang speed with turns: stop, full speed, full-speed turns, spins.
-    v = np.where((t % 3) < 1.5, 0.5, 0.0)
-    w = np.select([(t % 4) < 1, (t % 4) < 2, (t % 4) < 3], [1.0, 0.0, -1.0], 0.0)
-    return np.c_[v, w]
-
-
-def make_log(kind: str, truth: PhysicsParams, seed: int) -> TrajectoryLog:
-    cmd = commands(kind)
-    t = np.arange(len(cmd)) / RATE_HZ
-    track = VehicleTrack(name="pursuer0", t=t, pose=np.zeros((len(t), 3)), cmd=cmd)
-    clean = replay_log(TrajectoryLog({"pursuer0": track}), "mujoco", truth).track("pursuer0")
+def command_log(kind: str, params: list[str], seed: int) -> TrajectoryLog:
+    """The commands of one log kind, one vehicle from the origin."""
+    if kind == "excite":
+        return excitation_log(params, duration_s=20.0, rate_hz=RATE_HZ, seed=seed)
     rng = np.random.default_rng(seed)
-    noisy = clean.pose + rng.normal(size=clean.pose.shape) * [
-        POSITION_NOISE_M,
-        POSITION_NOISE_M,
-        YAW_NOISE_RAD,
+    if kind == "gentle":
+        t = np.arange(0, 16, 1 / RATE_HZ)
+        cmd = np.c_[np.full_like(t, 0.1), 0.2 * np.sin(0.5 * t)]
+    else:
+        rows: list[tuple[float, float]] = []
+        for _ in range(24):
+            hold = round(rng.uniform(0.5, 1.0) * RATE_HZ)
+            rows += [(float(rng.choice([0.0, 0.5])), float(rng.choice([-1.0, 0.0, 1.0])))] * hold
+        cmd = np.array(rows)
+    t = np.arange(len(cmd)) / RATE_HZ
+    track = VehicleTrack("pursuer0", t, np.zeros((len(t), 3)), cmd)
+    return TrajectoryLog({"pursuer0": track})
+
+
+def logged(
+    commands: TrajectoryLog, truth: PhysicsParams, seed: int, command_gain: float = 1.0
+) -> TrajectoryLog:
+    """``commands`` replayed under ``truth``, poses with Gaussian noise (the start pose too).
+
+    With ``command_gain`` the robot executes that multiple of the logged commands: an effect
+    outside the model (a miscalibrated speed controller)."""
+    track = commands.track("pursuer0")
+    executed = VehicleTrack("pursuer0", track.t, track.pose, track.cmd * command_gain)
+    clean = replay_log(TrajectoryLog({"pursuer0": executed}), "mujoco", truth).track("pursuer0")
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(size=clean.pose.shape) * [POSITION_NOISE_M, POSITION_NOISE_M, YAW_NOISE_RAD]
+    track = VehicleTrack("pursuer0", clean.t, clean.pose + noise, track.cmd)
+    return TrajectoryLog({"pursuer0": track})
+
+
+def cases(quick: bool) -> list[tuple[str, dict[str, float], list[str]]]:
+    """(case name, hidden truth, fitted parameters)."""
+    out = [(f"friction {f:g}", {"wheel_friction": f}, ["wheel_friction"]) for f in FRICTIONS]
+    out += [
+        (f"torque {t:g}", {"wheel_torque_limit_nm": t}, ["wheel_torque_limit_nm"])
+        for t in TORQUES_NM
     ]
-    noisy[0] = clean.pose[0]
-    return TrajectoryLog({"pursuer0": VehicleTrack(name="pursuer0", t=t, pose=noisy, cmd=cmd)})
+    out += [
+        (f"latency {x:g}", {"actuation_latency_s": x}, ["actuation_latency_s"]) for x in LATENCIES_S
+    ]
+    out += [
+        (
+            f"friction {f:g} + torque {t:g}",
+            {"wheel_friction": f, "wheel_torque_limit_nm": t},
+            ["wheel_friction", "wheel_torque_limit_nm"],
+        )
+        for f, t in JOINT
+    ]
+    return [out[2], out[7], out[10]] if quick else out
 
 
-CASES = [
-    ("slip", dataclasses.replace(PhysicsParams(), wheel_friction=0.15), ["wheel_friction"]),
-    (
-        "torque",
-        dataclasses.replace(PhysicsParams(), wheel_torque_limit_nm=0.05),
-        ["wheel_torque_limit_nm"],
-    ),
-    (
-        "slip+torque",
-        dataclasses.replace(PhysicsParams(), wheel_friction=0.2, wheel_torque_limit_nm=0.06),
-        ["wheel_friction", "wheel_torque_limit_nm"],
-    ),
-    ("gentle", dataclasses.replace(PhysicsParams(), wheel_friction=0.6), ["wheel_friction"]),
-]
+def run_case(
+    name: str,
+    kind: str,
+    truth_values: dict[str, float],
+    params: list[str],
+    seed: int,
+    command_gain: float = 1.0,
+) -> dict:
+    truth = dataclasses.replace(PhysicsParams(), **truth_values)
+    log = logged(command_log(kind, params, seed), truth, seed + 100, command_gain)
+    start = time.perf_counter()
+    result: CalibrationResult = calibrate(log, params)
+    seconds = time.perf_counter() - start
+    # The floor as the fitter computes it, with the true noise in place of its estimate.
+    estimate = max(result.noise.position_std_m, MIN_POSITION_NOISE_M)
+    true_floor = result.noise_rmse_m * POSITION_NOISE_M / estimate
+    fits = []
+    for fit in result.fits:
+        true_value = truth_values.get(fit.name, getattr(PhysicsParams(), fit.name))
+        error = (fit.value - true_value) / true_value if true_value else fit.value - true_value
+        fits.append(
+            {
+                "name": fit.name,
+                "truth": true_value,
+                "fitted": fit.value,
+                "std": fit.std,
+                "identifiable": fit.identifiable,
+                "error": error,
+                "note": fit.note,
+            }
+        )
+    return {
+        "case": name,
+        "log": kind,
+        "fits": fits,
+        "seconds": seconds,
+        "noise_estimate_m": result.noise.position_std_m,
+        "fit_to_noise": result.fit_to_noise,
+        "fit_to_true_noise": result.position_rmse_after_m / true_floor,
+        "poor_fit": result.poor_fit,
+        "rmse_mm": result.position_rmse_after_m * 1e3,
+    }
+
+
+def describe(row: dict) -> str:
+    parts = []
+    for f in row["fits"]:
+        if f["name"] == "actuation_latency_s":
+            err = f"{(f['fitted'] - f['truth']) * 1e3:+.0f} ms"
+        else:
+            err = f"{f['error']:+.1%}"
+        verdict = err if f["identifiable"] else f"not identifiable ({err})"
+        parts.append(f"{f['name']} {f['truth']:g} -> {f['fitted']:.4g}: {verdict}")
+    flag = " POOR FIT" if row["poor_fit"] else ""
+    return (
+        f"{row['case']:28s} {row['log']:10s} {'; '.join(parts)} | fit {row['fit_to_noise']:.2f}x "
+        f"floor (est. {row['noise_estimate_m'] * 1e3:.1f} mm), {row['seconds']:.1f} s{flag}"
+    )
 
 
 def main() -> None:
-    for name, truth, params in CASES:
-        log = make_log("gentle" if name == "gentle" else "aggressive", truth, seed=1)
-        start = time.perf_counter()
-        result = calibrate(log, params)
-        print(f"== {name}: fit {', '.join(params)} ({time.perf_counter() - start:.1f} s)")
-        for fit in result.fits:
-            true_value = getattr(truth, fit.name)
-            error = (fit.value - true_value) / true_value
-            verdict = f"error {error:+.1%}" if fit.identifiable else "reported not identifiable"
-            print(
-                f"   {fit.name}: true {true_value:.4g}, fitted {fit.value:.4g} +- {fit.std or float('nan'):.2g} -> {verdict}"
-            )
-        ratio = result.position_rmse_before_m / max(result.position_rmse_after_m, 1e-12)
-        print(
-            f"   position RMSE {result.position_rmse_before_m * 1e3:.1f} -> {result.position_rmse_after_m * 1e3:.1f} mm "
-            f"({ratio:.1f}x); heading RMSE {np.degrees(result.heading_rmse_before_rad):.2f} -> "
-            f"{np.degrees(result.heading_rmse_after_rad):.2f} deg"
-        )
-
-
-def timing(case: str = "slip+torque") -> None:
-    """Wall time of one calibration of ``case``'s log replayed one world at a time and batched
-    (all cores), on the same log; the two results must be the same fit."""
-    _, truth, params = next(c for c in CASES if c[0] == case)
-    log = make_log("aggressive", truth, seed=1)
-    results, seconds = {}, {}
-    for batched in (False, True):
-        start = time.perf_counter()
-        results[batched] = calibrate(log, params, batched=batched)
-        seconds[batched] = time.perf_counter() - start
-    same = results[True].summary() == results[False].summary()
-    # The batch's threads only help on idle cores: the load says how many others were using.
-    print(
-        f"== timing {case}: fit {', '.join(params)}, {results[True].evaluations} rollouts, "
-        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}"
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 cases on the excite log only")
+    parser.add_argument("--json", metavar="OUT", help="also write every row as JSON")
+    args = parser.parse_args()
+    rows = []
+    logs = ("excite",) if args.quick else LOGS
+    for seed, (name, truth, params) in enumerate(cases(args.quick)):
+        for kind in logs:
+            rows.append(run_case(name, kind, truth, params, seed))
+            print(describe(rows[-1]), flush=True)
+    poor = run_case(
+        "poor: motors at 80 %", "aggressive", {"wheel_friction": 0.5}, ["wheel_friction"], 99, 0.8
     )
-    print(f"   single-world {seconds[False]:.2f} s, batched {seconds[True]:.2f} s")
-    print(f"   ratio single/batched {seconds[False] / seconds[True]:.2f}x; same fit: {same}")
+    print(describe(poor))
+
+    identified = [(r, f) for r in rows for f in r["fits"] if f["identifiable"]]
+    joint = [(r, f) for r in rows for f in r["fits"] if "+" in r["case"] and f["identifiable"]]
+    single = [r for r in rows if "+" not in r["case"]]
+
+    def within(f: dict, limit: float) -> bool:
+        if f["name"] == "actuation_latency_s":
+            return abs(f["fitted"] - f["truth"]) <= max(limit * f["truth"], 1e-9)
+        return abs(f["error"]) <= limit
+
+    print()
+    print(
+        f"identified within 5 %: {sum(within(f, 0.05) for _, f in identified)}/{len(identified)}"
+        f" (within 2 %: {sum(within(f, 0.02) for _, f in identified)}); reported not "
+        f"identifiable: {sum(not f['identifiable'] for r in rows for f in r['fits'])}"
+    )
+    print(f"joint fits within 10 %: {sum(within(f, 0.10) for _, f in joint)}/{len(joint)}")
+    fitted_rows = [r for r in rows if all(f["identifiable"] for f in r["fits"])]
+    print(
+        "fit RMSE / noise floor where every parameter was identified: max "
+        f"{max((r['fit_to_noise'] for r in fitted_rows), default=float('nan')):.2f}x the "
+        "estimated floor, max "
+        f"{max((r['fit_to_true_noise'] for r in fitted_rows), default=float('nan')):.2f}x the "
+        "true one"
+    )
+    wrong = [(r, f) for r, f in identified if not within(f, 0.05)]
+    for r, f in wrong:
+        print(f"  NOT within 5 %: {r['case']} on {r['log']}: {f['name']} {f['error']:+.1%}")
+    print(
+        f"poor-fit case: flagged {poor['poor_fit']} ({poor['fit_to_noise']:.1f}x the floor), "
+        f"reported identifiable: {[f['name'] for f in poor['fits'] if f['identifiable']]}"
+    )
+    times = [r["seconds"] for r in single]
+    print(
+        f"single-parameter fit time: median {np.median(times):.1f} s, max {max(times):.1f} s; "
+        f"joint max {max((r['seconds'] for r in rows if '+' in r['case']), default=0):.1f} s"
+    )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"rows": rows, "poor": poor}, f, indent=1)
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--timing", action="store_true", help="time single-world vs batched")
-    if parser.parse_args().timing:
-        timing()
-    else:
-        main()
+    main()

@@ -330,11 +330,34 @@ def read_utf8(path: str | Path) -> str:
 
 
 @dataclasses.dataclass(frozen=True)
+class FitQuality:
+    """How well a ``siege-mj calibrate`` fit explains its log: the ``[calibration]`` table it writes
+    beside ``[physics]`` (a record for the reader; the other commands use only the physics)."""
+
+    log: str = ""
+    params: tuple[str, ...] = ()  # the parameters fitted
+    identified: tuple[str, ...] = ()  # of those, the ones the log pins down (written to [physics])
+    not_identifiable: tuple[str, ...] = ()  # kept at their initial values
+    vehicles: tuple[str, ...] = ()
+    horizon_s: float = 0.0
+    segments: int = 0
+    noise_position_std_m: float = 0.0  # estimated from the log itself
+    noise_yaw_std_rad: float = 0.0
+    position_rmse_m: float = 0.0  # the fit's multiple-shooting residual
+    noise_rmse_m: float = 0.0  # what the pose noise alone would leave
+    fit_to_noise: float = 0.0  # position_rmse_m / noise_rmse_m
+    poor_fit: bool = False  # fit_to_noise above the calibrator's threshold
+    poor_fit_accepted: bool = False  # written anyway, with --accept-poor-fit
+
+
+@dataclasses.dataclass(frozen=True)
 class ParamsFile:
-    """A parameter file (``--params``): its ``[physics]`` table and its optional ``[vehicle]`` table."""
+    """A parameter file (``--params``): its ``[physics]`` table, its optional ``[vehicle]`` table,
+    and the ``[calibration]`` record of the fit that wrote it, if any."""
 
     physics: PhysicsParams
     vehicle: VehicleSpec | None  # None: the file has no [vehicle] table, keep the task's vehicle
+    calibration: FitQuality | None = None
 
     def apply(self, task: TaskConfig) -> TaskConfig:
         """``task`` with this file's physics and, when the file gives one, its vehicle."""
@@ -347,11 +370,15 @@ def load_params_file(path: str | Path) -> ParamsFile:
     """Read the ``[physics]`` and ``[vehicle]`` tables of a TOML file (both optional; every key
     optional, unknown tables and keys rejected; a missing ``[physics]`` means the defaults)."""
     data = read_toml(path)
-    unknown = sorted(set(data) - {"physics", "vehicle"})
+    unknown = sorted(set(data) - {"physics", "vehicle", "calibration"})
     if unknown:
         raise ConfigError(
-            f"{path}: unknown table {unknown[0]!r} (expected [physics] and [vehicle])"
+            f"{path}: unknown table {unknown[0]!r} (expected [physics], [vehicle] and "
+            "[calibration])"
         )
+    calibration = None
+    if "calibration" in data:
+        calibration = from_mapping(FitQuality, data["calibration"], f"{path}: [calibration]")
     physics = from_mapping(PhysicsParams, data.get("physics", {}), f"{path}: [physics]")
     vehicle = None
     if "vehicle" in data:
@@ -360,7 +387,7 @@ def load_params_file(path: str | Path) -> ParamsFile:
         check_vehicle_mass([physics.vehicle_mass_kg], vehicle or VehicleSpec())
     except ConfigError as err:
         raise ConfigError(f"{path}: {err}") from None
-    return ParamsFile(physics, vehicle)
+    return ParamsFile(physics, vehicle, calibration)
 
 
 def load_physics_params(path: str | Path) -> PhysicsParams:
@@ -369,12 +396,18 @@ def load_physics_params(path: str | Path) -> PhysicsParams:
     return load_params_file(path).physics
 
 
-def physics_to_toml(params: PhysicsParams, vehicle: VehicleSpec | None = None) -> str:
-    """Serialize ``params`` as a ``[physics]`` TOML table, and ``vehicle`` (if given) as a
-    ``[vehicle]`` table, that :func:`load_params_file` reads back."""
+def physics_to_toml(
+    params: PhysicsParams,
+    vehicle: VehicleSpec | None = None,
+    calibration: FitQuality | None = None,
+) -> str:
+    """Serialize ``params`` as a ``[physics]`` TOML table, and ``vehicle`` and ``calibration`` (if
+    given) as ``[vehicle]`` and ``[calibration]`` tables, that :func:`load_params_file` reads back."""
     tables: dict[str, Any] = {"physics": params}
     if vehicle is not None:
         tables["vehicle"] = vehicle
+    if calibration is not None:
+        tables["calibration"] = calibration
     return to_toml(tables)
 
 

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
-from siege_mj.cli import bench, calibrate, demo, evaluate, gap, perf, render, replay, train
+from siege_mj.cli import bench, calibrate, demo, evaluate, excite, gap, perf, render, replay, train
 from siege_mj.cli.args import UsageError
 from siege_mj.config import ConfigError
 from siege_mj.sim.errors import PhysicsDivergenceError
@@ -28,6 +28,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     evaluate,
     train,
     render,
+    excite,
     calibrate,
     gap,
     bench,

@@ -4,11 +4,16 @@
 from __future__ import annotations
 
 import argparse
+import functools
+import sys
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import UsageError, add_backend, comma_list
-from siege_mj.sim2real.calibrate import CALIBRATABLE
+from siege_mj.cli.args import UsageError, add_backend, comma_list, finite_float
+from siege_mj.sim2real.calibrate import CALIBRATABLE, POOR_FIT_RATIO
+from siege_mj.sim2real.shooting import DEFAULT_HORIZON_S
+
+POOR_FIT_EXIT = 3
 
 
 def add_parser(subparsers: Any) -> None:
@@ -17,11 +22,22 @@ def add_parser(subparsers: Any) -> None:
         "calibrate",
         help="fit physics parameters to a logged trajectory",
         description=(
-            "Fit the named physics parameters so that replaying LOG.csv's commands reproduces its "
-            "poses (box-constrained Gauss-Newton over rollouts, mujoco.minimize). Prints the fitted "
-            "values with their formal 1-sigma, flags parameters the log cannot identify, the "
-            "position/heading RMSE before and after, and writes FITTED.toml (a [physics] table for "
-            "--params of replay, eval, bench and train) and a plot of logged vs simulated paths."
+            "Fit the named physics parameters so that LOG.csv's logged poses are reproduced from "
+            "its commands. The log is cut into segments of --horizon-s, each simulated from its "
+            "logged start (multiple shooting), so that the residual is smooth in the parameters; "
+            "a grid across the bounds, evaluated as one batch of MuJoCo worlds, then a local "
+            "response-surface search find the fit. Prints each fitted value with its 1-sigma (the "
+            "larger of the formal one and a bootstrap over segments), flags parameters the log "
+            "cannot identify (they keep their initial values), reports the correlations of the "
+            "fitted parameters, and compares the fit's position RMSE with the pose noise "
+            "estimated from the log itself. Writes FITTED.toml ([physics] for --params of replay, "
+            "eval, bench and train; [calibration], the fit's quality) and a plot. "
+            f"A fit whose RMSE exceeds {POOR_FIT_RATIO:g}x the noise's is a POOR FIT: the file "
+            f"is written and marked so, and the command exits with status {POOR_FIT_EXIT} unless "
+            "--accept-poor-fit is given. Logs may have pose-only and command-only rows "
+            "(empty cells), irregular times, gaps and several vehicles; a constant delay between "
+            "commands and poses is actuation_latency_s. 'siege-mj excite' writes command logs "
+            "designed to make parameters identifiable."
         ),
     )
     p.add_argument("log", metavar="LOG.csv", type=Path)
@@ -38,6 +54,25 @@ def add_parser(subparsers: Any) -> None:
         help="starting physics, table [physics], and the robot's geometry, table [vehicle] "
         "(default: nominal; the [vehicle] table is copied to FITTED.toml)",
     )
+    p.add_argument(
+        "--horizon-s",
+        type=functools.partial(finite_float, low=0.05, high=30.0),
+        default=DEFAULT_HORIZON_S,
+        help=f"length of each shooting segment, s (default: {DEFAULT_HORIZON_S:g}; longer "
+        "segments see slower effects but grow more sensitive to small parameter changes)",
+    )
+    p.add_argument(
+        "--per-vehicle",
+        action="store_true",
+        help="fit every vehicle of the log on its own and write FITTED_<vehicle>.toml for each "
+        "(default: one fit to all vehicles together)",
+    )
+    p.add_argument(
+        "--accept-poor-fit",
+        action="store_true",
+        help=f"exit 0 even when the fit does not come down to {POOR_FIT_RATIO:g}x the noise "
+        "floor (the file is marked poor_fit either way)",
+    )
     p.add_argument("--out", metavar="FITTED.toml", type=Path, required=True)
     p.add_argument(
         "--plot", metavar="FILE.png", type=Path, help="default: FITTED_fit.png beside --out"
@@ -46,7 +81,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> None:
-    """Fit the parameters, print the table and write FITTED.toml and the plot."""
+    """Fit the parameters, print the report and write FITTED.toml and the plot."""
     from siege_mj.config import ParamsFile, PhysicsParams, load_params_file
     from siege_mj.sim2real.calibrate import MIN_ROWS_PER_VEHICLE, calibrate, write_fit
     from siege_mj.sim2real.logio import read_log
@@ -56,13 +91,36 @@ def run(args: argparse.Namespace) -> None:
         raise UsageError(f"--params: name at least one of {', '.join(CALIBRATABLE)}")
     log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
     start = load_params_file(args.initial) if args.initial else ParamsFile(PhysicsParams(), None)
-    result = calibrate(
-        log,
-        names,
-        backend=args.backend,
-        initial=start.physics,
-        vehicle=start.vehicle,
-    )
-    print(result.summary(), end="")
-    plot = write_fit(args.out, log, result, start.vehicle, args.plot)
-    print(f"wrote {args.out} and {plot}")
+    groups = [(v,) for v in log.vehicles] if args.per_vehicle else [tuple(log.vehicles)]
+    poor = []
+    for vehicles in groups:
+        out, plot = args.out, args.plot
+        if args.per_vehicle:
+            out = out.with_name(f"{out.stem}_{vehicles[0]}{out.suffix}")
+            plot = plot and plot.with_name(f"{plot.stem}_{vehicles[0]}{plot.suffix}")
+            print(f"== {vehicles[0]}")
+        try:
+            result = calibrate(
+                log,
+                names,
+                backend=args.backend,
+                initial=start.physics,
+                vehicle=start.vehicle,
+                horizon_s=args.horizon_s,
+                vehicles=vehicles,
+            )
+        except ValueError as err:
+            raise ValueError(f"{args.log}: {err}") from None
+        print(result.summary(), end="")
+        plot = write_fit(out, log, result, start.vehicle, plot, str(args.log), args.accept_poor_fit)
+        print(f"wrote {out} and {plot}")
+        if result.poor_fit:
+            poor.append(f"{out} ({result.fit_to_noise:.1f}x the noise floor)")
+    if poor and not args.accept_poor_fit:
+        print(
+            f"siege-mj calibrate: poor fit: {', '.join(poor)}; the fitted physics do not "
+            "reproduce the log (written, marked poor_fit = true; pass --accept-poor-fit to use "
+            "it anyway)",
+            file=sys.stderr,
+        )
+        raise SystemExit(POOR_FIT_EXIT)

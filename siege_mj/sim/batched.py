@@ -27,6 +27,7 @@ from siege_mj.sim.backends import (
     read_poses_and_velocities,
     warning_names,
 )
+from siege_mj.sim.drive import body_to_wheel_speeds
 from siege_mj.sim.inputs import check_poses, world_indices
 from siege_mj.sim.scene import (
     VehicleIndex,
@@ -231,17 +232,83 @@ class BatchedMujocoBackend:
             control = np.stack([rows for _, rows in members])
             self._step_worlds(ids, total, control, when)
 
+    def set_planar_velocities(
+        self, worlds: Sequence[int] | np.ndarray, velocities: np.ndarray
+    ) -> None:
+        """Give each vehicle of ``worlds`` a (forward speed m/s, yaw rate rad/s) row of
+        ``velocities`` (k, m, 2), its wheels rolling without slip at the matching speeds.
+
+        For a trajectory segment started in motion (multiple shooting): call it after
+        :meth:`reset`, which leaves the vehicles at rest on the settled contacts.
+        """
+        ids = world_indices(worlds, self.n_worlds)
+        velocities = np.asarray(velocities, dtype=float)
+        m = len(self.vehicles)
+        if velocities.shape != (len(ids), m, 2) or not np.isfinite(velocities).all():
+            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2)")
+        yaw = self.poses()[ids, :, 2]
+        # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
+        free = np.zeros((len(ids), m, 6))
+        free[..., 0] = velocities[..., 0] * np.cos(yaw)
+        free[..., 1] = velocities[..., 0] * np.sin(yaw)
+        free[..., 5] = velocities[..., 1]
+        wheels = body_to_wheel_speeds(velocities, self.vehicle_spec)  # no envelope clipping
+        for k, world in enumerate(ids.tolist()):
+            self._qvel[world, self._free_qvel] = free[k]
+            self._qvel[world, self.index.wheel_qvel_adr] = wheels[k]
+
+    def drive(self, worlds: Sequence[int] | np.ndarray, wheel_targets: np.ndarray) -> np.ndarray:
+        """Step each of ``worlds`` (unique) one substep per row of its wheel-target sequence
+        ``wheel_targets`` (k, nstep, m, 2) [left, right] rad/s; return the poses after every
+        substep, (k, nstep, m, 3).
+
+        The caller schedules the targets (latency included); the worlds' clocks and latency
+        queues are not used. A world that fails is flagged as in :meth:`step` and its later poses
+        repeat its last good ones.
+        """
+        ids = world_indices(worlds, self.n_worlds)
+        targets = np.asarray(wheel_targets, dtype=float)
+        k, nstep = len(ids), targets.shape[1] if targets.ndim == 4 else 0
+        if targets.shape != (k, nstep, len(self.vehicles), 2) or not np.isfinite(targets).all():
+            raise ValueError(
+                f"wheel_targets must be finite, of shape ({k}, nstep, {len(self.vehicles)}, 2)"
+            )
+        if len(np.unique(ids)) != k:
+            raise ValueError("drive takes each world once")
+        order = np.argsort(ids, kind="stable")
+        control = np.zeros((k, nstep, self.model.nu))
+        control[:, :, self.index.actuator_ids] = targets[order]
+        # Recorded into our own array, so that the worlds run before a SimulationError keep theirs.
+        qpos = np.repeat(self._qpos[ids[order]][:, None], nstep, axis=1)
+        self._step_worlds(
+            ids[order], nstep, control, "a driven segment", record=("qpos",), out={"qpos": qpos}
+        )
+        qpos = qpos[np.argsort(order, kind="stable")]
+        poses, _ = read_poses_and_velocities(
+            qpos[..., self._free_qpos], np.zeros((*qpos.shape[:2], *self._free_qvel.shape))
+        )
+        return poses
+
     def _step_worlds(
-        self, ids: np.ndarray, nstep: int, control: np.ndarray | None, when: str
+        self,
+        ids: np.ndarray,
+        nstep: int,
+        control: np.ndarray | None,
+        when: str,
+        record: tuple[str, ...] = (),
+        out: dict[str, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Run ``nstep`` substeps of worlds ``ids`` (sorted), with per-substep ctrl ``control``
-        (len(ids), nstep, nu) or the ctrl they hold; flag the failed ones; return the others."""
+        (len(ids), nstep, nu) or the ctrl they hold; flag the failed ones; return the others.
+        With ``control``, the ``record`` fields after every substep go into ``out``."""
         failed: dict[int, str] = {}
         try:
             if control is None:
                 self.batch.step(ids, nstep=nstep)
             else:
-                self.batch.rollout(nstep, control, control_spec=_CTRL_SPEC, record=(), ids=ids)
+                self.batch.rollout(
+                    nstep, control, control_spec=_CTRL_SPEC, record=record, ids=ids, out=out
+                )
         except mujoco.batch.SimulationError as error:
             # Those worlds kept their state from before the call; the others ran to completion.
             failed.update({int(w): f"MuJoCo error: {self.batch.error(int(w))}" for w in error.ids})

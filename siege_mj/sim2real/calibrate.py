@@ -1,45 +1,59 @@
 """Fit physics parameters to a logged trajectory (``siege-mj calibrate``).
 
-Replaying the log's commands (:func:`siege_mj.sim2real.replay.replay_log`) with candidate parameters must
-reproduce the logged poses. The fit is a box-constrained Gauss-Newton least-squares problem solved
-with MuJoCo's own ``mujoco.minimize.least_squares``, over finite-differenced rollouts. (We use it
-rather than ``mujoco.sysid``: sysid's residuals are built around sensor time series of one MjModel,
-while ours include the backend's command latency and settle logic, which only our replay applies;
-sysid also needs the optional ``mujoco[sysid]`` dependencies.)
+The residual is multiple shooting (:mod:`siege_mj.sim2real.shooting`): the log cut into short
+segments, each simulated from its logged start and aligned to its logged poses. It is smooth in the
+parameters, where a 16 s open-loop replay is chaotic (docs/decisions.md, "Calibration by multiple
+shooting").
 
-- Positive parameters are fitted in log space (a relative step is what matters for a friction).
-- ``actuation_latency_s`` moves the command arrival by whole physics steps, which makes the residual
-  piecewise constant in it: it is fitted by a scan over whole timesteps around the others' fit.
-- The residual is not convex in friction (above the slip threshold it is flat), so a coarse log
-  grid across the bounds is scanned first and Gauss-Newton refines its best few points.
-- Uncertainty: the formal 1σ from the covariance σ²(JᵀJ)⁻¹, with J a central difference over
-  ±10 % and σ² from the final residual. Residuals along a trajectory are correlated, so treat it
-  as a lower bound.
-- Batched: every residual call of the fit, the grid scan, the latency scan and the uncertainty's
-  differences replay all their parameter sets at once as worlds of one ``mujoco.batch`` batch
-  (:class:`siege_mj.sim2real.replay.BatchedReplay`), each world bit-identical to its own replay.
-- A parameter is **not identifiable** when its 1σ exceeds ``IDENTIFIABLE_REL_STD`` of its value (or
-  the log does not move the residual at all when it changes); its fitted number is not written out,
-  the initial value is kept, and the report says why.
+- **Global search, then local.** A grid across the bounds (log-spaced; the full grid for up to two
+  parameters, coordinate scans for more) is evaluated as one batch: every (candidate, segment) pair
+  is a world of ``mujoco.batch``. Gauss-Newton (``mujoco.minimize.least_squares``) refines the
+  best grid point and the grid's other local minima; the lowest end wins.
+- **Latency** moves command arrivals by whole physics steps, so the residual is piecewise constant
+  in it: it is scanned over every step within its bounds, alternating with the other parameters'
+  fit.
+- **Uncertainty from the data.** The formal 1σ, σ²(JᵀJ)⁻¹, trusts that residuals are independent;
+  they are not along a segment. A bootstrap over segments (each resample one Gauss-Newton step from
+  the fit: the sandwich covariance) measures how much the answer moves with the data; the larger of
+  the two is reported, with the parameters' correlations. Latency's bootstrap takes the best
+  scanned step of each resample.
+- **Identifiable** means the reported 1σ is at most :data:`IDENTIFIABLE_REL_STD` of the value (for
+  latency: at most one physics step) and the fit is not pinned at a bound. Other parameters keep
+  their initial values in the written physics, and the report says why.
+- **Honest about the fit.** The log's pose noise is estimated from the log itself; the fit's
+  position RMSE is compared with what that noise alone would leave. Above
+  :data:`POOR_FIT_RATIO` times that the fit is flagged as poor: the model cannot explain the log
+  (wrong parameters, unmodelled effects, or a log the vehicles' mutual collisions shaped).
+
+``mujoco.sysid`` was weighed again (docs/decisions.md): its residuals come from ``mujoco.rollout``
+of sensor time series and it recompiles the spec per parameter vector; a ``CustomRolloutFn`` would
+carry our segments, latency and alignment, leaving it only the optimizer and the formal intervals.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import io
 import itertools
 import math
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.config import FitQuality, PhysicsParams, VehicleSpec
 from siege_mj.files import prepare_output, save_figure
-from siege_mj.geometry import wrap_angle
 from siege_mj.sim2real.logio import TrajectoryLog
-from siege_mj.sim2real.replay import BatchedReplay, replay_log
+from siege_mj.sim2real.shooting import (
+    ALIGNMENT_DOF,
+    DEFAULT_HORIZON_S,
+    NoiseFloor,
+    Segment,
+    ShootingProblem,
+    cut_segments,
+    noise_floor,
+)
 
 # name -> (lower bound, upper bound, fitted in log space)
 BOUNDS: dict[str, tuple[float, float, bool]] = {
@@ -51,21 +65,24 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
     "actuation_latency_s": (0.0, 0.25, False),
 }
 CALIBRATABLE = tuple(BOUNDS)
-YAW_WEIGHT_M_PER_RAD = 0.1  # 1 rad of heading error weighs as much as 10 cm of position error
-IDENTIFIABLE_REL_STD = 0.1  # a parameter is reported only if the log pins it to 10 %
+LATENCY = "actuation_latency_s"
+MIN_POSITION_NOISE_M = 5e-4  # noise floors below this are taken as this (noise-free test logs)
+MIN_YAW_NOISE_RAD = 1e-3
+IDENTIFIABLE_REL_STD = 0.025  # reported only if the data pin it to 2.5 % (1σ): 5 % at 2σ
+POOR_FIT_RATIO = 2.0  # a fit whose RMSE exceeds twice the noise's is flagged
 MIN_ROWS_PER_VEHICLE = 10
-# Contacts make the residual jagged at small scales, so derivatives use wide steps (in the fit's
-# log coordinates: 1 % for the Gauss-Newton steps, a central difference over ±10 % for the
-# uncertainty).
-FINITE_DIFFERENCE_STEP = 1e-2
-UNCERTAINTY_STEP = math.log(1.1)
-GRID_POINTS = 9  # coarse log-spaced scan per parameter before Gauss-Newton (the fit is not convex)
-MULTI_STARTS = 3  # Gauss-Newton runs from the best grid points
+GRID_POINTS = {1: 25, 2: 9}  # log-spaced grid points per parameter; coordinate scans beyond 2
+SCAN_POINTS = 9
+MULTI_STARTS = 3  # Gauss-Newton runs from the best grid point and the grid's next local minima
+BOOTSTRAP_RESAMPLES = 400
+REFINE_BOX_SIGMAS = 6.0  # the local search's box shrinks to ±6 sigma of the cost's curvature
+UNCERTAINTY_BOX_SIGMAS = 10.0  # the bootstrap's design spans ±10 sigma
+LATENCY_ROUNDS = 2  # latency scan, continuous fit, again
 
 
 @dataclasses.dataclass(frozen=True)
 class Fit:
-    """One parameter's result."""
+    """One parameter's result; ``std`` is the larger of the formal and the bootstrap 1σ."""
 
     name: str
     initial: float
@@ -73,88 +90,107 @@ class Fit:
     std: float | None
     identifiable: bool
     note: str = ""
+    formal_std: float | None = None
+    bootstrap_std: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
 class CalibrationResult:
-    """Fitted parameters, the physics to write out, and the gap before and after."""
+    """Fitted parameters, the physics to write out, and how well they explain the log."""
 
     fits: list[Fit]
     physics: PhysicsParams
+    noise: NoiseFloor
+    horizon_s: float
+    segments: int
+    poses: int
     position_rmse_before_m: float
     position_rmse_after_m: float
     heading_rmse_before_rad: float
     heading_rmse_after_rad: float
-    evaluations: int
-    before: TrajectoryLog
-    after: TrajectoryLog
+    noise_rmse_m: float  # what pose noise alone leaves of the aligned residual
+    correlation: np.ndarray  # (n, n) between the fitted continuous parameters
+    correlated: tuple[str, ...]  # their names, the order of ``correlation``
+    evaluations: int  # (parameter set, segment) rollouts
+    vehicles: tuple[str, ...]
+    simulated_before: list[np.ndarray]  # aligned simulated poses of each segment
+    simulated_after: list[np.ndarray]
+    segment_times: list[np.ndarray]
+    segment_vehicles: list[str]
+
+    @property
+    def fit_to_noise(self) -> float:
+        """The fit's position RMSE over what the log's noise alone would leave."""
+        return self.position_rmse_after_m / max(self.noise_rmse_m, 1e-12)
+
+    @property
+    def poor_fit(self) -> bool:
+        """The fit does not come down to the noise: the model cannot explain the log."""
+        return self.fit_to_noise > POOR_FIT_RATIO
+
+    def quality(self, log_name: str = "", accepted: bool = False) -> FitQuality:
+        """The ``[calibration]`` record of this fit."""
+        return FitQuality(
+            log=log_name,
+            params=tuple(f.name for f in self.fits),
+            identified=tuple(f.name for f in self.fits if f.identifiable),
+            not_identifiable=tuple(f.name for f in self.fits if not f.identifiable),
+            vehicles=self.vehicles,
+            horizon_s=self.horizon_s,
+            segments=self.segments,
+            noise_position_std_m=self.noise.position_std_m,
+            noise_yaw_std_rad=self.noise.yaw_std_rad,
+            position_rmse_m=self.position_rmse_after_m,
+            noise_rmse_m=self.noise_rmse_m,
+            fit_to_noise=self.fit_to_noise,
+            poor_fit=self.poor_fit,
+            poor_fit_accepted=self.poor_fit and accepted,
+        )
 
     def summary(self) -> str:
-        """A human-readable table."""
+        """A human-readable report: the table, the correlations, the fit against the noise."""
         out = io.StringIO()
-        out.write(f"{'parameter':24s} {'initial':>10s} {'fitted':>10s} {'1 sigma':>10s}  note\n")
-        for fit in self.fits:
-            std = f"{fit.std:.3g}" if fit.std is not None else "-"
-            value = f"{fit.value:.4g}" if fit.identifiable else "(kept)"
-            out.write(f"{fit.name:24s} {fit.initial:10.4g} {value:>10s} {std:>10s}  {fit.note}\n")
-        ratio = self.position_rmse_before_m / max(self.position_rmse_after_m, 1e-12)
         out.write(
-            f"position RMSE {self.position_rmse_before_m * 1e3:.1f} mm -> {self.position_rmse_after_m * 1e3:.1f} mm "
-            f"({ratio:.1f}x), heading RMSE {math.degrees(self.heading_rmse_before_rad):.2f} deg -> "
-            f"{math.degrees(self.heading_rmse_after_rad):.2f} deg, {self.evaluations} rollouts\n"
+            f"{'parameter':24s} {'initial':>10s} {'fitted':>17s} {'1 sigma':>10s} "
+            f"{'formal':>9s} {'bootstrap':>9s}  note\n"
         )
+        for fit in self.fits:
+            value = f"{fit.value:.4g}" + ("" if fit.identifiable else " (kept)")
+            std, formal, boot = (
+                f"{v:.3g}" if v is not None else "-"
+                for v in (fit.std, fit.formal_std, fit.bootstrap_std)
+            )
+            out.write(
+                f"{fit.name:24s} {fit.initial:10.4g} {value:>17s} {std:>10s} {formal:>9s} "
+                f"{boot:>9s}  {fit.note}\n"
+            )
+        for (i, a), (j, b) in itertools.combinations(enumerate(self.correlated), 2):
+            out.write(f"correlation {a} / {b}: {self.correlation[i, j]:+.2f}\n")
+        out.write(
+            f"{self.segments} segments of {self.horizon_s:g} s ({self.poses} poses) from "
+            f"{', '.join(self.vehicles)}; {self.evaluations} segment rollouts\n"
+            f"pose noise estimated from the log: {self.noise.position_std_m * 1e3:.1f} mm, "
+            f"{math.degrees(self.noise.yaw_std_rad):.2f} deg (1 sigma per axis)\n"
+            f"position RMSE {self.position_rmse_before_m * 1e3:.1f} mm -> "
+            f"{self.position_rmse_after_m * 1e3:.1f} mm; noise alone leaves "
+            f"{self.noise_rmse_m * 1e3:.1f} mm: the fit is {self.fit_to_noise:.2f}x the noise "
+            f"floor; heading RMSE {math.degrees(self.heading_rmse_before_rad):.2f} deg -> "
+            f"{math.degrees(self.heading_rmse_after_rad):.2f} deg\n"
+        )
+        if self.poor_fit:
+            out.write(
+                f"POOR FIT: the residual is {self.fit_to_noise:.1f}x what the log's noise "
+                f"explains (threshold {POOR_FIT_RATIO:g}x). The model with these parameters "
+                "does not reproduce the log; do not trust the numbers above.\n"
+            )
         return out.getvalue()
 
 
-def _rows(log: TrajectoryLog) -> tuple[np.ndarray, list[str]]:
-    poses = np.concatenate([log.track(name).pose[1:] for name in log.vehicles])
-    return poses, list(log.vehicles)
-
-
-def pose_errors(
-    reference: TrajectoryLog, simulated: TrajectoryLog
-) -> tuple[np.ndarray, np.ndarray]:
-    """Position error (m) and wrapped heading error (rad) at every row after each vehicle's first."""
-    ref, _ = _rows(reference)
-    sim, _ = _rows(simulated)
-    return np.linalg.norm(sim[:, :2] - ref[:, :2], axis=1), wrap_angle(sim[:, 2] - ref[:, 2])
-
-
-def _costs(residuals: np.ndarray) -> np.ndarray:
-    """(k,) sums of squares of the columns of (rows, k) ``residuals``.
-
-    Column by column, contiguous: numpy sums one vector pairwise but the rows of a 2-D array in
-    sequence, and these costs must rank the points exactly as one evaluation at a time did.
-    """
-    return np.array([np.sum(np.ascontiguousarray(column) ** 2) for column in residuals.T])
-
-
-def _rmse(values: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(values))))
-
-
 class _Problem:
-    """Maps the fit's coordinates z to PhysicsParams and evaluates residuals by replay.
+    """The fit's coordinates z (log space for positive parameters) over a shooting problem."""
 
-    With ``batched``, each call's parameter sets replay at once as worlds of one batch (built with
-    ``initial`` and kept for the whole fit); otherwise one :func:`replay_log` each.
-    """
-
-    def __init__(
-        self,
-        log: TrajectoryLog,
-        names: Sequence[str],
-        initial: PhysicsParams,
-        backend: str,
-        vehicle: VehicleSpec | None,
-        batched: bool = True,
-        nthread: int | None = None,
-    ) -> None:
-        self.log, self.names, self.initial, self.backend = log, list(names), initial, backend
-        self.vehicle = vehicle
-        self.evaluations = 0
-        self.reference, _ = _rows(log)
-        self._batch = BatchedReplay(log, initial, vehicle, nthread) if batched else None
+    def __init__(self, shooting: ShootingProblem, names: Sequence[str], base: PhysicsParams):
+        self.shooting, self.names, self.base = shooting, list(names), base
 
     def to_params(self, z: np.ndarray, latency_s: float | None = None) -> PhysicsParams:
         changes: dict[str, float] = {}
@@ -162,76 +198,35 @@ class _Problem:
             low, high, log_space = BOUNDS[name]
             changes[name] = float(np.clip(math.exp(value) if log_space else value, low, high))
         if latency_s is not None:
-            changes["actuation_latency_s"] = latency_s
-        return dataclasses.replace(self.initial, **changes)
+            changes[LATENCY] = latency_s
+        return dataclasses.replace(self.base, **changes)
 
     def to_z(self, params: PhysicsParams) -> np.ndarray:
-        return np.array(
-            [
-                math.log(getattr(params, n)) if BOUNDS[n][2] else getattr(params, n)
-                for n in self.names
-            ]
-        )
+        return np.array([self._coordinate(n, getattr(params, n)) for n in self.names])
+
+    @staticmethod
+    def _coordinate(name: str, value: float) -> float:
+        return math.log(value) if BOUNDS[name][2] else value
 
     def z_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        low = [math.log(BOUNDS[n][0]) if BOUNDS[n][2] else BOUNDS[n][0] for n in self.names]
-        high = [math.log(BOUNDS[n][1]) if BOUNDS[n][2] else BOUNDS[n][1] for n in self.names]
-        return np.array(low), np.array(high)
-
-    def simulate_many(self, params: Sequence[PhysicsParams]) -> list[TrajectoryLog]:
-        """One replay per parameter set; each counts as one rollout in ``evaluations``."""
-        self.evaluations += len(params)
-        if self._batch is not None:
-            return self._batch.replay(params)
-        return [
-            replay_log(self.log, backend=self.backend, physics=p, vehicle=self.vehicle)
-            for p in params
-        ]
-
-    def simulate(self, params: PhysicsParams) -> TrajectoryLog:
-        return self.simulate_many([params])[0]
-
-    def residuals_of(self, params: Sequence[PhysicsParams]) -> np.ndarray:
-        """(rows, k) residuals, one column per parameter set."""
-        columns = []
-        for simulated_log in self.simulate_many(params):
-            d = _rows(simulated_log)[0] - self.reference
-            columns.append(
-                np.concatenate([d[:, 0], d[:, 1], YAW_WEIGHT_M_PER_RAD * wrap_angle(d[:, 2])])
-            )
-        return np.stack(columns, axis=1)
-
-    def residual_of(self, params: PhysicsParams) -> np.ndarray:
-        return self.residuals_of([params])[:, 0]
+        low = np.array([self._coordinate(n, BOUNDS[n][0]) for n in self.names])
+        high = np.array([self._coordinate(n, BOUNDS[n][1]) for n in self.names])
+        return low, high
 
     def residuals_at(self, z: np.ndarray) -> np.ndarray:
-        """(rows, k) residuals at the columns of z (n, k), in the fit's coordinates."""
-        return self.residuals_of([self.to_params(column) for column in z.T])
+        """(rows, k) residuals at the columns of z (n, k)."""
+        return self.shooting.residuals([self.to_params(column) for column in z.T])
 
-    def costs_at(self, z: np.ndarray) -> np.ndarray:
-        """(k,) sums of squared residuals at the columns of z (n, k)."""
-        return _costs(self.residuals_at(z))
+    def segment_costs_at(self, points: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
+        """(segments, k) each segment's sum of squared residuals at each of the k points."""
+        return _segment_costs(self.shooting, [self.to_params(z) for z in points])
+
+    def costs_at(self, points: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
+        """(k,) sums of squared residuals at the k points."""
+        return self.segment_costs_at(points).sum(axis=0)
 
 
-def calibrate(
-    log: TrajectoryLog,
-    params: Sequence[str],
-    backend: str = "mujoco",
-    initial: PhysicsParams | None = None,
-    max_iter: int = 30,
-    vehicle: VehicleSpec | None = None,
-    batched: bool = True,
-    nthread: int | None = None,
-) -> CalibrationResult:
-    """Fit ``params`` (names from :data:`CALIBRATABLE`) so that replaying ``log`` reproduces it.
-
-    ``vehicle`` is the logged robot's geometry (default: the paper's); it is not fitted.
-    ``batched`` replays the parameter sets of each residual evaluation as worlds of one batch on
-    ``nthread`` threads (default: all cores); ``batched=False`` replays them one by one. Both give
-    the same fit: bit for bit unless ``vehicle_mass_kg`` is fitted (see docs/decisions.md).
-    """
-    from mujoco import minimize
-
+def _check_request(log: TrajectoryLog, params: Sequence[str], backend: str) -> None:
     unknown = [p for p in params if p not in BOUNDS]
     if unknown:
         raise ValueError(
@@ -239,6 +234,8 @@ def calibrate(
         )
     if not params:
         raise ValueError("name at least one parameter to calibrate")
+    if len(set(params)) != len(params):
+        raise ValueError(f"a parameter is named twice in {', '.join(params)}")
     if backend != "mujoco":
         raise ValueError("only the mujoco backend has physics parameters to calibrate")
     short = [name for name in log.vehicles if len(log.track(name).t) < MIN_ROWS_PER_VEHICLE]
@@ -247,282 +244,461 @@ def calibrate(
             f"vehicle {short[0]!r} has {len(log.track(short[0]).t)} rows: a log needs at least "
             f"{MIN_ROWS_PER_VEHICLE} rows per vehicle to fit physics"
         )
+
+
+def calibrate(
+    log: TrajectoryLog,
+    params: Sequence[str],
+    backend: str = "mujoco",
+    initial: PhysicsParams | None = None,
+    max_iter: int = 12,
+    vehicle: VehicleSpec | None = None,
+    horizon_s: float = DEFAULT_HORIZON_S,
+    vehicles: Sequence[str] | None = None,
+    nthread: int | None = None,
+    bootstrap_seed: int = 0,
+) -> CalibrationResult:
+    """Fit ``params`` (names from :data:`CALIBRATABLE`) so that ``log``'s segments are reproduced.
+
+    ``vehicle`` is the logged robot's geometry (default: the paper's); it is not fitted.
+    ``vehicles`` restricts the fit to some of the log's vehicles (default: all, fitted jointly).
+    ``horizon_s`` is the segment length. Raises ValueError for a request or a log that cannot be
+    fitted (:class:`~siege_mj.sim2real.shooting.UnidentifiableLogError` for a log that identifies
+    nothing).
+    """
+    _check_request(log, params, backend)
     initial = initial or PhysicsParams()
-    continuous = [p for p in params if p != "actuation_latency_s"]
-    problem = _Problem(log, continuous, initial, backend, vehicle, batched, nthread)
-    before = problem.simulate(initial)
+    names = tuple(vehicles or log.vehicles)
+    segments = cut_segments(log, horizon_s, names)
+    noise = noise_floor(TrajectoryLog({n: log.track(n) for n in names}))
+    # A log is not taken as more precise than the simulation's own contact jitter.
+    position_std = max(noise.position_std_m, MIN_POSITION_NOISE_M)
+    yaw_std = max(noise.yaw_std_rad, MIN_YAW_NOISE_RAD)
+    # Each residual weighted by its precision: yaw in units of the log's own position noise.
+    yaw_weight = float(np.clip(position_std / yaw_std, 0.01, 10.0))
+    shooting = ShootingProblem(segments, initial, vehicle, nthread, yaw_weight_m_per_rad=yaw_weight)
+    continuous = [p for p in params if p != LATENCY]
+    problem = _Problem(shooting, continuous, initial)
+    dt = initial.timestep_s
+    latencies = np.arange(round(BOUNDS[LATENCY][1] / dt) + 1) * dt
 
-    def fit_continuous(base: PhysicsParams) -> tuple[np.ndarray, PhysicsParams]:
-        problem.initial = base
+    surfaces: list[_Surface] = []
+
+    def fit_continuous(base: PhysicsParams) -> np.ndarray:
+        problem.base = base
+        z_start = problem.to_z(base)
         if not continuous:
-            return np.zeros(0), base
+            return z_start
         low, high = problem.z_bounds()
-        starts = _grid_starts(problem, problem.to_z(base), low, high)
-
-        def residual(z: np.ndarray) -> np.ndarray:
-            # minimize passes (n, 1) points and (n, n) finite-difference stencils: one batch each.
-            return problem.residuals_at(np.atleast_2d(z.T).T)
-
-        def fit_from(z0: np.ndarray, residual: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
-            return minimize.least_squares(
-                z0,
-                residual,
-                bounds=(low, high),
-                eps=FINITE_DIFFERENCE_STEP,
-                max_iter=max_iter,
-                verbose=0,
-            )[0]
-
-        if batched:
-            ends = _in_lockstep(fit_from, starts, residual)
-        else:
-            ends = [fit_from(z0, residual) for z0 in starts]
-        # argmin keeps the first of equal costs, as the former running minimum did.
-        z = ends[int(np.argmin(problem.costs_at(np.stack(ends, axis=1))))]
-        return z, problem.to_params(z)
-
-    if "actuation_latency_s" in params:
-        dt = initial.timestep_s
-        candidates = [
-            dataclasses.replace(initial, actuation_latency_s=steps * dt)
-            for steps in range(round(BOUNDS["actuation_latency_s"][1] / dt) + 1)
+        points = GRID_POINTS.get(len(continuous), SCAN_POINTS)
+        step = (high - low) / (points - 1)
+        found = [
+            _refine(problem, z0, step, low, high, max_iter)
+            for z0 in _grid_starts(problem, z_start, low, high)
         ]
-        costs = _costs(problem.residuals_of(candidates))
-        z, fitted = fit_continuous(candidates[int(np.argmin(costs))])
-    else:
-        z, fitted = fit_continuous(initial)
+        # The quadratics' values are models: compare the ends by their measured costs.
+        costs = problem.costs_at([surface.center for surface in found])
+        surfaces.append(found[int(np.argmin(costs))])
+        return surfaces[-1].center
 
-    final_residual = problem.residual_of(fitted)
-    fits = _uncertainty(problem, z, fitted, final_residual, initial, params)
+    def latency_profile(base: PhysicsParams) -> np.ndarray:
+        """(segments, latencies) costs with the other parameters at ``base``'s."""
+        return _segment_costs(
+            shooting, [dataclasses.replace(base, **{LATENCY: float(x)}) for x in latencies]
+        )
+
+    fitted, latency_costs = initial, None
+    if LATENCY in params:
+        # Latency scan and continuous fit in turn, until the scan no longer moves.
+        for turn in range(LATENCY_ROUNDS):
+            best = float(latencies[int(np.argmin(latency_profile(fitted).sum(axis=0)))])
+            if turn and best == fitted.actuation_latency_s:
+                break
+            fitted = problem.to_params(
+                fit_continuous(dataclasses.replace(fitted, **{LATENCY: best}))
+            )
+        latency_costs = latency_profile(fitted)
+        best = float(latencies[int(np.argmin(latency_costs.sum(axis=0)))])
+        fitted = dataclasses.replace(fitted, **{LATENCY: best})
+        problem.base = fitted
+        z = problem.to_z(fitted)
+    else:
+        z = fit_continuous(initial)
+        fitted = problem.to_params(z)
+
+    rng = np.random.default_rng(bootstrap_seed)
+    counts = rng.multinomial(len(segments), np.full(len(segments), 1 / len(segments)),
+                             size=BOOTSTRAP_RESAMPLES)  # fmt: skip
+    if continuous:
+        problem.base = fitted
+        low, high = problem.z_bounds()
+        last = _refine(problem, z, surfaces[-1].radius, low, high, max_iter)
+        # One wide design for the uncertainty, so that the resampled minima stay inside its box.
+        radius = np.minimum(UNCERTAINTY_BOX_SIGMAS * last.sigma(), last.radius * 4)
+        surface = _refine(problem, last.center, radius, low, high, 0)
+        z, fitted = surface.center, problem.to_params(surface.center)
+        fits, correlation = _uncertainty(problem, surface, fitted, initial, counts)
+    else:
+        fits, correlation = [], np.zeros((0, 0))
+    if LATENCY in params:
+        assert latency_costs is not None
+        fits.append(_latency_fit(latencies, latency_costs, fitted, initial, counts))
     # Parameters the log does not pin down keep their initial value in the written physics.
     kept = {f.name: getattr(initial, f.name) for f in fits if not f.identifiable}
     physics = dataclasses.replace(fitted, **kept)
-    after = problem.simulate(physics)
-    position_before, heading_before = pose_errors(log, before)
-    position_after, heading_after = pose_errors(log, after)
+
+    before, after = shooting.segment_residuals([initial, physics])
+    position_before, heading_before = _rmse(before, yaw_weight)
+    position_after, heading_after = _rmse(after, yaw_weight)
+    # Each segment's alignment takes 3 degrees of freedom from its 2 n position residuals (mostly).
+    free = max(1.0 - ALIGNMENT_DOF * len(segments) / (2 * shooting.poses), 0.1)
     return CalibrationResult(
         fits=fits,
         physics=physics,
-        position_rmse_before_m=_rmse(position_before),
-        position_rmse_after_m=_rmse(position_after),
-        heading_rmse_before_rad=_rmse(heading_before),
-        heading_rmse_after_rad=_rmse(heading_after),
-        evaluations=problem.evaluations,
-        before=before,
-        after=after,
+        noise=noise,
+        horizon_s=horizon_s,
+        segments=len(segments),
+        poses=shooting.poses,
+        position_rmse_before_m=position_before,
+        position_rmse_after_m=position_after,
+        heading_rmse_before_rad=heading_before,
+        heading_rmse_after_rad=heading_after,
+        noise_rmse_m=math.sqrt(2.0) * position_std * math.sqrt(free),
+        correlation=correlation,
+        correlated=tuple(continuous),
+        evaluations=shooting.rollouts,
+        vehicles=names,
+        simulated_before=_aligned(before, segments, yaw_weight),
+        simulated_after=_aligned(after, segments, yaw_weight),
+        segment_times=[s.times_s for s in segments],
+        segment_vehicles=[s.vehicle for s in segments],
     )
 
 
-class _Lockstep:
-    """Residual calls of several fits, gathered until every fit still running has made one, then
-    evaluated as one batch (one column block per fit). Each fit sees exactly the residuals it
-    would see alone: a column's replay does not depend on the others in its batch."""
-
-    def __init__(self, evaluate: Callable[[np.ndarray], np.ndarray], runs: int) -> None:
-        self._evaluate = evaluate
-        self._running = runs
-        self._pending: dict[int, np.ndarray] = {}
-        self._answers: dict[int, np.ndarray | BaseException] = {}
-        self._condition = threading.Condition()
-
-    def residual(self, run: int, z: np.ndarray) -> np.ndarray:
-        """Called from fit ``run``'s thread: wait for its columns' residuals."""
-        with self._condition:
-            self._pending[run] = np.atleast_2d(z.T).T
-            self._condition.notify_all()
-            self._condition.wait_for(lambda: run in self._answers)
-            answer = self._answers.pop(run)
-        if isinstance(answer, BaseException):
-            raise answer
-        return answer
-
-    def finished(self) -> None:
-        """Called from a fit's thread when it returns or raises."""
-        with self._condition:
-            self._running -= 1
-            self._condition.notify_all()
-
-    def serve(self) -> None:
-        """Evaluate the gathered calls until every fit has finished (on the caller's thread)."""
-        with self._condition:
-            while True:
-                self._condition.wait_for(lambda: len(self._pending) == self._running)
-                if not self._running:
-                    return
-                runs = sorted(self._pending)
-                blocks = [self._pending.pop(run) for run in runs]
-                try:
-                    out = self._evaluate(np.concatenate(blocks, axis=1))
-                    edges = np.cumsum([block.shape[1] for block in blocks])[:-1]
-                    # Contiguous copies, as a fit alone gets: BLAS may round a strided r.T @ r
-                    # differently.
-                    parts = [np.ascontiguousarray(p) for p in np.split(out, edges, axis=1)]
-                    self._answers.update(zip(runs, parts, strict=True))
-                except Exception as error:  # a divergence: every waiting fit stops with it
-                    self._answers.update(dict.fromkeys(runs, error))
-                self._condition.notify_all()
+def _rmse(per_segment: list[np.ndarray], yaw_weight: float) -> tuple[float, float]:
+    """Position (m) and heading (rad) RMSE of aligned residuals."""
+    rows = np.concatenate(per_segment).reshape(-1, 3)
+    position = float(np.sqrt(np.mean(np.sum(rows[:, :2] ** 2, axis=1))))
+    return position, float(np.sqrt(np.mean((rows[:, 2] / yaw_weight) ** 2)))
 
 
-def _in_lockstep(
-    fit: Callable[[np.ndarray, Callable[[np.ndarray], np.ndarray]], np.ndarray],
-    starts: Sequence[np.ndarray],
-    evaluate: Callable[[np.ndarray], np.ndarray],
+def _aligned(
+    per_segment: list[np.ndarray], segments: Sequence[Segment], yaw_weight: float
 ) -> list[np.ndarray]:
-    """``[fit(z0, residual) for z0 in starts]`` with the fits run side by side, one thread each, so
-    that their residual calls share batches; the same results, in the same order."""
-    lockstep = _Lockstep(evaluate, len(starts))
-    ends: list[np.ndarray | None] = [None] * len(starts)
-    errors: list[BaseException] = []
+    """The aligned simulated poses: residual plus logged pose."""
+    out = []
+    for residual, segment in zip(per_segment, segments, strict=True):
+        rows = residual.reshape(-1, 3)
+        xy = rows[:, :2] + segment.poses[:, :2]
+        out.append(np.column_stack([xy, rows[:, 2] / yaw_weight + segment.poses[:, 2]]))
+    return out
 
-    def run(i: int, z0: np.ndarray) -> None:
-        try:
-            ends[i] = fit(z0, lambda z: lockstep.residual(i, z))
-        except BaseException as error:  # re-raised on the caller's thread below
-            errors.append(error)
-        finally:
-            lockstep.finished()
 
-    threads = [
-        threading.Thread(target=run, args=(i, z0), daemon=True) for i, z0 in enumerate(starts)
-    ]
-    for thread in threads:
-        thread.start()
-    lockstep.serve()
-    for thread in threads:
-        thread.join()
-    if errors:
-        raise errors[0]
-    return [end for end in ends if end is not None]
+def _segment_costs(shooting: ShootingProblem, physics: Sequence[PhysicsParams]) -> np.ndarray:
+    """(segments, k) each segment's sum of squared residuals under each parameter set."""
+    return np.array(
+        [[float(r @ r) for r in runs] for runs in shooting.segment_residuals(physics)]
+    ).T
 
 
 def _grid_starts(
     problem: _Problem, z_initial: np.ndarray, low: np.ndarray, high: np.ndarray
 ) -> list[np.ndarray]:
-    """The best few points of a coarse scan across the bounds: starting points for Gauss-Newton.
+    """Starting points for Gauss-Newton: the best point of a coarse scan across the bounds and
+    the scan's other local minima (at most :data:`MULTI_STARTS` in all).
 
-    A full grid for up to two parameters; coordinate-wise scans (twice) for more.
+    A full grid for up to two parameters, in one batch; coordinate-wise scans (twice) for more.
     """
     n = len(z_initial)
-    axes = [np.linspace(low[i], high[i], GRID_POINTS) for i in range(n)]
-    scored: list[tuple[float, np.ndarray]] = []
-
-    def score(points: list[np.ndarray]) -> np.ndarray:
-        """Costs of ``points``, evaluated as one batch, and recorded in order."""
-        costs = problem.costs_at(np.stack(points, axis=1))
-        scored.extend(zip(costs.tolist(), points, strict=True))
-        return costs
-
     if n <= 2:
-        # The start and the whole grid in one batch.
-        score([z_initial, *(np.array(point) for point in itertools.product(*axes))])
-    else:
-        score([z_initial])
-        current = z_initial.copy()
-        for _ in range(2):
-            for i in range(n):
-                candidates = []
-                for value in axes[i]:
-                    candidate = current.copy()
-                    candidate[i] = value
-                    candidates.append(candidate)
-                # Each scan starts from the previous one's best, so only a scan is one batch.
-                current = candidates[int(np.argmin(score(candidates)))]
-    scored.sort(key=lambda item: item[0])
-    return [z for _, z in scored[:MULTI_STARTS]]
+        axes = [np.linspace(low[i], high[i], GRID_POINTS[n]) for i in range(n)]
+        grid = [np.array(point) for point in itertools.product(*axes)]
+        costs = problem.costs_at([z_initial, *grid])
+        shape = tuple(len(a) for a in axes)
+        table = costs[1:].reshape(shape)
+        minima = [
+            index
+            for index in np.ndindex(shape)
+            if all(
+                table[index] <= table[tuple(np.clip(np.add(index, step), 0, np.array(shape) - 1))]
+                for step in itertools.product((-1, 0, 1), repeat=n)
+            )
+        ]
+        minima.sort(key=lambda index: table[index])
+        starts = [grid[int(np.ravel_multi_index(index, shape))] for index in minima]
+        if costs[0] <= table.min():
+            starts.insert(0, z_initial)
+        return starts[:MULTI_STARTS]
+    current = z_initial.copy()
+    for _ in range(2):
+        for i in range(n):
+            candidates = []
+            for value in np.linspace(low[i], high[i], SCAN_POINTS):
+                candidate = current.copy()
+                candidate[i] = value
+                candidates.append(candidate)
+            # Each scan starts from the previous one's best, so only a scan is one batch.
+            current = candidates[int(np.argmin(problem.costs_at(candidates)))]
+    return [current]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Surface:
+    """A quadratic fitted to the costs of a local design of points around ``center``."""
+
+    center: np.ndarray  # (n,) its minimum, in the fit's coordinates z
+    radius: np.ndarray  # (n,) half-widths of the design box
+    units: np.ndarray  # (P, n) design points, (z - previous centre) / radius
+    segment_costs: np.ndarray  # (S, P) each segment's cost at each design point
+    previous: np.ndarray  # (n,) the centre the design was laid around
+    hessian: np.ndarray  # (n, n) of the total cost, in units
+    dof: int
+
+    def sigma(self) -> np.ndarray:
+        """(n,) the curvature's 1σ in z: where the cost rises by the residual variance."""
+        variance = float(self.segment_costs.sum(axis=0).min()) / self.dof
+        diagonal = np.diag(self.hessian)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sigma = np.sqrt(2 * variance / diagonal)
+        return np.where(np.isfinite(sigma) & (diagonal > 0), sigma, 1.0) * self.radius
+
+    def minimum(self, costs: np.ndarray) -> np.ndarray:
+        """z of the minimum of a quadratic fitted to ``costs`` (P,) at the design points."""
+        u, _ = _polynomial_minimum(self.units, costs)
+        return self.previous + u * self.radius
+
+
+def _design(n: int) -> np.ndarray:
+    """Design points in the unit box: 9 on a line, a 5 x 5 grid, or the 3^n corners and mids."""
+    levels = {1: 9, 2: 5}.get(n, 3)
+    return np.array(list(itertools.product(np.linspace(-1.0, 1.0, levels), repeat=n)))
+
+
+def _monomials(n: int, degree: int) -> list[tuple[int, ...]]:
+    """Exponent tuples of every monomial of ``n`` variables up to ``degree``."""
+    return [e for e in itertools.product(range(degree + 1), repeat=n) if sum(e) <= degree]
+
+
+def _features(units: np.ndarray, exponents: list[tuple[int, ...]]) -> np.ndarray:
+    return np.stack([np.prod(units ** np.array(e), axis=1) for e in exponents], axis=1)
+
+
+@functools.cache
+def _dense_grid(n: int) -> np.ndarray:
+    """Where a fitted polynomial is searched for its minimum: a fine grid of the unit box."""
+    levels = {1: 401, 2: 81}.get(n, 11)
+    return np.array(list(itertools.product(np.linspace(-1.0, 1.0, levels), repeat=n)))
+
+
+def _polynomial_minimum(units: np.ndarray, costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fit a polynomial to ``costs`` at ``units`` (P, n) and return its minimizer over the unit
+    box and its Hessian there.
+
+    Quartic in one parameter, cubic in two, quadratic beyond: the cost is asymmetric about its
+    minimum (friction's effect fades above the slip threshold), which biases a quadratic's
+    minimum by several percent over a box wide enough to average the contact jitter.
+    """
+    n = units.shape[1]
+    exponents = _monomials(n, {1: 4, 2: 3}.get(n, 2))
+    coef, *_ = np.linalg.lstsq(_features(units, exponents), costs, rcond=None)
+    grid = _dense_grid(n)
+    u = grid[int(np.argmin(_features(grid, exponents) @ coef))]
+    h = 1e-3
+    offsets = [np.zeros(n)] + [h * np.eye(n)[i] for i in range(n)]
+    hessian = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            corners = [
+                u + a * offsets[i + 1] + b * offsets[j + 1] for a in (1, -1) for b in (1, -1)
+            ]
+            f = _features(np.array(corners), exponents) @ coef
+            hessian[i, j] = (f[0] - f[1] - f[2] + f[3]) / (4 * h * h)
+    return u, hessian
+
+
+def _refine(
+    problem: _Problem,
+    z0: np.ndarray,
+    radius: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    iterations: int,
+) -> _Surface:
+    """Local response-surface search from ``z0``: lay a design around the centre, evaluate it as
+    one batch, move to the fitted quadratic's minimum, shrink the box towards 3 sigma of the
+    curvature; return the last design's surface.
+
+    Contacts make the residual jagged at small scales (docs/decisions.md), so the quadratic
+    averages over a box of points where finite differences would follow the jitter.
+    """
+    n = len(z0)
+    unit = _design(n)
+    center, radius = z0.copy(), radius.copy()
+    rows = problem.shooting.rows
+    dof = max(rows - n - ALIGNMENT_DOF * len(problem.shooting.segments), 1)
+    for turn in range(iterations + 1):
+        points = np.clip(center + unit * radius, low, high)
+        units = (points - center) / radius
+        costs = problem.segment_costs_at(points)
+        total = costs.sum(axis=0)
+        u, hessian = _polynomial_minimum(units, total)
+        best = np.clip(center + u * radius, low, high)
+        surface = _Surface(best, radius, units, costs, center, hessian, dof)
+        if turn == iterations:
+            break
+        settled = np.max(np.abs(u)) < 0.5
+        center = surface.center
+        if settled:
+            new_radius = np.clip(REFINE_BOX_SIGMAS * surface.sigma(), radius / 4, radius)
+            if np.allclose(new_radius, radius) and np.max(np.abs(u)) < 0.25:
+                break
+            radius = new_radius
+    return surface
 
 
 def _uncertainty(
     problem: _Problem,
-    z: np.ndarray,
+    surface: _Surface,
     fitted: PhysicsParams,
-    residual: np.ndarray,
     initial: PhysicsParams,
-    names: Sequence[str],
-) -> list[Fit]:
-    fits: list[Fit] = []
+    counts: np.ndarray,
+) -> tuple[list[Fit], np.ndarray]:
+    """The continuous parameters' fits with formal and bootstrap 1σ, and their correlations.
+
+    Formal: the surface's curvature, 2 σ² H⁻¹ with σ² the residual variance. Bootstrap: the
+    minimum of the surface refitted to each resample of segments (its box holds about 3 sigma).
+    """
     n = len(problem.names)
-    if n:
-        problem.initial = fitted
-        # Columns z + step_i, z - step_i for every i, all replayed in one batch.
-        steps = UNCERTAINTY_STEP * np.eye(n)
-        both = problem.residuals_at(
-            np.concatenate([z[:, None] + steps, z[:, None] - steps], axis=1)
-        )
-        jacobian = (both[:, :n] - both[:, n:]) / (2 * UNCERTAINTY_STEP)
-        dof = max(len(residual) - n, 1)
-        sigma2 = float(residual @ residual) / dof
-        information = jacobian.T @ jacobian
+    z = surface.center
+    total = surface.segment_costs.sum(axis=0)
+    variance = float(total.min()) / surface.dof
+    scale = np.diag(surface.radius)
+    with np.errstate(all="ignore"):
         try:
-            covariance = sigma2 * np.linalg.inv(information)
-            z_std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+            formal = scale @ (2 * variance * np.linalg.inv(surface.hessian)) @ scale
         except np.linalg.LinAlgError:
-            z_std = np.full(n, np.inf)
-        column_norms = np.linalg.norm(jacobian, axis=0)
-        for i, name in enumerate(problem.names):
-            value = float(getattr(fitted, name))
-            log_space = BOUNDS[name][2]
-            std = float(value * z_std[i]) if log_space else float(z_std[i])
-            relative = std / max(abs(value), 1e-12)
-            identifiable = bool(
-                np.isfinite(std) and column_norms[i] > 1e-9 and relative <= IDENTIFIABLE_REL_STD
-            )
+            formal = np.full((n, n), np.inf)
+        if not np.all(np.linalg.eigvalsh(surface.hessian) > 0):
+            formal = np.full((n, n), np.inf)
+    minima = np.array([surface.minimum(c) for c in counts @ surface.segment_costs])
+    boot = np.cov(minima, rowvar=False).reshape(n, n)
+    formal_z = np.sqrt(np.clip(np.diag(formal), 0.0, None))
+    boot_z = np.sqrt(np.clip(np.diag(boot), 0.0, None))
+    d = np.sqrt(np.clip(np.diag(boot), 1e-300, None))
+    correlation = boot / np.outer(d, d)
+    low, high = problem.z_bounds()
+    # A box edge the resampled minima pile up at: the data do not bound the parameter there.
+    edges = np.isclose(np.abs((minima - surface.previous) / surface.radius), 1.0).mean(axis=0)
+    fits = []
+    for i, name in enumerate(problem.names):
+        value = float(getattr(fitted, name))
+        log_space = BOUNDS[name][2]
+
+        def to_value(std_z: float, log_space: bool = log_space, value: float = value) -> float:
+            return float(value * std_z) if log_space else float(std_z)
+
+        formal_std, boot_std = to_value(formal_z[i]), to_value(boot_z[i])
+        std = max(formal_std, boot_std)
+        relative = std / max(abs(value), 1e-12)
+        at_bound = min(z[i] - low[i], high[i] - z[i]) < 1e-6
+        unbounded = edges[i] > 0.05 or not np.isfinite(formal_std)
+        identifiable = bool(np.isfinite(std) and not at_bound and not unbounded)
+        identifiable &= relative <= IDENTIFIABLE_REL_STD
+        if identifiable:
+            note = f"1 sigma = {relative:.1%}"
+        elif at_bound:
+            note = f"not identifiable: the fit stops at the search bound {value:.4g}"
+        elif unbounded:
             note = (
-                ""
-                if identifiable
-                else (
-                    "not identifiable: the log does not excite it"
-                    + (
-                        " (the residual does not change with it)"
-                        if column_norms[i] <= 1e-9
-                        else f" (1 sigma = {relative:.0%})"
-                    )
-                )
+                "not identifiable: the log does not excite it (the residual has no minimum in it)"
             )
-            fits.append(
-                Fit(
-                    name,
-                    float(getattr(initial, name)),
-                    value,
-                    std if np.isfinite(std) else None,
-                    identifiable,
-                    note,
-                )
+        else:
+            note = (
+                f"not identifiable: the log does not pin it (1 sigma = {relative:.0%} > "
+                f"{IDENTIFIABLE_REL_STD:.1%})"
             )
-    if "actuation_latency_s" in names:
         fits.append(
             Fit(
-                "actuation_latency_s",
-                initial.actuation_latency_s,
-                fitted.actuation_latency_s,
-                initial.timestep_s / 2,
-                True,
-                "scanned over whole physics timesteps",
+                name,
+                float(getattr(initial, name)),
+                value,
+                std if np.isfinite(std) else None,
+                identifiable,
+                note,
+                formal_std if np.isfinite(formal_std) else None,
+                boot_std if np.isfinite(boot_std) else None,
             )
         )
-    return fits
+    return fits, correlation
+
+
+def _latency_fit(
+    latencies: np.ndarray,
+    costs: np.ndarray,
+    fitted: PhysicsParams,
+    initial: PhysicsParams,
+    counts: np.ndarray,
+) -> Fit:
+    """The scanned latency, with the spread of each segment resample's best step."""
+    dt = float(latencies[1] - latencies[0])
+    boot = latencies[np.argmin(counts @ costs, axis=1)]
+    boot_std = float(np.std(boot))
+    total = costs.sum(axis=0)
+    best = int(np.argmin(total))
+    flat = float(np.ptp(total)) <= 1e-12 * max(float(total[best]), 1e-300)
+    identifiable = boot_std <= dt and not flat
+    if identifiable:
+        note = f"scanned over whole {dt * 1e3:g} ms physics steps"
+    elif flat:
+        note = "not identifiable: the log does not excite it (the residual does not change)"
+    else:
+        note = (
+            f"not identifiable: segment resamples put it anywhere in "
+            f"{boot.min():.3f}-{boot.max():.3f} s (1 sigma {boot_std * 1e3:.0f} ms)"
+        )
+    return Fit(
+        LATENCY,
+        initial.actuation_latency_s,
+        fitted.actuation_latency_s,
+        max(dt / 2, boot_std),
+        bool(identifiable),
+        note,
+        dt / 2,
+        boot_std,
+    )
 
 
 def plot_fit(log: TrajectoryLog, result: CalibrationResult, path: str | Path) -> Path:
-    """Logged vs simulated (before and after) paths of every vehicle, and the position error over time."""
+    """Logged paths with the aligned simulated segments after the fit, and each segment's position
+    error before and after, against the log's noise floor."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (ax_path, ax_error) = plt.subplots(1, 2, figsize=(11, 4.5))
-    for name in log.vehicles:
-        logged = log.track(name).pose
-        ax_path.plot(logged[:, 0], logged[:, 1], "k.", ms=2, label=f"{name} logged")
-        ax_path.plot(*result.before.track(name).pose[:, :2].T, "--", lw=1, label=f"{name} before")
-        ax_path.plot(*result.after.track(name).pose[:, :2].T, "-", lw=1.5, label=f"{name} after")
-        t = log.track(name).t
-        for label, sim in (("before", result.before), ("after", result.after)):
-            error = np.linalg.norm(sim.track(name).pose[:, :2] - logged[:, :2], axis=1)
-            ax_error.plot(
-                t, error * 1e3, "--" if label == "before" else "-", label=f"{name} {label}"
-            )
-    ax_path.set(xlabel="x / m", ylabel="y / m", title="trajectories", aspect="equal")
-    ax_error.set(xlabel="t / s", ylabel="position error / mm", title="replay error")
+    for name in result.vehicles:
+        track = log.track(name)
+        ax_path.plot(track.pose[:, 0], track.pose[:, 1], "k.", ms=2, label=f"{name} logged")
+    for k, sim in enumerate(result.simulated_after):
+        ax_path.plot(sim[:, 0], sim[:, 1], "-", lw=1.2, color="C1", label="fit" if k == 0 else None)
+    for label, runs, style in (
+        ("before", result.simulated_before, "--"),
+        ("after", result.simulated_after, "-"),
+    ):
+        starts, errors = [], []
+        for times, sim, vehicle in zip(
+            result.segment_times, runs, result.segment_vehicles, strict=True
+        ):
+            logged = log.track(vehicle)
+            rows = np.isin(logged.t, times)
+            error = np.hypot(*(sim[:, :2] - logged.pose[rows, :2]).T)
+            starts.append(times[0])
+            errors.append(np.sqrt(np.mean(error**2)) * 1e3)
+        ax_error.plot(starts, errors, style + "o", ms=3, label=label)
+    ax_error.axhline(result.noise_rmse_m * 1e3, color="grey", lw=1, label="noise floor")
+    ax_path.set(xlabel="x / m", ylabel="y / m", title="logged and fitted segments", aspect="equal")
+    ax_error.set(xlabel="segment start / s", ylabel="position RMSE / mm", title="segment errors")
     ax_path.legend(fontsize=7)
     ax_error.legend(fontsize=7)
     fig.tight_layout()
@@ -537,13 +713,15 @@ def write_fit(
     result: CalibrationResult,
     vehicle: VehicleSpec | None,
     plot: Path | None = None,
+    log_name: str = "",
+    accepted: bool = False,
 ) -> Path:
-    """Write the fitted physics to ``out`` (a [physics] table, and ``vehicle`` as [vehicle]) and
-    the plot of :func:`plot_fit` to ``plot`` (default: OUT_fit.png beside ``out``); returns the
-    plot's path."""
+    """Write the fitted physics to ``out`` (a [physics] table, ``vehicle`` as [vehicle], the fit's
+    quality as [calibration]) and the plot of :func:`plot_fit` to ``plot`` (default:
+    OUT_fit.png beside ``out``); returns the plot's path."""
     from siege_mj.config import physics_to_toml
 
     prepare_output(out)
     # The vehicle travels along: --params of the other commands then simulates the same robot.
-    out.write_text(physics_to_toml(result.physics, vehicle))
+    out.write_text(physics_to_toml(result.physics, vehicle, result.quality(log_name, accepted)))
     return plot_fit(log, result, plot or out.with_name(out.stem + "_fit.png"))
