@@ -1,92 +1,267 @@
-"""`siege-mj calibrate`: recovers hidden physics from replayed logs, flags what a log cannot identify,
-and turns every kind of malformed log into a one-line error."""
+"""`siege-mj calibrate`: recovers hidden physics from noisy logs by multiple shooting, says what a log
+cannot identify and when a fit does not explain its log, reads logs as robots write them, and turns
+every kind of malformed log into a one-line error."""
 
 from __future__ import annotations
 
 import dataclasses
+import tomllib
 
 import numpy as np
 import pytest
 
 from siege_mj.cli import main
-from siege_mj.config import PhysicsParams, load_physics_params
+from siege_mj.config import PhysicsParams, load_params_file
+from siege_mj.sim2real import shooting
 from siege_mj.sim2real.calibrate import calibrate
+from siege_mj.sim2real.excite import excitation_log
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log, write_log
 from siege_mj.sim2real.replay import replay_log
 
 RATE_HZ = 10
+NOISE = (0.005, 0.005, 0.01)
 
 
-def logged(cmd: np.ndarray, truth: PhysicsParams, seed: int = 0) -> TrajectoryLog:
-    """A log as a positioning system would record it: replayed with ``truth``, plus pose noise."""
+def logged(
+    cmd: np.ndarray,
+    truth: PhysicsParams,
+    seed: int = 0,
+    noise: tuple[float, ...] = NOISE,
+    command_gain: float = 1.0,
+    name: str = "pursuer0",
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> TrajectoryLog:
+    """A log as a positioning system would record it: replayed with ``truth`` (the robot driving
+    ``command_gain`` times its logged commands), plus pose noise."""
     t = np.arange(len(cmd)) / RATE_HZ
-    track = VehicleTrack(name="pursuer0", t=t, pose=np.zeros((len(t), 3)), cmd=cmd)
-    clean = replay_log(TrajectoryLog({"pursuer0": track}), "mujoco", truth).track("pursuer0")
-    noisy = clean.pose + np.random.default_rng(seed).normal(size=clean.pose.shape) * [
-        0.005,
-        0.005,
-        0.01,
-    ]
-    noisy[0] = clean.pose[0]
-    return TrajectoryLog({"pursuer0": VehicleTrack(name="pursuer0", t=t, pose=noisy, cmd=cmd)})
+    executed = VehicleTrack(name, t, np.tile(start, (len(t), 1)), cmd * command_gain)
+    clean = replay_log(TrajectoryLog({name: executed}), "mujoco", truth).track(name)
+    noisy = clean.pose + np.random.default_rng(seed).normal(size=clean.pose.shape) * noise
+    return TrajectoryLog({name: VehicleTrack(name, t, noisy, cmd)})
 
 
-def bang_bang(seconds: float) -> np.ndarray:
+def aggressive(seed: int, segments: int = 24) -> np.ndarray:
+    """The issue's log: random 0.5-1 s holds of speed 0 or 0.5 m/s and yaw rate -1, 0 or +1."""
+    rng = np.random.default_rng(seed)
+    rows: list[tuple[float, float]] = []
+    for _ in range(segments):
+        hold = round(rng.uniform(0.5, 1.0) * RATE_HZ)
+        rows += [(float(rng.choice([0.0, 0.5])), float(rng.choice([-1.0, 0.0, 1.0])))] * hold
+    return np.array(rows)
+
+
+def gentle(seconds: float) -> np.ndarray:
     t = np.arange(0, seconds, 1 / RATE_HZ)
-    return np.c_[
-        np.where((t % 3) < 1.5, 0.5, 0.0),
-        np.select([(t % 4) < 1, (t % 4) < 2, (t % 4) < 3], [1.0, 0.0, -1.0], 0.0),
-    ]
+    return np.c_[np.full_like(t, 0.1), 0.2 * np.sin(0.5 * t)]
+
+
+def with_friction(value: float, **more: float) -> PhysicsParams:
+    return dataclasses.replace(PhysicsParams(), wheel_friction=value, **more)
 
 
 @pytest.mark.slow
-def test_torque_limit_is_recovered_from_saturating_accelerations():
-    truth = dataclasses.replace(PhysicsParams(), wheel_torque_limit_nm=0.05)
-    result = calibrate(logged(bang_bang(6.0), truth), ["wheel_torque_limit_nm"])
+def test_the_issues_log_is_never_confidently_wrong_and_the_excite_log_pins_it():
+    """The case that was 30 % off with a formal 0.5 %: 24 aggressive segments, friction unknown in
+    0.2-0.5, 5 mm / 0.01 rad noise. Its cost is flat above the truth and jitters as much as it
+    rises: the fit says so instead of writing a number. An `excite` log of the same robot pins
+    the friction within 5 %."""
+    result = calibrate(logged(aggressive(1), with_friction(0.37), seed=3), ["wheel_friction"])
     (fit,) = result.fits
-    assert fit.identifiable and abs(fit.value - 0.05) / 0.05 < 0.1
-    assert result.position_rmse_after_m * 5 < result.position_rmse_before_m
-
-
-@pytest.mark.slow
-def test_friction_is_recovered_from_a_slipping_log():
-    truth = dataclasses.replace(PhysicsParams(), wheel_friction=0.15)
-    result = calibrate(logged(bang_bang(6.0), truth), ["wheel_friction"])
+    assert not fit.identifiable or abs(fit.value - 0.37) / 0.37 < 0.05
+    assert result.physics.wheel_friction in (fit.value, PhysicsParams().wheel_friction)
+    assert not result.poor_fit and result.fit_to_noise < 1.5
+    commands = excitation_log(["wheel_friction"], duration_s=40.0).track("pursuer0").cmd
+    result = calibrate(logged(commands, with_friction(0.37), seed=3), ["wheel_friction"])
     (fit,) = result.fits
-    assert fit.identifiable and abs(fit.value - 0.15) / 0.15 < 0.1
-    assert result.position_rmse_after_m * 5 < result.position_rmse_before_m
+    assert fit.identifiable and abs(fit.value - 0.37) / 0.37 < 0.05
+    assert fit.bootstrap_std is not None and fit.formal_std is not None
+    assert result.physics.wheel_friction == fit.value
+
+
+def test_the_shooting_residual_is_smooth_and_vanishes_at_the_truth():
+    """Noise-free: segments simulated at the truth reproduce the log to within a tenth of the
+    tests' 5 mm pose noise (a segment starts with its wheels rolling, where the log's may slip),
+    and the cost grows steadily away from it (the open-loop residual jumped by 24-35 mm within
+    0.02)."""
+    log = logged(aggressive(1), with_friction(0.3), noise=(0.0, 0.0, 0.0))
+    problem = shooting.ShootingProblem(shooting.cut_segments(log), nthread=2)
+    problem.set_velocity_basis(with_friction(0.3))
+    frictions = [0.3, 0.29, 0.31, 0.27, 0.33, 0.24, 0.36]
+    costs = problem.residuals([with_friction(f) for f in frictions])
+    costs = np.einsum("ij,ij->j", costs, costs)
+    rms = np.sqrt(costs / problem.rows)
+    assert rms[0] < 1e-3
+    assert rms[1] < rms[3] < rms[5] and rms[2] < rms[4] < rms[6]
+
+
+def test_noise_floor_is_estimated_from_the_log():
+    log = logged(aggressive(2), with_friction(0.5), seed=4)
+    floor = shooting.noise_floor(log)
+    assert floor.position_std_m == pytest.approx(0.005, rel=0.2)
+    assert floor.yaw_std_rad == pytest.approx(0.01, rel=0.3)
 
 
 @pytest.mark.slow
+def test_latency_is_identified_from_step_responses():
+    truth = dataclasses.replace(PhysicsParams(), actuation_latency_s=0.06)
+    result = calibrate(logged(aggressive(5), truth, seed=1), ["actuation_latency_s"])
+    (fit,) = result.fits
+    assert fit.identifiable and fit.value == pytest.approx(0.06)
+
+
 def test_friction_of_a_log_that_never_slips_is_not_identifiable():
-    t = np.arange(0, 6, 1 / RATE_HZ)
-    gentle = np.c_[np.full_like(t, 0.1), 0.2 * np.sin(0.5 * t)]
-    result = calibrate(
-        logged(gentle, dataclasses.replace(PhysicsParams(), wheel_friction=0.6)), ["wheel_friction"]
-    )
+    result = calibrate(logged(gentle(12.0), with_friction(0.6)), ["wheel_friction"])
     (fit,) = result.fits
     assert not fit.identifiable and "not identifiable" in fit.note
-    assert (
-        result.physics.wheel_friction == PhysicsParams().wheel_friction
-    )  # not written as a fitted number
+    assert result.physics.wheel_friction == PhysicsParams().wheel_friction  # kept, not written
+
+
+def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys):
+    """The robot drives at 80 % of its logged commands, which no friction explains: the report
+    says POOR FIT, the TOML is marked, and the CLI exits 3 unless --accept-poor-fit."""
+    log_path, out = tmp_path / "robot.csv", tmp_path / "fitted.toml"
+    write_log(log_path, logged(aggressive(3), with_friction(0.5), command_gain=0.8))
+    argv = ["calibrate", str(log_path), "--params", "wheel_friction", "--out", str(out)]
+    assert _exit_code(argv) == 3
+    captured = capsys.readouterr()
+    assert "POOR FIT" in captured.out and "--accept-poor-fit" in captured.err
+    record = tomllib.loads(out.read_text())["calibration"]
+    assert record["poor_fit"] is True and record["poor_fit_accepted"] is False
+    assert record["fit_to_noise"] > 2
+    assert _exit_code([*argv, "--accept-poor-fit"]) == 0
+    assert load_params_file(out).calibration.poor_fit_accepted is True
+
+
+def _exit_code(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exit_:
+        return int(exit_.code or 0)
 
 
 def test_cli_writes_params_that_replay_accepts(tmp_path, capsys):
     truth = dataclasses.replace(PhysicsParams(), wheel_torque_limit_nm=0.05)
     log_path = tmp_path / "robot.csv"
-    write_log(log_path, logged(bang_bang(3.0), truth))
+    write_log(log_path, logged(aggressive(4), truth))
     out = tmp_path / "fitted.toml"
-    assert (
-        main(["calibrate", str(log_path), "--params", "wheel_torque_limit_nm", "--out", str(out)])
-        == 0
-    )
+    argv = ["calibrate", str(log_path), "--params", "wheel_torque_limit_nm", "--out", str(out)]
+    assert _exit_code(argv) == 0
     printed = capsys.readouterr().out
-    assert "position RMSE" in printed and "wheel_torque_limit_nm" in printed
-    assert abs(load_physics_params(out).wheel_torque_limit_nm - 0.05) < 0.01
+    assert "position RMSE" in printed and "noise floor" in printed
+    params = load_params_file(out)
+    assert params.physics.wheel_torque_limit_nm == pytest.approx(0.05, rel=0.05)
+    assert params.calibration.identified == ("wheel_torque_limit_nm",)
+    assert params.calibration.noise_position_std_m == pytest.approx(0.005, rel=0.25)
     assert (tmp_path / "fitted_fit.png").stat().st_size > 1000
     assert (
         main(["replay", str(log_path), "--params", str(out), "--out", str(tmp_path / "r.csv")]) == 0
     )
+
+
+@pytest.mark.slow
+def test_friction_and_torque_are_fitted_jointly_with_their_correlation():
+    truth = with_friction(0.3, wheel_torque_limit_nm=0.05)
+    result = calibrate(logged(aggressive(1), truth), ["wheel_friction", "wheel_torque_limit_nm"])
+    values = {f.name: f.value for f in result.fits}
+    assert values["wheel_friction"] == pytest.approx(0.3, rel=0.1)
+    assert values["wheel_torque_limit_nm"] == pytest.approx(0.05, rel=0.1)
+    assert result.correlated == ("wheel_friction", "wheel_torque_limit_nm")
+    assert -1 <= result.correlation[0, 1] <= 1 and "correlation" in result.summary()
+
+
+# -- logs as robots write them ---------------------------------------------------------------
+
+
+def _fit(log: TrajectoryLog, identifiable: bool = True) -> float:
+    (fit,) = calibrate(log, ["wheel_friction"]).fits
+    assert fit.std is not None and (fit.identifiable or not identifiable)
+    return fit.value
+
+
+def _sparse(log: TrajectoryLog, keep_pose, keep_cmd) -> TrajectoryLog:
+    """``log`` with poses only at rows where ``keep_pose(k)`` and commands where ``keep_cmd``."""
+    tracks = {}
+    for name in log.vehicles:
+        track = log.track(name)
+        k = np.arange(len(track.t))
+        pose = np.where(np.array([keep_pose(i) for i in k])[:, None], track.pose, np.nan)
+        cmd = np.where(np.array([keep_cmd(i, track.cmd) for i in k])[:, None], track.cmd, np.nan)
+        both_missing = np.isnan(pose[:, 0]) & np.isnan(cmd[:, 0])
+        tracks[name] = VehicleTrack(name, track.t[~both_missing], pose[~both_missing],
+                                    cmd[~both_missing])  # fmt: skip
+    return TrajectoryLog(tracks)
+
+
+def excite_commands(seed: int = 0) -> np.ndarray:
+    return excitation_log(["wheel_friction"], seed=seed).track("pursuer0").cmd
+
+
+@pytest.fixture(scope="module")
+def slipping_log() -> TrajectoryLog:
+    return logged(excite_commands(), with_friction(0.3), seed=2)
+
+
+def test_commands_logged_only_when_they_change_give_the_same_fit(slipping_log):
+    def changed(i: int, cmd: np.ndarray) -> bool:
+        return i == 0 or not np.array_equal(cmd[i], cmd[i - 1])
+
+    sparse = _sparse(slipping_log, lambda i: True, changed)
+    assert np.isnan(sparse.track("pursuer0").cmd[:, 0]).sum() > 50
+    assert _fit(sparse) == _fit(slipping_log)
+
+
+def test_poses_and_commands_at_different_rates(slipping_log):
+    """Poses at 5 Hz, commands at 10 Hz, interleaved: command-only and pose-only rows. Half the
+    poses pin the friction less (the 1 sigma may exceed the identifiability threshold)."""
+    value = _fit(_sparse(slipping_log, lambda i: i % 2 == 0, lambda i, c: True), False)
+    assert value == pytest.approx(0.3, rel=0.05)
+
+
+def test_gaps_and_irregular_pose_times(tmp_path):
+    """Poses at irregular times (70-130 ms apart) with a 2 s gap where the tracker lost the robot,
+    commands every 100 ms, through the CSV file: pose-only, command-only and full rows."""
+    fine_hz = 100  # the robot's motion sampled finely, then logged as a tracker would
+    cmd = np.repeat(excite_commands(), fine_hz // RATE_HZ, axis=0)
+    t = np.arange(len(cmd)) / fine_hz
+    dense = VehicleTrack("pursuer0", t, np.zeros((len(t), 3)), cmd)
+    clean = replay_log(TrajectoryLog({"pursuer0": dense}), "mujoco", with_friction(0.3))
+    rng = np.random.default_rng(0)
+    rows = np.cumsum(rng.integers(7, 14, size=len(t)))
+    rows = np.concatenate([[0], rows[rows < len(t)]])
+    rows = rows[(t[rows] < 6.0) | (t[rows] > 8.0)]
+    has_pose = np.zeros(len(t), bool)
+    has_pose[rows] = True
+    has_cmd = np.arange(len(t)) % (fine_hz // RATE_HZ) == 0
+    keep = has_pose | has_cmd
+    pose = clean.track("pursuer0").pose + rng.normal(size=(len(t), 3)) * NOISE
+    pose[~has_pose] = np.nan
+    logged_cmd = np.where(has_cmd[:, None], cmd, np.nan)
+    path = tmp_path / "gappy.csv"
+    track = VehicleTrack("pursuer0", t[keep], pose[keep], logged_cmd[keep])
+    write_log(path, TrajectoryLog({"pursuer0": track}))
+    read = read_log(path).track("pursuer0")
+    assert (read.has_pose & ~read.has_cmd).any() and (read.has_cmd & ~read.has_pose).any()
+    assert _fit(read_log(path)) == pytest.approx(0.3, rel=0.05)
+
+
+def test_several_vehicles_jointly_and_per_vehicle(tmp_path):
+    a = logged(excite_commands(1), with_friction(0.2), seed=5, name="pursuer0")
+    b = logged(excite_commands(2), with_friction(0.45), seed=6, name="pursuer1", start=(4, 0, 0))
+    path = tmp_path / "two.csv"
+    write_log(path, TrajectoryLog({**a.tracks, **b.tracks}))
+    out = tmp_path / "fit.toml"
+    argv = ["calibrate", str(path), "--params", "wheel_friction", "--out", str(out)]
+    assert _exit_code([*argv, "--per-vehicle"]) == 0
+    first = load_params_file(tmp_path / "fit_pursuer0.toml")
+    second = load_params_file(tmp_path / "fit_pursuer1.toml")
+    assert first.physics.wheel_friction == pytest.approx(0.2, rel=0.05)
+    assert second.physics.wheel_friction == pytest.approx(0.45, rel=0.05)
+    assert first.calibration.vehicles == ("pursuer0",)
+    # One fit to both robots explains them worse than each robot's own fit does.
+    _exit_code([*argv, "--accept-poor-fit"])
+    joint = load_params_file(out).calibration
+    assert joint.vehicles == ("pursuer0", "pursuer1")
+    assert joint.fit_to_noise > max(first.calibration.fit_to_noise, second.calibration.fit_to_noise)
 
 
 HEADER = "t,vehicle,x,y,yaw,cmd_v,cmd_w\n"
@@ -116,8 +291,16 @@ def rows(n: int, vehicle: str = "pursuer0") -> str:
             HEADER + rows(12).replace("0.3,pursuer0,0,0,0,0.1", "0.3,pursuer0,0,0,inf,0.1"),
             "column 'yaw'",
         ),
+        (
+            HEADER + rows(12).replace("0.3,pursuer0,0,0,0,0.1", "0.3,pursuer0,0,,0,0.1"),
+            "column 'y'",
+        ),  # a partly empty pose
         (HEADER + rows(12, "robot7"), "robot7"),
         (HEADER + rows(4), "pursuer0"),  # too short to fit
+        (HEADER + "".join(f"{k},pursuer0,,,,0.1,0\n" for k in range(12)), "no segment"),
+        (HEADER + "".join(f"{k / 10},pursuer0,0,0,0,,\n" for k in range(12)), "no command"),
+        (HEADER + "".join(f"{k},pursuer0,0,0,0,0.1,0\n" for k in range(12)), "no segment"),
+        (HEADER + "".join(f"{k / 10},pursuer0,0,0,0,0,0\n" for k in range(20)), "never moves"),
     ],
     ids=[
         "missing-column",
@@ -125,11 +308,16 @@ def rows(n: int, vehicle: str = "pursuer0") -> str:
         "duplicated",
         "nan",
         "inf",
+        "partial-pose",
         "unknown-vehicle",
         "too-short",
+        "no-poses",
+        "no-commands",
+        "poses-too-sparse",
+        "never-moves",
     ],
 )
-def test_malformed_logs_give_one_line_errors(tmp_path, capsys, text, message):
+def test_malformed_or_uninformative_logs_give_one_line_errors(tmp_path, capsys, text, message):
     path = tmp_path / "bad.csv"
     path.write_text(text)
     assert main(["calibrate", str(path), "--out", str(tmp_path / "f.toml")]) == 2
@@ -137,52 +325,13 @@ def test_malformed_logs_give_one_line_errors(tmp_path, capsys, text, message):
     assert err.count("\n") == 1 and "bad.csv" in err and message in err and "Traceback" not in err
 
 
-def test_unknown_parameter_is_named(tmp_path, capsys):
+def test_unknown_parameter_and_bad_horizon_are_named(tmp_path, capsys):
     path = tmp_path / "log.csv"
     path.write_text(HEADER + rows(12))
-    assert (
-        main(["calibrate", str(path), "--params", "wheel_grip", "--out", str(tmp_path / "f.toml")])
-        == 2
-    )
+    out = str(tmp_path / "f.toml")
+    assert main(["calibrate", str(path), "--params", "wheel_grip", "--out", out]) == 2
     assert "'wheel_grip'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["calibrate", str(path), "--horizon-s", "0", "--out", out])
+    assert exit_.value.code == 2 and "--horizon-s" in capsys.readouterr().err
     assert read_log(path).vehicles == ("pursuer0",)
-
-
-@pytest.mark.parametrize(
-    "params",
-    [
-        ["wheel_torque_limit_nm"],
-        ["wheel_friction", "wheel_torque_limit_nm", "actuation_latency_s"],
-    ],
-)
-def test_batched_calibration_equals_the_single_world_one(params):
-    """Each batched world replays bit-identically, so the optimizer takes the same path: the same
-    fits, physics, errors, rollout count and printed summary as one replay per evaluation."""
-    truth = dataclasses.replace(
-        PhysicsParams(), wheel_torque_limit_nm=0.05, wheel_friction=0.3, actuation_latency_s=0.02
-    )
-    log = logged(bang_bang(2.0), truth)
-    single = calibrate(log, params, max_iter=5, batched=False)
-    batched = calibrate(log, params, max_iter=5, batched=True, nthread=2)
-    assert batched.fits == single.fits and batched.physics == single.physics
-    assert batched.position_rmse_after_m == single.position_rmse_after_m
-    assert batched.heading_rmse_after_rad == single.heading_rmse_after_rad
-    assert batched.evaluations == single.evaluations
-    assert batched.summary() == single.summary()
-    for name in log.vehicles:
-        assert np.array_equal(batched.after.track(name).pose, single.after.track(name).pose)
-
-
-def test_batched_mass_fit_equals_the_single_world_one_to_rounding():
-    """A fitted mass is written into the batch's model, not compiled in as replay_log does; the
-    inertias then differ in the last bits (~1e-16 relative), and the optimizer may stop an
-    iteration earlier or later (171 vs 173 rollouts here, fits 3e-11 apart). 1e-6 is above the
-    solver's own stopping step (xtol = 1e-8 relative) and far below the 10 % a fit is trusted to."""
-    log = logged(bang_bang(2.0), dataclasses.replace(PhysicsParams(), vehicle_mass_kg=0.9))
-    single = calibrate(log, ["vehicle_mass_kg"], max_iter=5, batched=False)
-    batched = calibrate(log, ["vehicle_mass_kg"], max_iter=5, batched=True, nthread=2)
-    (fit_single,), (fit_batched,) = single.fits, batched.fits
-    assert fit_batched.value == pytest.approx(fit_single.value, rel=1e-6)
-    assert fit_batched.std == pytest.approx(fit_single.std, rel=1e-6)
-    assert fit_batched.identifiable == fit_single.identifiable
-    assert batched.position_rmse_after_m == pytest.approx(single.position_rmse_after_m, rel=1e-6)

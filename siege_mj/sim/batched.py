@@ -235,8 +235,9 @@ class BatchedMujocoBackend:
     def set_planar_velocities(
         self, worlds: Sequence[int] | np.ndarray, velocities: np.ndarray
     ) -> None:
-        """Give each vehicle of ``worlds`` a (forward speed m/s, yaw rate rad/s) row of
-        ``velocities`` (k, m, 2), its wheels rolling without slip at the matching speeds.
+        """Give each vehicle of ``worlds`` a (forward speed m/s, yaw rate rad/s[, sideways speed
+        m/s]) row of ``velocities`` (k, m, 2 or 3), its wheels rolling without slip at the
+        matching forward speeds.
 
         For a trajectory segment started in motion (multiple shooting): call it after
         :meth:`reset`, which leaves the vehicles at rest on the settled contacts.
@@ -244,15 +245,20 @@ class BatchedMujocoBackend:
         ids = world_indices(worlds, self.n_worlds)
         velocities = np.asarray(velocities, dtype=float)
         m = len(self.vehicles)
-        if velocities.shape != (len(ids), m, 2) or not np.isfinite(velocities).all():
-            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2)")
+        if (
+            velocities.shape not in ((len(ids), m, 2), (len(ids), m, 3))
+            or not np.isfinite(velocities).all()
+        ):
+            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2 or 3)")
         yaw = self.poses()[ids, :, 2]
+        sideways = velocities[..., 2] if velocities.shape[-1] == 3 else 0.0
         # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
         free = np.zeros((len(ids), m, 6))
-        free[..., 0] = velocities[..., 0] * np.cos(yaw)
-        free[..., 1] = velocities[..., 0] * np.sin(yaw)
+        free[..., 0] = velocities[..., 0] * np.cos(yaw) - sideways * np.sin(yaw)
+        free[..., 1] = velocities[..., 0] * np.sin(yaw) + sideways * np.cos(yaw)
         free[..., 5] = velocities[..., 1]
-        wheels = body_to_wheel_speeds(velocities, self.vehicle_spec)  # no envelope clipping
+        # No envelope clipping: these are states, not commands.
+        wheels = body_to_wheel_speeds(velocities[..., :2], self.vehicle_spec)
         for k, world in enumerate(ids.tolist()):
             self._qvel[world, self._free_qvel] = free[k]
             self._qvel[world, self.index.wheel_qvel_adr] = wheels[k]

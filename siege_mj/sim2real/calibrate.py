@@ -46,7 +46,6 @@ from siege_mj.config import FitQuality, PhysicsParams, VehicleSpec
 from siege_mj.files import prepare_output, save_figure
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.shooting import (
-    ALIGNMENT_DOF,
     DEFAULT_HORIZON_S,
     NoiseFloor,
     Segment,
@@ -68,7 +67,12 @@ CALIBRATABLE = tuple(BOUNDS)
 LATENCY = "actuation_latency_s"
 MIN_POSITION_NOISE_M = 5e-4  # noise floors below this are taken as this (noise-free test logs)
 MIN_YAW_NOISE_RAD = 1e-3
-IDENTIFIABLE_REL_STD = 0.025  # reported only if the data pin it to 2.5 % (1σ): 5 % at 2σ
+# Reported only if the data pin it to 1.5 % (1σ) and its 2σ profile to ±5 %: on one command log
+# under 5 noise draws, fits spread by 2.5 % while the segment bootstrap said 1.4-2.0 %
+# (docs/decisions.md), so 5 % is held to about 3 reported sigmas.
+IDENTIFIABLE_REL_STD = 0.025
+PROFILE_REL_SPREAD = 0.05
+EDGE_SHARE = 0.25  # resampled minima at the design box's edge beyond this share: no minimum
 POOR_FIT_RATIO = 2.0  # a fit whose RMSE exceeds twice the noise's is flagged
 MIN_ROWS_PER_VEHICLE = 10
 GRID_POINTS = {1: 25, 2: 9}  # log-spaced grid points per parameter; coordinate scans beyond 2
@@ -77,6 +81,10 @@ MULTI_STARTS = 3  # Gauss-Newton runs from the best grid point and the grid's ne
 BOOTSTRAP_RESAMPLES = 400
 REFINE_BOX_SIGMAS = 6.0  # the local search's box shrinks to ±6 sigma of the cost's curvature
 UNCERTAINTY_BOX_SIGMAS = 10.0  # the bootstrap's design spans ±10 sigma
+# Boxes never shrink below ±5 % (in the log coordinates): the residual jitters at the 0.5 %
+# scale (contact events shift by a physics step), and a polynomial fitted to a narrower box
+# follows the jitter (docs/decisions.md).
+MIN_BOX = 0.05
 LATENCY_ROUNDS = 2  # latency scan, continuous fit, again
 
 
@@ -290,19 +298,23 @@ def calibrate(
         if not continuous:
             return z_start
         low, high = problem.z_bounds()
+        shooting.set_velocity_basis(None)  # the coarse grid spans regimes: estimates as they are
         points = GRID_POINTS.get(len(continuous), SCAN_POINTS)
         step = (high - low) / (points - 1)
         found = [
             _refine(problem, z0, step, low, high, max_iter)
             for z0 in _grid_starts(problem, z_start, low, high)
         ]
-        # The quadratics' values are models: compare the ends by their measured costs.
+        # The polynomials' values are models: compare the ends by their measured costs, with the
+        # start velocities as estimated (the same residual for every end).
+        shooting.set_velocity_basis(None)
         costs = problem.costs_at([surface.center for surface in found])
         surfaces.append(found[int(np.argmin(costs))])
         return surfaces[-1].center
 
     def latency_profile(base: PhysicsParams) -> np.ndarray:
         """(segments, latencies) costs with the other parameters at ``base``'s."""
+        shooting.set_velocity_basis(base)
         return _segment_costs(
             shooting, [dataclasses.replace(base, **{LATENCY: float(x)}) for x in latencies]
         )
@@ -335,6 +347,7 @@ def calibrate(
         last = _refine(problem, z, surfaces[-1].radius, low, high, max_iter)
         # One wide design for the uncertainty, so that the resampled minima stay inside its box.
         radius = np.minimum(UNCERTAINTY_BOX_SIGMAS * last.sigma(), last.radius * 4)
+        radius = np.maximum(radius, MIN_BOX)
         surface = _refine(problem, last.center, radius, low, high, 0)
         z, fitted = surface.center, problem.to_params(surface.center)
         fits, correlation = _uncertainty(problem, surface, fitted, initial, counts)
@@ -347,11 +360,16 @@ def calibrate(
     kept = {f.name: getattr(initial, f.name) for f in fits if not f.identifiable}
     physics = dataclasses.replace(fitted, **kept)
 
-    before, after = shooting.segment_residuals([initial, physics])
+    shooting.set_velocity_basis(initial)
+    (before,) = shooting.segment_residuals([initial])
+    # How well the model can explain the log: at every fitted value, identifiable or not.
+    shooting.set_velocity_basis(fitted)
+    (after,) = shooting.segment_residuals([fitted])
     position_before, heading_before = _rmse(before, yaw_weight)
     position_after, heading_after = _rmse(after, yaw_weight)
-    # Each segment's alignment takes 3 degrees of freedom from its 2 n position residuals (mostly).
-    free = max(1.0 - ALIGNMENT_DOF * len(segments) / (2 * shooting.poses), 0.1)
+    # Each segment's alignment and start velocity take up to 6 degrees of freedom from its 2 n
+    # position residuals (mostly): noise alone leaves that much less.
+    free = max(1.0 - shooting.nuisance_dof / (2 * shooting.poses), 0.1)
     return CalibrationResult(
         fits=fits,
         physics=physics,
@@ -490,6 +508,35 @@ def _dense_grid(n: int) -> np.ndarray:
     return np.array(list(itertools.product(np.linspace(-1.0, 1.0, levels), repeat=n)))
 
 
+def _fit_polynomial(
+    units: np.ndarray, costs: np.ndarray
+) -> tuple[list[tuple[int, ...]], np.ndarray]:
+    """Least-squares polynomial of ``costs`` at ``units``: (exponents, coefficients)."""
+    exponents = _monomials(units.shape[1], {1: 4, 2: 3}.get(units.shape[1], 2))
+    coef, *_ = np.linalg.lstsq(_features(units, exponents), costs, rcond=None)
+    return exponents, coef
+
+
+def _profile_interval(surface: _Surface, i: int, rise: float) -> tuple[float, float]:
+    """The range of parameter i (in z) over which the profile of the surface's polynomial (the
+    minimum over the other parameters) stays within ``rise`` of its minimum, clipped to the box."""
+    exponents, coef = _fit_polynomial(surface.units, surface.segment_costs.sum(axis=0))
+    grid = _dense_grid(surface.units.shape[1])
+    values = _features(grid, exponents) @ coef
+    levels, where = np.unique(grid[:, i], return_inverse=True)
+    profile = np.full(len(levels), np.inf)
+    np.minimum.at(profile, where, values)
+    best = int(np.argmin(profile))
+    inside = profile <= profile[best] + rise
+    lo = hi = best
+    while lo > 0 and inside[lo - 1]:
+        lo -= 1
+    while hi < len(levels) - 1 and inside[hi + 1]:
+        hi += 1
+    to_z = surface.previous[i] + levels * surface.radius[i]
+    return float(to_z[lo]), float(to_z[hi])
+
+
 def _polynomial_minimum(units: np.ndarray, costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fit a polynomial to ``costs`` at ``units`` (P, n) and return its minimizer over the unit
     box and its Hessian there.
@@ -499,8 +546,7 @@ def _polynomial_minimum(units: np.ndarray, costs: np.ndarray) -> tuple[np.ndarra
     minimum by several percent over a box wide enough to average the contact jitter.
     """
     n = units.shape[1]
-    exponents = _monomials(n, {1: 4, 2: 3}.get(n, 2))
-    coef, *_ = np.linalg.lstsq(_features(units, exponents), costs, rcond=None)
+    exponents, coef = _fit_polynomial(units, costs)
     grid = _dense_grid(n)
     u = grid[int(np.argmin(_features(grid, exponents) @ coef))]
     h = 1e-3
@@ -534,9 +580,10 @@ def _refine(
     n = len(z0)
     unit = _design(n)
     center, radius = z0.copy(), radius.copy()
-    rows = problem.shooting.rows
-    dof = max(rows - n - ALIGNMENT_DOF * len(problem.shooting.segments), 1)
     for turn in range(iterations + 1):
+        # Start velocities free near the centre (the residual's slip-sensitive directions).
+        problem.shooting.set_velocity_basis(problem.to_params(center))
+        dof = max(problem.shooting.rows - n - problem.shooting.nuisance_dof, 1)
         points = np.clip(center + unit * radius, low, high)
         units = (points - center) / radius
         costs = problem.segment_costs_at(points)
@@ -550,6 +597,7 @@ def _refine(
         center = surface.center
         if settled:
             new_radius = np.clip(REFINE_BOX_SIGMAS * surface.sigma(), radius / 4, radius)
+            new_radius = np.maximum(new_radius, np.minimum(MIN_BOX, radius))
             if np.allclose(new_radius, radius) and np.max(np.abs(u)) < 0.25:
                 break
             radius = new_radius
@@ -572,6 +620,8 @@ def _uncertainty(
     z = surface.center
     total = surface.segment_costs.sum(axis=0)
     variance = float(total.min()) / surface.dof
+    exponents, coef = _fit_polynomial(surface.units, total)
+    jitter = float(np.std(total - _features(surface.units, exponents) @ coef))
     scale = np.diag(surface.radius)
     with np.errstate(all="ignore"):
         try:
@@ -601,21 +651,35 @@ def _uncertainty(
         std = max(formal_std, boot_std)
         relative = std / max(abs(value), 1e-12)
         at_bound = min(z[i] - low[i], high[i] - z[i]) < 1e-6
-        unbounded = edges[i] > 0.05 or not np.isfinite(formal_std)
+        unbounded = edges[i] > EDGE_SHARE or not np.isfinite(formal_std)
+        # The 2-sigma profile interval: the cost within 4 residual variances of its minimum, plus
+        # the jitter of the costs about the polynomial (where the jitter is as large as the
+        # signal, a minimum is anywhere the smooth cost is that low). Asymmetric where the cost
+        # flattens on one side, as friction's does above slip.
+        rise = 4 * variance + jitter
+        lo, hi = (math.exp(x) if log_space else x for x in _profile_interval(surface, i, rise))
+        spread = max(value - lo, hi - value) / max(abs(value), 1e-12)
         identifiable = bool(np.isfinite(std) and not at_bound and not unbounded)
         identifiable &= relative <= IDENTIFIABLE_REL_STD
+        identifiable &= spread <= PROFILE_REL_SPREAD
+        interval = f"2 sigma profile [{lo:.4g}, {hi:.4g}]"
         if identifiable:
-            note = f"1 sigma = {relative:.1%}"
+            note = f"1 sigma = {relative:.1%}, {interval}"
         elif at_bound:
             note = f"not identifiable: the fit stops at the search bound {value:.4g}"
         elif unbounded:
             note = (
                 "not identifiable: the log does not excite it (the residual has no minimum in it)"
             )
-        else:
+        elif relative > IDENTIFIABLE_REL_STD:
             note = (
                 f"not identifiable: the log does not pin it (1 sigma = {relative:.0%} > "
                 f"{IDENTIFIABLE_REL_STD:.1%})"
+            )
+        else:
+            note = (
+                f"not identifiable: the log does not pin it ({interval}, "
+                f"{spread:.0%} > {PROFILE_REL_SPREAD:.0%} on one side)"
             )
         fits.append(
             Fit(

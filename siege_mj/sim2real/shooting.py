@@ -4,7 +4,9 @@ An open-loop replay of a long log is chaotic in the physics parameters: over 16 
 of friction grows into a large heading difference, and the residual jumps between neighbouring
 values (docs/decisions.md, "Calibration by multiple shooting"). Here every segment starts at a
 logged pose, with its forward speed and yaw rate estimated from the log, and is compared over a
-short horizon only; then the residual is smooth in the parameters and its minimum is the truth.
+short horizon only; then the residual follows the parameters smoothly at the scale of percents,
+with a jitter below it (contact events moving by a physics step) that the calibrator's local
+polynomial fits average out.
 
 - **Segments.** Per vehicle, a segment starts at a logged pose (its anchor) and holds the logged
   poses of the next ``horizon_s`` seconds; the next segment starts at the first pose after that.
@@ -21,7 +23,8 @@ short horizon only; then the residual is smooth in the parameters and its minimu
 - **Alignment.** The logged poses are noisy, the start pose too; a rigid shift and rotation of
   the compared simulated poses (the same as moving the start pose: the floor is flat) is fitted in
   closed form before the residual is taken, so pose noise does not masquerade as a parameter
-  error. Each segment spends 3 degrees of freedom on it.
+  error. Each segment spends 3 degrees of freedom on it; near a fit, up to 3 more on its start
+  velocity (:meth:`ShootingProblem.set_velocity_basis`).
 - **Residual.** Per compared pose: x and y error in m and the wrapped yaw error times a weight in
   m/rad. The calibrator sets the weight to the log's position noise over its yaw noise, so that
   every residual counts by its own precision (weighted least squares);
@@ -52,10 +55,12 @@ DEFAULT_LEAD_IN_S = 0.5
 MIN_SEGMENT_POSES = 4  # the alignment takes 3 degrees of freedom
 DEFAULT_YAW_WEIGHT_M_PER_RAD = 0.5  # 5 mm / 0.01 rad, a motion-capture log's noise ratio
 ALIGNMENT_DOF = 3
+# Finite differences of the start velocity: forward m/s, yaw rate rad/s, sideways m/s.
+VELOCITY_STEP = (0.02, 0.1, 0.02)
 _SHOOTING_VEHICLE = ("pursuer0",)
-# Local fits for the noise floor and the start velocities: 5 consecutive poses within 0.6 s.
+# Local fits for the noise floor and the start velocities: 5 consecutive poses within 1 s.
 _FIT_POSES = 5
-_FIT_SPAN_S = 0.6
+_FIT_SPAN_S = 1.0
 # PhysicsParams fields shared by all worlds of one batch (model options).
 _OPTION_FIELDS = ("timestep_s", "integrator", "cone", "impratio", "noslip_iterations")
 
@@ -289,6 +294,7 @@ class ShootingProblem:
         self.nthread = (os.cpu_count() or 1) if nthread is None else nthread
         self.max_worlds = max(max_worlds, 1)
         self.rollouts = 0  # (parameter set, segment) simulations run
+        self._velocity_basis: list[np.ndarray] | None = None
         self._wheel = WheelCommands(self.vehicle)
         self._backends: dict[int, BatchedMujocoBackend] = {}
         dt = self.base.timestep_s
@@ -311,6 +317,15 @@ class ShootingProblem:
         return int(sum(len(r) for r in self.segment_rows))
 
     @property
+    def nuisance_dof(self) -> int:
+        """Degrees of freedom each residual evaluation fits per segment: the alignment's 3 and
+        the start velocity's directions (:meth:`set_velocity_basis`)."""
+        velocity = (
+            0 if self._velocity_basis is None else sum(q.shape[1] for q in self._velocity_basis)
+        )
+        return ALIGNMENT_DOF * len(self.segments) + velocity
+
+    @property
     def poses(self) -> int:
         """Number of compared poses."""
         return int(sum(len(s.times_s) for s in self.segments))
@@ -324,16 +339,50 @@ class ShootingProblem:
         return self._run([params])[0]
 
     def segment_residuals(self, physics: Sequence[PhysicsParams]) -> list[list[np.ndarray]]:
-        """Per parameter set, per segment: the (3n,) aligned residual."""
-        return [
-            [
+        """Per parameter set, per segment: the (3n,) aligned residual, less its part along the
+        start-velocity directions of :meth:`set_velocity_basis` (when set)."""
+        out = []
+        for runs in self._run(physics):
+            residuals = [
                 align(sim, segment.poses, self.yaw_weight_m_per_rad).ravel()
                 for sim, segment in zip(runs, self.segments, strict=True)
             ]
-            for runs in self._run(physics)
-        ]
+            if self._velocity_basis is not None:
+                residuals = [
+                    r - q @ (q.T @ r) for r, q in zip(residuals, self._velocity_basis, strict=True)
+                ]
+            out.append(residuals)
+        return out
 
-    def _run(self, physics: Sequence[PhysicsParams]) -> list[list[np.ndarray]]:
+    def set_velocity_basis(self, params: PhysicsParams | None) -> None:
+        """Treat each segment's start velocity as unknown near ``params`` (None: as estimated).
+
+        Where the wheels slip, an error in the start velocity estimated from the poses persists
+        through the segment. The residual's directions of change with the start forward speed, yaw
+        rate and sideways speed (finite differences at ``params``) are then projected out of every
+        later residual: up to 3 more degrees of freedom per segment, fitted in closed form like the
+        alignment.
+        """
+        if params is None:
+            self._velocity_basis = None
+            return
+        self._velocity_basis = None
+        steps = np.diag(VELOCITY_STEP)  # one row per start-velocity component
+        runs = [self._run([params], offset)[0] for offset in [np.zeros(3), *steps]]
+        basis = []
+        for s, segment in enumerate(self.segments):
+            r = [align(run[s], segment.poses, self.yaw_weight_m_per_rad).ravel() for run in runs]
+            jacobian = np.stack(
+                [(x - r[0]) / h for x, h in zip(r[1:], VELOCITY_STEP, strict=True)], axis=1
+            )
+            q, singular, _ = np.linalg.svd(jacobian, full_matrices=False)
+            # Only directions the residual responds to: a gripping vehicle forgets its start speed.
+            basis.append(q[:, singular > 1e-6 * max(singular.max(), 1e-300)])
+        self._velocity_basis = basis
+
+    def _run(
+        self, physics: Sequence[PhysicsParams], velocity_offset: np.ndarray | None = None
+    ) -> list[list[np.ndarray]]:
         for params in physics:
             changed = [f for f in _OPTION_FIELDS if getattr(params, f) != getattr(self.base, f)]
             if changed:
@@ -343,9 +392,10 @@ class ShootingProblem:
                 )
         pairs = [(p, s) for p in range(len(physics)) for s in range(len(self.segments))]
         out: list[list[np.ndarray]] = [[] for _ in physics]
+        offset = np.zeros(3) if velocity_offset is None else velocity_offset
         for first in range(0, len(pairs), self.max_worlds):
             chunk = pairs[first : first + self.max_worlds]
-            for (p, _), poses in zip(chunk, self._run_chunk(physics, chunk), strict=True):
+            for (p, _), poses in zip(chunk, self._run_chunk(physics, chunk, offset), strict=True):
                 out[p].append(poses)
         self.rollouts += len(pairs)
         return out
@@ -367,7 +417,7 @@ class ShootingProblem:
         return self._wheel(commands)
 
     def _run_chunk(
-        self, physics: Sequence[PhysicsParams], chunk: list[tuple[int, int]]
+        self, physics: Sequence[PhysicsParams], chunk: list[tuple[int, int]], offset: np.ndarray
     ) -> list[np.ndarray]:
         k = len(chunk)
         sim = self._backend(k)
@@ -387,9 +437,10 @@ class ShootingProblem:
         worlds = np.arange(k)
         starts = np.stack([self.segments[s].start_pose for _, s in chunk])[:, None]
         sim.reset(worlds, starts)
-        sim.set_planar_velocities(
-            worlds, np.stack([self.segments[s].start_velocity for _, s in chunk])[:, None]
-        )
+        # Forward speed and yaw rate as estimated, no sideways slip, plus the offset.
+        estimated = np.stack([self.segments[s].start_velocity for _, s in chunk])
+        velocities = np.column_stack([estimated, np.zeros(k)]) + offset
+        sim.set_planar_velocities(worlds, velocities[:, None])
         start_poses = sim.poses()[:, 0]
         driven = sim.drive(worlds, targets)[:, :, 0]  # (k, nstep, 3), after each substep
         reasons = sim.divergence_reasons()
