@@ -16,10 +16,11 @@ def add_parser(subparsers: Any) -> None:
         help="drive vehicles open-loop from logged commands",
         description=(
             "Simulate the vehicles named in COMMANDS.csv (columns t,vehicle,x,y,yaw,cmd_v,cmd_w). "
-            "Each vehicle starts at the pose of its first row; its (cmd_v, cmd_w) is held until "
-            "its next row; later poses are ignored. Commands are clipped to the vehicle's envelope "
-            "(v in [0, 0.5] m/s, |w| <= 1 rad/s). Writes the simulated poses at the command times "
-            "in the same format."
+            "Each vehicle starts at the pose of its first row (which must have one); a command "
+            "(cmd_v, cmd_w) is held until the vehicle's next command, rows with empty command "
+            "cells keep it, and a vehicle stands still until its first; later poses are ignored. "
+            "Commands are clipped to the vehicle's envelope (v in [0, 0.5] m/s, |w| <= 1 rad/s). "
+            "Writes the simulated poses at every row's time in the same format."
         ),
     )
     p.add_argument("commands", metavar="COMMANDS.csv", type=Path)
