@@ -7,21 +7,26 @@ shooting").
 
 - **Global search, then local.** A grid across the bounds (log-spaced; the full grid for up to two
   parameters, coordinate scans for more) is evaluated as one batch: every (candidate, segment) pair
-  is a world of ``mujoco.batch``. Gauss-Newton (``mujoco.minimize.least_squares``) refines the
-  best grid point and the grid's other local minima; the lowest end wins.
+  is a world of ``mujoco.batch``. A local response-surface search refines the best grid point and
+  the grid's other local minima: a polynomial fitted to a batched design of points around the
+  centre, its minimum the next centre, the box shrinking towards the cost's curvature. The residual
+  jitters at the 0.5 % scale (contact events moving by a physics step), which finite differences
+  (``mujoco.minimize``) followed into false minima; the polynomial averages over it.
 - **Latency** moves command arrivals by whole physics steps, so the residual is piecewise constant
   in it: it is scanned over every step within its bounds, alternating with the other parameters'
   fit.
-- **Uncertainty from the data.** The formal 1σ, σ²(JᵀJ)⁻¹, trusts that residuals are independent;
-  they are not along a segment. A bootstrap over segments (each resample one Gauss-Newton step from
-  the fit: the sandwich covariance) measures how much the answer moves with the data; the larger of
-  the two is reported, with the parameters' correlations. Latency's bootstrap takes the best
-  scanned step of each resample.
-- **Identifiable** means the reported 1σ is at most :data:`IDENTIFIABLE_REL_STD` of the value (for
-  latency: at most one physics step) and the fit is not pinned at a bound. Other parameters keep
+- **Uncertainty from the data.** The formal 1σ (the polynomial's curvature, 2σ²H⁻¹) trusts that
+  residuals are independent; they are not along a segment, and the jitter is not noise. A
+  bootstrap over segments (the polynomial refitted to each resample's segment costs) measures how
+  much the answer moves with the data; the larger of the two is reported, with the parameters'
+  correlations and a 2σ profile interval widened by the jitter. Latency's bootstrap takes the
+  best scanned step of each resample.
+- **Identifiable** means the reported 1σ is at most :data:`IDENTIFIABLE_REL_STD` of the value, the
+  profile interval within :data:`PROFILE_REL_SPREAD` on both sides (for latency: a bootstrap
+  spread of at most one physics step), and the fit not pinned at a bound. Other parameters keep
   their initial values in the written physics, and the report says why.
 - **Honest about the fit.** The log's pose noise is estimated from the log itself; the fit's
-  position RMSE is compared with what that noise alone would leave. Above
+  position RMSE at the fitted values is compared with what that noise alone would leave. Above
   :data:`POOR_FIT_RATIO` times that the fit is flagged as poor: the model cannot explain the log
   (wrong parameters, unmodelled effects, or a log the vehicles' mutual collisions shaped).
 
@@ -77,7 +82,7 @@ POOR_FIT_RATIO = 2.0  # a fit whose RMSE exceeds twice the noise's is flagged
 MIN_ROWS_PER_VEHICLE = 10
 GRID_POINTS = {1: 25, 2: 9}  # log-spaced grid points per parameter; coordinate scans beyond 2
 SCAN_POINTS = 9
-MULTI_STARTS = 3  # Gauss-Newton runs from the best grid point and the grid's next local minima
+MULTI_STARTS = 3  # local searches from the best grid point and the grid's next local minima
 BOOTSTRAP_RESAMPLES = 400
 REFINE_BOX_SIGMAS = 6.0  # the local search's box shrinks to ±6 sigma of the cost's curvature
 UNCERTAINTY_BOX_SIGMAS = 10.0  # the bootstrap's design spans ±10 sigma
@@ -270,9 +275,11 @@ def calibrate(
 
     ``vehicle`` is the logged robot's geometry (default: the paper's); it is not fitted.
     ``vehicles`` restricts the fit to some of the log's vehicles (default: all, fitted jointly).
-    ``horizon_s`` is the segment length. Raises ValueError for a request or a log that cannot be
-    fitted (:class:`~siege_mj.sim2real.shooting.UnidentifiableLogError` for a log that identifies
-    nothing).
+    ``horizon_s`` is the segment length; ``max_iter`` bounds each local search's designs; the
+    bootstrap's resamples come from ``bootstrap_seed``. Raises ValueError for a request or a log
+    that cannot be
+    fitted (:class:`~siege_mj.sim2real.shooting.UnidentifiableLogError` for a log that
+    identifies nothing).
     """
     _check_request(log, params, backend)
     initial = initial or PhysicsParams()
@@ -422,7 +429,7 @@ def _segment_costs(shooting: ShootingProblem, physics: Sequence[PhysicsParams]) 
 def _grid_starts(
     problem: _Problem, z_initial: np.ndarray, low: np.ndarray, high: np.ndarray
 ) -> list[np.ndarray]:
-    """Starting points for Gauss-Newton: the best point of a coarse scan across the bounds and
+    """Starting points for the local search: the best point of a coarse scan across the bounds and
     the scan's other local minima (at most :data:`MULTI_STARTS` in all).
 
     A full grid for up to two parameters, in one batch; coordinate-wise scans (twice) for more.
@@ -462,7 +469,7 @@ def _grid_starts(
 
 @dataclasses.dataclass(frozen=True)
 class _Surface:
-    """A quadratic fitted to the costs of a local design of points around ``center``."""
+    """A polynomial fitted to the costs of a local design of points (:func:`_polynomial_minimum`)."""
 
     center: np.ndarray  # (n,) its minimum, in the fit's coordinates z
     radius: np.ndarray  # (n,) half-widths of the design box
@@ -481,7 +488,7 @@ class _Surface:
         return np.where(np.isfinite(sigma) & (diagonal > 0), sigma, 1.0) * self.radius
 
     def minimum(self, costs: np.ndarray) -> np.ndarray:
-        """z of the minimum of a quadratic fitted to ``costs`` (P,) at the design points."""
+        """z of the minimum of a polynomial fitted to ``costs`` (P,) at the design points."""
         u, _ = _polynomial_minimum(self.units, costs)
         return self.previous + u * self.radius
 
@@ -571,10 +578,10 @@ def _refine(
     iterations: int,
 ) -> _Surface:
     """Local response-surface search from ``z0``: lay a design around the centre, evaluate it as
-    one batch, move to the fitted quadratic's minimum, shrink the box towards 3 sigma of the
+    one batch, move to the fitted polynomial's minimum, shrink the box towards 6 sigma of the
     curvature; return the last design's surface.
 
-    Contacts make the residual jagged at small scales (docs/decisions.md), so the quadratic
+    Contacts make the residual jagged at small scales (docs/decisions.md), so the polynomial
     averages over a box of points where finite differences would follow the jitter.
     """
     n = len(z0)
