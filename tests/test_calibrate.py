@@ -301,6 +301,7 @@ def rows(n: int, vehicle: str = "pursuer0") -> str:
         (HEADER + "".join(f"{k / 10},pursuer0,0,0,0,,\n" for k in range(12)), "no command"),
         (HEADER + "".join(f"{k},pursuer0,0,0,0,0.1,0\n" for k in range(12)), "no segment"),
         (HEADER + "".join(f"{k / 10},pursuer0,0,0,0,0,0\n" for k in range(20)), "never moves"),
+        (HEADER + rows(20), "command file"),
     ],
     ids=[
         "missing-column",
@@ -315,6 +316,7 @@ def rows(n: int, vehicle: str = "pursuer0") -> str:
         "no-commands",
         "poses-too-sparse",
         "never-moves",
+        "a-command-file",
     ],
 )
 def test_malformed_or_uninformative_logs_give_one_line_errors(tmp_path, capsys, text, message):

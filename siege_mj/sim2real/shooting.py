@@ -228,7 +228,12 @@ def cut_segments(
         )
     moved = max(float(np.max(np.hypot(*(s.poses[:, :2] - s.poses[0, :2]).T))) for s in segments)
     turned = max(float(np.ptp(_unwrapped(s.poses[:, 2]))) for s in segments)
-    if moved < 0.01 and turned < 0.05 and not any(np.any(s.commands) for s in segments):
+    if moved < 0.01 and turned < 0.05:
+        if any(np.any(s.commands) for s in segments):
+            raise UnidentifiableLogError(
+                "the logged poses never move although the commands drive: is this the command "
+                "file rather than the poses logged while driving it?"
+            )
         raise UnidentifiableLogError(
             "the log never moves and never commands motion: nothing in it depends on the physics"
         )
