@@ -841,6 +841,25 @@ def cases() -> list[Case]:
     add("flag perf --only bogus", ("perf", "--only", "bogus"), ("--only", "bogus"))
     for value in ("0", "abc"):
         add(f"flag perf --repeats {value}", ("perf", "--repeats", value), ("--repeats",))
+    # Calibration by multiple shooting and its excitation logs (issue 14)
+    for value in ("0", "-1", "abc", "nan", "100"):
+        add(f"flag calibrate --horizon-s {value}", ("calibrate", "{d}/good_log.csv",
+            "--horizon-s", value, "--out", "{d}/fit.toml"), ("--horizon-s",))  # fmt: skip
+    for flag, value in (
+        ("--duration-s", "0"),
+        ("--duration-s", "1e9"),
+        ("--rate-hz", "abc"),
+        ("--rate-hz", "1000"),
+        ("--space-m", "-1"),
+        ("--space-m", "0.01"),
+    ):
+        add(f"flag excite {flag} {value}", ("excite", "--params", "wheel_friction", flag, value,
+            "--out", "{d}/cmds.csv"), (flag,))  # fmt: skip
+    add("flag excite unknown param", ("excite", "--params", "wheel_grip", "--out",
+        "{d}/cmds.csv"), ("wheel_grip",))  # fmt: skip
+    add("fs excite out dir", ("excite", "--params", "wheel_friction", "--out", "{d}/a_dir"),
+        ("a_dir",))  # fmt: skip
+    add("ok excite", ("excite", "--params", "wheel_friction", "--out", "{d}/cmds.csv"), None)
     add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
