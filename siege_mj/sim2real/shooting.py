@@ -118,13 +118,9 @@ def _local_fits(t: np.ndarray, values: np.ndarray, centre: int) -> tuple[np.ndar
     return coef[0], coef[1]
 
 
-def _unwrapped(yaw: np.ndarray) -> np.ndarray:
-    return np.unwrap(yaw)
-
-
 def estimate_velocity(times_s: np.ndarray, poses: np.ndarray, index: int) -> np.ndarray:
     """Forward speed (m/s) and yaw rate (rad/s) at pose ``index`` of logged poses (k, 3)."""
-    values = np.column_stack([poses[:, 0], poses[:, 1], _unwrapped(poses[:, 2])])
+    values = np.column_stack([poses[:, 0], poses[:, 1], np.unwrap(poses[:, 2])])
     _, slope = _local_fits(times_s, values, index)
     yaw = poses[index, 2]
     return np.array([slope[0] * math.cos(yaw) + slope[1] * math.sin(yaw), slope[2]])
@@ -144,7 +140,7 @@ def noise_floor(log: TrajectoryLog) -> NoiseFloor:
         track = log.track(name)
         rows = _pose_rows(track)
         t, poses = track.t[rows], track.pose[rows]
-        values = np.column_stack([poses[:, 0], poses[:, 1], _unwrapped(poses[:, 2])])
+        values = np.column_stack([poses[:, 0], poses[:, 1], np.unwrap(poses[:, 2])])
         for centre in range(half, len(t) - half):
             window = slice(centre - half, centre + half + 1)
             dt = t[window] - t[centre]
@@ -227,7 +223,7 @@ def cut_segments(
             "more often or pass a longer --horizon-s"
         )
     moved = max(float(np.max(np.hypot(*(s.poses[:, :2] - s.poses[0, :2]).T))) for s in segments)
-    turned = max(float(np.ptp(_unwrapped(s.poses[:, 2]))) for s in segments)
+    turned = max(float(np.ptp(np.unwrap(s.poses[:, 2]))) for s in segments)
     if moved < 0.01 and turned < 0.05:
         if any(np.any(s.commands) for s in segments):
             raise UnidentifiableLogError(
@@ -312,14 +308,11 @@ class ShootingProblem:
         self._nstep = np.array(
             [p[-1] - s for p, s in zip(self._pose_steps, self._start_steps, strict=True)]
         )
-        # Per segment: the rows of the stacked residual vector it owns.
-        sizes = [3 * len(s.times_s) for s in self.segments]
-        self.segment_rows = np.split(np.arange(sum(sizes)), np.cumsum(sizes)[:-1])
 
     @property
     def rows(self) -> int:
-        """Length of the residual vector."""
-        return int(sum(len(r) for r in self.segment_rows))
+        """Length of the residual vector: x, y and weighted yaw of every compared pose."""
+        return 3 * self.poses
 
     @property
     def nuisance_dof(self) -> int:
@@ -338,10 +331,6 @@ class ShootingProblem:
     def residuals(self, physics: Sequence[PhysicsParams]) -> np.ndarray:
         """(rows, k) stacked aligned residuals, one column per parameter set."""
         return np.stack([np.concatenate(columns) for columns in self.segment_residuals(physics)], 1)
-
-    def simulated(self, params: PhysicsParams) -> list[np.ndarray]:
-        """Simulated poses (n, 3) of every segment, unaligned, under ``params``."""
-        return self._run([params])[0]
 
     def segment_residuals(self, physics: Sequence[PhysicsParams]) -> list[list[np.ndarray]]:
         """Per parameter set, per segment: the (3n,) aligned residual, less its part along the
