@@ -16,6 +16,7 @@ RMSE within 1.5x the noise floor, gentle-log parameters that the log does not ex
 identifiable, joint fits within 10 %, the poor fit flagged, and the time of each fit.
 
     python benchmarks/calibration_recovery.py [--quick] [--json OUT.json]
+    python benchmarks/calibration_recovery.py --draws 5   # one log under 5 noise draws
 """
 
 from __future__ import annotations
@@ -159,11 +160,36 @@ def describe(row: dict) -> str:
     )
 
 
+def noise_draws(draws: int) -> None:
+    """The same command log and truth under ``draws`` pose-noise draws: how far the fits spread
+    against the 1 sigma each one reports."""
+    truth = dataclasses.replace(PhysicsParams(), wheel_friction=0.3)
+    commands = command_log("aggressive", ["wheel_friction"], 2)
+    for draw in range(draws):
+        (fit,) = calibrate(logged(commands, truth, 200 + draw), ["wheel_friction"]).fits
+        std = f"{fit.std / fit.value:.1%}" if fit.std is not None else "-"
+        print(
+            f"draw {draw}: {fit.value:.4f} ({fit.value / 0.3 - 1:+.1%}), 1 sigma {std}, "
+            f"identifiable {fit.identifiable}: {fit.note}",
+            flush=True,
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="3 cases on the excite log only")
     parser.add_argument("--json", metavar="OUT", help="also write every row as JSON")
+    parser.add_argument(
+        "--draws",
+        type=int,
+        metavar="N",
+        help="instead: friction 0.3 on one aggressive command log (seed 2) under N noise draws, "
+        "to compare the spread of the fits with their reported 1 sigma",
+    )
     args = parser.parse_args()
+    if args.draws:
+        noise_draws(args.draws)
+        return
     rows = []
     logs = ("excite",) if args.quick else LOGS
     for seed, (name, truth, params) in enumerate(cases(args.quick)):

@@ -72,9 +72,9 @@ CALIBRATABLE = tuple(BOUNDS)
 LATENCY = "actuation_latency_s"
 MIN_POSITION_NOISE_M = 5e-4  # noise floors below this are taken as this (noise-free test logs)
 MIN_YAW_NOISE_RAD = 1e-3
-# Reported only if the data pin it to 1.5 % (1σ) and its 2σ profile to ±5 %: on one command log
-# under 5 noise draws, fits spread by 2.5 % while the segment bootstrap said 1.4-2.0 %
-# (docs/decisions.md), so 5 % is held to about 3 reported sigmas.
+# Reported only if the data pin it to 2.5 % (1σ) and its jitter-aware 2σ profile to ±5 %: on one
+# command log under 5 noise draws a fit 6.1 % off reported a 1σ of 2.0 %, which the profile
+# catches (docs/decisions.md).
 IDENTIFIABLE_REL_STD = 0.025
 PROFILE_REL_SPREAD = 0.05
 EDGE_SHARE = 0.25  # resampled minima at the design box's edge beyond this share: no minimum
