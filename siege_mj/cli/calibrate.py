@@ -11,7 +11,7 @@ from typing import Any
 
 from siege_mj.cli.args import UsageError, add_backend, comma_list, finite_float
 from siege_mj.sim2real.calibrate import CALIBRATABLE, POOR_FIT_RATIO
-from siege_mj.sim2real.shooting import DEFAULT_HORIZON_S
+from siege_mj.sim2real.shooting import DEFAULT_HORIZON_S, HORIZON_BOUNDS_S
 
 POOR_FIT_EXIT = 3
 
@@ -56,7 +56,7 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--horizon-s",
-        type=functools.partial(finite_float, low=0.05, high=30.0),
+        type=functools.partial(finite_float, low=HORIZON_BOUNDS_S[0], high=HORIZON_BOUNDS_S[1]),
         default=DEFAULT_HORIZON_S,
         help=f"length of each shooting segment, s (default: {DEFAULT_HORIZON_S:g}; longer "
         "segments see slower effects but grow more sensitive to small parameter changes)",

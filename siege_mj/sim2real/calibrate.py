@@ -226,10 +226,6 @@ class _Problem:
         high = np.array([self._coordinate(n, BOUNDS[n][1]) for n in self.names])
         return low, high
 
-    def residuals_at(self, z: np.ndarray) -> np.ndarray:
-        """(rows, k) residuals at the columns of z (n, k)."""
-        return self.shooting.residuals([self.to_params(column) for column in z.T])
-
     def segment_costs_at(self, points: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
         """(segments, k) each segment's sum of squared residuals at each of the k points."""
         return _segment_costs(self.shooting, [self.to_params(z) for z in points])
@@ -524,10 +520,16 @@ def _fit_polynomial(
     return exponents, coef
 
 
-def _profile_interval(surface: _Surface, i: int, rise: float) -> tuple[float, float]:
-    """The range of parameter i (in z) over which the profile of the surface's polynomial (the
-    minimum over the other parameters) stays within ``rise`` of its minimum, clipped to the box."""
-    exponents, coef = _fit_polynomial(surface.units, surface.segment_costs.sum(axis=0))
+def _profile_interval(
+    surface: _Surface,
+    polynomial: tuple[list[tuple[int, ...]], np.ndarray],
+    i: int,
+    rise: float,
+) -> tuple[float, float]:
+    """The range of parameter i (in z) over which the profile of ``polynomial`` (the surface's
+    total cost, :func:`_fit_polynomial`; the minimum over the other parameters) stays within
+    ``rise`` of its minimum, clipped to the box."""
+    exponents, coef = polynomial
     grid = _dense_grid(surface.units.shape[1])
     values = _features(grid, exponents) @ coef
     levels, where = np.unique(grid[:, i], return_inverse=True)
@@ -627,7 +629,8 @@ def _uncertainty(
     z = surface.center
     total = surface.segment_costs.sum(axis=0)
     variance = float(total.min()) / surface.dof
-    exponents, coef = _fit_polynomial(surface.units, total)
+    polynomial = _fit_polynomial(surface.units, total)
+    exponents, coef = polynomial
     jitter = float(np.std(total - _features(surface.units, exponents) @ coef))
     scale = np.diag(surface.radius)
     with np.errstate(all="ignore"):
@@ -664,7 +667,9 @@ def _uncertainty(
         # signal, a minimum is anywhere the smooth cost is that low). Asymmetric where the cost
         # flattens on one side, as friction's does above slip.
         rise = 4 * variance + jitter
-        lo, hi = (math.exp(x) if log_space else x for x in _profile_interval(surface, i, rise))
+        lo, hi = (
+            math.exp(x) if log_space else x for x in _profile_interval(surface, polynomial, i, rise)
+        )
         spread = max(value - lo, hi - value) / max(abs(value), 1e-12)
         identifiable = bool(np.isfinite(std) and not at_bound and not unbounded)
         identifiable &= relative <= IDENTIFIABLE_REL_STD

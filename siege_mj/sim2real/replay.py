@@ -177,11 +177,8 @@ class BatchedReplay:
     def _replay_chunk(self, physics: Sequence[PhysicsParams], offset: int) -> list[TrajectoryLog]:
         k, names, tracks = len(physics), self.commands.vehicles, self._tracks
         sim = self._backend(k)
-        mass, inertia = sim.batch.expand("body_mass"), sim.batch.expand("body_inertia")
         for world, params in enumerate(physics):
-            # The writer scales the inertia by the new mass over the current one, so a world
-            # starts from the base model's values: its bits then do not depend on earlier calls.
-            mass[world], inertia[world] = sim.model.body_mass, sim.model.body_inertia
+            # The writer scales the inertia from the compiled model's, whatever the world held.
             sim.set_world_physics(world, [params] * len(names), params.actuation_latency_s)
         sim.reset(np.arange(k), np.broadcast_to(self._starts, (k, *self._starts.shape)))
         self._raise_if_diverged(sim, physics, offset)

@@ -51,6 +51,7 @@ from siege_mj.sim.errors import PhysicsDivergenceError
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
 DEFAULT_HORIZON_S = 1.0
+HORIZON_BOUNDS_S = (0.05, 30.0)
 DEFAULT_LEAD_IN_S = 0.5
 MIN_SEGMENT_POSES = 4  # the alignment takes 3 degrees of freedom
 DEFAULT_YAW_WEIGHT_M_PER_RAD = 0.5  # 5 mm / 0.01 rad, a motion-capture log's noise ratio
@@ -179,8 +180,11 @@ def cut_segments(
     Raises :class:`UnidentifiableLogError` when no segment has :data:`MIN_SEGMENT_POSES` poses or
     a vehicle has no command row.
     """
-    if not (math.isfinite(horizon_s) and 0.05 <= horizon_s <= 30.0):
-        raise ValueError(f"horizon must be a number of seconds in [0.05, 30], got {horizon_s}")
+    low, high = HORIZON_BOUNDS_S
+    if not (math.isfinite(horizon_s) and low <= horizon_s <= high):
+        raise ValueError(
+            f"horizon must be a number of seconds in [{low:g}, {high:g}], got {horizon_s}"
+        )
     if not (math.isfinite(lead_in_s) and 0.0 <= lead_in_s <= 10.0):
         raise ValueError(f"lead-in must be a number of seconds in [0, 10], got {lead_in_s}")
     segments: list[Segment] = []
@@ -415,15 +419,11 @@ class ShootingProblem:
     ) -> list[np.ndarray]:
         k = len(chunk)
         sim = self._backend(k)
-        mass, inertia = sim.batch.expand("body_mass"), sim.batch.expand("body_inertia")
         dt = self.base.timestep_s
         nstep = int(max(self._nstep[s] for _, s in chunk))
         targets = np.zeros((k, max(nstep, 1), 1, 2))
         for world, (p, s) in enumerate(chunk):
             params = physics[p]
-            # From the base model's mass and inertia, so a world's bits do not depend on the last
-            # call (the writer scales the inertia by the new mass over the current one).
-            mass[world], inertia[world] = sim.model.body_mass, sim.model.body_inertia
             sim.set_world_physics(world, [params], 0.0)  # the latency is in the targets
             targets[world, :, 0] = self._targets(
                 s, round(params.actuation_latency_s / dt), max(nstep, 1)
