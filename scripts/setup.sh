@@ -22,5 +22,5 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install -q --upgrade pip
 "$VENV/bin/python" -m pip install -q "$TORCH_SPEC"
-"$VENV/bin/python" -m pip install -q -e ".[rl,render,dev]"
+"$VENV/bin/python" -m pip install -q -e ".[rl,render,sweep,dev]"
 touch "$VENV/.installed"

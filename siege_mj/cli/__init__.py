@@ -14,7 +14,19 @@ import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
-from siege_mj.cli import bench, calibrate, demo, evaluate, excite, gap, perf, render, replay, train
+from siege_mj.cli import (
+    bench,
+    calibrate,
+    demo,
+    evaluate,
+    excite,
+    gap,
+    perf,
+    render,
+    replay,
+    sweep,
+    train,
+)
 from siege_mj.cli.args import UsageError
 from siege_mj.config import ConfigError
 from siege_mj.sim.errors import PhysicsDivergenceError
@@ -32,6 +44,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     calibrate,
     gap,
     bench,
+    sweep,
     perf,
     demo,
 )

@@ -1,0 +1,274 @@
+"""``siege-mj sweep`` on Ray Tune: each trial trains and evaluates (:func:`run_trial`) as a Tune
+function trainable with its CPU share as resources.
+
+The output folder::
+
+    OUT/sweep.toml          the sweep file as run (a resume must run the same text)
+    OUT/tune/NAME/          Tune's experiment state: what ``--resume`` restores
+    OUT/runs/TRIAL_ID/      each trial's run folder and result.json (siege_mj/sweep/trial.py)
+    OUT/sweep_results.json  every trial's status, error and metrics, written when the sweep ends
+
+Resuming is two-level: Tune's experiment checkpoint says which trials finished (they are not run
+again) and which were pending, running or crashed (they are started again); a restarted trial's
+function continues its training run from that run's newest checkpoint, so no finished step is lost
+and the result equals an uninterrupted trial's bit for bit (training is deterministic per seed on
+one CPU thread).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from siege_mj.config import ConfigError
+from siege_mj.files import make_folder, write_json_atomic
+from siege_mj.sweep.spec import DISTRIBUTIONS, METRIC_NAMES, SweepSpec, Trial, load_sweep, make_trial
+from siege_mj.sweep.trial import run_trial
+
+SWEEP_FILE = "sweep.toml"
+RESULTS_FILE = "sweep_results.json"
+
+
+class SweepError(RuntimeError):
+    """A sweep cannot start or resume; the message says what to do."""
+
+
+def _finite(metrics: dict[str, Any]) -> dict[str, float]:
+    """Tune compares metrics as numbers: a time with no data (no capture) becomes NaN."""
+    return {k: math.nan if v is None else float(v) for k, v in metrics.items()}
+
+
+def grid_trainable(config: dict[str, Any], spec: SweepSpec, runs_dir: str) -> None:
+    """A grid trial: ``config["trial"]`` is a :class:`Trial` as a dict."""
+    from ray import tune
+
+    trial = Trial(**config["trial"])
+    result = run_trial(trial, spec.eval, runs_dir, spec.cpus_per_trial)
+    tune.report({**_finite(result["metrics"]), "trial_id": trial.trial_id})
+
+
+def search_key(dotted: str) -> str:
+    """Tune flattens nested configs with '/', and Optuna names parameters freely: dots become '__'."""
+    return dotted.replace(".", "__")
+
+
+def search_trainable(config: dict[str, Any], spec: SweepSpec, runs_dir: str) -> None:
+    """A search trial: the sampled values, trained at every seed of the sweep (one after another);
+    reports each metric's mean over the seeds."""
+    from ray import tune
+
+    assert spec.search is not None
+    overrides = {key: config[search_key(key)] for key in spec.search.space}
+    name = f"{spec.rows[0].name}_{tune.get_context().get_trial_id()}"
+    per_seed = []
+    for seed in spec.seeds:
+        trial = make_trial(spec.rows[0], seed, overrides, spec.path)
+        trial = dataclasses.replace(trial, trial_id=f"{name}_seed{seed}")
+        per_seed.append(run_trial(trial, spec.eval, runs_dir, spec.cpus_per_trial)["metrics"])
+    means = {}
+    for key in per_seed[0]:
+        values = [m[key] for m in per_seed if m[key] is not None]
+        means[key] = sum(values) / len(values) if values else None
+    tune.report({**_finite(means), "trial_id": name})
+
+
+def _param_space(spec: SweepSpec) -> dict[str, Any]:
+    from ray import tune
+
+    if spec.search is None:
+        return {"trial": tune.grid_search([dataclasses.asdict(t) for t in spec.trials()])}
+    space = {}
+    for key, (kind, values) in spec.search.space.items():
+        function = getattr(tune, DISTRIBUTIONS[kind][0])
+        if kind == "choice":
+            space[search_key(key)] = function(list(values))
+        elif kind == "int":
+            space[search_key(key)] = function(values[0], values[1] + 1)  # randint excludes high
+        else:
+            space[search_key(key)] = function(*values)
+    return space
+
+
+def _trial_name(trial: Any) -> str:
+    config = trial.config
+    return config["trial"]["trial_id"] if "trial" in config else f"trial_{trial.trial_id}"
+
+
+def _reporter(spec: SweepSpec) -> Any:
+    from ray.tune import CLIReporter
+
+    sets = [name for name, _ in spec.eval.sets]
+    columns = {f"{s}/success_rate": f"{s} success" for s in sets}
+    columns[f"{sets[0]}/capture_time_s"] = f"{sets[0]} capture s"
+    return CLIReporter(
+        metric_columns=columns,
+        parameter_columns={"trial/seed": "seed"}
+        if spec.search is None
+        else [search_key(k) for k in spec.search.space],
+        max_report_frequency=60,
+        max_progress_rows=50,
+        sort_by_metric=False,
+    )
+
+
+def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
+    import ray
+
+    if address:
+        try:
+            ray.init(address=address, include_dashboard=False, log_to_driver=True)
+        except (ConnectionError, RuntimeError, ValueError) as err:
+            raise SweepError(
+                f"cannot connect to the Ray cluster at {address}: {err} "
+                "(start one with `ray start --head`, or leave out --address for a local Ray)"
+            ) from None
+        log(f"connected to the Ray cluster at {address}: {ray.cluster_resources().get('CPU', 0):g} CPUs")
+    else:
+        ray.init(
+            num_cpus=os.cpu_count(),
+            include_dashboard=False,
+            object_store_memory=256 * 1024**2,  # trials pass only small metrics dicts
+            log_to_driver=True,
+        )
+        log(f"local Ray: {ray.cluster_resources().get('CPU', 0):g} CPUs")
+
+
+def _prepare_out(spec: SweepSpec, out: Path, resume: bool) -> Path:
+    """``OUT/sweep.toml``: written on a fresh start, compared on --resume."""
+    from ray import tune
+
+    experiment = out / "tune" / spec.name
+    copy = out / SWEEP_FILE
+    text = Path(spec.path).read_text()
+    if resume:
+        if not tune.Tuner.can_restore(str(experiment)):
+            raise SweepError(
+                f"--resume: {experiment} holds no Tune experiment to restore "
+                "(start the sweep without --resume)"
+            )
+        if copy.exists() and copy.read_text() != text:
+            raise SweepError(
+                f"--resume: {spec.path} differs from the file the sweep in {out} ran ({copy}); "
+                "resume with that file, or start the changed sweep with a new --out"
+            )
+    elif experiment.exists() or (out / "runs").exists():
+        raise SweepError(
+            f"{out} already holds a sweep: pass --resume to finish it, or choose a new --out"
+        )
+    make_folder(out)
+    copy.write_text(text)
+    return experiment
+
+
+def _trial_rows(results: Any) -> list[dict[str, Any]]:
+    rows = []
+    for result in results:
+        config = result.config or {}
+        error = None if result.error is None else f"{type(result.error).__name__}: {result.error}"
+        metrics = result.metrics or {}
+        rows.append(
+            {
+                "trial_id": metrics.get("trial_id") or config.get("trial", {}).get("trial_id"),
+                "status": "error" if error else "done" if metrics else "unfinished",
+                "error": error.splitlines()[0][:500] if error else None,
+                "metrics": {
+                    k: None if isinstance(v, float) and math.isnan(v) else v
+                    for k, v in metrics.items()
+                    if "/" in k and k.split("/")[1] in METRIC_NAMES
+                },
+                "tune_path": result.path,
+            }
+        )
+    return sorted(rows, key=lambda r: str(r["trial_id"]))
+
+
+def run_sweep(
+    sweep_file: str | Path,
+    out_dir: str | Path,
+    address: str | None = None,
+    resume: bool = False,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run (or with ``resume`` finish) the sweep of ``sweep_file`` into ``out_dir``; returns the
+    sweep_results.json payload. Raises :class:`SweepError` when a trial failed after its retries."""
+    spec = load_sweep(sweep_file)
+    # The classic CLIReporter table (Ray's newer output prints one line per trial event instead).
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+    import ray
+    from ray import tune
+
+    out = Path(out_dir).resolve()
+    experiment = _prepare_out(spec, out, resume)
+    runs_dir = str(make_folder(out / "runs"))
+    function = grid_trainable if spec.search is None else search_trainable
+    trainable = tune.with_resources(
+        tune.with_parameters(function, spec=spec, runs_dir=runs_dir),
+        {"cpu": spec.cpus_per_trial},
+    )
+    n_trials = len(spec.trials()) if spec.search is None else spec.search.num_samples
+    log(f"sweep {spec.name}: {n_trials} trials, {spec.cpus_per_trial:g} CPU each -> {out}")
+    started = time.perf_counter()
+    _init_ray(address, log)
+    try:
+        if resume:
+            tuner = tune.Tuner.restore(str(experiment), trainable=trainable, resume_errored=True)
+        else:
+            search_alg = None
+            metric = mode = None
+            if spec.search is not None:
+                from ray.tune.search.optuna import OptunaSearch
+
+                metric, mode = spec.search.metric, spec.search.mode
+                search_alg = OptunaSearch(metric=metric, mode=mode, seed=spec.seeds[0])
+            tuner = tune.Tuner(
+                trainable,
+                param_space=_param_space(spec),
+                tune_config=tune.TuneConfig(
+                    metric=metric,
+                    mode=mode,
+                    search_alg=search_alg,
+                    num_samples=1 if spec.search is None else spec.search.num_samples,
+                    max_concurrent_trials=spec.max_concurrent,
+                    trial_name_creator=_trial_name,
+                    trial_dirname_creator=_trial_name,
+                ),
+                run_config=tune.RunConfig(
+                    name=spec.name,
+                    storage_path=str(out / "tune"),
+                    failure_config=tune.FailureConfig(max_failures=spec.max_failures),
+                    progress_reporter=_reporter(spec),
+                    verbose=1,
+                ),
+            )
+        results = tuner.fit()
+        rows = _trial_rows(results)
+    finally:
+        ray.shutdown()
+    payload = {
+        "sweep": spec.name,
+        "sweep_file": str(sweep_file),
+        "runs_dir": runs_dir,
+        "wall_s": time.perf_counter() - started,
+        "trials": rows,
+    }
+    write_json_atomic(out / RESULTS_FILE, payload)
+    done = sum(r["status"] == "done" for r in rows)
+    log(f"sweep {spec.name}: {done}/{len(rows)} trials done in {payload['wall_s'] / 60:.1f} min -> {out / RESULTS_FILE}")
+    failed = [r for r in rows if r["status"] != "done"]
+    for row in failed:
+        log(f"  {row['trial_id']}: {row['status']}: {row['error']}")
+    if failed:
+        raise SweepError(
+            f"{len(failed)} of {len(rows)} trials did not finish (after {spec.max_failures} "
+            f"retries each); fix the cause and run again with --resume"
+        )
+    return payload
+
+
+__all__ = ["ConfigError", "SweepError", "run_sweep"]
