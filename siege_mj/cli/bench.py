@@ -28,8 +28,11 @@ def add_parser(subparsers: Any) -> None:
             "beside it) and a self-contained DIR/index.html: success rate, path length per "
             "pursuer, capture and formation time, collision / escape / timeout / too-far rates, "
             "each with a 95% interval (Wilson for rates, bootstrap for means). Default "
-            "algorithms: traditional and every shipped checkpoint; learned algorithms without "
-            "one are skipped with a note."
+            "algorithms: traditional and every shipped checkpoint, each one training seed; "
+            "learned algorithms without one are skipped with a note. With --runs SWEEP_DIR it "
+            "aggregates the training seeds of a siege-mj sweep instead (rliable: IQM and mean "
+            "with stratified-bootstrap intervals, probability of improvement, performance "
+            "profiles); the evaluation options do not apply then."
         ),
     )
     p.add_argument(
@@ -46,10 +49,14 @@ def add_parser(subparsers: Any) -> None:
     )
     add_task_options(p, scenarios_help="start conditions (default: the --config's, else random)")
     p.add_argument(
+        "--runs",
+        metavar="SWEEP_DIR",
+        help="aggregate the finished trials of a sweep (the --out folder of siege-mj sweep)",
+    )
+    p.add_argument(
         "--out",
         metavar="DIR",
-        default="reports/bench",
-        help="report folder (default reports/bench)",
+        help="report folder (default reports/bench; with --runs, SWEEP_DIR/report)",
     )
     p.add_argument(
         "--no-video", action="store_true", help="skip the side-by-side video of the first episode"
@@ -73,6 +80,9 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> None:
     """Run the bench into --out (OSMesa when EGL has no context for the video)."""
+    if args.runs is not None:
+        run_aggregate(args)
+        return
     from siege_mj.reporting.bench import run_bench
     from siege_mj.reporting.video import run_rendering_command
 
@@ -80,7 +90,7 @@ def run(args: argparse.Namespace) -> None:
     run_rendering_command(
         "bench",
         lambda: run_bench(
-            args.out,
+            args.out or "reports/bench",
             algos=None if args.algos is None else comma_list(args.algos),
             episodes=args.episodes,
             seed=args.seed,
@@ -94,3 +104,26 @@ def run(args: argparse.Namespace) -> None:
             trust=args.trust,
         ),
     )
+
+
+def run_aggregate(args: argparse.Namespace) -> None:
+    """``--runs``: the seed aggregate of a sweep folder."""
+    import shlex
+    from pathlib import Path
+
+    from siege_mj.cli.args import UsageError
+
+    if args.algos is not None:
+        raise UsageError("--runs aggregates the sweep's own algorithms: leave out --algos")
+    try:
+        from siege_mj.reporting.runs import RunsError, write_runs_report
+    except ImportError as err:
+        raise UsageError(
+            f"bench --runs needs rliable ({err}): pip install 'siege-mj[sweep]'"
+        ) from None
+    out = Path(args.out) if args.out else Path(args.runs) / "report"
+    command = shlex.join(["siege-mj", "bench", "--runs", args.runs, "--out", str(out)])
+    try:
+        write_runs_report(args.runs, out, command)
+    except RunsError as err:
+        raise UsageError(str(err)) from None

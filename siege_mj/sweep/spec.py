@@ -140,7 +140,10 @@ class SweepSpec:
         """The grid's trials in a fixed order, seed by seed (so a sweep stopped early has
         compared its rows on the same seeds): seed, then row, then grid point."""
         keys = list(self.grid)
-        points = [dict(zip(keys, values, strict=True)) for values in itertools.product(*self.grid.values())]
+        points = [
+            dict(zip(keys, values, strict=True))
+            for values in itertools.product(*self.grid.values())
+        ]
         return [
             make_trial(row, seed, point, self.path)
             for seed in self.seeds
@@ -223,7 +226,9 @@ def make_trial(row: Row, seed: int, overrides: dict[str, Any], sweep_path: str) 
     data = read_toml(row.config)
     unknown = sorted(set(data) - {"train", "task"})
     if unknown:
-        raise ConfigError(f"{row.config}: unknown table {unknown[0]!r} (expected [train] and [task])")
+        raise ConfigError(
+            f"{row.config}: unknown table {unknown[0]!r} (expected [train] and [task])"
+        )
     tables = {
         "train": _merge(data.get("train", {}), row.train),
         "task": _merge(data.get("task", {}), row.task),
@@ -270,7 +275,9 @@ def _distribution(value: Any, where: str) -> tuple[str, tuple[Any, ...]]:
             for v in values
         )
         if len(values) != count or not numeric or not values[0] < values[1]:
-            raise ConfigError(f"{where}.{kind}: expected [low, high] with low < high, got {values!r}")
+            raise ConfigError(
+                f"{where}.{kind}: expected [low, high] with low < high, got {values!r}"
+            )
         if kind == "log_uniform" and values[0] <= 0:
             raise ConfigError(f"{where}.{kind}: the low end must be > 0, got {values[0]!r}")
         if kind == "int" and not all(isinstance(v, int) for v in values):
@@ -285,7 +292,9 @@ def _eval_spec(data: dict[str, Any], base: Path, where: str) -> EvalSpec:
     first_seed = _int(data.get("first_seed", spec.first_seed), f"{where}.first_seed", 0)
     backend = data.get("backend", spec.backend)
     if backend not in BACKENDS:
-        raise ConfigError(f"{where}.backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+        raise ConfigError(
+            f"{where}.backend: expected one of {', '.join(BACKENDS)}, got {backend!r}"
+        )
     sets_table = _table(data.get("sets", dict(spec.sets)), f"{where}.sets")
     if not sets_table:
         raise ConfigError(f"{where}.sets: name at least one episode set")
@@ -293,7 +302,9 @@ def _eval_spec(data: dict[str, Any], base: Path, where: str) -> EvalSpec:
     for name, scenarios in sets_table.items():
         _name(name, f"{where}.sets")
         if not isinstance(scenarios, str):
-            raise ConfigError(f"{where}.sets.{name}: expected a scenario name or file, got {scenarios!r}")
+            raise ConfigError(
+                f"{where}.sets.{name}: expected a scenario name or file, got {scenarios!r}"
+            )
         if scenarios not in BUILTIN_SCENARIOS:
             scenarios = _resolve(base, scenarios)
             if not Path(scenarios).is_file():
@@ -355,7 +366,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
         raise ConfigError(f"{where}: [sweep].seeds lists a seed twice: {list(seeds)}")
     cpus = sweep.get("cpus_per_trial", 1)
     if isinstance(cpus, bool) or not isinstance(cpus, int | float) or not 0 < cpus <= 1024:
-        raise ConfigError(f"{where}: [sweep].cpus_per_trial: expected a number in (0, 1024], got {cpus!r}")
+        raise ConfigError(
+            f"{where}: [sweep].cpus_per_trial: expected a number in (0, 1024], got {cpus!r}"
+        )
     max_failures = _int(sweep.get("max_failures", 1), f"{where}: [sweep].max_failures", 0, 100)
     max_concurrent = sweep.get("max_concurrent")
     if max_concurrent is not None:
@@ -363,7 +376,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
     metric = sweep.get("metric", DEFAULT_METRIC)
     if not isinstance(metric, str):
         raise ConfigError(f"{where}: [sweep].metric: expected a text, got {metric!r}")
-    eval_spec = _eval_spec(_table(data.get("eval", {}), f"{where}: [eval]"), base, f"{where}: [eval]")
+    eval_spec = _eval_spec(
+        _table(data.get("eval", {}), f"{where}: [eval]"), base, f"{where}: [eval]"
+    )
     set_names = [n for n, _ in eval_spec.sets]
     rows_data = data.get("row", [])
     if not isinstance(rows_data, list) or not rows_data:
@@ -371,14 +386,18 @@ def load_sweep(path: str | Path) -> SweepSpec:
     rows = tuple(_row(r, base, f"{where}: [[row]] {i + 1}") for i, r in enumerate(rows_data))
     names = [r.name for r in rows]
     if len(set(names)) != len(names):
-        raise ConfigError(f"{where}: two [[row]] tables are named {sorted(n for n in names if names.count(n) > 1)[0]!r}")
+        raise ConfigError(
+            f"{where}: two [[row]] tables are named {sorted(n for n in names if names.count(n) > 1)[0]!r}"
+        )
     grid_table = _table(data.get("grid", {}), f"{where}: [grid]")
     grid = {key: _values(v, f"{where}: [grid].{key!r}") for key, v in grid_table.items()}
     search = None
     if "search" in data:
         if grid:
             raise ConfigError(f"{where}: use [grid] or [search], not both")
-        search = _search_spec(_table(data["search"], f"{where}: [search]"), metric, f"{where}: [search]")
+        search = _search_spec(
+            _table(data["search"], f"{where}: [search]"), metric, f"{where}: [search]"
+        )
         if len(rows) != 1:
             raise ConfigError(f"{where}: a [search] tunes one [[row]], got {len(rows)}")
         metric = search.metric
@@ -423,9 +442,13 @@ def _search_spec(data: dict[str, Any], metric: str, where: str) -> SearchSpec:
     _check_keys(data, ("algorithm", "num_samples", "metric", "mode", "space"), where)
     algorithm = data.get("algorithm", "optuna")
     if algorithm not in SEARCH_ALGORITHMS:
-        raise ConfigError(f"{where}.algorithm: expected one of {', '.join(SEARCH_ALGORITHMS)}, got {algorithm!r}")
+        raise ConfigError(
+            f"{where}.algorithm: expected one of {', '.join(SEARCH_ALGORITHMS)}, got {algorithm!r}"
+        )
     num_samples = _int(data.get("num_samples", 10), f"{where}.num_samples", 1, 100_000)
-    mode = data.get("mode", "min" if metric.endswith(("capture_time_s", "collision_rate")) else "max")
+    mode = data.get(
+        "mode", "min" if metric.endswith(("capture_time_s", "collision_rate")) else "max"
+    )
     if mode not in ("min", "max"):
         raise ConfigError(f"{where}.mode: expected 'min' or 'max', got {mode!r}")
     space_table = _table(data.get("space", {}), f"{where}.space")

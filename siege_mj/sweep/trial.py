@@ -7,16 +7,21 @@ A trial's run folder ``RUNS/<trial_id>/`` is a ``siege-mj train`` run folder plu
   so retries and resumes are visible and a test can count them;
 - ``result.json``: the trial, its training summary and, per episode set, the Eval JSON's summary
   and per-episode records. Written last and atomically: a trial with one is finished, and starting
-  it again only reads it back.
+  it again only reads it back;
+- ``.trial.lock``: held (``flock``) while the trial runs. A trial process can outlive a driver
+  killed with SIGKILL by a few seconds; the resumed trial waits for it instead of training the same
+  folder at the same time.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -41,11 +46,17 @@ def eval_task(task: TaskConfig, scenarios: str) -> TaskConfig:
 
 def flat_metrics(sets: dict[str, Any]) -> dict[str, float | None]:
     """``{"test/success_rate": 0.97, ...}``: what Tune reports and searches on."""
-    return {f"{name}/{m}": block["summary"].get(m) for name, block in sets.items() for m in METRIC_NAMES}
+    return {
+        f"{name}/{m}": block["summary"].get(m) for name, block in sets.items() for m in METRIC_NAMES
+    }
 
 
 def _log_start(run_dir: Path, found: str) -> None:
-    line = {"pid": os.getpid(), "utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "found": found}
+    line = {
+        "pid": os.getpid(),
+        "utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "found": found,
+    }
     with (run_dir / STARTS_FILE).open("a") as handle:
         handle.write(json.dumps(line) + "\n")
 
@@ -64,6 +75,17 @@ def read_result(run_dir: Path, trial: Trial) -> dict[str, Any] | None:
     return result
 
 
+@contextlib.contextmanager
+def _exclusive(run_dir: Path, log: Callable[[str], None]) -> Iterator[None]:
+    with (run_dir / ".trial.lock").open("a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log(f"{run_dir}: another process runs this trial; waiting for it to end")
+            fcntl.flock(handle, fcntl.LOCK_EX)
+        yield  # the lock goes with the file's closing, or with the process
+
+
 def run_trial(
     trial: Trial,
     evaluation: EvalSpec,
@@ -73,10 +95,17 @@ def run_trial(
 ) -> dict[str, Any]:
     """Train and evaluate ``trial`` in ``runs_dir/<trial_id>`` (resumed from its newest checkpoint
     when one exists); returns the result (also written to ``result.json``)."""
+    run_dir = make_folder(Path(runs_dir) / trial.trial_id)
+    with _exclusive(run_dir, log):
+        return _run_trial(trial, evaluation, run_dir, cpus, log)
+
+
+def _run_trial(
+    trial: Trial, evaluation: EvalSpec, run_dir: Path, cpus: float, log: Callable[[str], None]
+) -> dict[str, Any]:
     from siege_mj.evaluation.runner import evaluate
     from siege_mj.training.run import TrainingRun
 
-    run_dir = make_folder(Path(runs_dir) / trial.trial_id)
     result = read_result(run_dir, trial)
     if result is not None:
         _log_start(run_dir, "result")
@@ -85,9 +114,10 @@ def run_trial(
     threads = max(1, int(cpus))  # the trial's CPU share: its torch and MuJoCo threads
     train = dataclasses.replace(train, torch_threads=threads)
     summary_path = run_dir / "summary.json"
-    finished = summary_path.exists() and json.loads(summary_path.read_text())[
-        "num_timesteps"
-    ] >= train.total_steps
+    finished = (
+        summary_path.exists()
+        and json.loads(summary_path.read_text())["num_timesteps"] >= train.total_steps
+    )
     started = (run_dir / "config.toml").exists()
     _log_start(run_dir, "trained" if finished else "checkpoint" if started else "nothing")
     if not finished:
@@ -122,7 +152,11 @@ def run_trial(
         "trial": dataclasses.asdict(trial),
         "model": model,
         "training": training,
-        "eval": {"episodes": evaluation.episodes, "first_seed": evaluation.first_seed, "backend": evaluation.backend},
+        "eval": {
+            "episodes": evaluation.episodes,
+            "first_seed": evaluation.first_seed,
+            "backend": evaluation.backend,
+        },
         "sets": sets,
         "metrics": flat_metrics(sets),
     }

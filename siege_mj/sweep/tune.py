@@ -18,7 +18,6 @@ one CPU thread).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import time
@@ -28,7 +27,14 @@ from typing import Any
 
 from siege_mj.config import ConfigError
 from siege_mj.files import make_folder, write_json_atomic
-from siege_mj.sweep.spec import DISTRIBUTIONS, METRIC_NAMES, SweepSpec, Trial, load_sweep, make_trial
+from siege_mj.sweep.spec import (
+    DISTRIBUTIONS,
+    METRIC_NAMES,
+    SweepSpec,
+    Trial,
+    load_sweep,
+    make_trial,
+)
 from siege_mj.sweep.trial import run_trial
 
 SWEEP_FILE = "sweep.toml"
@@ -50,7 +56,7 @@ def grid_trainable(config: dict[str, Any], spec: SweepSpec, runs_dir: str) -> No
 
     trial = Trial(**config["trial"])
     result = run_trial(trial, spec.eval, runs_dir, spec.cpus_per_trial)
-    tune.report({**_finite(result["metrics"]), "trial_id": trial.trial_id})
+    tune.report({**_finite(result["metrics"]), "run": trial.trial_id})
 
 
 def search_key(dotted: str) -> str:
@@ -75,7 +81,7 @@ def search_trainable(config: dict[str, Any], spec: SweepSpec, runs_dir: str) -> 
     for key in per_seed[0]:
         values = [m[key] for m in per_seed if m[key] is not None]
         means[key] = sum(values) / len(values) if values else None
-    tune.report({**_finite(means), "trial_id": name})
+    tune.report({**_finite(means), "run": name})
 
 
 def _param_space(spec: SweepSpec) -> dict[str, Any]:
@@ -128,7 +134,9 @@ def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
                 f"cannot connect to the Ray cluster at {address}: {err} "
                 "(start one with `ray start --head`, or leave out --address for a local Ray)"
             ) from None
-        log(f"connected to the Ray cluster at {address}: {ray.cluster_resources().get('CPU', 0):g} CPUs")
+        log(
+            f"connected to the Ray cluster at {address}: {ray.cluster_resources().get('CPU', 0):g} CPUs"
+        )
     else:
         ray.init(
             num_cpus=os.cpu_count(),
@@ -174,7 +182,8 @@ def _trial_rows(results: Any) -> list[dict[str, Any]]:
         metrics = result.metrics or {}
         rows.append(
             {
-                "trial_id": metrics.get("trial_id") or config.get("trial", {}).get("trial_id"),
+                # Tune's own "trial_id" key would shadow ours: the trainables report "run".
+                "trial_id": metrics.get("run") or config.get("trial", {}).get("trial_id"),
                 "status": "error" if error else "done" if metrics else "unfinished",
                 "error": error.splitlines()[0][:500] if error else None,
                 "metrics": {
@@ -259,7 +268,9 @@ def run_sweep(
     }
     write_json_atomic(out / RESULTS_FILE, payload)
     done = sum(r["status"] == "done" for r in rows)
-    log(f"sweep {spec.name}: {done}/{len(rows)} trials done in {payload['wall_s'] / 60:.1f} min -> {out / RESULTS_FILE}")
+    log(
+        f"sweep {spec.name}: {done}/{len(rows)} trials done in {payload['wall_s'] / 60:.1f} min -> {out / RESULTS_FILE}"
+    )
     failed = [r for r in rows if r["status"] != "done"]
     for row in failed:
         log(f"  {row['trial_id']}: {row['status']}: {row['error']}")

@@ -1,0 +1,348 @@
+"""``siege-mj bench --runs SWEEP_DIR``: the seed aggregate of a sweep (siege_mj/sweep/).
+
+Reads every finished trial's ``runs/*/result.json``, groups the trials by row (and grid point),
+and reports per group, with rliable's stratified-bootstrap 95 % intervals
+(:mod:`siege_mj.evaluation.aggregate`):
+
+- the IQM and the mean of the success rate over runs x episode sets, and per set;
+- the IQM and the mean of the capture time per set (runs that captured at least once);
+- the probability of improvement and the difference of mean success for each pair of groups,
+  over all sets and per set;
+- performance profiles (the fraction of run x set scores above each success rate), as a plot.
+
+Writes ``results.json``, ``results.md``, ``index.html`` and ``profiles.png`` into the output folder.
+"""
+
+from __future__ import annotations
+
+import html
+import itertools
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from siege_mj.files import make_folder, save_figure, write_json_atomic
+
+RESULT_GLOB = "runs/*/result.json"
+
+
+class RunsError(ValueError):
+    """The folder holds no sweep results, or results that cannot be compared."""
+
+
+def group_name(trial: dict[str, Any]) -> str:
+    """``attn_sac``, or ``attn_sac[n_pursuers=4]`` for a grid point."""
+    overrides = trial.get("overrides") or {}
+    if not overrides:
+        return trial["row"]
+    return (
+        trial["row"] + "[" + ",".join(f"{k.split('.')[-1]}={v}" for k, v in overrides.items()) + "]"
+    )
+
+
+def load_runs(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
+    """``{group: [result, ...]}`` (seed order) from ``SWEEP_DIR/runs/*/result.json``."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise RunsError(f"{sweep_dir}: not a folder (expected the --out folder of siege-mj sweep)")
+    files = sorted(sweep_dir.glob(RESULT_GLOB))
+    if not files:
+        raise RunsError(f"{sweep_dir}: no finished trial ({RESULT_GLOB} matches nothing)")
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for file in files:
+        try:
+            result = json.loads(file.read_text())
+            trial = result["trial"]
+            next(iter(result["sets"].values()))["summary"]
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            raise RunsError(
+                f"{file}: not a sweep trial result ({type(err).__name__}: {err})"
+            ) from None
+        groups.setdefault(group_name(trial), []).append({**result, "file": str(file)})
+    set_names = None
+    for results in groups.values():
+        results.sort(key=lambda r: r["trial"]["seed"])
+        for result in results:
+            names = list(result["sets"])
+            if set_names is None:
+                set_names = names
+            elif names != set_names:
+                raise RunsError(
+                    f"{result['file']}: episode sets {names} differ from {set_names}: "
+                    "results of different sweeps cannot be aggregated"
+                )
+    return groups
+
+
+def score_matrix(results: list[dict[str, Any]], metric: str, sets: list[str]) -> np.ndarray:
+    """(runs, sets) of one summary metric; NaN where a run has no value (no capture)."""
+    return np.array(
+        [
+            [
+                np.nan
+                if r["sets"][s]["summary"][metric] is None
+                else r["sets"][s]["summary"][metric]
+                for s in sets
+            ]
+            for r in results
+        ],
+        dtype=float,
+    )
+
+
+def aggregate_runs(sweep_dir: str | Path, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """The aggregate's JSON payload (see the module docstring)."""
+    import warnings
+
+    from siege_mj.evaluation.aggregate import iqm_and_mean, pairwise, performance_profiles
+
+    groups = load_runs(sweep_dir)
+    sets = list(next(iter(groups.values()))[0]["sets"])
+    names = list(groups)
+    success = {g: score_matrix(groups[g], "success_rate", sets) for g in names}
+    payload: dict[str, Any] = {
+        "sweep_dir": str(sweep_dir),
+        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "sets": sets,
+        "episodes_per_set": next(iter(groups.values()))[0]["eval"]["episodes"],
+        "groups": {},
+        "pairs": {},
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # arch's RandomState deprecation
+        overall = iqm_and_mean(success)
+        per_set = {
+            s: iqm_and_mean({g: success[g][:, [i]] for g in names}) for i, s in enumerate(sets)
+        }
+        capture: dict[str, dict[str, Any]] = {}
+        for i, s in enumerate(sets):
+            times = {}
+            for g in names:
+                column = score_matrix(groups[g], "capture_time_s", sets)[:, [i]]
+                column = column[np.isfinite(column[:, 0])]
+                if len(column):
+                    times[g] = column
+            capture[s] = iqm_and_mean(times) if times else {}
+        pairs = list(itertools.combinations(names, 2))
+        if pairs:
+            payload["pairs"]["all"] = pairwise(success, pairs)
+            for i, s in enumerate(sets):
+                payload["pairs"][s] = pairwise({g: success[g][:, [i]] for g in names}, pairs)
+        thresholds = np.linspace(0.0, 1.0, 41)
+        profiles, bands = performance_profiles(success, thresholds)
+    for g in names:
+        payload["groups"][g] = {
+            "runs": [
+                {
+                    "seed": r["trial"]["seed"],
+                    "trial_id": r["trial"]["trial_id"],
+                    "model": r["model"],
+                    "trained_steps": r["training"]["num_timesteps"],
+                    "train_wall_s": r["training"]["wall_s"],
+                    "success_rate": {s: r["sets"][s]["summary"]["success_rate"] for s in sets},
+                    "collision_rate": {s: r["sets"][s]["summary"]["collision_rate"] for s in sets},
+                    "capture_time_s": {s: r["sets"][s]["summary"]["capture_time_s"] for s in sets},
+                }
+                for r in groups[g]
+            ],
+            "algo": groups[g][0]["trial"]["algo"],
+            "success_rate": {"all": overall[g], **{s: per_set[s][g] for s in sets}},
+            "capture_time_s": {s: capture[s].get(g) for s in sets},
+        }
+    payload["profiles"] = {
+        "thresholds": thresholds.tolist(),
+        **{g: {"fraction": profiles[g].tolist(), "ci95": bands[g].tolist()} for g in names},
+    }
+    log(format_console(payload))
+    return payload
+
+
+def _pct(block: dict[str, Any] | None, key: str) -> str:
+    if block is None:
+        return "n/a"
+    low, high = block[f"{key}_ci95"]
+    return f"{100 * block[key]:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+
+
+def _seconds(block: dict[str, Any] | None, key: str) -> str:
+    if block is None:
+        return "n/a"
+    low, high = block[f"{key}_ci95"]
+    return f"{block[key]:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def _points(low_high: list[float], value: float) -> str:
+    return f"{100 * value:+.1f} [{100 * low_high[0]:+.1f}, {100 * low_high[1]:+.1f}]"
+
+
+def summary_table(payload: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """(headers, rows): per group, runs, success IQM and mean over all sets, and mean per set."""
+    sets = payload["sets"]
+    headers = ["algorithm", "runs", "success IQM (all sets)", "success mean (all sets)"]
+    headers += [f"success mean: {s}" for s in sets] + [f"capture time / s: {sets[0]}"]
+    rows = []
+    for name, group in payload["groups"].items():
+        success = group["success_rate"]
+        rows.append(
+            [
+                name,
+                str(len(group["runs"])),
+                _pct(success["all"], "iqm"),
+                _pct(success["all"], "mean"),
+                *(_pct(success[s], "mean") for s in sets),
+                _seconds(group["capture_time_s"][sets[0]], "mean"),
+            ]
+        )
+    return headers, rows
+
+
+def pairs_table(payload: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """(headers, rows): per pair, P(x > y) over all sets, and the mean-success difference (points)
+    over all sets and per set."""
+    sets = payload["sets"]
+    headers = ["x vs y", "P(x > y), all sets", "mean difference x - y, all sets / points"]
+    headers += [f"difference: {s} / points" for s in sets]
+    rows = []
+    for key, entry in payload["pairs"].get("all", {}).items():
+        p_low, p_high = entry["probability_of_improvement_ci95"]
+        rows.append(
+            [
+                key,
+                f"{entry['probability_of_improvement']:.2f} [{p_low:.2f}, {p_high:.2f}]",
+                _points(entry["mean_difference_ci95"], entry["mean_difference"]),
+                *(
+                    _points(
+                        payload["pairs"][s][key]["mean_difference_ci95"],
+                        payload["pairs"][s][key]["mean_difference"],
+                    )
+                    for s in sets
+                ),
+            ]
+        )
+    return headers, rows
+
+
+def runs_table(payload: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """(headers, rows): every run's success rate per set."""
+    sets = payload["sets"]
+    headers = ["algorithm", "seed", *sets, "trained steps", "training / min"]
+    rows = [
+        [
+            name,
+            str(run["seed"]),
+            *(f"{100 * run['success_rate'][s]:.0f}%" for s in sets),
+            str(run["trained_steps"]),
+            f"{run['train_wall_s'] / 60:.1f}",
+        ]
+        for name, group in payload["groups"].items()
+        for run in group["runs"]
+    ]
+    return headers, rows
+
+
+def format_console(payload: dict[str, Any]) -> str:
+    """The summary and pair tables as plain text."""
+    from siege_mj.reporting.report import markdown_table
+
+    return "\n\n".join(
+        [markdown_table(*summary_table(payload)), markdown_table(*pairs_table(payload))]
+    )
+
+
+def profiles_figure(payload: dict[str, Any]) -> Any:
+    """rliable's performance-profile plot of the success rates (runs x sets)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import plot_utils
+
+    thresholds = np.array(payload["profiles"]["thresholds"])
+    names = list(payload["groups"])
+    figure, ax = plt.subplots(figsize=(7, 4))
+    plot_utils.plot_performance_profiles(
+        {g: np.array(payload["profiles"][g]["fraction"]) for g in names},
+        thresholds,
+        performance_profile_cis={g: np.array(payload["profiles"][g]["ci95"]) for g in names},
+        ax=ax,
+        xlabel=r"success rate $\tau$",
+        ylabel=r"fraction of runs x sets with success $> \tau$",
+    )
+    ax.legend(names, loc="lower left")
+    figure.tight_layout()
+    return figure
+
+
+INTRO = (
+    "Seed aggregate of a sweep: each run is one training seed, evaluated on {episodes} episodes of "
+    "each set ({sets}). IQM: interquartile mean over runs x sets; intervals: 95 % stratified "
+    "bootstrap over runs (rliable; 5,000 resamples, 2,000 for pairs; seed 0). P(x > y): the probability that a "
+    "run of x scores higher than a run of y on a set, ties counted half."
+)
+
+
+def runs_markdown(payload: dict[str, Any], command: str) -> str:
+    """results.md."""
+    from siege_mj.reporting.report import markdown_table
+
+    return (
+        "\n\n".join(
+            [
+                "# siege-mj bench --runs",
+                INTRO.format(episodes=payload["episodes_per_set"], sets=", ".join(payload["sets"])),
+                "## Per algorithm",
+                markdown_table(*summary_table(payload)),
+                "## Pairs",
+                markdown_table(*pairs_table(payload)),
+                "## Performance profiles\n\n![performance profiles](profiles.png)",
+                "## Every run",
+                markdown_table(*runs_table(payload)),
+                f"Made with `{command}` from `{payload['sweep_dir']}` ({payload['created_utc']}).",
+            ]
+        )
+        + "\n"
+    )
+
+
+def runs_html(payload: dict[str, Any], command: str) -> str:
+    """index.html."""
+    from siege_mj.reporting.report import html_image, html_page, html_table
+
+    body = [
+        "<h1>siege-mj bench --runs</h1>",
+        f"<p>{html.escape(INTRO.format(episodes=payload['episodes_per_set'], sets=', '.join(payload['sets'])))}</p>",
+        "<h2>Per algorithm</h2>",
+        html_table(*summary_table(payload)),
+        "<h2>Pairs</h2>",
+        html_table(*pairs_table(payload)),
+        "<h2>Performance profiles</h2>",
+        html_image("profiles.png", "performance profiles of the success rate"),
+        "<h2>Every run</h2>",
+        html_table(*runs_table(payload)),
+        f"<p>Made with <code>{html.escape(command)}</code> from <code>{html.escape(payload['sweep_dir'])}</code> "
+        f'({html.escape(payload["created_utc"])}). Full data: <a href="results.json">results.json</a>.</p>',
+    ]
+    return html_page("siege-mj bench --runs", "\n".join(body))
+
+
+def write_runs_report(
+    sweep_dir: str | Path, out_dir: str | Path, command: str, log: Callable[[str], None] = print
+) -> dict[str, Any]:
+    """Aggregate ``sweep_dir`` and write the report into ``out_dir``; returns the payload."""
+    payload = aggregate_runs(sweep_dir, log)
+    payload["command"] = command
+    out = make_folder(out_dir)
+    import matplotlib.pyplot as plt
+
+    figure = profiles_figure(payload)
+    save_figure(figure, out / "profiles.png")
+    plt.close(figure)
+    write_json_atomic(out / "results.json", payload)
+    (out / "results.md").write_text(runs_markdown(payload, command))
+    (out / "index.html").write_text(runs_html(payload, command))
+    log(f"wrote {out}/results.json, results.md, index.html, profiles.png")
+    return payload

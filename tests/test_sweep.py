@@ -1,0 +1,191 @@
+"""siege-mj sweep: sweep files are checked before Ray starts; baselines/sweeps/tiny.toml runs on a
+local Ray; a sweep killed with SIGKILL finishes with --resume, no finished trial trained twice, and
+aggregates (bench --runs) to exactly what the uninterrupted sweep gives."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from siege_mj.config import ConfigError
+from siege_mj.sweep.spec import load_sweep
+
+ray = pytest.importorskip("ray", reason="the [sweep] extra is not installed")
+pytest.importorskip("rliable")
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "baselines" / "sweeps" / "tiny.toml"
+TABLE2 = ROOT / "baselines" / "sweeps" / "table2.toml"
+CLI = [sys.executable, "-m", "siege_mj.cli"]
+
+
+def sweep_file(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace("BASELINES", str(ROOT / "baselines")))
+    return path
+
+
+ROW = '[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "BASELINES/sac.toml"\n'
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[sweep]\nseedz = [0]\n" + ROW, "unknown key 'seedz'"),
+        ("[sweep]\nseeds = [0, 0]\n" + ROW, "lists a seed twice"),
+        ("[sweep]\n", "add at least one [[row]]"),
+        (ROW.replace('algo = "sac"', 'algo = "ppo9"'), "unknown algorithm 'ppo9'"),
+        (ROW.replace("sac.toml", "nope.toml"), "nope.toml not found"),
+        (ROW + "train = { learning_rat = 0.1 }\n", "unknown key 'learning_rat'"),
+        (ROW + "train = { tau = 2.0 }\n", "tau must be in"),
+        (ROW + ROW, "two [[row]] tables are named 'sac'"),
+        (ROW + '[grid]\n"train.gamma" = []\n', "non-empty list"),
+        (ROW + '[grid]\n"gamma" = [0.9]\n', "must start with 'train.' or 'task.'"),
+        (ROW + '[grid]\n"task.n_pursuers" = [3, 99]\n', "n_pursuers"),
+        (ROW + '[eval]\nsets = { test = "missing.json" }\n', "missing.json not found"),
+        ('[sweep]\nmetric = "test/reward"\n' + ROW, "expected one of test/success_rate"),
+        (
+            ROW + '[search]\nspace = { "train.learning_rate" = { log_uniform = [0.0, 1e-3] } }\n',
+            "low end must be > 0",
+        ),
+        (
+            ROW + '[search]\nspace = { "train.learning_rate" = { normal = [1, 2] } }\n',
+            "expected one of {uniform",
+        ),
+        (
+            ROW
+            + '[grid]\n"train.gamma" = [0.9]\n[search]\nspace = { "train.tau" = { uniform = [0.001, 0.01] } }\n',
+            "use [grid] or [search], not both",
+        ),
+    ],
+)
+def test_bad_sweep_files_name_the_key(tmp_path: Path, text: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=re_escape(message)):
+        load_sweep(sweep_file(tmp_path, text))
+
+
+def re_escape(text: str) -> str:
+    import re
+
+    return re.escape(text)
+
+
+def test_the_committed_sweeps_expand_seed_by_seed() -> None:
+    spec = load_sweep(TABLE2)
+    ids = [t.trial_id for t in spec.trials()]
+    assert len(ids) == 20 and len(set(ids)) == 20
+    assert ids[:4] == ["attn_sac_seed0", "sac_seed0", "td3_seed0", "paper_as_printed_seed0"]
+    paper = next(t for t in spec.trials() if t.row == "paper_as_printed")
+    train, task = paper.configs()
+    # Table 1 as printed, with the paper's reward and observation
+    assert (train.ent_coef, train.tau, train.buffer_size) == (0.1, 5e-4, 10_000_000)
+    assert (task.reward.kind, task.observation, train.demo_transitions) == ("paper", "paper", 0)
+    assert [name for name, _ in spec.eval.sets] == ["test", "heldout", "heldout_far"]
+    assert all(Path(s).is_file() for name, s in spec.eval.sets if name != "test")
+
+
+def test_grid_points_name_their_trials(tmp_path: Path) -> None:
+    spec = load_sweep(sweep_file(tmp_path, ROW + '[grid]\n"task.n_pursuers" = [3, 4]\n'))
+    assert [t.trial_id for t in spec.trials()] == ["sac_n_pursuers3_seed0", "sac_n_pursuers4_seed0"]
+    assert spec.trials()[1].configs()[1].n_pursuers == 4
+
+
+def run_cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    env = {**os.environ, "RAY_DEDUP_LOGS": "0"}
+    return subprocess.run(
+        [*CLI, *args], capture_output=True, text=True, env=env, timeout=600, **kwargs
+    )
+
+
+def starts(run_dir: Path) -> list[str]:
+    lines = (run_dir / "trial_starts.jsonl").read_text().splitlines()
+    return [json.loads(line)["found"] for line in lines]
+
+
+def comparable(report: Path) -> dict:
+    """The aggregate without what names the folder or the time."""
+    payload = json.loads((report / "results.json").read_text())
+    for key in ("sweep_dir", "created_utc", "command"):
+        payload.pop(key)
+    for group in payload["groups"].values():
+        for run in group["runs"]:
+            run.pop("train_wall_s")
+    return payload
+
+
+@pytest.mark.slow
+def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) -> None:
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    done = run_cli("sweep", str(TINY), "--out", str(whole))
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    results = json.loads((whole / "sweep_results.json").read_text())
+    assert sorted(t["trial_id"] for t in results["trials"]) == [
+        "sac_seed0",
+        "sac_seed1",
+        "td3_seed0",
+        "td3_seed1",
+    ]
+    assert all(t["status"] == "done" for t in results["trials"])
+    assert all(starts(whole / "runs" / t["trial_id"]) == ["nothing"] for t in results["trials"])
+
+    # Kill the driver once a trial has finished and another is between two checkpoints.
+    driver = subprocess.Popen(
+        [*CLI, "sweep", str(TINY), "--out", str(killed)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    runs = killed / "runs"
+    deadline = time.monotonic() + 300
+    finished: set[str] = set()
+    while time.monotonic() < deadline:
+        finished = {p.parent.name for p in runs.glob("*/result.json")}
+        midway = [
+            p.parents[1].name
+            for p in runs.glob("*/checkpoints/step_*")
+            if not (p.parents[1] / "result.json").exists()
+        ]
+        if finished and midway:
+            break
+        time.sleep(0.1)
+    assert finished and midway, "the sweep never reached a trial midway after a finished one"
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.wait()
+    assert len(finished) < 4
+    before = {name: starts(runs / name) for name in finished}
+
+    resumed = run_cli("sweep", str(TINY), "--out", str(killed), "--resume")
+    assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
+    for name in finished:  # a finished trial is at most read back, never trained again
+        assert set(starts(runs / name)[len(before[name]) :]) <= {"result"}
+    for run_dir in runs.iterdir():
+        assert starts(run_dir).count("nothing") == 1, run_dir.name
+    # The trial stopped midway continued from its checkpoint, or (its process outlived the driver
+    # by the seconds it needed) found its training or its result done.
+    assert set(starts(runs / midway[0])[1:]) & {"checkpoint", "trained", "result"}
+
+    for folder in (whole, killed):
+        report = run_cli("bench", "--runs", str(folder))
+        assert report.returncode == 0, report.stderr[-3000:]
+    assert comparable(whole / "report") == comparable(killed / "report")
+    aggregate = comparable(whole / "report")
+    assert set(aggregate["groups"]) == {"sac", "td3"}
+    assert len(aggregate["groups"]["sac"]["runs"]) == 2
+    assert "sac vs td3" in aggregate["pairs"]["all"]
+    assert (whole / "report" / "profiles.png").stat().st_size > 1000
+
+
+def test_resume_needs_a_sweep_and_a_fresh_start_an_empty_folder(tmp_path: Path) -> None:
+    missing = run_cli("sweep", str(TINY), "--out", str(tmp_path / "none"), "--resume")
+    assert missing.returncode == 2
+    assert "holds no Tune experiment to restore" in missing.stderr
+    (tmp_path / "used" / "runs").mkdir(parents=True)
+    used = run_cli("sweep", str(TINY), "--out", str(tmp_path / "used"))
+    assert used.returncode == 2 and "already holds a sweep" in used.stderr
