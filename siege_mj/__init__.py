@@ -25,6 +25,15 @@ register(
     vector_entry_point="siege_mj.envs.vector:make_vector_env",
     kwargs={"backend": "kinematic"},
 )
+# -v1: flat infos, the same keys at reset and every step (siege_mj/envs/infos.py); the episode
+# metrics as siege_* keys, leaving info["episode"] to SB3's Monitor and RecordEpisodeStatistics.
+for _name, _backend in (("Siege", "mujoco"), ("SiegeKinematic", "kinematic")):
+    register(
+        id=f"siege_mj/{_name}-v1",
+        entry_point="siege_mj.envs.gym_env:SiegeEnv",
+        vector_entry_point="siege_mj.envs.vector:make_vector_env",
+        kwargs={"backend": _backend, "info_format": "flat"},
+    )
 
 
 def parallel_env(backend: str = "mujoco", task=None, **task_overrides):

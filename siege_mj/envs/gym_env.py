@@ -1,4 +1,5 @@
-"""Gymnasium environment of the siege task (``siege_mj/Siege-v0`` and ``siege_mj/SiegeKinematic-v0``)."""
+"""Gymnasium environment of the siege task (``siege_mj/Siege-v0``/``-v1`` and
+``siege_mj/SiegeKinematic-v0``/``-v1``; ``-v1`` = flat infos, :mod:`siege_mj.envs.infos`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 
 from siege_mj.config import CaptureConfig, TaskConfig
 from siege_mj.envs.access import TaskAccess
+from siege_mj.envs.infos import INFO_FORMATS, flat_info
 from siege_mj.sim.drive import action_to_commands
 from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.task.observation import observation_bounds
@@ -22,7 +24,10 @@ class SiegeEnv(TaskAccess, gym.Env):
     ω ∈ [-1, 1] rad/s; out-of-range values are clipped, NaN/inf raises ValueError naming the entry.
     Observation: eq. (12), see :mod:`siege_mj.task.observation`. Reward: :mod:`siege_mj.task.reward`; its terms
     are in ``info["reward_terms"]`` and ``info["reward_weights"]``. The final step's info carries
-    ``outcome`` and the ``episode`` metrics.
+    ``outcome`` and the ``episode`` metrics (``info_format="rich"``, the ``-v0`` ids). With
+    ``info_format="flat"`` (the ``-v1`` ids) every info has the same keys, numbers and fixed-shape
+    arrays only, the metrics as ``siege_*`` keys (:mod:`siege_mj.envs.infos`), so SB3's Monitor and
+    Gymnasium's RecordEpisodeStatistics own ``info["episode"]``.
 
     ``reset(seed=s)`` plays scenario ``s`` (the same start for every algorithm); without a seed the
     episode seed is drawn from the env's generator. Task options are keyword arguments
@@ -36,8 +41,12 @@ class SiegeEnv(TaskAccess, gym.Env):
         backend: str = "mujoco",
         task: TaskConfig | None = None,
         render_mode: str | None = None,
+        info_format: str = "rich",
         **overrides: Any,
     ) -> None:
+        if info_format not in INFO_FORMATS:
+            raise ValueError(f"info_format must be one of {INFO_FORMATS}, got {info_format!r}")
+        self.info_format = info_format
         config = self._make_task(backend, task, overrides)
         n = config.n_pursuers
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2 * n,), dtype=np.float32)
@@ -61,11 +70,19 @@ class SiegeEnv(TaskAccess, gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
-        return self.task.reset(episode_seed)
+        observation, info = self.task.reset(episode_seed)
+        if self.info_format == "flat":
+            info = flat_info(self.task.worlds, 0, at_reset=True)
+        return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         result = self.task.step(action_to_commands(action, self.task.vehicle_spec, self.task.n))
-        return result.observation, result.reward, result.terminated, result.truncated, result.info
+        info = (
+            flat_info(self.task.worlds, 0, at_reset=False)
+            if self.info_format == "flat"
+            else result.info
+        )
+        return result.observation, result.reward, result.terminated, result.truncated, info
 
     def render(self) -> np.ndarray | None:
         """An RGB frame from the top-down camera (``render_mode="rgb_array"``)."""

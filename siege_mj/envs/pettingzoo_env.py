@@ -83,21 +83,10 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         config = self._make_task(backend, task, overrides)
         self.render_mode = render_mode
         self.n = config.n_pursuers
-        self.possible_agents = [pursuer_name(i) for i in range(self.n)]
+        self.possible_agents = [self.agent_name(i) for i in range(self.n)]
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
-
-        if config.observation not in ("paper", "paper_bearing"):
-            raise ValueError(
-                "the multi-agent env's ego-centric observations are built from 'paper' or "
-                f"'paper_bearing', got observation={config.observation!r}"
-            )
-        # Per-agent observation: the ego-ordered paper_bearing vector, cut after the own bearing
-        # for the plain ``paper`` observation.
-        full_low, full_high = observation_bounds("paper_bearing", self.n)
-        paper = observation_size("paper", self.n)
-        self._agent_obs_size = paper + 2 if config.observation == "paper" else full_low.size
-        low, high = full_low[: self._agent_obs_size], full_high[: self._agent_obs_size]
+        low, high = self._agent_observation_bounds(config)
         self.observation_spaces = {
             agent: gym.spaces.Box(low, high, dtype=np.float32) for agent in self.possible_agents
         }
@@ -111,6 +100,24 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         # Frames are drawn lazily: no OpenGL context is made until the first render().
         self._renderer = TaskFrameRenderer(self.task) if render_mode == "rgb_array" else None
         self._started = False
+
+    @staticmethod
+    def agent_name(index: int) -> str:
+        """``pursuer0`` (v0; ``siege_v1`` follows PettingZoo's ``pursuer_0``)."""
+        return pursuer_name(index)
+
+    def _agent_observation_bounds(self, config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
+        if config.observation not in ("paper", "paper_bearing"):
+            raise ValueError(
+                "the multi-agent env's ego-centric observations are built from 'paper' or "
+                f"'paper_bearing', got observation={config.observation!r}"
+            )
+        # Per-agent observation: the ego-ordered paper_bearing vector, cut after the own bearing
+        # for the plain ``paper`` observation.
+        full_low, full_high = observation_bounds("paper_bearing", self.n)
+        paper = observation_size("paper", self.n)
+        self._agent_obs_size = paper + 2 if config.observation == "paper" else full_low.size
+        return full_low[: self._agent_obs_size], full_high[: self._agent_obs_size]
 
     # -- spaces ------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> gym.spaces.Box:
@@ -154,7 +161,14 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         _, info = self.task.reset(episode_seed)
         self._started = True
         self.agents = list(self.possible_agents)
+        info = self._reset_info(info)
         return self._observations(), {agent: dict(info) for agent in self.agents}
+
+    def _reset_info(self, info: dict[str, Any]) -> dict[str, Any]:
+        return info
+
+    def _step_info(self, result: Any) -> dict[str, Any]:
+        return {**result.info, "team_reward": float(result.reward)}
 
     def _flat_action(self, actions: dict[str, Any]) -> np.ndarray:
         unknown = sorted(set(actions) - set(self.agents), key=str)
@@ -206,7 +220,8 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         rewards = {agent: float(individual[self._index[agent]] + cooperative) for agent in live}
         terminations = dict.fromkeys(live, bool(result.terminated))
         truncations = dict.fromkeys(live, bool(result.truncated))
-        infos = {agent: {**info, "team_reward": float(result.reward)} for agent in live}
+        shared = self._step_info(result)
+        infos = {agent: dict(shared) for agent in live}
         if result.terminated or result.truncated:
             self.agents = []
         return observations, rewards, terminations, truncations, infos

@@ -28,10 +28,11 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.envs.infos import INFO_FORMATS, NOT_YET
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.rules import REWARD_TERMS
-from siege_mj.task.worlds import SiegeWorlds
+from siege_mj.task.worlds import OUTCOMES, SiegeWorlds
 
 _EPISODE_SEED_BOUND = 2**31 - 1  # SiegeEnv.reset draws episode seeds below this
 
@@ -141,10 +142,26 @@ class WorldRunner:
             "_episode_seed": every,
         }
 
-    def final_infos(self, ended: np.ndarray) -> dict[str, Any]:
+    def final_infos(self, ended: np.ndarray, flat: bool = False) -> dict[str, Any]:
         """Gymnasium-style ``final_info`` of the ``ended`` worlds: ``outcome`` and the ``episode``
-        metrics as arrays (``None`` times are NaN), masked to those worlds."""
+        metrics as arrays (``None`` times are NaN), masked to those worlds. ``flat`` (``-v1``):
+        the outcome as an ``OUTCOMES`` index and the metrics as the ``siege_*`` keys of
+        :mod:`siege_mj.envs.infos`, no nested dict and no ``episode`` key."""
         worlds, w = self.worlds, self.n_worlds
+        mask = np.zeros(w, dtype=bool)
+        mask[ended] = True
+        if flat:
+            codes = np.full(w, -1, dtype=np.int64)
+            codes[ended] = [OUTCOMES.index(worlds.outcome(int(k))) for k in ended]
+            values = {
+                "outcome": codes,
+                "is_success": codes == OUTCOMES.index("captured"),
+                "siege_steps": worlds.steps.copy(),
+                "siege_capture_time_s": np.nan_to_num(worlds.capture_time_s, nan=NOT_YET),
+                "siege_formation_time_s": np.nan_to_num(worlds.formation_time_s, nan=NOT_YET),
+                "siege_path_length_m": worlds.path_length_m.copy(),
+            }
+            return _masked(values, mask)
         outcome = np.full(w, None, dtype=object)
         outcome[ended] = [worlds.outcome(int(k)) for k in ended]
         episode = {
@@ -157,8 +174,6 @@ class WorldRunner:
             "formation_time_s": worlds.formation_time_s.copy(),
             "path_length_m": worlds.path_length_m.copy(),
         }
-        mask = np.zeros(w, dtype=bool)
-        mask[ended] = True
         return _masked({"outcome": outcome, "episode": episode}, mask)
 
 
@@ -204,8 +219,12 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         backend: str = "mujoco",
         task: TaskConfig | None = None,
         nthread: int | None = None,
+        info_format: str = "rich",
         **overrides: Any,
     ) -> None:
+        if info_format not in INFO_FORMATS:
+            raise ValueError(f"info_format must be one of {INFO_FORMATS}, got {info_format!r}")
+        self.flat_infos = info_format == "flat"
         self.config = task_overrides(task or TaskConfig(), overrides)
         self.runner = WorldRunner(self.config, backend, num_envs, nthread)
         self.num_envs = self.runner.n_worlds
@@ -240,7 +259,7 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         if ended.size:
             final_obs = np.zeros_like(self.worlds.observations)
             final_obs[ended] = final
-            infos["final_info"] = runner.final_infos(ended)
+            infos["final_info"] = runner.final_infos(ended, self.flat_infos)
             infos["final_obs"] = final_obs
             infos["_final_obs"] = infos["_final_info"] = infos["final_info"]["_outcome"]
         runner.restart(ended)

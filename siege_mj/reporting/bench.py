@@ -426,6 +426,12 @@ def format_console_table(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+SINGLE_SEED_NOTE = (
+    "Each learned algorithm is one trained model (one training seed); the intervals cover the "
+    "episodes, not training seeds. For a seed aggregate, run a sweep and 'siege-mj bench --runs'."
+)
+
+
 def bench_markdown(results: dict[str, Any]) -> str:
     """results.md: the comparison table, the paper's Table 2 beside it, notes and the command."""
     from siege_mj.reporting.report import (
@@ -447,6 +453,8 @@ def bench_markdown(results: dict[str, Any]) -> str:
         f"{results['backend']} backend). Values: mean or rate [95% interval].",
         "",
         markdown_table(headers, rows),
+        "",
+        SINGLE_SEED_NOTE,
         "",
         "## The paper's Table 2 (100 experiments, for reference)",
         "",
@@ -531,6 +539,7 @@ def bench_html(results: dict[str, Any]) -> str:
     body += [
         "<h2>Results</h2>",
         html_table(headers, rows),
+        f'<p class="muted">{html.escape(SINGLE_SEED_NOTE)}</p>',
         "<h2>The paper's Table 2 (for reference)</h2>",
         html_table(p_headers, p_rows),
         '<p class="muted">The paper defines neither its metrics nor its scenarios; its numbers are a '

@@ -147,3 +147,98 @@ def observe_worlds(
         out,
     )
     return out
+
+
+# -- ego-centric, per agent (the multi-agent envs) --------------------------------------------------
+
+EGO_SELF_FEATURES = (
+    "target_distance_m",
+    "sin_target_bearing",
+    "cos_target_bearing",
+    "sin_target_heading",  # the target's yaw relative to the agent's
+    "cos_target_heading",
+    "target_speed_mps",
+    "own_speed_mps",
+)
+EGO_MATE_FEATURES = (
+    "x_m",  # the teammate's position in the agent's frame (x forward)
+    "y_m",
+    "target_distance_m",  # the teammate's distance to the target
+    "sin_angle_at_target",  # the angle at the target from the agent to the teammate
+    "cos_angle_at_target",
+    "sin_heading",  # the teammate's yaw relative to the agent's
+    "cos_heading",
+    "speed_mps",
+)
+
+
+def ego_observation_size(n_pursuers: int) -> int:
+    """Length of one agent's ego observation: its own block, then one block per teammate."""
+    return len(EGO_SELF_FEATURES) + len(EGO_MATE_FEATURES) * (n_pursuers - 1)
+
+
+def ego_observation_bounds(n_pursuers: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sines and cosines in [-1, 1]; positions, distances and speeds unbounded."""
+    trig = [name.startswith(("sin_", "cos_")) for name in EGO_SELF_FEATURES]
+    trig += [name.startswith(("sin_", "cos_")) for name in EGO_MATE_FEATURES] * (n_pursuers - 1)
+    high = np.where(trig, 1.0, np.inf).astype(np.float32)
+    return -high, high
+
+
+def ego_observations(
+    target_pose: np.ndarray,
+    pursuer_poses: np.ndarray,
+    target_speed: float,
+    pursuer_speeds: np.ndarray,
+) -> np.ndarray:
+    """(n, ego_observation_size(n)) float32: each pursuer's view in its own frame.
+
+    Row i: the target (distance, bearing, relative heading, speed) and its own speed, then its
+    teammates as a set of equal blocks, ordered counter-clockwise around the target starting from
+    i (a canonical order; a set network ignores it). Nothing in it depends on the teammates'
+    indices, and its layout depends on n only through the number of blocks, so one network that
+    attends over the blocks can act at any team size.
+    """
+    n = len(pursuer_poses)
+    xy, yaw = pursuer_poses[:, :2], pursuer_poses[:, 2]
+    to_target = target_pose[:2] - xy  # (n, 2)
+    distance = np.hypot(to_target[:, 0], to_target[:, 1])
+    bearing = np.arctan2(to_target[:, 1], to_target[:, 0]) - yaw
+    heading = target_pose[2] - yaw
+    own = np.stack(
+        [
+            distance,
+            np.sin(bearing),
+            np.cos(bearing),
+            np.sin(heading),
+            np.cos(heading),
+            np.full(n, target_speed),
+            pursuer_speeds,
+        ],
+        axis=1,
+    )
+    around = np.arctan2(-to_target[:, 1], -to_target[:, 0])  # each pursuer's angle seen from T
+    out = np.empty((n, ego_observation_size(n)), dtype=np.float32)
+    out[:, : own.shape[1]] = own
+    for i in range(n):
+        mates = np.array([j for j in range(n) if j != i], dtype=np.int64)
+        angle = np.mod(around[mates] - around[i], 2 * np.pi)
+        mates, angle = mates[np.argsort(angle, kind="stable")], np.sort(angle, kind="stable")
+        offset = xy[mates] - xy[i]
+        c, s = np.cos(yaw[i]), np.sin(yaw[i])
+        relative = yaw[mates] - yaw[i]
+        blocks = np.stack(
+            [
+                c * offset[:, 0] + s * offset[:, 1],
+                -s * offset[:, 0] + c * offset[:, 1],
+                distance[mates],
+                np.sin(angle),
+                np.cos(angle),
+                np.sin(relative),
+                np.cos(relative),
+                pursuer_speeds[mates],
+            ],
+            axis=1,
+        )
+        out[i, own.shape[1] :] = blocks.reshape(-1)
+    return out
