@@ -14,21 +14,23 @@ from siege_mj.config import TaskConfig
 from siege_mj.task.scenarios import ScenarioError, paper_scenario
 
 IDS = ["siege_mj/Siege-v0", "siege_mj/SiegeKinematic-v0"]
+V1_IDS = ["siege_mj/Siege-v1", "siege_mj/SiegeKinematic-v1"]
 
 
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", [*IDS, *V1_IDS])
 def test_gymnasium_check_env(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped)
     env.close()
 
 
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", [*IDS, *V1_IDS])
 def test_sb3_check_env(env_id):
     sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make(env_id).unwrapped  # (Gymnasium warns that a -v0 id has a newer version)
     with __import__("warnings").catch_warnings():
         __import__("warnings").simplefilter("error")  # any SB3 warning about the env fails the test
-        sb3_env_checker.check_env(gym.make(env_id).unwrapped, warn=True)
+        sb3_env_checker.check_env(env, warn=True)
 
 
 def test_both_ids_have_identical_spaces():
