@@ -32,6 +32,7 @@ from pathlib import Path
 
 KINDS = ("ok", "clean", "traceback", "vague", "silent", "hang")
 PY = sys.executable
+ROOT = Path(__file__).resolve().parents[1]
 CLI = (PY, "-m", "siege_mj.cli")
 
 
@@ -860,6 +861,25 @@ def cases() -> list[Case]:
     add("fs excite out dir", ("excite", "--params", "wheel_friction", "--out", "{d}/a_dir"),
         ("a_dir",))  # fmt: skip
     add("ok excite", ("excite", "--params", "wheel_friction", "--out", "{d}/cmds.csv"), None)
+    # Sweeps and their seed aggregate (issue 16): every problem is found before Ray starts
+    for name, expect in (
+        ("sweep_typo.toml", ("seedz",)),
+        ("sweep_algo.toml", ("ppo9",)),
+        ("sweep_no_row.toml", ("[[row]]",)),
+        ("sweep_bad_value.toml", ("tau",)),
+        ("sweep_grid_key.toml", ("gamma",)),
+        ("sweep_broken.toml", ("sweep_broken.toml", "invalid TOML")),
+    ):
+        add(f"sweep file {name}", ("sweep", f"{{d}}/{name}", "--out", "{d}/sw"), expect)
+    add("fs sweep missing", ("sweep", "{d}/nope.toml"), ("nope.toml",))
+    add("fs sweep file dir", ("sweep", "{d}/a_dir.toml"), ("a_dir.toml",))
+    add("sweep resume nothing", ("sweep", "{d}/sweep_ok.toml", "--out", "{d}/sw_none",
+        "--resume"), ("--resume", "sw_none"))  # fmt: skip
+    add("fs bench runs missing", ("bench", "--runs", "{d}/nope_dir"), ("nope_dir",))
+    add("bench runs empty", ("bench", "--runs", "{d}/a_dir"), ("a_dir", "no finished trial"))
+    add("bench runs broken result", ("bench", "--runs", "{d}/runs_broken"), ("result.json",))
+    add("bench runs with algos", ("bench", "--runs", "{d}/a_dir", "--algos", "traditional"),
+        ("--algos",))  # fmt: skip
     add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
@@ -868,6 +888,21 @@ def cases() -> list[Case]:
 
 def _extra_inputs(d: Path) -> None:
     (d / "task_n10.toml").write_text("[task]\nn_pursuers = 10\nmax_steps = 5\n")
+    row = f'[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "{ROOT}/baselines/sac.toml"\n'
+    sweeps = {
+        "sweep_ok.toml": row,
+        "sweep_typo.toml": "[sweep]\nseedz = [0]\n" + row,
+        "sweep_algo.toml": row.replace('algo = "sac"', 'algo = "ppo9"'),
+        "sweep_no_row.toml": "[sweep]\nseeds = [0]\n",
+        "sweep_bad_value.toml": row + "train = { tau = 2.0 }\n",
+        "sweep_grid_key.toml": row + '[grid]\n"gamma" = [0.9]\n',
+        "sweep_broken.toml": "[sweep\n",
+    }
+    for name, text in sweeps.items():
+        (d / name).write_text(text)
+    broken = d / "runs_broken" / "runs" / "t"
+    broken.mkdir(parents=True)
+    (broken / "result.json").write_text("{not json")
 
 
 # -- running --------------------------------------------------------------------------------

@@ -248,7 +248,10 @@ def make_trial(row: Row, seed: int, overrides: dict[str, Any], sweep_path: str) 
         tables["train"],
         tables["task"],
     )
-    trial.configs()  # every value checked before Ray starts
+    try:
+        trial.configs()  # every value checked before Ray starts
+    except ConfigError as err:
+        raise ConfigError(f"{sweep_path}: [[row]] {row.name!r} on {row.config}: {err}") from None
     json.dumps(dataclasses.asdict(trial))  # Tune ships it to a worker as plain data
     return trial
 
