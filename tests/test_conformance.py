@@ -125,7 +125,9 @@ def test_record_episode_statistics_single_and_vector() -> None:
             break
     ended = infos["_episode"]
     assert ended.any()
-    np.testing.assert_array_equal(infos["episode"]["l"][ended], infos["final_info"]["siege_steps"][ended])
+    np.testing.assert_array_equal(
+        infos["episode"]["l"][ended], infos["final_info"]["siege_steps"][ended]
+    )
     assert "episode" not in infos["final_info"]
 
 
@@ -170,8 +172,11 @@ def test_torchrl_pettingzoo_wrapper_passes_check_env_specs(agent_observation: st
     assert rollout["pursuer", "observation"].shape[:2] == (5, 3)
 
 
-def rotation(angle: float) -> np.ndarray:
-    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+def moved(pose: np.ndarray, angle: float = 1.1, shift: tuple = (2.0, -3.0)) -> np.ndarray:
+    """``pose`` after turning the world by ``angle`` about the origin and shifting it."""
+    c, s = np.cos(angle), np.sin(angle)
+    x, y = pose[:2]
+    return np.array([c * x - s * y + shift[0], s * x + c * y + shift[1], pose[2] + angle])
 
 
 def test_ego_observation_ignores_labels_and_the_world_frame() -> None:
@@ -190,8 +195,6 @@ def test_ego_observation_ignores_labels_and_the_world_frame() -> None:
             ego_observations(target, pursuers[order], 0.2, speeds[order]), base[order], atol=1e-5
         )
         # moving and turning the whole scene changes nothing
-        turn, shift = rotation(1.1), np.array([2.0, -3.0])
-        moved = lambda pose: np.concatenate([turn @ pose[:2] + shift, [pose[2] + 1.1]])  # noqa: E731
         np.testing.assert_allclose(
             ego_observations(moved(target), np.array([moved(p) for p in pursuers]), 0.2, speeds),
             base,

@@ -189,3 +189,28 @@ def test_resume_needs_a_sweep_and_a_fresh_start_an_empty_folder(tmp_path: Path) 
     (tmp_path / "used" / "runs").mkdir(parents=True)
     used = run_cli("sweep", str(TINY), "--out", str(tmp_path / "used"))
     assert used.returncode == 2 and "already holds a sweep" in used.stderr
+
+
+@pytest.mark.slow
+def test_an_optuna_search_trains_each_sample_and_names_the_best(tmp_path: Path) -> None:
+    tiny = load_sweep(TINY).rows[0]
+    text = (
+        '[sweep]\nname = "search"\nseeds = [0]\n[eval]\nepisodes = 3\nbackend = "kinematic"\n'
+        + f'[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "{tiny.config}"\n'
+        + "train = { "
+        + ", ".join(f"{k} = {json.dumps(v)}" for k, v in tiny.train.items())
+        + " }\n"
+        + '[search]\nnum_samples = 2\nspace = { "train.learning_rate" = '
+        + "{ log_uniform = [1e-4, 1e-3] } }\n"
+    )
+    out = tmp_path / "out"
+    done = run_cli("sweep", str(sweep_file(tmp_path, text)), "--out", str(out))
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    results = json.loads((out / "sweep_results.json").read_text())
+    assert [t["status"] for t in results["trials"]] == ["done", "done"]
+    rates = [
+        json.loads(p.read_text())["trial"]["train"]["learning_rate"]
+        for p in out.glob("runs/*/result.json")
+    ]
+    assert len(set(rates)) == 2 and all(1e-4 <= r <= 1e-3 for r in rates)
+    assert results["best"]["params"]["train.learning_rate"] in rates

@@ -39,9 +39,13 @@ def group_name(trial: dict[str, Any]) -> str:
     overrides = trial.get("overrides") or {}
     if not overrides:
         return trial["row"]
-    return (
-        trial["row"] + "[" + ",".join(f"{k.split('.')[-1]}={v}" for k, v in overrides.items()) + "]"
+    values = ",".join(
+        f"{key.split('.')[-1]}={value:.3g}"
+        if isinstance(value, float)
+        else f"{key.split('.')[-1]}={value}"
+        for key, value in overrides.items()
     )
+    return f"{trial['row']}[{values}]"
 
 
 def load_runs(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:

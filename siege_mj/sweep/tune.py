@@ -139,6 +139,9 @@ def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
         )
     else:
         ray.init(
+            # "local": always a new Ray of this process; without it ray.init joins whatever cluster
+            # /tmp/ray/ray_current_cluster names (a `ray start --head` from earlier, even a dead one)
+            address="local",
             num_cpus=os.cpu_count(),
             include_dashboard=False,
             object_store_memory=256 * 1024**2,  # trials pass only small metrics dicts
@@ -266,6 +269,14 @@ def run_sweep(
         "wall_s": time.perf_counter() - started,
         "trials": rows,
     }
+    if spec.search is not None and any(r["status"] == "done" for r in rows):
+        best = results.get_best_result(metric=spec.search.metric, mode=spec.search.mode)
+        payload["best"] = {
+            "run": best.metrics.get("run"),
+            "params": {key: best.config[search_key(key)] for key in spec.search.space},
+            spec.search.metric: best.metrics.get(spec.search.metric),
+        }
+        log(f"best of the search: {payload['best']}")
     write_json_atomic(out / RESULTS_FILE, payload)
     done = sum(r["status"] == "done" for r in rows)
     log(
