@@ -214,3 +214,22 @@ def test_an_optuna_search_trains_each_sample_and_names_the_best(tmp_path: Path) 
     ]
     assert len(set(rates)) == 2 and all(1e-4 <= r <= 1e-3 for r in rates)
     assert results["best"]["params"]["train.learning_rate"] in rates
+
+
+@pytest.mark.slow
+def test_a_crashing_trial_is_retried_then_reported(tmp_path: Path) -> None:
+    (tmp_path / "bad.json").write_text("{not json")
+    text = (
+        '[sweep]\nname = "crash"\nmax_failures = 1\n[eval]\nepisodes = 2\nbackend = "kinematic"\n'
+        + ROW
+        + 'train = { total_steps = 200, backend = "kinematic", demo_transitions = 0, '
+        + "bc_pretrain_steps = 0, critic_warmup_steps = 0, bc_weight = 0.0 }\n"
+        + f'task = {{ scenarios = "{tmp_path / "bad.json"}" }}\n'
+    )
+    out = tmp_path / "out"
+    crashed = run_cli("sweep", str(sweep_file(tmp_path, text)), "--out", str(out))
+    assert crashed.returncode == 2
+    assert "1 of 1 trials did not finish (after 1 retries each)" in crashed.stderr
+    results = json.loads((out / "sweep_results.json").read_text())
+    assert results["trials"][0]["status"] == "error" and results["trials"][0]["error"]
+    assert starts(out / "runs" / "sac_seed0") == ["nothing", "checkpoint"]  # the retry
