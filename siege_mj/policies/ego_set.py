@@ -1,0 +1,69 @@
+"""A features extractor for one agent's ego observation that does not depend on the team size.
+
+The ego observation (``siege_mj/envs/siege_v1.py``, ``agent_observation="ego"``) is the agent's
+own block of ``own_features`` values, then one block of ``mate_features`` values per teammate. The
+extractor encodes the own block, encodes each teammate block together with the own block (a shared
+MLP, so every teammate is treated alike), and pools the teammates two ways: attention with the own
+encoding as the query (scaled dot product), and an element-wise max. Its output,
+``[own, attended, max]``, has the same size for any number of teammates, and none of its
+parameters depends on that number, so weights trained at one n load and act at another: the SB3
+policy is rebuilt for the other n's observation space and the same ``state_dict`` is loaded
+(``tests/test_ego_set.py``). The layout comes in as the two block sizes, which SB3 saves with the
+model; the extractor sees tensors only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import torch as th
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+
+class EgoSetExtractor(BaseFeaturesExtractor):
+    """``features_dim = 3 * embedding``; see the module docstring."""
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        own_features: int = 7,
+        mate_features: int = 8,
+        embedding: int = 64,
+    ) -> None:
+        super().__init__(observation_space, features_dim=3 * embedding)
+        size = int(observation_space.shape[0])
+        if size < own_features or (size - own_features) % mate_features:
+            raise ValueError(
+                f"an ego observation of {size} values is not {own_features} own values plus "
+                f"blocks of {mate_features}"
+            )
+        self.own_features, self.mate_features = own_features, mate_features
+        self.own = nn.Sequential(
+            nn.Linear(own_features, embedding),
+            nn.ReLU(),
+            nn.Linear(embedding, embedding),
+            nn.ReLU(),
+        )
+        self.mate = nn.Sequential(
+            nn.Linear(own_features + mate_features, embedding),
+            nn.ReLU(),
+            nn.Linear(embedding, embedding),
+            nn.ReLU(),
+        )
+        self.query = nn.Linear(embedding, embedding, bias=False)
+        self.key = nn.Linear(embedding, embedding, bias=False)
+        self.scale = 1.0 / math.sqrt(embedding)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        own_values = observations[:, : self.own_features]
+        mates = observations[:, self.own_features :].reshape(
+            observations.shape[0], -1, self.mate_features
+        )
+        own = self.own(own_values)  # (B, E)
+        context = own_values.unsqueeze(1).expand(-1, mates.shape[1], -1)
+        encoded = self.mate(th.cat([context, mates], dim=-1))  # (B, M, E)
+        scores = th.einsum("be,bme->bm", self.query(own), self.key(encoded)) * self.scale
+        attended = th.einsum("bm,bme->be", th.softmax(scores, dim=-1), encoded)
+        return th.cat([own, attended, encoded.max(dim=1).values], dim=-1)
