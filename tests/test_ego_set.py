@@ -81,3 +81,19 @@ def test_the_extractor_refuses_a_wrong_layout() -> None:
 
     with pytest.raises(ValueError, match="own values plus blocks of 8"):
         EgoSetExtractor(gym.spaces.Box(-1, 1, (10,)))
+
+
+def test_the_shared_policy_plays_the_standard_episodes_at_any_n() -> None:
+    from siege_mj.evaluation.policies import AgentPolicy
+    from siege_mj.evaluation.runner import evaluate
+
+    kwargs = {"features_extractor_class": EgoSetExtractor, "net_arch": [64]}
+    trained = PPO("MlpPolicy", agent_env(3), n_steps=32, policy_kwargs=kwargs, device="cpu", seed=0)
+    for n in (3, 5):
+        model = PPO("MlpPolicy", agent_env(n, worlds=1), policy_kwargs=kwargs, device="cpu")
+        model.policy.load_state_dict(trained.policy.state_dict())
+        task = TaskConfig(n_pursuers=n, max_steps=40)
+        one = evaluate(AgentPolicy(model), task, "kinematic", range(4), progress=False, n_worlds=1)
+        batched = evaluate(AgentPolicy(model), task, "kinematic", range(4), progress=False)
+        assert one.per_episode == batched.per_episode
+        assert one.config["n_pursuers"] == n

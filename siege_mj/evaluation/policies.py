@@ -38,7 +38,7 @@ from siege_mj.algorithms.policy_file import (
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.resources import checkpoint_dir
 from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands, actions_to_commands
-from siege_mj.task.observation import observation_size, observe, observe_worlds
+from siege_mj.task.observation import ego_observations, observation_size, observe, observe_worlds
 from siege_mj.task.task import SiegeState
 from siege_mj.task.worlds import SiegeWorlds
 
@@ -191,6 +191,54 @@ class _ActionWorlds:
                 kind, poses[:, -1], poses[:, :-1], velocities[:, -1, 0], velocities[:, :-1, 0]
             )
         actions = np.stack([np.asarray(self.policy.fn(o), dtype=float) for o in observations])
+        return actions_to_commands(actions, self.policy.vehicle_spec, task.n)
+
+
+class AgentPolicy:
+    """One shared per-agent policy acting for every pursuer from its ego observation
+    (:func:`siege_mj.task.observation.ego_observations`), as trained on
+    :func:`siege_mj.envs.agents.SiegeAgentVecEnv`: ``predict`` gets the (n, size) batch of the
+    pursuers' observations and returns their (n, 2) actions. A network that does not depend on n
+    (:class:`siege_mj.policies.ego_set.EgoSetExtractor`) acts at any team size this way, given an
+    SB3 model built for that n's observation space.
+    """
+
+    def __init__(self, model: Any, vehicle_spec: VehicleSpec = NOMINAL_VEHICLE) -> None:
+        self.model = model
+        self.vehicle_spec = vehicle_spec
+
+    def reset(self) -> None:
+        pass
+
+    def actions(self, state: SiegeState) -> np.ndarray:
+        """(n, 2) actions in [-1, 1] for the pursuers of ``state``."""
+        ego = ego_observations(
+            state.target_pose,
+            state.pursuer_poses,
+            float(state.target_velocity[0]),
+            state.pursuer_velocities[:, 0],
+        )
+        return np.asarray(self.model.predict(ego, deterministic=True)[0], dtype=float)
+
+    def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
+        n = len(state.pursuer_poses)
+        return action_to_commands(self.actions(state).reshape(-1), self.vehicle_spec, n)
+
+    def for_worlds(self, n_worlds: int) -> WorldPolicy:
+        return _AgentWorlds(self)
+
+
+class _AgentWorlds:
+    """An :class:`AgentPolicy` per world, from each world's measured state."""
+
+    def __init__(self, policy: AgentPolicy) -> None:
+        self.policy = policy
+
+    def reset(self, worlds: np.ndarray) -> None:
+        pass
+
+    def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
+        actions = np.stack([self.policy.actions(task.state(int(w))).reshape(-1) for w in worlds])
         return actions_to_commands(actions, self.policy.vehicle_spec, task.n)
 
 
