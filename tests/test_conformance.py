@@ -5,6 +5,8 @@ and the -v0 envs keep their behaviour."""
 
 from __future__ import annotations
 
+import functools
+import types
 import warnings
 
 import gymnasium as gym
@@ -45,7 +47,13 @@ def test_pettingzoo_api_and_seed_tests_pass_for_every_observation(
 def test_pettingzoo_tests_on_mujoco_and_the_aec_form() -> None:
     parallel_api_test(siege_v1.parallel_env(agent_observation="ego"), num_cycles=60)
     api_test(siege_v1.env(backend="kinematic"), num_cycles=100)
-    max_cycles_test(siege_v1)
+    # The paper's start: a random one puts two pursuers close enough, about once in 80 starts,
+    # for random actions to collide them before the 4 steps the test expects.
+    paper_start = types.SimpleNamespace(
+        parallel_env=functools.partial(siege_v1.parallel_env, scenarios="paper"),
+        env=functools.partial(siege_v1.env, scenarios="paper"),
+    )
+    max_cycles_test(paper_start)
 
 
 def test_render_test_with_and_without_a_display(monkeypatch: pytest.MonkeyPatch) -> None:

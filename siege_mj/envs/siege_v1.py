@@ -52,10 +52,9 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
     episode end are those of :class:`SiegeParallelEnv`."""
 
     metadata: ClassVar[dict[str, Any]] = {
+        **SiegeParallelEnv.metadata,
         "name": "siege_mj_v1",
         "render_modes": ["human", "rgb_array"],
-        "render_fps": 10,
-        "is_parallelizable": True,
     }
 
     def __init__(
@@ -76,15 +75,10 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
             if isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1:
                 raise ValueError(f"max_cycles must be an integer >= 1, got {max_cycles!r}")
             overrides = {**overrides, "max_steps": max_cycles}
-        super().__init__(backend, task, render_mode=None, **overrides)
-        self.render_mode = render_mode
+        super().__init__(backend, task, render_mode, **overrides)  # checks render_mode
         self._window: Any = None
-        if render_mode is not None:
-            if render_mode not in self.metadata["render_modes"]:
-                modes = self.metadata["render_modes"]
-                raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
-            if render_mode == "rgb_array" or _has_display():
-                self._renderer = TaskFrameRenderer(self.task)
+        if render_mode == "human" and _has_display():
+            self._renderer = TaskFrameRenderer(self.task)
         self.reward_term_names = REWARD_TERMS[self.config.reward.kind]
 
     @staticmethod
