@@ -58,7 +58,10 @@ def demonstrations(n: int, steps: int, n_worlds: int, seed: int) -> tuple[np.nda
             s = worlds.state(w)
             observations.append(
                 ego_observations(
-                    s.target_pose, s.pursuer_poses, float(s.target_velocity[0]), s.pursuer_velocities[:, 0]
+                    s.target_pose,
+                    s.pursuer_poses,
+                    float(s.target_velocity[0]),
+                    s.pursuer_velocities[:, 0],
                 )
             )
             actions.append(commands_to_action(commands[w], task.vehicle).reshape(n, 2))
@@ -79,12 +82,16 @@ class SharedActor(nn.Module):
 
         low, high = ego_observation_bounds(n)
         self.features = EgoSetExtractor(gym.spaces.Box(low, high, dtype=np.float32))
-        self.head = nn.Sequential(nn.Linear(self.features.features_dim, 64), nn.ReLU(), nn.Linear(64, 2), nn.Tanh())
+        self.head = nn.Sequential(
+            nn.Linear(self.features.features_dim, 64), nn.ReLU(), nn.Linear(64, 2), nn.Tanh()
+        )
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         return self.head(self.features(observations))
 
-    def predict(self, observations: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+    def predict(
+        self, observations: np.ndarray, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
         with th.no_grad():
             return self(th.as_tensor(observations, dtype=th.float32)).numpy(), None
 
@@ -145,7 +152,9 @@ def main() -> None:
             f"| {cloned['success_rate']:.0%} | {cloned['collision_rate']:.0%} |",
             flush=True,
         )
-    print(f"\n({time.perf_counter() - started:.0f} s; {sum(p.numel() for p in actor.parameters())} parameters, one network for every n)")
+    print(
+        f"\n({time.perf_counter() - started:.0f} s; {sum(p.numel() for p in actor.parameters())} parameters, one network for every n)"
+    )
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from siege_mj.config import ConfigError
 from siege_mj.files import make_folder, write_json_atomic
 from siege_mj.sweep.spec import (
     DISTRIBUTIONS,
@@ -291,6 +290,3 @@ def run_sweep(
             f"retries each); fix the cause and run again with --resume"
         )
     return payload
-
-
-__all__ = ["ConfigError", "SweepError", "run_sweep"]
