@@ -60,8 +60,9 @@ def load_runs(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
     for file in files:
         try:
             result = json.loads(file.read_text())
-            trial = result["trial"]
-            next(iter(result["sets"].values()))["summary"]
+            trial, sets = result["trial"], result["sets"]
+            if not sets or not all("summary" in block for block in sets.values()):
+                raise KeyError("sets")
         except (json.JSONDecodeError, KeyError, TypeError) as err:
             raise RunsError(
                 f"{file}: not a sweep trial result ({type(err).__name__}: {err})"
