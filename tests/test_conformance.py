@@ -208,3 +208,10 @@ def test_ego_observation_ignores_labels_and_the_world_frame() -> None:
             base,
             atol=1e-4,
         )
+
+
+def test_torchrl_gym_wrapper_passes_check_env_specs() -> None:
+    from torchrl.envs.libs.gym import GymWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    check_env_specs(GymWrapper(gym.make("siege_mj/SiegeKinematic-v1")))
