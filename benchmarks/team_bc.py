@@ -4,9 +4,11 @@ The demonstrator is the Traditional controller with the gradual shrink the train
 demonstrations use (``[train] demo_shrink_speed_mps = 0.1``). Per n it drives ``--worlds`` batched
 kinematic worlds from random starts; every pursuer's ego observation
 (:func:`siege_mj.task.observation.ego_observations`) and the action that produces its command
-(:func:`siege_mj.sim.drive.commands_to_action`) become one training pair. One network,
-:class:`siege_mj.policies.ego_set.EgoSetExtractor` plus a linear head, is fitted to all n at once
-(mean squared error, minibatches alternating over n), then evaluated with
+(:func:`siege_mj.sim.drive.commands_to_action`) become one training pair
+(:func:`siege_mj.training.cloning.agent_demonstrations`). One network,
+:class:`siege_mj.policies.ego_set.SharedActor`, is fitted to all n at once (mean squared error,
+minibatches alternating over n: :func:`~siege_mj.training.cloning.clone_shared_actor`), then
+evaluated with
 :class:`siege_mj.evaluation.policies.AgentPolicy` on ``--episodes`` random starts per n (seeds
 0..N-1) and, at n = 3, the project's two held-out sets, on each of ``--backends``, beside the
 demonstrator on the same episodes.
@@ -16,122 +18,27 @@ observation does not show, so a memoryless copy can only approximate it: the gap
 columns is what behaviour cloning alone leaves for RL to close.
 
     python benchmarks/team_bc.py [--ns 3,4,5,6] [--demo-steps 300] [--worlds 64] [--epochs 30]
-        [--episodes 100] [--seed 0] [--noise 0.3] [--backends kinematic,mujoco]
+        [--episodes 100] [--seed 0] [--noise 0.3] [--backends kinematic,mujoco] [--save STEM]
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch as th
-from torch import nn
 
 from siege_mj.config import TaskConfig
 from siege_mj.control.traditional import TraditionalController
 from siege_mj.evaluation.policies import AgentPolicy, ScriptedPolicy
 from siege_mj.evaluation.runner import evaluate
-from siege_mj.policies.ego_set import EgoSetExtractor
-from siege_mj.sim.drive import actions_to_commands, commands_to_action
-from siege_mj.task.observation import ego_observation_bounds, ego_observations
-from siege_mj.task.worlds import SiegeWorlds
+from siege_mj.evaluation.shared import save_agent_actor
+from siege_mj.training.cloning import agent_demonstrations, clone_shared_actor
 
 SHRINK_MPS = 0.1  # [train] demo_shrink_speed_mps of the baselines
-
-
-def demonstrations(
-    n: int, steps: int, n_worlds: int, seed: int, noise_std: float = 0.0
-) -> tuple[np.ndarray, np.ndarray]:
-    """(ego observations, actions) of every pursuer over ``steps`` steps of ``n_worlds`` worlds.
-
-    ``noise_std`` > 0 (DART): the worlds are driven with Gaussian noise on the controller's
-    actions, while the label stays the controller's clean action, so the data also show how to
-    recover from states beside the controller's own path."""
-    task = TaskConfig(n_pursuers=n)
-    worlds = SiegeWorlds(task, "kinematic", n_worlds)
-    controller = TraditionalController(task, n_worlds, shrink_speed_mps=SHRINK_MPS)
-    rng = np.random.default_rng([seed, n])
-    noise_rng = np.random.default_rng([seed, n, 1])
-    everyone = np.arange(n_worlds)
-    worlds.reset(everyone, rng.integers(2**31 - 1, size=n_worlds))
-    controller.reset()
-    observations, actions = [], []
-    for _ in range(steps):
-        poses, velocities = worlds.measured_poses, worlds.velocities
-        commands = controller.world_commands(
-            everyone, poses[:, -1], velocities[:, -1], poses[:, :-1], velocities[:, :-1]
-        )
-        labels = np.stack([commands_to_action(c, task.vehicle) for c in commands])
-        executed = commands
-        if noise_std > 0:
-            noisy = np.clip(labels + noise_rng.normal(0.0, noise_std, labels.shape), -1.0, 1.0)
-            executed = actions_to_commands(noisy, task.vehicle, n)
-        for w in range(n_worlds):
-            s = worlds.state(w)
-            observations.append(
-                ego_observations(
-                    s.target_pose,
-                    s.pursuer_poses,
-                    float(s.target_velocity[0]),
-                    s.pursuer_velocities[:, 0],
-                )
-            )
-            actions.append(labels[w].reshape(n, 2))
-        worlds.step(executed)
-        ended = np.flatnonzero(worlds.ended)
-        if ended.size:
-            worlds.reset(ended, rng.integers(2**31 - 1, size=ended.size))
-            controller.reset(ended)
-    return np.concatenate(observations), np.concatenate(actions)
-
-
-class SharedActor(nn.Module):
-    """EgoSetExtractor, one hidden layer, tanh: an agent's (v, ω) action from its ego observation."""
-
-    def __init__(self, n: int) -> None:
-        super().__init__()
-        import gymnasium as gym
-
-        low, high = ego_observation_bounds(n)
-        self.features = EgoSetExtractor(gym.spaces.Box(low, high, dtype=np.float32))
-        self.head = nn.Sequential(
-            nn.Linear(self.features.features_dim, 64), nn.ReLU(), nn.Linear(64, 2), nn.Tanh()
-        )
-
-    def forward(self, observations: th.Tensor) -> th.Tensor:
-        return self.head(self.features(observations))
-
-    def predict(
-        self, observations: np.ndarray, deterministic: bool = True
-    ) -> tuple[np.ndarray, None]:
-        with th.no_grad():
-            return self(th.as_tensor(observations, dtype=th.float32)).numpy(), None
-
-
-def fit(data: dict[int, tuple[np.ndarray, np.ndarray]], epochs: int, seed: int) -> SharedActor:
-    """One network for every n (its parameters do not depend on n)."""
-    th.manual_seed(seed)
-    actor = SharedActor(min(data))
-    optimizer = th.optim.Adam(actor.parameters(), lr=1e-3)
-    rng = np.random.default_rng(seed)
-    tensors = {n: (th.as_tensor(o), th.as_tensor(a)) for n, (o, a) in data.items()}
-    for epoch in range(epochs):
-        losses = []
-        batches = [(n, i) for n, (o, _) in tensors.items() for i in range(0, len(o), 512)]
-        for k in rng.permutation(len(batches)):
-            n, _ = batches[k]
-            o, a = tensors[n]
-            pick = th.as_tensor(rng.integers(0, len(o), 512))
-            loss = ((actor(o[pick]) - a[pick]) ** 2).mean()
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            losses.append(loss.item())
-        if epoch % 10 == 9 or epoch == epochs - 1:
-            print(f"  epoch {epoch + 1}: mse {np.mean(losses):.4f}", flush=True)
-    return actor
 
 
 def main() -> None:
@@ -148,14 +55,42 @@ def main() -> None:
     parser.add_argument(
         "--backends", default="kinematic", help="evaluation backends, comma-separated"
     )
+    parser.add_argument(
+        "--save", metavar="STEM", help="also write the actor as STEM.agent.pt + STEM.agent.json"
+    )
     args = parser.parse_args()
     th.set_num_threads(1)
     ns = [int(v) for v in args.ns.split(",")]
     started = time.perf_counter()
-    data = {n: demonstrations(n, args.demo_steps, args.worlds, args.seed, args.noise) for n in ns}
+    data = {
+        n: agent_demonstrations(
+            TaskConfig(n_pursuers=n),
+            args.demo_steps,
+            args.worlds,
+            args.seed,
+            args.noise,
+            SHRINK_MPS,
+        )
+        for n in ns
+    }
     for n, (o, _) in data.items():
         print(f"n={n}: {len(o)} agent-steps of demonstrations")
-    actor = fit(data, args.epochs, args.seed)
+    actor = clone_shared_actor(
+        data, args.epochs, args.seed, log=lambda line: print(line, flush=True)
+    )
+    if args.save:
+        trained_on = {
+            "n_pursuers": ns,
+            "backend": "kinematic",
+            "scenarios": "random",
+            "demonstrator": f"traditional, shrink {SHRINK_MPS} m/s",
+            "dart_noise_std": args.noise,
+            "agent_steps": {str(n): len(o) for n, (o, _) in data.items()},
+            "epochs": args.epochs,
+            "seed": args.seed,
+        }
+        command = shlex.join(["python", "benchmarks/team_bc.py", *sys.argv[1:]])
+        print(f"wrote {save_agent_actor(args.save, actor, trained_on, command)}")
     root = Path(__file__).resolve().parents[1] / "results"
     for backend in args.backends.split(","):
         print(

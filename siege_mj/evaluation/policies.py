@@ -36,6 +36,8 @@ from siege_mj.algorithms.policy_file import (
     read_metadata,
 )
 from siege_mj.config import TaskConfig, VehicleSpec
+from siege_mj.evaluation.shared import WEIGHTS_SUFFIX as AGENT_SUFFIX
+from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
 from siege_mj.resources import checkpoint_dir
 from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands, actions_to_commands
 from siege_mj.task.observation import ego_observations, observation_size, observe, observe_worlds
@@ -283,6 +285,22 @@ SHIPPED_POLICIES: dict[str, Path] = {
 }
 
 
+# Shipped shared per-agent actors (NAME.agent.pt + NAME.agent.json, siege_mj/evaluation/shared.py):
+# one network for every pursuer, at any team size.
+SHIPPED_AGENT_POLICIES: dict[str, Path] = {
+    p.name.removesuffix(AGENT_SUFFIX): p for p in sorted(CHECKPOINT_DIR.glob(f"*{AGENT_SUFFIX}"))
+}
+
+
+def load_agent_policy(path: str | Path, task: TaskConfig) -> AgentPolicy:
+    """A shared per-agent actor file as an :class:`AgentPolicy` (any ``task.n_pursuers``)."""
+    try:
+        actor, _ = load_agent_actor(path)
+    except AgentFileError as err:
+        raise PolicyError(str(err)) from None
+    return AgentPolicy(actor, task.vehicle)
+
+
 def shipped_path(name: str) -> Path:
     """Where the shipped policy ``name`` is (or would be): ``NAME.policy.pt`` in the folder."""
     return CHECKPOINT_DIR / f"{name}{WEIGHTS_SUFFIX}"
@@ -290,7 +308,7 @@ def shipped_path(name: str) -> Path:
 
 def known_policy_names() -> list[str]:
     """Names :func:`resolve_policy` accepts besides checkpoint paths."""
-    return sorted(POLICY_FACTORIES) + sorted(SHIPPED_POLICIES)
+    return sorted(POLICY_FACTORIES) + sorted({*SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES})
 
 
 def find_checkpoint(text: str) -> Path | None:
@@ -537,7 +555,11 @@ def resolve_policy(
         return POLICY_FACTORIES[text](task)
     if text in SHIPPED_POLICIES:
         return load_checkpoint(SHIPPED_POLICIES[text], task)
+    if text in SHIPPED_AGENT_POLICIES:
+        return load_agent_policy(SHIPPED_AGENT_POLICIES[text], task)
     found = find_checkpoint(text)
+    if found is not None and found.name.endswith(AGENT_SUFFIX):
+        return load_agent_policy(found, task)
     if found is not None:
         return load_checkpoint(found, task, trust=trust)
     known = ", ".join(known_policy_names())

@@ -15,6 +15,7 @@ model; the extractor sees tensors only.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gymnasium as gym
 import torch as th
@@ -22,24 +23,16 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 
-class EgoSetExtractor(BaseFeaturesExtractor):
-    """``features_dim = 3 * embedding``; see the module docstring."""
+class EgoSetEncoder(nn.Module):
+    """The encoding itself, for any number of teammates: (B, own + M * mate) -> (B, 3 * embedding)."""
 
-    def __init__(
-        self,
-        observation_space: gym.spaces.Box,
-        own_features: int = 7,
-        mate_features: int = 8,
-        embedding: int = 64,
-    ) -> None:
-        super().__init__(observation_space, features_dim=3 * embedding)
-        size = int(observation_space.shape[0])
-        if size < own_features or (size - own_features) % mate_features:
-            raise ValueError(
-                f"an ego observation of {size} values is not {own_features} own values plus "
-                f"blocks of {mate_features}"
-            )
-        self.own_features, self.mate_features = own_features, mate_features
+    def __init__(self, own_features: int = 7, mate_features: int = 8, embedding: int = 64) -> None:
+        super().__init__()
+        self.own_features, self.mate_features, self.embedding = (
+            own_features,
+            mate_features,
+            embedding,
+        )
         self.own = nn.Sequential(
             nn.Linear(own_features, embedding),
             nn.ReLU(),
@@ -67,3 +60,59 @@ class EgoSetExtractor(BaseFeaturesExtractor):
         scores = th.einsum("be,bme->bm", self.query(own), self.key(encoded)) * self.scale
         attended = th.einsum("bm,bme->be", th.softmax(scores, dim=-1), encoded)
         return th.cat([own, attended, encoded.max(dim=1).values], dim=-1)
+
+
+class EgoSetExtractor(BaseFeaturesExtractor):
+    """:class:`EgoSetEncoder` as an SB3 features extractor (``features_dim = 3 * embedding``)."""
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        own_features: int = 7,
+        mate_features: int = 8,
+        embedding: int = 64,
+    ) -> None:
+        super().__init__(observation_space, features_dim=3 * embedding)
+        size = int(observation_space.shape[0])
+        if size < own_features or (size - own_features) % mate_features:
+            raise ValueError(
+                f"an ego observation of {size} values is not {own_features} own values plus "
+                f"blocks of {mate_features}"
+            )
+        self.encoder = EgoSetEncoder(own_features, mate_features, embedding)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.encoder(observations)
+
+
+class SharedActor(nn.Module):
+    """A deterministic per-agent actor: :class:`EgoSetEncoder`, one hidden layer, tanh; (B, obs) ->
+    (B, 2) actions in [-1, 1]. Built from JSON-native :meth:`options`, so a file can rebuild it."""
+
+    def __init__(
+        self, own_features: int = 7, mate_features: int = 8, embedding: int = 64, hidden: int = 64
+    ) -> None:
+        super().__init__()
+        self.hidden = hidden
+        self.encoder = EgoSetEncoder(own_features, mate_features, embedding)
+        self.head = nn.Sequential(
+            nn.Linear(3 * embedding, hidden), nn.ReLU(), nn.Linear(hidden, 2), nn.Tanh()
+        )
+
+    def options(self) -> dict[str, int]:
+        e = self.encoder
+        return {
+            "own_features": e.own_features,
+            "mate_features": e.mate_features,
+            "embedding": e.embedding,
+            "hidden": self.hidden,
+        }
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.head(self.encoder(observations))
+
+    def predict(self, observations: Any, deterministic: bool = True) -> tuple[Any, None]:
+        """SB3's ``predict`` shape: numpy (n, obs) in, (n, 2) actions out."""
+        with th.no_grad():
+            actions = self(th.as_tensor(observations, dtype=th.float32)).numpy()
+        return actions, None
