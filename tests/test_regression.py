@@ -14,7 +14,11 @@ import pytest
 from siege_mj import algorithms
 from siege_mj.algorithms.policy_file import read_metadata
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation.policies import POLICY_FACTORIES, SHIPPED_POLICIES
+from siege_mj.evaluation.policies import (
+    POLICY_FACTORIES,
+    SHIPPED_AGENT_POLICIES,
+    SHIPPED_POLICIES,
+)
 from siege_mj.evaluation.runner import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,12 +33,14 @@ pytestmark = pytest.mark.regression
 
 def test_every_shipped_checkpoint_has_a_floor():
     # Every shipped checkpoint (each is of a registered algorithm, below) needs a floor.
-    missing = sorted(set(SHIPPED_POLICIES) - set(FLOORS))
+    missing = sorted({*SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES} - set(FLOORS))
     assert not missing, f"shipped checkpoints without a floor in {FLOORS_FILE.name}: {missing}"
     for name, weights in SHIPPED_POLICIES.items():  # each names a registered algorithm
         assert read_metadata(weights)["algorithm"] in algorithms.names(), name
     # A floor of a policy that no longer exists would silently test nothing.
-    stale = sorted(set(FLOORS) - set(SHIPPED_POLICIES) - set(POLICY_FACTORIES))
+    stale = sorted(
+        set(FLOORS) - set(SHIPPED_POLICIES) - set(SHIPPED_AGENT_POLICIES) - set(POLICY_FACTORIES)
+    )
     assert not stale, f"floors in {FLOORS_FILE.name} for unknown policies: {stale}"
 
 
@@ -67,3 +73,20 @@ def assert_same_episodes(name: str, episodes: list[dict], reference: list[dict])
         where = f"{name}, seed {old['seed']}"
         assert {k: new[k] for k in exact} == {k: old[k] for k in exact}, where
         assert abs(new["path_length_m"] - old["path_length_m"]) < 1e-6, f"{where}: path length"
+
+
+TEAM_SIZES = [
+    (name, int(n), floor)
+    for name, entry in sorted(FLOORS.items())
+    for n, floor in entry.get("team_sizes", {}).items()
+]
+
+
+@pytest.mark.parametrize(("name", "n", "floor"), TEAM_SIZES)
+def test_team_size_floor(name, n, floor):
+    # A shared per-agent actor is one checkpoint for every team size: each has a floor.
+    task = TaskConfig(scenarios="random", n_pursuers=n)
+    success = evaluate(name, task, "mujoco", range(EPISODES), progress=False).summary[
+        "success_rate"
+    ]
+    assert success >= floor, f"{name} at n = {n}: success {success:.0%} < floor {floor:.0%}"

@@ -166,6 +166,7 @@ def select_algorithms(
     from siege_mj import algorithms as registry
     from siege_mj.evaluation.policies import (
         POLICY_FACTORIES,
+        SHIPPED_AGENT_POLICIES,
         SHIPPED_POLICIES,
         find_checkpoint,
         require_trust,
@@ -195,6 +196,9 @@ def select_algorithms(
             algorithm = Algorithm(text, text, {"kind": "builtin"})
         elif text in SHIPPED_POLICIES:
             algorithm = Algorithm(text, text, _checkpoint_source("shipped", SHIPPED_POLICIES[text]))
+        elif text in SHIPPED_AGENT_POLICIES:  # a shared per-agent actor: not in the default list
+            source = _checkpoint_source("shipped", SHIPPED_AGENT_POLICIES[text])
+            algorithm = Algorithm(text, text, source)
         else:
             found = find_checkpoint(text)
             if found is not None:
@@ -212,7 +216,9 @@ def select_algorithms(
                     "with --trust-checkpoint, or leave it out of --algos"
                 )
             else:
-                known = ", ".join(sorted({*POLICY_FACTORIES, *SHIPPED_POLICIES}))
+                known = ", ".join(
+                    sorted({*POLICY_FACTORIES, *SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES})
+                )
                 raise BenchError(
                     f"unknown algorithm {text!r}: expected one of {known}, or a checkpoint path "
                     "(.zip or .policy.pt)"
