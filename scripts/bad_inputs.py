@@ -880,6 +880,13 @@ def cases() -> list[Case]:
     add("bench runs broken result", ("bench", "--runs", "{d}/runs_broken"), ("result.json",))
     add("bench runs with algos", ("bench", "--runs", "{d}/a_dir", "--algos", "traditional"),
         ("--algos",))  # fmt: skip
+    # The shared per-agent actor (issue 15): any team size; a damaged file is refused by name
+    add("ok eval team_bc n5", ("eval", "team_bc", "--episodes", "1", "--backend", "kinematic",
+        "--no-progress", "--config", "{d}/task_n5.toml"), None)  # fmt: skip
+    add("agent file bad checksum", ("eval", "{d}/bad.agent.pt", "--episodes", "1", "--backend",
+        "kinematic"), ("bad.agent.pt", "checksum"))  # fmt: skip
+    add("agent file no json", ("eval", "{d}/lonely.agent.pt", "--episodes", "1", "--backend",
+        "kinematic"), ("lonely.agent.json",))  # fmt: skip
     add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
@@ -900,6 +907,11 @@ def _extra_inputs(d: Path) -> None:
     }
     for name, text in sweeps.items():
         (d / name).write_text(text)
+    (d / "task_n5.toml").write_text("[task]\nn_pursuers = 5\nmax_steps = 20\n")
+    shipped = ROOT / "baselines" / "checkpoints"
+    (d / "bad.agent.pt").write_bytes((shipped / "team_bc.agent.pt").read_bytes()[:-10])
+    (d / "bad.agent.json").write_text((shipped / "team_bc.agent.json").read_text())
+    (d / "lonely.agent.pt").write_bytes(b"weights")
     broken = d / "runs_broken" / "runs" / "t"
     broken.mkdir(parents=True)
     (broken / "result.json").write_text("{not json")
