@@ -6,6 +6,8 @@
 - shipped names (:data:`SHIPPED_POLICIES`): policy-only files ``NAME.policy.pt`` + ``.policy.json``
   in :func:`siege_mj.resources.checkpoint_dir`, rebuilt through the algorithm registry
   (:mod:`siege_mj.algorithms.policy_file`);
+- shared per-agent actors (:data:`SHIPPED_AGENT_POLICIES`, or a ``NAME.agent.pt`` path:
+  :mod:`siege_mj.evaluation.shared`), run for every pursuer by :class:`AgentPolicy` at any n;
 - SB3 ``.zip`` training checkpoints (``best_model.zip``, ``final_model.zip``,
   ``checkpoints/step_N/model.zip``), loaded with the registered algorithm's SB3 class, and only
   with ``trust=True`` (:func:`require_trust`): SB3 unpickles objects from the zip, and a crafted
