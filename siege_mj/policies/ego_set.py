@@ -1,17 +1,17 @@
-"""A features extractor for one agent's ego observation that does not depend on the team size.
+"""Networks for one agent's ego observation that do not depend on the team size.
 
 The ego observation (``siege_mj/envs/siege_v1.py``, ``agent_observation="ego"``) is the agent's
-own block of ``own_features`` values, then one block of ``mate_features`` values per teammate. The
-extractor encodes the own block, encodes each teammate block together with the own block (a shared
-MLP, so every teammate is treated alike), and pools the teammates two ways: attention with the own
-encoding as the query (scaled dot product), and an element-wise max. Its output,
-``[own, attended, max]``, has the same size for any number of teammates, and none of its
-parameters depends on that number, so weights trained at one n load and act at another: the SB3
-policy is rebuilt for the other n's observation space and the same ``state_dict`` is loaded
-(``tests/test_ego_set.py``). The layout comes in as the two block sizes, which SB3 saves with the
-model; the extractor sees tensors only.
+own block of ``own_features`` values, then one block of ``mate_features`` values per teammate.
+:class:`EgoSetEncoder` encodes the own block, encodes each teammate block together with the own
+block (a shared MLP, so every teammate is treated alike), and pools the teammates two ways:
+attention with the own encoding as the query (scaled dot product), and an element-wise max. Its
+output, ``[own, attended, max]``, has the same size for any number of teammates, and none of its
+parameters depends on that number, so weights trained at one n load and act at another
+(``tests/test_ego_set.py``). It is wrapped as an SB3 features extractor (:class:`EgoSetExtractor`:
+the SB3 policy is rebuilt for the other n's observation space and the same ``state_dict`` loaded)
+and as a deterministic actor (:class:`SharedActor`, the shipped ``team_bc``). The layout comes in
+as the two block sizes; the networks see tensors only.
 """
-
 from __future__ import annotations
 
 import math
