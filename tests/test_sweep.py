@@ -233,3 +233,44 @@ def test_a_crashing_trial_is_retried_then_reported(tmp_path: Path) -> None:
     results = json.loads((out / "sweep_results.json").read_text())
     assert results["trials"][0]["status"] == "error" and results["trials"][0]["error"]
     assert starts(out / "runs" / "sac_seed0") == ["nothing", "checkpoint"]  # the retry
+
+
+def fake_result(folder: Path, row: str, seed: int, success: dict[str, float]) -> None:
+    run = folder / "runs" / f"{row}_seed{seed}"
+    run.mkdir(parents=True)
+    sets = {
+        name: {
+            "summary": {"success_rate": rate, "collision_rate": 1 - rate, "capture_time_s": 8.0},
+            "per_episode": [],
+        }
+        for name, rate in success.items()
+    }
+    result = {
+        "trial": {"trial_id": run.name, "row": row, "algo": "sac", "seed": seed, "overrides": {}},
+        "model": "best",
+        "training": {"num_timesteps": 100, "wall_s": 1.0},
+        "eval": {"episodes": 100},
+        "sets": sets,
+    }
+    (run / "result.json").write_text(json.dumps(result))
+
+
+def test_the_aggregate_is_rliables_and_marks_a_single_run(tmp_path: Path) -> None:
+    from siege_mj.reporting.runs import ONE_RUN, aggregate_runs, format_console
+
+    a = [0.90, 0.95, 0.97, 0.99]
+    for seed, rate in enumerate(a):
+        fake_result(tmp_path, "a", seed, {"test": rate, "heldout": rate - 0.3})
+    fake_result(tmp_path, "b", 0, {"test": 0.5, "heldout": 0.2})
+    payload = aggregate_runs(tmp_path, log=lambda text: None)
+    a_all = payload["groups"]["a"]["success_rate"]["all"]
+    assert a_all["runs"] == 4
+    assert a_all["mean"] == pytest.approx(sum(a) / 4 - 0.15)
+    low, high = payload["groups"]["a"]["success_rate"]["test"]["mean_ci95"]
+    assert min(a) <= low < sum(a) / 4 < high <= max(a)
+    pair = payload["pairs"]["all"]["a vs b"]
+    assert pair["probability_of_improvement"] == 1.0
+    assert pair["mean_difference"] == pytest.approx(sum(a) / 4 - 0.15 - 0.35)
+    text = format_console(payload)
+    assert f"50.0% {ONE_RUN}" in text  # b's single run has no interval
+    assert ONE_RUN not in text.splitlines()[2]  # a's row (4 runs) has intervals

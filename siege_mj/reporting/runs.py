@@ -166,9 +166,16 @@ def aggregate_runs(sweep_dir: str | Path, log: Callable[[str], None] = print) ->
     return payload
 
 
+# A bootstrap over one run resamples that run only: its "interval" is a point, not a measure of
+# how much another seed could differ, so the tables print none.
+ONE_RUN = "(1 run: no interval)"
+
+
 def _pct(block: dict[str, Any] | None, key: str) -> str:
     if block is None:
         return "n/a"
+    if block["runs"] < 2:
+        return f"{100 * block[key]:.1f}% {ONE_RUN}"
     low, high = block[f"{key}_ci95"]
     return f"{100 * block[key]:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
@@ -176,11 +183,15 @@ def _pct(block: dict[str, Any] | None, key: str) -> str:
 def _seconds(block: dict[str, Any] | None, key: str) -> str:
     if block is None:
         return "n/a"
+    if block["runs"] < 2:
+        return f"{block[key]:.2f} {ONE_RUN}"
     low, high = block[f"{key}_ci95"]
     return f"{block[key]:.2f} [{low:.2f}, {high:.2f}]"
 
 
-def _points(low_high: list[float], value: float) -> str:
+def _points(low_high: list[float], value: float, single: bool) -> str:
+    if single:
+        return f"{100 * value:+.1f} {ONE_RUN}"
     return f"{100 * value:+.1f} [{100 * low_high[0]:+.1f}, {100 * low_high[1]:+.1f}]"
 
 
@@ -213,16 +224,22 @@ def pairs_table(payload: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     headers += [f"difference: {s} / points" for s in sets]
     rows = []
     for key, entry in payload["pairs"].get("all", {}).items():
+        x, y = key.split(" vs ")
+        single = min(len(payload["groups"][g]["runs"]) for g in (x, y)) < 2
         p_low, p_high = entry["probability_of_improvement_ci95"]
+        probability = f"{entry['probability_of_improvement']:.2f}"
         rows.append(
             [
                 key,
-                f"{entry['probability_of_improvement']:.2f} [{p_low:.2f}, {p_high:.2f}]",
-                _points(entry["mean_difference_ci95"], entry["mean_difference"]),
+                f"{probability} {ONE_RUN}"
+                if single
+                else f"{probability} [{p_low:.2f}, {p_high:.2f}]",
+                _points(entry["mean_difference_ci95"], entry["mean_difference"], single),
                 *(
                     _points(
                         payload["pairs"][s][key]["mean_difference_ci95"],
                         payload["pairs"][s][key]["mean_difference"],
+                        single,
                     )
                     for s in sets
                 ),
