@@ -875,6 +875,10 @@ def cases() -> list[Case]:
     add("fs sweep file dir", ("sweep", "{d}/a_dir.toml"), ("a_dir.toml",))
     add("sweep resume nothing", ("sweep", "{d}/sweep_ok.toml", "--out", "{d}/sw_none",
         "--resume"), ("--resume", "sw_none"))  # fmt: skip
+    add("sweep address refused", ("sweep", "{d}/sweep_ok.toml", "--address", "127.0.0.1:1",
+        "--out", "{d}/sw_addr"), ("127.0.0.1:1",))  # fmt: skip
+    add("sweep address malformed", ("sweep", "{d}/sweep_ok.toml", "--address", "nonsense",
+        "--out", "{d}/sw_addr"), ("nonsense",))  # fmt: skip
     add("fs bench runs missing", ("bench", "--runs", "{d}/nope_dir"), ("nope_dir",))
     add("bench runs empty", ("bench", "--runs", "{d}/a_dir"), ("a_dir", "no finished trial"))
     add("bench runs broken result", ("bench", "--runs", "{d}/runs_broken"), ("result.json",))

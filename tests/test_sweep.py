@@ -274,3 +274,11 @@ def test_the_aggregate_is_rliables_and_marks_a_single_run(tmp_path: Path) -> Non
     text = format_console(payload)
     assert f"50.0% {ONE_RUN}" in text  # b's single run has no interval
     assert ONE_RUN not in text.splitlines()[2]  # a's row (4 runs) has intervals
+
+
+def test_an_address_where_nothing_listens_fails_at_once(tmp_path: Path) -> None:
+    refused = run_cli("sweep", str(TINY), "--address", "127.0.0.1:1", "--out", str(tmp_path / "o"))
+    assert refused.returncode == 2 and "nothing answers there" in refused.stderr
+    malformed = run_cli("sweep", str(TINY), "--address", "nonsense", "--out", str(tmp_path / "o"))
+    assert malformed.returncode == 2 and "expected HOST:PORT" in malformed.stderr
+    assert not (tmp_path / "o").exists()  # nothing written before the check

@@ -12,6 +12,7 @@ the SB3 policy is rebuilt for the other n's observation space and the same ``sta
 and as a deterministic actor (:class:`SharedActor`, the shipped ``team_bc``). The layout comes in
 as the two block sizes; the networks see tensors only.
 """
+
 from __future__ import annotations
 
 import math

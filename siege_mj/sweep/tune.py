@@ -122,6 +122,27 @@ def _reporter(spec: SweepSpec) -> Any:
     )
 
 
+def check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast where nothing listens at a ``host:port`` address: Ray itself retries for minutes,
+    printing connection warnings. ``auto`` and ``ray://`` addresses are left to Ray."""
+    import socket
+
+    if address == "auto" or "://" in address:
+        return
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        raise SweepError(
+            f"--address {address!r}: expected HOST:PORT (e.g. 127.0.0.1:6379) or 'auto'"
+        )
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as err:
+        raise SweepError(
+            f"--address {address}: nothing answers there ({err.strerror or err}); start a head with "
+            "`ray start --head --port PORT`, or leave out --address for a local Ray"
+        ) from None
+
+
 def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
     import ray
 
@@ -214,6 +235,8 @@ def run_sweep(
     import ray
     from ray import tune
 
+    if address:
+        check_reachable(address)
     out = Path(out_dir).resolve()
     experiment = _prepare_out(spec, out, resume)
     runs_dir = str(make_folder(out / "runs"))
