@@ -20,22 +20,11 @@ import numpy as np
 
 from siege_mj.config import TaskConfig
 from siege_mj.envs.vector import _sb3_vec_env_class
-from siege_mj.task.observation import ego_observation_bounds, ego_observations
+from siege_mj.task.observation import ego_observation_bounds, ego_observations_of
 
 
 def _ego_rows(worlds: Any, world_ids: Any) -> np.ndarray:
-    rows = []
-    for w in world_ids:
-        s = worlds.state(int(w))
-        rows.append(
-            ego_observations(
-                s.target_pose,
-                s.pursuer_poses,
-                float(s.target_velocity[0]),
-                s.pursuer_velocities[:, 0],
-            )
-        )
-    return np.concatenate(rows)
+    return np.concatenate([ego_observations_of(worlds.state(int(w))) for w in world_ids])
 
 
 def SiegeAgentVecEnv(

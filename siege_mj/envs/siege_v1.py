@@ -36,7 +36,7 @@ from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
 from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.task.observation import (
     ego_observation_bounds,
-    ego_observations,
+    ego_observations_of,
     observation_bounds,
     observation_size,
     observe,
@@ -98,7 +98,7 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
     def agent_observation(self, agent: str, state: SiegeState | None = None) -> np.ndarray:
         s = state or self.task.state()
         if self.agent_observation_kind == "ego":
-            return self._ego(s)[self._index[agent]]
+            return ego_observations_of(s)[self._index[agent]]
         order = np.roll(np.arange(self.n), -self._index[agent])
         kind = "paper_bearing" if self.config.observation == "paper" else self.config.observation
         vector = observe(
@@ -110,15 +110,10 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
         )
         return vector[: self._agent_obs_size]
 
-    def _ego(self, s: SiegeState) -> np.ndarray:
-        return ego_observations(
-            s.target_pose, s.pursuer_poses, float(s.target_velocity[0]), s.pursuer_velocities[:, 0]
-        )
-
     def _observations(self) -> dict[str, np.ndarray]:
         state = self.task.state()
         if self.agent_observation_kind == "ego":
-            rows = self._ego(state)
+            rows = ego_observations_of(state)
             return {agent: rows[i] for i, agent in enumerate(self.possible_agents)}
         return {agent: self.agent_observation(agent, state) for agent in self.possible_agents}
 

@@ -42,7 +42,12 @@ from siege_mj.evaluation.shared import WEIGHTS_SUFFIX as AGENT_SUFFIX
 from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
 from siege_mj.resources import checkpoint_dir
 from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands, actions_to_commands
-from siege_mj.task.observation import ego_observations, observation_size, observe, observe_worlds
+from siege_mj.task.observation import (
+    ego_observations_of,
+    observation_size,
+    observe,
+    observe_worlds,
+)
 from siege_mj.task.task import SiegeState
 from siege_mj.task.worlds import SiegeWorlds
 
@@ -216,12 +221,7 @@ class AgentPolicy:
 
     def actions(self, state: SiegeState) -> np.ndarray:
         """(n, 2) actions in [-1, 1] for the pursuers of ``state``."""
-        ego = ego_observations(
-            state.target_pose,
-            state.pursuer_poses,
-            float(state.target_velocity[0]),
-            state.pursuer_velocities[:, 0],
-        )
+        ego = ego_observations_of(state)
         return np.asarray(self.model.predict(ego, deterministic=True)[0], dtype=float)
 
     def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:

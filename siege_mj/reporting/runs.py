@@ -171,22 +171,22 @@ def aggregate_runs(sweep_dir: str | Path, log: Callable[[str], None] = print) ->
 ONE_RUN = "(1 run: no interval)"
 
 
-def _pct(block: dict[str, Any] | None, key: str) -> str:
+def _interval(block: dict[str, Any] | None, key: str, scale: float, unit: str, digits: int) -> str:
     if block is None:
         return "n/a"
+    value = f"{scale * block[key]:.{digits}f}{unit}"
     if block["runs"] < 2:
-        return f"{100 * block[key]:.1f}% {ONE_RUN}"
+        return f"{value} {ONE_RUN}"
     low, high = block[f"{key}_ci95"]
-    return f"{100 * block[key]:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+    return f"{value} [{scale * low:.{digits}f}, {scale * high:.{digits}f}]"
+
+
+def _pct(block: dict[str, Any] | None, key: str) -> str:
+    return _interval(block, key, 100.0, "%", 1)
 
 
 def _seconds(block: dict[str, Any] | None, key: str) -> str:
-    if block is None:
-        return "n/a"
-    if block["runs"] < 2:
-        return f"{block[key]:.2f} {ONE_RUN}"
-    low, high = block[f"{key}_ci95"]
-    return f"{block[key]:.2f} [{low:.2f}, {high:.2f}]"
+    return _interval(block, key, 1.0, "", 2)
 
 
 def _points(low_high: list[float], value: float, single: bool) -> str:

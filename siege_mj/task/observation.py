@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -242,3 +243,13 @@ def ego_observations(
         )
         out[i, own.shape[1] :] = blocks.reshape(-1)
     return out
+
+
+def ego_observations_of(state: Any) -> np.ndarray:
+    """:func:`ego_observations` of a :class:`~siege_mj.task.worlds.SiegeState` (poses, speeds)."""
+    return ego_observations(
+        state.target_pose,
+        state.pursuer_poses,
+        float(state.target_velocity[0]),
+        state.pursuer_velocities[:, 0],
+    )

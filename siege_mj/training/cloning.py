@@ -17,7 +17,7 @@ import numpy as np
 from siege_mj.config import TaskConfig
 from siege_mj.control.traditional import TraditionalController
 from siege_mj.sim.drive import actions_to_commands, commands_to_action
-from siege_mj.task.observation import ego_observations
+from siege_mj.task.observation import ego_observations_of
 from siege_mj.task.worlds import SiegeWorlds
 
 
@@ -58,15 +58,7 @@ def agent_demonstrations(
             noisy = np.clip(labels + noise_rng.normal(0.0, noise_std, labels.shape), -1.0, 1.0)
             executed = actions_to_commands(noisy, task.vehicle, n)
         for w in range(n_worlds):
-            s = worlds.state(w)
-            observations.append(
-                ego_observations(
-                    s.target_pose,
-                    s.pursuer_poses,
-                    float(s.target_velocity[0]),
-                    s.pursuer_velocities[:, 0],
-                )
-            )
+            observations.append(ego_observations_of(worlds.state(w)))
             actions.append(labels[w].reshape(n, 2))
         worlds.step(executed)
         ended = np.flatnonzero(worlds.ended)
