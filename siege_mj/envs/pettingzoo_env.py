@@ -114,6 +114,7 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
             )
         # Per-agent observation: the ego-ordered paper_bearing vector, cut after the own bearing
         # for the plain ``paper`` observation.
+        self._rolled_kind = "paper_bearing"
         full_low, full_high = observation_bounds("paper_bearing", self.n)
         paper = observation_size("paper", self.n)
         self._agent_obs_size = paper + 2 if config.observation == "paper" else full_low.size
@@ -133,7 +134,7 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         i = self._index[agent]
         order = np.roll(np.arange(self.n), -i)
         vector = observe(
-            "paper_bearing",
+            self._rolled_kind,
             s.target_pose,
             s.pursuer_poses[order],
             float(s.target_velocity[0]),

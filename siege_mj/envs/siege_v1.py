@@ -39,7 +39,6 @@ from siege_mj.task.observation import (
     ego_observations_of,
     observation_bounds,
     observation_size,
-    observe,
 )
 from siege_mj.task.rules import REWARD_TERMS
 from siege_mj.task.task import SiegeState
@@ -88,27 +87,20 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
     def _agent_observation_bounds(self, config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
         if self.agent_observation_kind == "ego":
             return ego_observation_bounds(self.n)
-        if config.observation == "paper":  # eq. (12) has no direction to the target: add its own
-            low, high = observation_bounds("paper_bearing", self.n)
-            self._agent_obs_size = observation_size("paper", self.n) + 2
-            return low[: self._agent_obs_size], high[: self._agent_obs_size]
-        self._agent_obs_size = observation_size(config.observation, self.n)
-        return observation_bounds(config.observation, self.n)
+        # The global vector computed with the pursuers in cyclic order from the agent; eq. (12)
+        # has no direction to the target, so "paper" gets the agent's own bearing from
+        # "paper_bearing".
+        self._rolled_kind = "paper_bearing" if config.observation == "paper" else config.observation
+        low, high = observation_bounds(self._rolled_kind, self.n)
+        self._agent_obs_size = (
+            observation_size("paper", self.n) + 2 if config.observation == "paper" else low.size
+        )
+        return low[: self._agent_obs_size], high[: self._agent_obs_size]
 
     def agent_observation(self, agent: str, state: SiegeState | None = None) -> np.ndarray:
-        s = state or self.task.state()
         if self.agent_observation_kind == "ego":
-            return ego_observations_of(s)[self._index[agent]]
-        order = np.roll(np.arange(self.n), -self._index[agent])
-        kind = "paper_bearing" if self.config.observation == "paper" else self.config.observation
-        vector = observe(
-            kind,
-            s.target_pose,
-            s.pursuer_poses[order],
-            float(s.target_velocity[0]),
-            s.pursuer_velocities[order, 0],
-        )
-        return vector[: self._agent_obs_size]
+            return ego_observations_of(state or self.task.state())[self._index[agent]]
+        return super().agent_observation(agent, state)
 
     def _observations(self) -> dict[str, np.ndarray]:
         state = self.task.state()
