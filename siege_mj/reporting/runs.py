@@ -281,20 +281,25 @@ def profiles_figure(payload: dict[str, Any]) -> Any:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     from rliable import plot_utils
 
     thresholds = np.array(payload["profiles"]["thresholds"])
     names = list(payload["groups"])
+    palette = plt.get_cmap("tab10")
+    colors = {g: palette(i % 10) for i, g in enumerate(names)}
     figure, ax = plt.subplots(figsize=(7, 4))
     plot_utils.plot_performance_profiles(
         {g: np.array(payload["profiles"][g]["fraction"]) for g in names},
         thresholds,
         performance_profile_cis={g: np.array(payload["profiles"][g]["ci95"]) for g in names},
         ax=ax,
+        colors=colors,
         xlabel=r"success rate $\tau$",
-        ylabel=r"fraction of runs x sets with success $> \tau$",
+        ylabel=r"fraction of runs x sets above $\tau$",
     )
-    ax.legend(names, loc="lower left")
+    # rliable draws unlabelled lines and bands: one legend entry per row, by its colour
+    ax.legend(handles=[Line2D([0], [0], color=colors[g], label=g) for g in names], loc="lower left")
     figure.tight_layout()
     return figure
 
@@ -303,7 +308,9 @@ INTRO = (
     "Seed aggregate of a sweep: each run is one training seed, evaluated on {episodes} episodes of "
     "each set ({sets}). IQM: interquartile mean over runs x sets; intervals: 95 % stratified "
     "bootstrap over runs (rliable; 5,000 resamples, 2,000 for pairs; seed 0). P(x > y): the probability that a "
-    "run of x scores higher than a run of y on a set, ties counted half."
+    "run of x scores higher than a run of y on a set, ties counted half. With few runs a row "
+    "(two runs have three distinct resamples) the bootstrap intervals are narrower than the spread "
+    "a new seed would show: read them as lower bounds on the uncertainty."
 )
 
 
