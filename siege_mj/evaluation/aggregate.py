@@ -24,6 +24,10 @@ BOOTSTRAP_SEED = 0
 
 
 def _rng() -> np.random.RandomState:
+    """rliable's ``random_state``; numpy's global generator is seeded too, because arch's
+    bootstraps draw from it in part whatever ``random_state`` says (two calls on the same scores
+    gave different intervals until it was)."""
+    np.random.seed(BOOTSTRAP_SEED)
     return np.random.RandomState(BOOTSTRAP_SEED)
 
 
@@ -100,5 +104,5 @@ def performance_profiles(
     from rliable import library as rly
 
     checked = {name: _check(s, name) for name, s in scores.items()}
-    np.random.seed(BOOTSTRAP_SEED)  # create_performance_profile takes no random state
+    _rng()  # create_performance_profile takes no random state: it seeds the global generator
     return rly.create_performance_profile(checked, thresholds, reps=reps)
