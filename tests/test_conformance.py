@@ -47,7 +47,7 @@ def test_pettingzoo_api_and_seed_tests_pass_for_every_observation(
 def test_pettingzoo_tests_on_mujoco_and_the_aec_form() -> None:
     parallel_api_test(siege_v1.parallel_env(agent_observation="ego"), num_cycles=60)
     api_test(siege_v1.env(backend="kinematic"), num_cycles=100)
-    # The paper's start: a random one puts two pursuers close enough, about once in 80 starts,
+    # The paper's start: a random one puts two pursuers close enough, in 9 of 300 starts (kinematic),
     # for random actions to collide them before the 4 steps the test expects.
     paper_start = types.SimpleNamespace(
         parallel_env=functools.partial(siege_v1.parallel_env, scenarios="paper"),
