@@ -32,13 +32,20 @@ from pathlib import Path
 import torch as th
 
 from siege_mj.config import TaskConfig
-from siege_mj.control.traditional import TraditionalController
+from siege_mj.control.traditional import TEAM_GAINS, TraditionalController
 from siege_mj.evaluation.policies import AgentPolicy, ScriptedPolicy
 from siege_mj.evaluation.runner import evaluate
 from siege_mj.evaluation.shared import save_agent_actor
-from siege_mj.training.cloning import agent_demonstrations, clone_shared_actor
+from siege_mj.training.cloning import (
+    DEMONSTRATION_GAINS,
+    agent_demonstrations,
+    clone_shared_actor,
+)
 
-SHRINK_MPS = 0.1  # [train] demo_shrink_speed_mps of the baselines
+DEMONSTRATORS = {
+    "shrink": (DEMONSTRATION_GAINS, "traditional, shrink 0.1 m/s"),
+    "team": (TEAM_GAINS, "traditional_team (TEAM_GAINS)"),
+}
 
 
 def main() -> None:
@@ -53,6 +60,18 @@ def main() -> None:
         "--noise", type=float, default=0.0, help="DART: action noise std while demonstrating"
     )
     parser.add_argument(
+        "--demonstrator",
+        choices=sorted(DEMONSTRATORS),
+        default="shrink",
+        help="the Traditional controller's gains: the training demonstrations' (shrink) or TEAM_GAINS",
+    )
+    parser.add_argument(
+        "--squash",
+        choices=("tanh", "clip"),
+        default="tanh",
+        help="the actor's output: tanh (team_bc) or linear and clipped (a team_ppo init_policy)",
+    )
+    parser.add_argument(
         "--backends", default="kinematic", help="evaluation backends, comma-separated"
     )
     parser.add_argument(
@@ -61,6 +80,7 @@ def main() -> None:
     args = parser.parse_args()
     th.set_num_threads(1)
     ns = [int(v) for v in args.ns.split(",")]
+    gains, demonstrator = DEMONSTRATORS[args.demonstrator]
     started = time.perf_counter()
     data = {
         n: agent_demonstrations(
@@ -69,21 +89,21 @@ def main() -> None:
             args.worlds,
             args.seed,
             args.noise,
-            SHRINK_MPS,
+            gains,
         )
         for n in ns
     }
     for n, (o, _) in data.items():
         print(f"n={n}: {len(o)} agent-steps of demonstrations")
     actor = clone_shared_actor(
-        data, args.epochs, args.seed, log=lambda line: print(line, flush=True)
+        data, args.epochs, args.seed, log=lambda line: print(line, flush=True), squash=args.squash
     )
     if args.save:
         trained_on = {
             "n_pursuers": ns,
             "backend": "kinematic",
             "scenarios": "random",
-            "demonstrator": f"traditional, shrink {SHRINK_MPS} m/s",
+            "demonstrator": demonstrator,
             "dart_noise_std": args.noise,
             "agent_steps": {str(n): len(o) for n, (o, _) in data.items()},
             "epochs": args.epochs,
@@ -108,7 +128,7 @@ def main() -> None:
             task = TaskConfig(n_pursuers=n, scenarios=scenarios)
             seeds = range(args.episodes)
             demo = evaluate(
-                ScriptedPolicy(TraditionalController(task, shrink_speed_mps=SHRINK_MPS)),
+                ScriptedPolicy(TraditionalController(task, gains=gains)),
                 task, backend, seeds, progress=False,
             ).summary  # fmt: skip
             cloned = evaluate(AgentPolicy(actor), task, backend, seeds, progress=False).summary

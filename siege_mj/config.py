@@ -711,6 +711,13 @@ TRAIN_BOUNDS = {
     "eval_seed": Bound(0, 2**63 - 1, "numpy seeds are >= 0"),
     "checkpoint_every_steps": _AT_LEAST_ONE,
     "torch_threads": Bound(1, 1024, "CPU threads"),
+    "team_sizes": Bound(3, 7, "pursuers in a team (the capture band holds at most 7)"),
+    "n_steps": Bound(1, 1_000_000, "steps per env per rollout"),
+    "n_epochs": Bound(1, 1_000, "passes over a rollout"),
+    "gae_lambda": Bound(0.0, 1.0, "a GAE weight"),
+    "clip_range": Bound(0.0, 10.0, "a PPO ratio clip", low_open=True),
+    "log_std_init": Bound(-20.0, 2.0, "a log standard deviation in action units"),
+    "vf_warmup_steps": _STEPS,
 }
 
 
@@ -766,13 +773,29 @@ class TrainConfig:
     eval_seed: int = 1_000_000
     checkpoint_every_steps: int = 10_000
     torch_threads: int = 1
+    # -- team_ppo only (one shared per-agent policy, PPO on batched worlds; steps count agents) --
+    team_sizes: tuple[int, ...] = ()  # train on these n at once, n_envs worlds each; (): [task]'s
+    n_steps: int = 64  # rollout steps per agent env
+    n_epochs: int = 4
+    gae_lambda: float = 0.95
+    clip_range: float = 0.1
+    log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
+    init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
+    vf_warmup_steps: int = 0  # the first N steps update the value function only (actor frozen)
 
     def __post_init__(self) -> None:
         check_fields(self, "train", TRAIN_BOUNDS)
         check_choice("train", "backend", self.backend, BACKENDS)
         check_choice("train", "critic", self.critic, ("paper", "entity"))
         check_choice("train", "actor_std_head", self.actor_std_head, ("sb3", "paper"))
-        check_ent_coef(self.ent_coef)
+        if self.algo == "team_ppo":  # PPO's entropy bonus: a fixed weight, 0 allowed
+            ok = isinstance(self.ent_coef, float | int) and not isinstance(self.ent_coef, bool)
+            if not (ok and math.isfinite(self.ent_coef) and self.ent_coef >= 0):  # type: ignore[arg-type]
+                raise ConfigError(
+                    f"train.ent_coef: team_ppo takes a fixed number >= 0, got {self.ent_coef!r}"
+                )
+        else:
+            check_ent_coef(self.ent_coef)
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
 

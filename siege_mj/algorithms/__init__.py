@@ -1,7 +1,7 @@
 """The algorithm registry: every learned algorithm, by name, and how to build, load and rebuild it.
 
 Each algorithm is one module here that calls :func:`register` on import (``attn_sac``, ``sac``,
-``td3``); this package imports them once, below. Adding an algorithm is one module plus its
+``td3``, ``team_ppo``); this package imports them once, below. Adding an algorithm is one module plus its
 ``baselines/NAME.toml``. Training (:mod:`siege_mj.training.run`), checkpoint loading
 (:mod:`siege_mj.evaluation.policies`), the bench's default list and the ``train`` command's
 choices all read the registry instead of spelling out names.
@@ -45,7 +45,10 @@ class Algorithm:
     - ``model_kwargs(train, vec_env)``: the algorithm's own constructor arguments (entropy
       coefficient, exploration noise, ...), beside the ones every off-policy algorithm takes
       (:func:`off_policy_kwargs`);
-    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config.
+    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config;
+    - ``run_class()``: the :class:`~siege_mj.training.run.TrainingRun` subclass that trains it,
+      where the default (off-policy SB3 on team envs, SB3 policy files) does not fit; ``build``
+      and ``model_kwargs`` are then that class's business.
     """
 
     name: str
@@ -55,6 +58,7 @@ class Algorithm:
     policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
     model_kwargs: Callable[[TrainConfig, Any], dict[str, Any]] = lambda train, vec_env: {}
     baseline_config: Path | None = None
+    run_class: Callable[[], type] | None = None
 
     def build(
         self,
@@ -144,7 +148,7 @@ def baseline_path(name: str) -> Path | None:
 
 
 # The built-in algorithms, imported after the names they use are defined; order = report order.
-from siege_mj.algorithms import attn_sac, sac, td3  # noqa: E402
+from siege_mj.algorithms import attn_sac, sac, td3, team_ppo  # noqa: E402
 
 __all__ = [
     "Algorithm",
@@ -159,4 +163,5 @@ __all__ = [
     "sac",
     "sb3_class",
     "td3",
+    "team_ppo",
 ]

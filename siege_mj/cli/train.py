@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> None:
 
     from siege_mj import algorithms
     from siege_mj.config import load_params_file, load_train_config
-    from siege_mj.training.run import TrainingRun, baseline_config_path
+    from siege_mj.training.run import baseline_config_path, training_run
 
     try:
         algorithms.get(args.algo)
@@ -103,6 +103,6 @@ def run(args: argparse.Namespace) -> None:
         Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
     )
     print(f"training {args.algo} ({config_path}) for {train.total_steps} steps -> {out}")
-    TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(
+    training_run(train, task, out, seed=args.seed, progress=not args.no_progress).run(
         resume=args.resume
     )

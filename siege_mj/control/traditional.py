@@ -52,7 +52,7 @@ from siege_mj.sim import drive
 from siege_mj.task import rules
 from siege_mj.task.task import SiegeState
 
-__all__ = ["TraditionalController", "TraditionalGains", "default_capture_radius"]
+__all__ = ["TEAM_GAINS", "TraditionalController", "TraditionalGains", "default_capture_radius"]
 
 _TWO_PI = 2.0 * math.pi
 PATHS = ("arc", "straight")
@@ -83,6 +83,7 @@ class TraditionalGains:
     feedforward: float = 1.0  # fraction of the target's velocity added to every pursuer's
     separation_m: float = 0.32  # pursuer-pursuer repulsion below this distance (collision: 0.232)
     separation_gain: float = 3.0  # 1/s
+    separation_margin_m: float = 0.02  # ... and below the capture slots' spacing minus this
     target_clearance_m: float = 0.26  # pursuer-target repulsion below this distance
     target_clearance_gain: float = 5.0  # 1/s
     # -- drive law -------------------------------------------------------------------------------
@@ -106,6 +107,7 @@ class TraditionalGains:
             "feedforward",
             "separation_m",
             "separation_gain",
+            "separation_margin_m",
             "target_clearance_m",
             "target_clearance_gain",
             "speed_exponent",
@@ -130,6 +132,17 @@ class TraditionalGains:
             raise ValueError(f"TraditionalGains.path must be one of {PATHS}, got {self.path!r}")
         if self.regroup_angle_deg < self.shrink_angle_deg:
             raise ValueError("TraditionalGains.regroup_angle_deg must be >= shrink_angle_deg")
+
+
+# Gains for teams of any size (the ``traditional_team`` policy and the team demonstrations of
+# ``benchmarks/team_bc.py --demonstrator team``): the gradual shrink, slots near the band's outer
+# edge and a strong repulsion that starts just below the slots' spacing. The default gains'
+# failures at n = 5 and 6 are pursuer-pursuer collisions: their repulsion starts 20 mm below a
+# spacing that is itself only 38 mm above the collision distance at n = 6, and is weak
+# (results/teams/README.md, "A demonstrator for every team size").
+TEAM_GAINS = TraditionalGains(
+    shrink_speed_mps=0.1, capture_radius_m=0.29, separation_gain=40.0, separation_margin_m=0.005
+)
 
 
 def default_capture_radius(task: TaskConfig, clearance_m: float = 0.27) -> float:
@@ -207,7 +220,7 @@ class TraditionalController:
         )
         # Repulsion must not fight the formation itself: start it below the slots' spacing.
         chord = 2.0 * self.capture_radius_m * math.sin(math.pi / self.n)
-        self.separation_m = min(g.separation_m, chord - 0.02)
+        self.separation_m = min(g.separation_m, chord - g.separation_margin_m)
         self._closing = np.zeros(self.n_worlds, dtype=bool)
         self._radius_m = np.zeros(self.n_worlds)
         self.reset()

@@ -9,6 +9,11 @@ PettingZoo env's per-agent reward). When a world's episode ends, its n envs are 
 info carrying ``terminal_observation`` and ``TimeLimit.truncated``. Any SB3 algorithm then trains
 one shared policy for all pursuers (IPPO-style for PPO); SuperSuit does the same for any
 PettingZoo env, one world at a time.
+
+``MixedTeamVecEnv(team_sizes, n_worlds, ...)`` puts agent envs of several team sizes into one
+``VecEnv``: every observation is padded with all-zero teammate blocks to the largest team's size,
+which :class:`~siege_mj.policies.ego_set.EgoSetEncoder` ignores, so one policy trains on all of
+them in one batch.
 """
 
 from __future__ import annotations
@@ -72,12 +77,13 @@ def SiegeAgentVecEnv(
                 final = _ego_rows(self.worlds, ended)  # before the restart replaces the states
                 for k, world in enumerate(ended.tolist()):
                     cut = bool(truncated[world] and not terminated[world])
-                    success = self.worlds.outcome(world) == "captured"
+                    outcome = self.worlds.outcome(world)
                     for i in range(n):
                         infos[world * n + i] = {
                             "terminal_observation": final[k * n + i],
                             "TimeLimit.truncated": cut,
-                            "is_success": success,
+                            "is_success": outcome == "captured",
+                            "outcome": outcome,
                         }
             runner.restart(ended)
             dones = np.repeat(terminated | truncated, n)
@@ -85,3 +91,109 @@ def SiegeAgentVecEnv(
 
     _AgentVecEnv.__name__ = _AgentVecEnv.__qualname__ = "SiegeAgentVecEnv"
     return _AgentVecEnv()
+
+
+def pad_ego(observations: np.ndarray, size: int) -> np.ndarray:
+    """Ego observations (rows) padded with zeros (empty teammate blocks) to ``size`` values."""
+    out = np.zeros((len(observations), size), dtype=np.float32)
+    out[:, : observations.shape[1]] = observations
+    return out
+
+
+def MixedTeamVecEnv(
+    team_sizes: tuple[int, ...],
+    n_worlds: int,
+    backend: str = "kinematic",
+    task: TaskConfig | None = None,
+    nthread: int | None = None,
+    seed: int = 0,
+) -> Any:
+    """One SB3 ``VecEnv`` of :func:`SiegeAgentVecEnv` envs, ``n_worlds`` worlds of each team size
+    (the k-th size's worlds seeded from ``seed + 100_000 k``), observations padded to the largest.
+    Env indices run through the first size's agents, then the next size's."""
+    import dataclasses
+
+    from stable_baselines3.common.vec_env import VecEnv
+
+    task = task or TaskConfig()
+    parts = [
+        SiegeAgentVecEnv(
+            n_worlds, backend, dataclasses.replace(task, n_pursuers=n), nthread, seed + 100_000 * k
+        )
+        for k, n in enumerate(team_sizes)
+    ]
+    size = max(p.observation_space.shape[0] for p in parts)
+    bounds = ego_observation_bounds(max(team_sizes))
+    starts = np.cumsum([0] + [p.num_envs for p in parts])
+
+    class _MixedTeamVecEnv(VecEnv):
+        render_mode = None
+
+        def __init__(self) -> None:
+            self.num_envs = int(starts[-1])
+            self.parts = parts
+            super().__init__(
+                self.num_envs,
+                gym.spaces.Box(*bounds, dtype=np.float32),
+                gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
+            )
+
+        def reset(self) -> np.ndarray:
+            return np.concatenate([pad_ego(p.reset(), size) for p in parts])
+
+        def seed(self, seed: int | None = None) -> list[int | None]:
+            return [
+                s
+                for k, p in enumerate(parts)
+                for s in p.seed(None if seed is None else seed + 100_000 * k)
+            ]
+
+        def step_async(self, actions: np.ndarray) -> None:
+            for k, p in enumerate(parts):
+                p.step_async(actions[starts[k] : starts[k + 1]])
+
+        def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+            observations, rewards, dones, infos = [], [], [], []
+            for p in parts:
+                o, r, d, i = p.step_wait()
+                observations.append(pad_ego(o, size))
+                rewards.append(r)
+                dones.append(d)
+                for info in i:
+                    if "terminal_observation" in info:
+                        info["terminal_observation"] = pad_ego(
+                            info["terminal_observation"][None], size
+                        )[0]
+                infos += i
+            return (
+                np.concatenate(observations),
+                np.concatenate(rewards),
+                np.concatenate(dones),
+                infos,
+            )
+
+        def close(self) -> None:
+            for p in parts:
+                p.close()
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self, attr_name, value)
+
+        def env_method(
+            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+        ) -> list[Any]:
+            raise AttributeError(f"MixedTeamVecEnv has no per-agent env objects ({method_name!r})")
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            return [False] * len(self._indices(indices))
+
+        def _indices(self, indices: Any) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    _MixedTeamVecEnv.__name__ = _MixedTeamVecEnv.__qualname__ = "MixedTeamVecEnv"
+    return _MixedTeamVecEnv()

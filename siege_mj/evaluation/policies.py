@@ -2,7 +2,7 @@
 
 - :class:`Policy`: the protocol (reset, then (n, 2) [v, ω] commands per control step), with
   adapters for scripted controllers and ``fn(observation) -> action`` callables;
-- built-in names (:data:`POLICY_FACTORIES`: ``traditional``);
+- built-in names (:data:`POLICY_FACTORIES`: ``traditional``, ``traditional_team``);
 - shipped names (:data:`SHIPPED_POLICIES`): policy-only files ``NAME.policy.pt`` + ``.policy.json``
   in :func:`siege_mj.resources.checkpoint_dir`, rebuilt through the algorithm registry
   (:mod:`siege_mj.algorithms.policy_file`);
@@ -264,16 +264,21 @@ def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy | None:
     return None
 
 
-def _traditional(task: TaskConfig) -> Policy:
+def _traditional(task: TaskConfig, team_gains: bool = False) -> Policy:
     try:
-        from siege_mj.control.traditional import TraditionalController
+        from siege_mj.control.traditional import TEAM_GAINS, TraditionalController
     except ImportError as err:
         raise PolicyError(f"the traditional controller is unavailable ({err})") from None
-    return ScriptedPolicy(TraditionalController(task))
+    return ScriptedPolicy(TraditionalController(task, gains=TEAM_GAINS if team_gains else None))
 
 
-# Built-in policies: name -> factory(task). Tests and plugins may add entries.
-POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {"traditional": _traditional}
+# Built-in policies: name -> factory(task). Tests and plugins may add entries. ``traditional`` is
+# the paper's baseline (its default gains); ``traditional_team`` the same controller with the
+# gains tuned for teams of 3-6 (TEAM_GAINS), the reference for team-size-free policies.
+POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {
+    "traditional": _traditional,
+    "traditional_team": lambda task: _traditional(task, team_gains=True),
+}
 
 
 # -- checkpoint lookup -----------------------------------------------------------------------
@@ -292,6 +297,20 @@ SHIPPED_POLICIES: dict[str, Path] = {
 SHIPPED_AGENT_POLICIES: dict[str, Path] = {
     p.name.removesuffix(AGENT_SUFFIX): p for p in sorted(CHECKPOINT_DIR.glob(f"*{AGENT_SUFFIX}"))
 }
+
+
+def resolve_agent_actor(text: str) -> Any:
+    """The :class:`~siege_mj.policies.ego_set.SharedActor` of a shipped name or ``NAME.agent.pt``."""
+    path = SHIPPED_AGENT_POLICIES.get(text, Path(text))
+    if not path.name.endswith(AGENT_SUFFIX):
+        known = ", ".join(sorted(SHIPPED_AGENT_POLICIES)) or "none"
+        raise PolicyError(
+            f"{text!r} is neither a shipped shared actor (known: {known}) nor a {AGENT_SUFFIX} file"
+        )
+    try:
+        return load_agent_actor(path)[0]
+    except AgentFileError as err:
+        raise PolicyError(str(err)) from None
 
 
 def load_agent_policy(path: str | Path, task: TaskConfig) -> AgentPolicy:

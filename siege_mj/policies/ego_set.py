@@ -7,7 +7,8 @@ block (a shared MLP, so every teammate is treated alike), and pools the teammate
 attention with the own encoding as the query (scaled dot product), and an element-wise max. Its
 output, ``[own, attended, max]``, has the same size for any number of teammates, and none of its
 parameters depends on that number, so weights trained at one n load and act at another
-(``tests/test_ego_set.py``). It is wrapped as an SB3 features extractor (:class:`EgoSetExtractor`:
+(``tests/test_ego_set.py``); all-zero blocks are padding and ignored, so teams of different sizes
+can share one batch. It is wrapped as an SB3 features extractor (:class:`EgoSetExtractor`:
 the SB3 policy is rebuilt for the other n's observation space and the same ``state_dict`` loaded)
 and as a deterministic actor (:class:`SharedActor`, the shipped ``team_bc``). The layout comes in
 as the two block sizes; the networks see tensors only.
@@ -55,12 +56,17 @@ class EgoSetEncoder(nn.Module):
         mates = observations[:, self.own_features :].reshape(
             observations.shape[0], -1, self.mate_features
         )
+        # An all-zero block is padding (a real one holds cosines, so it is never all zero): it
+        # takes no attention and no part in the max, so a team padded to a larger n acts as itself.
+        padding = (mates == 0).all(dim=-1, keepdim=True)  # (B, M, 1)
         own = self.own(own_values)  # (B, E)
         context = own_values.unsqueeze(1).expand(-1, mates.shape[1], -1)
         encoded = self.mate(th.cat([context, mates], dim=-1))  # (B, M, E)
         scores = th.einsum("be,bme->bm", self.query(own), self.key(encoded)) * self.scale
+        scores = scores.masked_fill(padding[..., 0], -th.inf)
         attended = th.einsum("bm,bme->be", th.softmax(scores, dim=-1), encoded)
-        return th.cat([own, attended, encoded.max(dim=1).values], dim=-1)
+        pooled = encoded.masked_fill(padding, -th.inf).max(dim=1).values
+        return th.cat([own, attended, pooled], dim=-1)
 
 
 class EgoSetExtractor(BaseFeaturesExtractor):
@@ -87,33 +93,50 @@ class EgoSetExtractor(BaseFeaturesExtractor):
 
 
 class SharedActor(nn.Module):
-    """A deterministic per-agent actor: :class:`EgoSetEncoder`, one hidden layer, tanh; (B, obs) ->
-    (B, 2) actions in [-1, 1]. Built from JSON-native :meth:`options`, so a file can rebuild it."""
+    """A deterministic per-agent actor: :class:`EgoSetEncoder`, one hidden layer, then the two
+    action values; (B, obs) -> (B, 2). ``squash="tanh"`` bounds them in the network (the cloned
+    ``team_bc``); ``squash="clip"`` leaves ``forward`` linear and clips in :meth:`predict`, as SB3's
+    PPO does with its Gaussian's mean, so a PPO actor (:func:`siege_mj.training.team.ppo_actor`)
+    is this network with the same weights. Built from JSON-native :meth:`options`, so a file can
+    rebuild it."""
 
     def __init__(
-        self, own_features: int = 7, mate_features: int = 8, embedding: int = 64, hidden: int = 64
+        self,
+        own_features: int = 7,
+        mate_features: int = 8,
+        embedding: int = 64,
+        hidden: int = 64,
+        squash: str = "tanh",
     ) -> None:
         super().__init__()
-        self.hidden = hidden
+        if squash not in ("tanh", "clip"):
+            raise ValueError(f"squash must be 'tanh' or 'clip', got {squash!r}")
+        self.hidden, self.squash = hidden, squash
         self.encoder = EgoSetEncoder(own_features, mate_features, embedding)
-        self.head = nn.Sequential(
-            nn.Linear(3 * embedding, hidden), nn.ReLU(), nn.Linear(hidden, 2), nn.Tanh()
-        )
+        layers: list[nn.Module] = [
+            nn.Linear(3 * embedding, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, 2),
+        ]
+        self.head = nn.Sequential(*layers, *([nn.Tanh()] if squash == "tanh" else []))
 
-    def options(self) -> dict[str, int]:
+    def options(self) -> dict[str, Any]:
         e = self.encoder
-        return {
+        options: dict[str, Any] = {
             "own_features": e.own_features,
             "mate_features": e.mate_features,
             "embedding": e.embedding,
             "hidden": self.hidden,
         }
+        if self.squash != "tanh":  # team_bc's file predates the option
+            options["squash"] = self.squash
+        return options
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         return self.head(self.encoder(observations))
 
     def predict(self, observations: Any, deterministic: bool = True) -> tuple[Any, None]:
-        """SB3's ``predict`` shape: numpy (n, obs) in, (n, 2) actions out."""
+        """SB3's ``predict`` shape: numpy (n, obs) in, (n, 2) actions in [-1, 1] out."""
         with th.no_grad():
-            actions = self(th.as_tensor(observations, dtype=th.float32)).numpy()
-        return actions, None
+            actions = self(th.as_tensor(observations, dtype=th.float32))
+        return actions.clamp(-1.0, 1.0).numpy(), None

@@ -104,7 +104,7 @@ def _run_trial(
     trial: Trial, evaluation: EvalSpec, run_dir: Path, cpus: float, log: Callable[[str], None]
 ) -> dict[str, Any]:
     from siege_mj.evaluation.runner import evaluate
-    from siege_mj.training.run import TrainingRun
+    from siege_mj.training.run import training_run
 
     result = read_result(run_dir, trial)
     if result is not None:
@@ -121,12 +121,14 @@ def _run_trial(
     started = (run_dir / "config.toml").exists()
     _log_start(run_dir, "trained" if finished else "checkpoint" if started else "nothing")
     if not finished:
-        TrainingRun(train, task, run_dir, seed=trial.seed, progress=False, log=log).run(
+        training_run(train, task, run_dir, seed=trial.seed, progress=False, log=log).run(
             resume=started
         )
     training = json.loads(summary_path.read_text())
-    model = "best" if (run_dir / "best.policy.pt").exists() else "final"
-    policy = run_dir / f"{model}.policy.pt"
+    # an SB3 policy file, or a shared actor file (team_ppo)
+    suffix = ".agent.pt" if (run_dir / "final.agent.pt").exists() else ".policy.pt"
+    model = "best" if (run_dir / f"best{suffix}").exists() else "final"
+    policy = run_dir / f"{model}{suffix}"
     seeds = range(evaluation.first_seed, evaluation.first_seed + evaluation.episodes)
     sets: dict[str, Any] = {}
     for name, scenarios in evaluation.sets:

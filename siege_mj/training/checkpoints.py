@@ -1,4 +1,5 @@
-"""Atomic, verified training checkpoints under ``checkpoints/``: ``model.zip``, ``replay_buffer.pkl``,
+"""Atomic, verified training checkpoints under ``checkpoints/``: ``model.zip``, ``replay_buffer.pkl``
+(off-policy algorithms),
 ``run_state.pkl`` (random generators and the envs' running episodes,
 :mod:`siege_mj.training.resume_state`) and ``state.json`` (counters, wall time, evaluation history,
 checksums), written into a temporary folder and renamed, so a checkpoint is either complete or
@@ -58,8 +59,12 @@ def write_checkpoint(
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     model.save(tmp / "model.zip")
-    model.save_replay_buffer(tmp / "replay_buffer.pkl")
     files = list(REQUIRED_FILES)
+    if hasattr(model, "save_replay_buffer"):
+        model.save_replay_buffer(tmp / "replay_buffer.pkl")
+    else:  # on-policy (PPO): nothing to replay
+        files.remove("replay_buffer.pkl")
+        state = {**state, "replay_buffer": False}
     if run_state is not None:
         with open(tmp / "run_state.pkl", "wb") as handle:
             pickle.dump(run_state, handle, protocol=pickle.HIGHEST_PROTOCOL)
@@ -106,8 +111,9 @@ def verify_checkpoint(path: Path) -> dict[str, Any]:
     if missing:
         raise CheckpointError(f"{state_file}: missing key(s) {', '.join(missing)}")
     digests = state["sha256"]
-    if not isinstance(digests, dict) or any(name not in digests for name in REQUIRED_FILES):
-        raise CheckpointError(f"{state_file}: 'sha256' must list {', '.join(REQUIRED_FILES)}")
+    required = ("model.zip",) if state.get("replay_buffer") is False else REQUIRED_FILES
+    if not isinstance(digests, dict) or any(name not in digests for name in required):
+        raise CheckpointError(f"{state_file}: 'sha256' must list {', '.join(required)}")
     for name, digest in digests.items():
         file = path / name
         if not file.exists():

@@ -15,10 +15,13 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from siege_mj.config import TaskConfig
-from siege_mj.control.traditional import TraditionalController
+from siege_mj.control.traditional import TraditionalController, TraditionalGains
 from siege_mj.sim.drive import actions_to_commands, commands_to_action
 from siege_mj.task.observation import ego_observations_of
 from siege_mj.task.worlds import SiegeWorlds
+
+# The training demonstrations' controller ([train] demo_shrink_speed_mps = 0.1).
+DEMONSTRATION_GAINS = TraditionalGains(shrink_speed_mps=0.1)
 
 
 def agent_demonstrations(
@@ -27,7 +30,7 @@ def agent_demonstrations(
     n_worlds: int,
     seed: int,
     noise_std: float = 0.0,
-    shrink_speed_mps: float = 0.1,
+    gains: TraditionalGains = DEMONSTRATION_GAINS,
     backend: str = "kinematic",
 ) -> tuple[np.ndarray, np.ndarray]:
     """(ego observations, actions), one row per pursuer and step, over ``steps`` control steps of
@@ -35,12 +38,12 @@ def agent_demonstrations(
 
     ``noise_std`` > 0 (DART): the worlds are driven with Gaussian noise on the controller's
     actions while the label stays its clean action, so the data also show how to recover from
-    states beside the controller's own path. ``shrink_speed_mps``: the controller's gradual
-    shrink, as ``[train] demo_shrink_speed_mps``.
+    states beside the controller's own path. ``gains``: the demonstrator's; by default those of
+    the training demonstrations (``[train] demo_shrink_speed_mps = 0.1``).
     """
     n = task.n_pursuers
     worlds = SiegeWorlds(task, backend, n_worlds)
-    controller = TraditionalController(task, n_worlds, shrink_speed_mps=shrink_speed_mps)
+    controller = TraditionalController(task, n_worlds, gains=gains)
     rng = np.random.default_rng([seed, n])
     noise_rng = np.random.default_rng([seed, n, 1])
     everyone = np.arange(n_worlds)
@@ -75,15 +78,17 @@ def clone_shared_actor(
     batch_size: int = 512,
     learning_rate: float = 1e-3,
     log: Callable[[str], None] = print,
+    squash: str = "tanh",
 ) -> object:
-    """One :class:`~siege_mj.policies.ego_set.SharedActor` fitted (mean squared error, Adam) to
-    ``{n: (observations, actions)}``; each minibatch holds one team size, in shuffled order."""
+    """One :class:`~siege_mj.policies.ego_set.SharedActor` (``squash``) fitted (mean squared
+    error, Adam) to ``{n: (observations, actions)}``; each minibatch holds one team size, in
+    shuffled order."""
     import torch as th
 
     from siege_mj.policies.ego_set import SharedActor
 
     th.manual_seed(seed)
-    actor = SharedActor()
+    actor = SharedActor(squash=squash)
     optimizer = th.optim.Adam(actor.parameters(), lr=learning_rate)
     rng = np.random.default_rng(seed)
     tensors = {n: (th.as_tensor(o), th.as_tensor(a)) for n, (o, a) in data.items()}

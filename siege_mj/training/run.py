@@ -175,6 +175,23 @@ def build_model(
 # -- the run ---------------------------------------------------------------------------------
 
 
+def training_run(
+    train: TrainConfig,
+    task: TaskConfig,
+    run_dir: Path,
+    seed: int,
+    progress: bool = True,
+    log: Any = print,
+) -> TrainingRun:
+    """The run of ``train.algo``: its registry entry's ``run_class``, else :class:`TrainingRun`."""
+    try:
+        algorithm = algorithms.get(train.algo)
+    except algorithms.UnknownAlgorithmError as err:
+        raise ConfigError(f"train.algo: {err}") from None
+    run_class = algorithm.run_class() if algorithm.run_class else TrainingRun
+    return run_class(train, task, run_dir, seed, progress, log)  # type: ignore[no-any-return]
+
+
 def _callback_class() -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -378,7 +395,9 @@ class TrainingRun:
 
         path = self.run_dir / "config.toml"
         text = config_to_toml(self.train, self.task)
-        if self.train.n_envs > 1:  # a comment: what SB3 was given (load_train_config ignores it)
+        if (
+            self.train.n_envs > 1 and type(self) is TrainingRun
+        ):  # a comment: what SB3 was given (load_train_config ignores it)
             train_freq, gradient_steps = sb3_update_schedule(self.train)
             text += (
                 f"\n# n_envs = {self.train.n_envs} batched worlds: SB3 train_freq = {train_freq} "

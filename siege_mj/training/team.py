@@ -1,0 +1,334 @@
+"""``team_ppo``: one shared per-agent policy trained with PPO on batched worlds of several team sizes.
+
+Every pursuer of every world is one env of a :func:`~siege_mj.envs.agents.MixedTeamVecEnv`
+(``[train] n_envs`` worlds of each of ``team_sizes``), seeing its ego observation, so the policy is
+IPPO's: one actor and one value function, both on the agent's own observation through an
+:class:`~siege_mj.policies.ego_set.EgoSetExtractor` they share. SB3's ``num_timesteps``, and with it
+``total_steps``, ``eval_every_steps`` and ``checkpoint_every_steps``, count agent steps (one world
+step of n pursuers is n of them).
+
+The actor is :class:`~siege_mj.policies.ego_set.SharedActor` (``squash="clip"``) with PPO's
+weights, and that is what the run exports (``best.agent.pt``, ``final.agent.pt``, loaded by
+``siege-mj eval``/``bench`` at any n) and what the periodic evaluation plays, at every team size.
+``init_policy`` starts the actor from a shared actor file of the same shape (a clone:
+``benchmarks/team_bc.py --squash clip``), and ``vf_warmup_steps`` first fits the value function to
+it with the actor frozen, so that the first policy updates use sensible advantages.
+
+:class:`TeamTrainingRun` is :class:`~siege_mj.training.run.TrainingRun` with these parts replaced;
+its folder layout, ``--resume`` and Ctrl-C handling are the same, except that a checkpoint holds no
+replay buffer and a resumed run restarts its worlds (episodes from new seeds), so it continues the
+learning but not bit for bit (docs/decisions.md, "team_ppo").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from siege_mj.algorithms import BASELINES_DIR
+from siege_mj.config import ConfigError, TaskConfig, TrainConfig
+from siege_mj.files import sha256_file
+from siege_mj.training.checkpoints import write_checkpoint
+from siege_mj.training.resume_state import restore_rngs, snapshot_rngs
+from siege_mj.training.run import OUTPUT_FILES, TrainingRun
+
+TEAM_OUTPUT_FILES = ("best.agent.pt", "best.agent.json", "final.agent.pt", "final.agent.json")
+
+
+def team_sizes(train: TrainConfig, task: TaskConfig) -> tuple[int, ...]:
+    """The team sizes a run trains on: ``[train] team_sizes``, or the task's ``n_pursuers``."""
+    return train.team_sizes or (task.n_pursuers,)
+
+
+def ppo_policy_kwargs(train: TrainConfig) -> dict[str, Any]:
+    """SB3 ``ActorCriticPolicy`` arguments whose actor is ``SharedActor(squash="clip")``: the
+    shared ego-set encoder, one ReLU layer of ``net_arch[0]`` units for the actor and for the
+    value function, and the Gaussian's initial log std."""
+    from torch import nn
+
+    from siege_mj.policies.ego_set import EgoSetExtractor
+
+    hidden = int(train.net_arch[0])
+    return {
+        "features_extractor_class": EgoSetExtractor,
+        "net_arch": {"pi": [hidden], "vf": [hidden]},
+        "activation_fn": nn.ReLU,
+        "log_std_init": train.log_std_init,
+    }
+
+
+def actor_into_ppo(actor: Any, policy: Any) -> None:
+    """Copy a :class:`SharedActor`'s weights into a PPO policy of :func:`ppo_policy_kwargs`."""
+    if len(actor.head) != 3 or len(policy.mlp_extractor.policy_net) != 2:
+        raise ConfigError(
+            "train.init_policy: the actor must be SharedActor(squash='clip') with one hidden "
+            f"layer, as [train] net_arch = [{actor.hidden}] builds"
+        )
+    try:
+        policy.features_extractor.encoder.load_state_dict(actor.encoder.state_dict())
+        policy.mlp_extractor.policy_net[0].load_state_dict(actor.head[0].state_dict())
+        policy.action_net.load_state_dict(actor.head[2].state_dict())
+    except RuntimeError as err:
+        raise ConfigError(f"train.init_policy does not fit the policy's shape: {err}") from None
+
+
+def ppo_actor(policy: Any) -> Any:
+    """The deterministic actor of a PPO policy as a :class:`SharedActor` (``squash="clip"``):
+    the Gaussian's mean, clipped to the action box as SB3's ``predict`` does."""
+    import copy
+
+    from siege_mj.policies.ego_set import SharedActor
+
+    encoder = policy.features_extractor.encoder
+    actor = SharedActor(
+        encoder.own_features,
+        encoder.mate_features,
+        encoder.embedding,
+        policy.mlp_extractor.policy_net[0].out_features,
+        squash="clip",
+    )
+    actor.encoder.load_state_dict(copy.deepcopy(encoder.state_dict()))
+    actor.head[0].load_state_dict(policy.mlp_extractor.policy_net[0].state_dict())
+    actor.head[2].load_state_dict(policy.action_net.state_dict())
+    actor.eval()
+    return actor
+
+
+def model_kwargs(train: TrainConfig, seed: int, tensorboard_dir: Path | None) -> dict[str, Any]:
+    """PPO's constructor arguments from ``[train]`` (``batch_size``: minibatch of agent steps)."""
+    return {
+        "learning_rate": train.learning_rate,
+        "n_steps": train.n_steps,
+        "batch_size": train.batch_size,
+        "n_epochs": train.n_epochs,
+        "gamma": train.gamma,
+        "gae_lambda": train.gae_lambda,
+        "clip_range": train.clip_range,
+        "ent_coef": float(train.ent_coef),
+        "seed": seed,
+        "verbose": 0,
+        "device": "cpu",
+        "tensorboard_log": str(tensorboard_dir) if tensorboard_dir else None,
+        "policy_kwargs": ppo_policy_kwargs(train),
+    }
+
+
+def _freeze_actor(policy: Any, frozen: bool) -> None:
+    """Stop (or resume) gradient flow into the actor: encoder, actor layer, mean head, log std."""
+    for module in (policy.features_extractor, policy.mlp_extractor.policy_net, policy.action_net):
+        for parameter in module.parameters():
+            parameter.requires_grad_(not frozen)
+    policy.log_std.requires_grad_(not frozen)
+
+
+class TeamTrainingRun(TrainingRun):
+    """A ``team_ppo`` run folder (see the module docstring)."""
+
+    def __init__(
+        self, train: TrainConfig, task: TaskConfig, run_dir: Path, *args: Any, **kwargs: Any
+    ):
+        unsupported = {
+            "demo_transitions": train.demo_transitions,
+            "curriculum_steps": train.curriculum_steps,
+            "pretrain_kinematic_steps": train.pretrain_kinematic_steps,
+            "bc_weight": train.bc_weight,
+        }
+        for name, value in unsupported.items():
+            if value:
+                raise ConfigError(f"train.{name}: team_ppo does not support it (set it to 0)")
+        if task.scenarios not in ("random", "wide") and any(
+            n != task.n_pursuers for n in team_sizes(train, task)
+        ):
+            raise ConfigError(
+                f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
+                f"[{task.n_pursuers}] or empty"
+            )
+        super().__init__(train, task, run_dir, *args, **kwargs)
+        self.sizes = team_sizes(train, task)
+
+    # -- envs and model --------------------------------------------------------------------------
+    def _make_env(self, phase_index: int, env_seed: int) -> Any:
+        from stable_baselines3.common.monitor import ResultsWriter
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from siege_mj.envs.agents import MixedTeamVecEnv
+
+        self.phase_index = phase_index
+        agents = MixedTeamVecEnv(
+            self.sizes,
+            self.train.n_envs,
+            self.train.backend,
+            self.task,
+            nthread=self.train.torch_threads,
+            seed=env_seed,
+        )
+        vec_env = VecMonitor(agents, None, info_keywords=("outcome",))
+        monitor_file = self.run_dir / f"monitor_{self.train.backend}_agents.monitor.csv"
+        vec_env.results_writer = ResultsWriter(
+            str(monitor_file),
+            header={"t_start": vec_env.t_start, "env_id": f"MixedTeamVecEnv{self.sizes}"},
+            extra_keys=("outcome",),
+            override_existing=not monitor_file.exists(),
+        )
+        vec_env.seed(env_seed)
+        return vec_env
+
+    def _build(self, vec_env: Any) -> Any:
+        from stable_baselines3 import PPO
+
+        model = PPO(
+            "MlpPolicy", vec_env, **model_kwargs(self.train, self.seed, self.run_dir / "tb")
+        )
+        if self.train.init_policy:
+            from siege_mj.evaluation.policies import PolicyError, resolve_agent_actor
+
+            text = self.train.init_policy
+            in_checkout = BASELINES_DIR.parent / text  # baselines/*.toml name checkout paths
+            if not Path(text).is_absolute() and not Path(text).exists() and in_checkout.exists():
+                text = str(in_checkout)
+            try:
+                actor = resolve_agent_actor(text)
+            except PolicyError as err:
+                raise ConfigError(f"train.init_policy: {err}") from None
+            actor_into_ppo(actor, model.policy)
+        return model
+
+    # -- checkpoints and exports -----------------------------------------------------------------
+    def checkpoint(self, model: Any, phase: str = "rl", name: str | None = None) -> Path:
+        run_state = {"phase": phase, "rngs": snapshot_rngs(model, {}), "envs": None, "sb3": {}}
+        path = write_checkpoint(self.run_dir, model, self._state(phase), name, run_state)
+        self.last_checkpoint_step = int(model.num_timesteps)
+        return path
+
+    def _export_policy(self, model: Any, name: str) -> None:
+        from siege_mj.evaluation.shared import save_agent_actor
+
+        model_zip = self.run_dir / f"{name}_model.zip"
+        trained_on = {
+            "algo": self.train.algo,
+            "team_sizes": list(self.sizes),
+            "backend": self.train.backend,
+            "scenarios": self.task.scenarios,
+            "agent_steps": int(model.num_timesteps),
+            "seed": self.seed,
+            "init_policy": self.train.init_policy,
+            "source": {"file": model_zip.name, "sha256": sha256_file(model_zip)},
+        }
+        command = (
+            f"siege-mj train {self.train.algo} --seed {self.seed} (step {model.num_timesteps})"
+        )
+        save_agent_actor(self.run_dir / name, ppo_actor(model.policy), trained_on, command)
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
+        """``eval_episodes`` episodes at every team size; the success rate is their mean."""
+        from siege_mj.evaluation.policies import AgentPolicy
+        from siege_mj.evaluation.runner import evaluate
+
+        actor = ppo_actor(model.policy)
+        seeds = range(self.train.eval_seed, self.train.eval_seed + self.train.eval_episodes)
+        per_size = {}
+        for n in self.sizes:
+            task = dataclasses.replace(self.task, n_pursuers=n)
+            summary = evaluate(
+                AgentPolicy(actor, task.vehicle), task, self.train.backend, seeds, progress=False
+            ).summary
+            per_size[str(n)] = {k: v for k, v in summary.items() if k != "per_episode"}
+        mean = {
+            key: sum(s[key] for s in per_size.values()) / len(per_size)
+            for key in ("success_rate", "collision_rate", "escape_rate", "timeout_rate")
+        }
+        point = {
+            "step": int(model.num_timesteps),
+            "wall_s": self.wall_s(),
+            **mean,
+            "worst_success_rate": min(s["success_rate"] for s in per_size.values()),
+            "team_sizes": per_size,
+        }
+        self.eval_history.append(point)
+        self.last_eval_step = int(model.num_timesteps)
+        for key in (*mean, "worst_success_rate"):
+            logger.record(f"eval/{key}", point[key])
+        for n, summary in per_size.items():
+            logger.record(f"eval/success_rate_n{n}", summary["success_rate"])
+        logger.dump(model.num_timesteps)
+        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
+        if point["success_rate"] > self.best_success:
+            self.best_success = point["success_rate"]
+            tmp = self.run_dir / ".best_model.zip"
+            model.save(tmp)
+            os.replace(tmp, self.run_dir / "best_model.zip")
+            self._export_policy(model, "best")
+        sizes = ", ".join(f"n={n} {s['success_rate']:.0%}" for n, s in per_size.items())
+        self.log(
+            f"step {point['step']}: eval success {point['success_rate']:.0%} ({sizes}; best "
+            f"{self.best_success:.0%}), wall {point['wall_s'] / 60:.1f} min"
+        )
+        return point
+
+    # -- the run ---------------------------------------------------------------------------------
+    def _load(self, path: Path, state: dict[str, Any], vec_env: Any) -> Any:
+        from stable_baselines3 import PPO
+
+        model = PPO.load(
+            path / "model.zip", env=vec_env, device="cpu", tensorboard_log=str(self.run_dir / "tb")
+        )
+        self.eval_history = state["eval_history"]
+        self.best_success = state["best_success"]
+        self.last_eval_step = state["last_eval_step"]
+        self.wall_s_before = state["wall_s"]
+        self.last_checkpoint_step = int(model.num_timesteps)
+        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
+        self.log(f"resumed from {path} at step {model.num_timesteps} (new episodes)")
+        return model
+
+    def _run(self, found: tuple[Path, dict[str, Any]] | None) -> Any:
+        from siege_mj.training.checkpoints import load_run_state
+
+        start = 0
+        if found is None:
+            for name in (*OUTPUT_FILES, *TEAM_OUTPUT_FILES, "eval_history.json", "summary.json"):
+                (self.run_dir / name).unlink(missing_ok=True)
+            model = self._build(self._make_env(0, self.seed))
+        else:
+            start = int(found[1]["num_timesteps"])
+            # new worlds, seeded by the step, so a resume does not replay the first episodes
+            model = self._load(found[0], found[1], self._make_env(0, self.seed + start))
+            run_state = load_run_state(found[0])
+            if run_state is not None:
+                restore_rngs(model, {}, run_state["rngs"])
+        model.set_logger(self._tensorboard_logger(start))
+        total = self.train.total_steps
+        warmup = min(self.train.vf_warmup_steps, total)
+        if model.num_timesteps < warmup:
+            _freeze_actor(model.policy, True)
+            self._learn(model, warmup - int(model.num_timesteps), found is None)
+            _freeze_actor(model.policy, False)
+            self.log(f"step {model.num_timesteps}: value warm-up done, the actor learns from now")
+        if model.num_timesteps < total:
+            self._learn(model, total - int(model.num_timesteps), found is None and warmup == 0)
+        self.checkpoint(model)
+        tmp = self.run_dir / ".final_model.zip"
+        model.save(tmp)
+        os.replace(tmp, self.run_dir / "final_model.zip")
+        self._export_policy(model, "final")
+        worlds = self.train.n_envs * len(self.sizes)
+        summary = {
+            "algo": self.train.algo,
+            "num_timesteps": int(model.num_timesteps),
+            "wall_s": self.wall_s(),
+            "best_eval_success": self.best_success,
+            "seed": self.seed,
+            "team_sizes": list(self.sizes),
+            "worlds": worlds,
+            "agent_steps_per_s": int(model.num_timesteps) / max(self.wall_s(), 1e-9),
+        }
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+        self.log(
+            f"done: {summary['num_timesteps']} agent steps in {summary['wall_s'] / 60:.1f} min "
+            f"({summary['agent_steps_per_s']:.0f}/s) -> {self.run_dir}"
+        )
+        return model

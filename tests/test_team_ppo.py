@@ -1,0 +1,191 @@
+"""team_ppo: PPO with one shared per-agent policy on batched worlds of several team sizes, through
+the algorithm registry (``siege-mj train``, its shared-actor exports, ``eval`` at any n, a sweep
+trial), started from a clone and warmed up with the actor frozen."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+
+from siege_mj import algorithms
+from siege_mj.config import TaskConfig, TrainConfig, load_train_config
+from siege_mj.envs.agents import MixedTeamVecEnv
+from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
+from siege_mj.policies.ego_set import SharedActor
+from siege_mj.task.observation import ego_observation_size
+from siege_mj.training.team import TeamTrainingRun, ppo_actor
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY_TRAIN = {
+    "algo": "team_ppo",
+    "backend": "kinematic",
+    "total_steps": 1500,
+    "n_envs": 2,
+    "team_sizes": (3, 5),
+    "n_steps": 32,
+    "batch_size": 128,
+    "ent_coef": 0.0,
+    "net_arch": (64,),
+    "eval_every_steps": 700,
+    "eval_episodes": 3,
+    "checkpoint_every_steps": 500,
+}
+
+
+def tiny(**changes) -> TrainConfig:
+    return TrainConfig(**{**TINY_TRAIN, **changes})
+
+
+def run(train: TrainConfig, out: Path, resume: bool = False):
+    return TeamTrainingRun(
+        train, TaskConfig(), out, seed=0, progress=False, log=lambda _: None
+    ).run(resume)
+
+
+def clip_actor(path: Path) -> Path:
+    th.manual_seed(3)
+    return save_agent_actor(path, SharedActor(squash="clip"), {"test": True}, "test")
+
+
+def test_team_ppo_is_registered_with_its_run_class() -> None:
+    entry = algorithms.get("team_ppo")
+    assert entry.run_class is not None and entry.run_class() is TeamTrainingRun
+    train, _ = load_train_config(ROOT / "baselines" / "team_ppo.toml")
+    assert train.algo == "team_ppo" and train.team_sizes == (3, 4, 5, 6)
+
+
+def test_mixed_teams_pad_to_the_largest_and_padding_changes_no_action() -> None:
+    env = MixedTeamVecEnv((3, 6), 2, seed=0)
+    obs = env.reset()
+    assert env.num_envs == 2 * 3 + 2 * 6 and obs.shape == (18, ego_observation_size(6))
+    small = obs[:6, ego_observation_size(3) :]
+    assert not small.any() and (obs[6:] != 0).any(axis=1).all()
+    th.manual_seed(0)
+    actor = SharedActor(squash="clip")
+    padded = actor.predict(obs[:6])[0]
+    unpadded = actor.predict(obs[:6, : ego_observation_size(3)])[0]
+    np.testing.assert_array_equal(padded, unpadded)
+
+
+def test_the_exported_actor_is_the_ppo_policys_deterministic_action(tmp_path: Path) -> None:
+    model = run(tiny(), tmp_path / "run")
+    obs = MixedTeamVecEnv((3, 5), 1, seed=4).reset()
+    expected = model.predict(obs, deterministic=True)[0]
+    np.testing.assert_allclose(ppo_actor(model.policy).predict(obs)[0], expected, atol=1e-6)
+    for name in ("best", "final"):
+        _, metadata = load_agent_actor(tmp_path / "run" / f"{name}.agent.pt")
+        assert metadata["trained_on"]["team_sizes"] == [3, 5]
+    final, _ = load_agent_actor(tmp_path / "run" / "final.agent.pt")
+    np.testing.assert_allclose(final.predict(obs)[0], expected, atol=1e-6)
+    history = json.loads((tmp_path / "run" / "eval_history.json").read_text())
+    assert history[0]["step"] == 0
+    assert set(history[-1]["team_sizes"]) == {"3", "5"}
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["num_timesteps"] >= 1500 and summary["agent_steps_per_s"] > 0
+
+
+def test_init_policy_starts_the_actor_and_the_warm_up_keeps_it(tmp_path: Path) -> None:
+    init = clip_actor(tmp_path / "init")
+    train = tiny(init_policy=str(init), vf_warmup_steps=1500, eval_every_steps=10_000)
+    model = run(train, tmp_path / "run")
+    obs = MixedTeamVecEnv((3, 5), 1, seed=1).reset()
+    start, _ = load_agent_actor(init)
+    # the whole run was value warm-up: the actor is still the init policy, the value net moved
+    np.testing.assert_allclose(ppo_actor(model.policy).predict(obs)[0], start.predict(obs)[0])
+    fresh = TeamTrainingRun(train, TaskConfig(), tmp_path / "other", 0, False, print)
+    built = fresh._build(fresh._make_env(0, 0))
+    value = lambda m: m.policy.predict_values(th.as_tensor(obs)).detach().numpy()  # noqa: E731
+    assert not np.allclose(value(model), value(built))
+
+
+def test_an_init_policy_of_another_shape_is_refused_by_name(tmp_path: Path) -> None:
+    th.manual_seed(0)
+    tanh = save_agent_actor(tmp_path / "tanh", SharedActor(), {}, "test")
+    fresh = TeamTrainingRun(tiny(init_policy=str(tanh)), TaskConfig(), tmp_path / "r", 0, False)
+    with pytest.raises(Exception, match="init_policy"):
+        fresh._build(fresh._make_env(0, 0))
+    missing = TeamTrainingRun(
+        tiny(init_policy=str(tmp_path / "none.agent.pt")), TaskConfig(), tmp_path / "s", 0, False
+    )
+    with pytest.raises(Exception, match=r"init_policy.*none\.agent"):
+        missing._build(missing._make_env(0, 0))
+
+
+def test_a_resumed_run_continues_from_its_checkpoint(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    run(tiny(total_steps=700), out)
+    first = json.loads((out / "eval_history.json").read_text())
+    model = run(tiny(total_steps=1500), out, resume=True)
+    assert model.num_timesteps >= 1500
+    history = json.loads((out / "eval_history.json").read_text())
+    assert history[: len(first)] == first and len(history) > len(first)
+    state = json.loads(
+        sorted((out / "checkpoints").iterdir())[-1].joinpath("state.json").read_text()
+    )
+    assert state["replay_buffer"] is False and "replay_buffer.pkl" not in state["sha256"]
+
+
+def test_train_cli_then_eval_at_another_team_size(tmp_path: Path) -> None:
+    config = tmp_path / "tiny.toml"
+    body = "\n".join(
+        f"{k} = {json.dumps(list(v) if isinstance(v, tuple) else v)}" for k, v in TINY_TRAIN.items()
+    )
+    config.write_text(f"[train]\n{body}\n")
+    out = tmp_path / "run"
+    cli = [sys.executable, "-m", "siege_mj.cli"]
+    trained = subprocess.run(
+        [*cli, "train", "team_ppo", "--config", str(config), "--out", str(out), "--no-progress"],
+        capture_output=True,
+        text=True,
+    )
+    assert trained.returncode == 0, trained.stderr[-2000:]
+    eval_config = tmp_path / "n4.toml"
+    eval_config.write_text("[task]\nn_pursuers = 4\n")
+    evaluated = subprocess.run(
+        [*cli, "eval", str(out / "best.agent.pt"), "--episodes", "2", "--backend", "kinematic",
+         "--config", str(eval_config), "--no-progress"],
+        capture_output=True,
+        text=True,
+    )  # fmt: skip
+    assert evaluated.returncode == 0, evaluated.stderr[-2000:]
+    assert "success" in evaluated.stdout
+
+
+def test_a_sweep_trial_evaluates_the_shared_actor(tmp_path: Path) -> None:
+    from siege_mj.sweep.spec import load_sweep
+    from siege_mj.sweep.trial import run_trial
+
+    train = ", ".join(
+        f"{k} = {json.dumps(list(v) if isinstance(v, tuple) else v)}"
+        for k, v in TINY_TRAIN.items()
+        if k != "algo"
+    )
+    sweep = tmp_path / "team.toml"
+    sweep.write_text(
+        '[sweep]\nname = "team"\nseeds = [0]\n[eval]\nepisodes = 2\nbackend = "kinematic"\n'
+        f'[[row]]\nname = "team_ppo"\nalgo = "team_ppo"\nconfig = "{ROOT / "baselines" / "team_ppo.toml"}"\n'
+        f'train = {{ {train}, init_policy = "", vf_warmup_steps = 0 }}\n'
+    )
+    spec = load_sweep(sweep)
+    result = run_trial(spec.trials()[0], spec.eval, tmp_path / "runs", log=lambda _: None)
+    assert result["model"] in ("best", "final")
+    assert result["sets"]["test"]["summary"]["episodes"] == 2
+
+
+def test_team_ppo_configs_are_checked() -> None:
+    with pytest.raises(Exception, match="ent_coef"):
+        tiny(ent_coef="auto")
+    with pytest.raises(Exception, match="team_sizes"):
+        tiny(team_sizes=(2,))
+    with pytest.raises(Exception, match="demo_transitions"):
+        TeamTrainingRun(tiny(demo_transitions=10), TaskConfig(), Path("/tmp/x"), 0)
+    fixed = dataclasses.replace(TaskConfig(), scenarios="paper")
+    with pytest.raises(Exception, match="team_sizes"):
+        TeamTrainingRun(tiny(), fixed, Path("/tmp/x"), 0)
