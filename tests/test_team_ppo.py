@@ -15,7 +15,7 @@ import pytest
 import torch as th
 
 from siege_mj import algorithms
-from siege_mj.config import TaskConfig, TrainConfig, load_train_config
+from siege_mj.config import ConfigError, TaskConfig, TrainConfig, load_train_config
 from siege_mj.envs.agents import MixedTeamVecEnv
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
 from siege_mj.policies.ego_set import SharedActor
@@ -108,14 +108,20 @@ def test_init_policy_starts_the_actor_and_the_warm_up_keeps_it(tmp_path: Path) -
 def test_an_init_policy_of_another_shape_is_refused_by_name(tmp_path: Path) -> None:
     th.manual_seed(0)
     tanh = save_agent_actor(tmp_path / "tanh", SharedActor(), {}, "test")
-    fresh = TeamTrainingRun(tiny(init_policy=str(tanh)), TaskConfig(), tmp_path / "r", 0, False)
-    with pytest.raises(Exception, match="init_policy"):
-        fresh._build(fresh._make_env(0, 0))
-    missing = TeamTrainingRun(
-        tiny(init_policy=str(tmp_path / "none.agent.pt")), TaskConfig(), tmp_path / "s", 0, False
-    )
-    with pytest.raises(Exception, match=r"init_policy.*none\.agent"):
-        missing._build(missing._make_env(0, 0))
+    with pytest.raises(ConfigError, match=r"init_policy.*squash='tanh'"):
+        TeamTrainingRun(tiny(init_policy=str(tanh)), TaskConfig(), tmp_path / "r", 0)
+    with pytest.raises(ConfigError, match=r"init_policy.*hidden = net_arch"):
+        TeamTrainingRun(
+            tiny(init_policy=str(clip_actor(tmp_path / "c")), net_arch=(32,)),
+            TaskConfig(),
+            tmp_path / "r",
+            0,
+        )
+    with pytest.raises(ConfigError, match=r"init_policy.*none\.agent"):
+        TeamTrainingRun(
+            tiny(init_policy=str(tmp_path / "none.agent.pt")), TaskConfig(), tmp_path / "s", 0
+        )
+    assert not (tmp_path / "r").exists() and not (tmp_path / "s").exists()
 
 
 def test_a_resumed_run_continues_from_its_checkpoint(tmp_path: Path) -> None:

@@ -2,8 +2,8 @@
 
 Every pursuer of every world is one env of a :func:`~siege_mj.envs.agents.MixedTeamVecEnv`
 (``[train] n_envs`` worlds of each of ``team_sizes``), seeing its ego observation, so the policy is
-IPPO's: one actor and one value function, both on the agent's own observation through an
-:class:`~siege_mj.policies.ego_set.EgoSetExtractor` they share. SB3's ``num_timesteps``, and with it
+IPPO's: one actor and one value function, both on the agent's own observation, each through an
+:class:`~siege_mj.policies.ego_set.EgoSetExtractor` of its own. SB3's ``num_timesteps``, and with it
 ``total_steps``, ``eval_every_steps`` and ``checkpoint_every_steps``, count agent steps (one world
 step of n pursuers is n of them).
 
@@ -54,6 +54,10 @@ def ppo_policy_kwargs(train: TrainConfig) -> dict[str, Any]:
     hidden = int(train.net_arch[0])
     return {
         "features_extractor_class": EgoSetExtractor,
+        # The value function has an encoder of its own: through a shared one, its loss (returns
+        # of +-30 and more) reshaped the cloned actor's features, and the policy fell from 69 % to
+        # 8 % success in 400k steps (docs/decisions.md, "team_ppo").
+        "share_features_extractor": False,
         "net_arch": {"pi": [hidden], "vf": [hidden]},
         "activation_fn": nn.ReLU,
         "log_std_init": train.log_std_init,
@@ -62,17 +66,35 @@ def ppo_policy_kwargs(train: TrainConfig) -> dict[str, Any]:
 
 def actor_into_ppo(actor: Any, policy: Any) -> None:
     """Copy a :class:`SharedActor`'s weights into a PPO policy of :func:`ppo_policy_kwargs`."""
-    if len(actor.head) != 3 or len(policy.mlp_extractor.policy_net) != 2:
-        raise ConfigError(
-            "train.init_policy: the actor must be SharedActor(squash='clip') with one hidden "
-            f"layer, as [train] net_arch = [{actor.hidden}] builds"
-        )
     try:
-        policy.features_extractor.encoder.load_state_dict(actor.encoder.state_dict())
+        for extractor in (policy.pi_features_extractor, policy.vf_features_extractor):
+            extractor.encoder.load_state_dict(actor.encoder.state_dict())
         policy.mlp_extractor.policy_net[0].load_state_dict(actor.head[0].state_dict())
         policy.action_net.load_state_dict(actor.head[2].state_dict())
     except RuntimeError as err:
         raise ConfigError(f"train.init_policy does not fit the policy's shape: {err}") from None
+
+
+def load_init_actor(train: TrainConfig) -> Any:
+    """The ``init_policy`` actor (a path, also tried from the source checkout's root, or a
+    shipped name), checked to be the actor :func:`ppo_policy_kwargs` builds."""
+    from siege_mj.evaluation.policies import PolicyError, resolve_agent_actor
+
+    text = train.init_policy
+    in_checkout = BASELINES_DIR.parent / text  # baselines/*.toml name checkout paths
+    if not Path(text).is_absolute() and not Path(text).exists() and in_checkout.exists():
+        text = str(in_checkout)
+    try:
+        actor = resolve_agent_actor(text)
+    except PolicyError as err:
+        raise ConfigError(f"train.init_policy: {err}") from None
+    if actor.squash != "clip" or actor.hidden != train.net_arch[0]:
+        raise ConfigError(
+            f"train.init_policy: {text} is a SharedActor(squash={actor.squash!r}, hidden="
+            f"{actor.hidden}); team_ppo needs squash='clip' and hidden = net_arch[0] = "
+            f"{train.net_arch[0]} (benchmarks/team_bc.py --squash clip writes one)"
+        )
+    return actor
 
 
 def ppo_actor(policy: Any) -> Any:
@@ -82,7 +104,7 @@ def ppo_actor(policy: Any) -> Any:
 
     from siege_mj.policies.ego_set import SharedActor
 
-    encoder = policy.features_extractor.encoder
+    encoder = policy.pi_features_extractor.encoder
     actor = SharedActor(
         encoder.own_features,
         encoder.mate_features,
@@ -117,8 +139,9 @@ def model_kwargs(train: TrainConfig, seed: int, tensorboard_dir: Path | None) ->
 
 
 def _freeze_actor(policy: Any, frozen: bool) -> None:
-    """Stop (or resume) gradient flow into the actor: encoder, actor layer, mean head, log std."""
-    for module in (policy.features_extractor, policy.mlp_extractor.policy_net, policy.action_net):
+    """Stop (or resume) the actor's learning: its encoder, hidden layer, mean head and log std."""
+    actor = (policy.pi_features_extractor, policy.mlp_extractor.policy_net, policy.action_net)
+    for module in actor:
         for parameter in module.parameters():
             parameter.requires_grad_(not frozen)
     policy.log_std.requires_grad_(not frozen)
@@ -148,6 +171,8 @@ class TeamTrainingRun(TrainingRun):
             )
         super().__init__(train, task, run_dir, *args, **kwargs)
         self.sizes = team_sizes(train, task)
+        # checked before the run folder is touched
+        self.init_actor = load_init_actor(train) if train.init_policy else None
 
     # -- envs and model --------------------------------------------------------------------------
     def _make_env(self, phase_index: int, env_seed: int) -> Any:
@@ -182,18 +207,8 @@ class TeamTrainingRun(TrainingRun):
         model = PPO(
             "MlpPolicy", vec_env, **model_kwargs(self.train, self.seed, self.run_dir / "tb")
         )
-        if self.train.init_policy:
-            from siege_mj.evaluation.policies import PolicyError, resolve_agent_actor
-
-            text = self.train.init_policy
-            in_checkout = BASELINES_DIR.parent / text  # baselines/*.toml name checkout paths
-            if not Path(text).is_absolute() and not Path(text).exists() and in_checkout.exists():
-                text = str(in_checkout)
-            try:
-                actor = resolve_agent_actor(text)
-            except PolicyError as err:
-                raise ConfigError(f"train.init_policy: {err}") from None
-            actor_into_ppo(actor, model.policy)
+        if self.init_actor is not None:
+            actor_into_ppo(self.init_actor, model.policy)
         return model
 
     # -- checkpoints and exports -----------------------------------------------------------------
