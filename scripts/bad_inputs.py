@@ -208,6 +208,8 @@ def _inputs() -> dict[str, str | bytes]:
     # Train configs ([train]); each must fail before the run folder is made
     for key, value in TRAIN_BAD.items():
         files[f"train_{_slug(key, value)}.toml"] = f'[train]\nalgo = "sac"\n{key} = {value}\n'
+    for key, value in TEAM_TRAIN_BAD.items():
+        files[f"team_{_slug(key, value)}.toml"] = f'[train]\nalgo = "team_ppo"\n{key} = {value}\n'
     files["train_wrong_algo.toml"] = '[train]\nalgo = "td3"\n'
     files["train_unknown_key.toml"] = '[train]\nalgo = "sac"\ngama = 0.9\n'
     files["train_unknown_table.toml"] = '[trian]\nalgo = "sac"\n'
@@ -441,6 +443,24 @@ TRAIN_BAD = {
     "backend": '"bullet"',
     "critic": '"big"',
     "actor_std_head": '"wide"',
+}
+TEAM_TRAIN_BAD = {  # team_ppo's own keys, and what it refuses
+    "team_sizes": "[2]",
+    "team_sizes ": "[3, 9]",
+    "team_sizes  ": '["3"]',
+    "n_steps": "0",
+    "n_epochs": "0",
+    "gae_lambda": "1.5",
+    "clip_range": "0",
+    "log_std_init": "nan",
+    "vf_warmup_steps": "-1",
+    "ent_coef": '"auto"',
+    "ent_coef ": "-0.1",
+    "init_policy": '"missing.agent.pt"',
+    "init_policy ": '"team_bc"',
+    "init_policy  ": '"baselines/team_ppo.toml"',
+    "demo_transitions": "100",
+    "curriculum_steps": "100",
 }
 HUGE = "1" + "0" * 400  # a 401-digit integer: JSON reads it, float() overflows
 SCENARIOS_BAD = {
@@ -773,6 +793,11 @@ def cases() -> list[Case]:
         f = f"train_{_slug(key, value)}.toml"
         add(f"train {f}", ("train", "sac", "--steps", "1", "--config", f"{{d}}/{f}", "--out",
             "{d}/run_t"), (f, key.strip()), untouched="{d}/run_t")  # fmt: skip
+    for key, value in TEAM_TRAIN_BAD.items():
+        f = f"team_{_slug(key, value)}.toml"
+        add(f"train {f}", ("train", "team_ppo", "--steps", "1", "--config", f"{{d}}/{f}", "--out",
+            "{d}/run_t"), (f, key.strip()) if "init_policy" not in key else ("init_policy",),
+            untouched="{d}/run_t")  # fmt: skip
     for f, what in (
         ("train_wrong_algo.toml", "td3"),
         ("train_unknown_key.toml", "gama"),

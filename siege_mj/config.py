@@ -721,6 +721,17 @@ TRAIN_BOUNDS = {
 }
 
 
+# The off-policy runs' aids that team_ppo's run (siege_mj/training/team.py) does not have.
+TEAM_PPO_UNSUPPORTED = (
+    "demo_transitions",
+    "bc_pretrain_steps",
+    "critic_warmup_steps",
+    "bc_weight",
+    "pretrain_kinematic_steps",
+    "curriculum_steps",
+)
+
+
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
     """Learner hyperparameters (the ``[train]`` table); the task is the ``[task]`` table."""
@@ -794,6 +805,9 @@ class TrainConfig:
                 raise ConfigError(
                     f"train.ent_coef: team_ppo takes a fixed number >= 0, got {self.ent_coef!r}"
                 )
+            for name in TEAM_PPO_UNSUPPORTED:
+                if getattr(self, name):
+                    raise ConfigError(f"train.{name}: team_ppo does not support it (set it to 0)")
         else:
             check_ent_coef(self.ent_coef)
         if not self.net_arch:

@@ -190,8 +190,8 @@ def test_team_ppo_configs_are_checked() -> None:
         tiny(ent_coef="auto")
     with pytest.raises(Exception, match="team_sizes"):
         tiny(team_sizes=(2,))
-    with pytest.raises(Exception, match="demo_transitions"):
-        TeamTrainingRun(tiny(demo_transitions=10), TaskConfig(), Path("/tmp/x"), 0)
+    with pytest.raises(ConfigError, match="demo_transitions"):
+        tiny(demo_transitions=10)
     fixed = dataclasses.replace(TaskConfig(), scenarios="paper")
     with pytest.raises(Exception, match="team_sizes"):
         TeamTrainingRun(tiny(), fixed, Path("/tmp/x"), 0)

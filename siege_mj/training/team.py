@@ -153,15 +153,6 @@ class TeamTrainingRun(TrainingRun):
     def __init__(
         self, train: TrainConfig, task: TaskConfig, run_dir: Path, *args: Any, **kwargs: Any
     ):
-        unsupported = {
-            "demo_transitions": train.demo_transitions,
-            "curriculum_steps": train.curriculum_steps,
-            "pretrain_kinematic_steps": train.pretrain_kinematic_steps,
-            "bc_weight": train.bc_weight,
-        }
-        for name, value in unsupported.items():
-            if value:
-                raise ConfigError(f"train.{name}: team_ppo does not support it (set it to 0)")
         if task.scenarios not in ("random", "wide") and any(
             n != task.n_pursuers for n in team_sizes(train, task)
         ):
