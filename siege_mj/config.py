@@ -721,15 +721,16 @@ TRAIN_BOUNDS = {
 }
 
 
-# The off-policy runs' aids that team_ppo's run (siege_mj/training/team.py) does not have.
-TEAM_PPO_UNSUPPORTED = (
+# The off-policy runs' aids that the team runs (siege_mj/training/team.py) do not have; team_sac's
+# bc_weight keeps its actor near its init_policy instead of demonstrations.
+_NO_DEMONSTRATIONS = (
     "demo_transitions",
     "bc_pretrain_steps",
     "critic_warmup_steps",
-    "bc_weight",
     "pretrain_kinematic_steps",
     "curriculum_steps",
 )
+TEAM_UNSUPPORTED = {"team_ppo": (*_NO_DEMONSTRATIONS, "bc_weight"), "team_sac": _NO_DEMONSTRATIONS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -784,15 +785,16 @@ class TrainConfig:
     eval_seed: int = 1_000_000
     checkpoint_every_steps: int = 10_000
     torch_threads: int = 1
-    # -- team_ppo only (one shared per-agent policy, PPO on batched worlds; steps count agents) --
+    # -- team_ppo / team_sac (one shared per-agent policy on batched worlds of several team sizes;
+    # team_ppo's steps count agents, team_sac's worlds) --
     team_sizes: tuple[int, ...] = ()  # train on these n at once, n_envs worlds each; (): [task]'s
-    n_steps: int = 64  # rollout steps per agent env
+    n_steps: int = 64  # team_ppo: rollout steps per agent env
     n_epochs: int = 4
     gae_lambda: float = 0.95
     clip_range: float = 0.1
     log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
     init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
-    vf_warmup_steps: int = 0  # the first N steps update the value function only (actor frozen)
+    vf_warmup_steps: int = 0  # team_ppo: the first N steps update the value function only
 
     def __post_init__(self) -> None:
         check_fields(self, "train", TRAIN_BOUNDS)
@@ -805,11 +807,14 @@ class TrainConfig:
                 raise ConfigError(
                     f"train.ent_coef: team_ppo takes a fixed number >= 0, got {self.ent_coef!r}"
                 )
-            for name in TEAM_PPO_UNSUPPORTED:
-                if getattr(self, name):
-                    raise ConfigError(f"train.{name}: team_ppo does not support it (set it to 0)")
         else:
             check_ent_coef(self.ent_coef)
+        if self.algo in TEAM_UNSUPPORTED:
+            for name in TEAM_UNSUPPORTED[self.algo]:
+                if getattr(self, name):
+                    raise ConfigError(
+                        f"train.{name}: {self.algo} does not support it (set it to 0)"
+                    )
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
 

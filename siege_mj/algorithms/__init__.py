@@ -1,7 +1,7 @@
 """The algorithm registry: every learned algorithm, by name, and how to build, load and rebuild it.
 
 Each algorithm is one module here that calls :func:`register` on import (``attn_sac``, ``sac``,
-``td3``, ``team_ppo``); this package imports them once, below. Adding an algorithm is one module plus its
+``td3``, ``team_ppo``, ``team_sac``); this package imports them once, below. Adding an algorithm is one module plus its
 ``baselines/NAME.toml``. Training (:mod:`siege_mj.training.run`), checkpoint loading
 (:mod:`siege_mj.evaluation.policies`), the bench's default list and the ``train`` command's
 choices all read the registry instead of spelling out names.
@@ -148,7 +148,7 @@ def baseline_path(name: str) -> Path | None:
 
 
 # The built-in algorithms, imported after the names they use are defined; order = report order.
-from siege_mj.algorithms import attn_sac, sac, td3, team_ppo  # noqa: E402
+from siege_mj.algorithms import attn_sac, sac, td3, team_ppo, team_sac  # noqa: E402
 
 __all__ = [
     "Algorithm",
@@ -164,4 +164,5 @@ __all__ = [
     "sb3_class",
     "td3",
     "team_ppo",
+    "team_sac",
 ]

@@ -63,6 +63,8 @@ def SiegeAgentVecEnv(
 
         def reset(self) -> np.ndarray:
             super().reset()
+            # SB3's bookkeeping left one None per agent env: later resets seed nothing, per world
+            self._seeds = None
             return self._all_ego()
 
         def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
@@ -197,3 +199,102 @@ def MixedTeamVecEnv(
 
     _MixedTeamVecEnv.__name__ = _MixedTeamVecEnv.__qualname__ = "MixedTeamVecEnv"
     return _MixedTeamVecEnv()
+
+
+def TeamWorldVecEnv(
+    team_sizes: tuple[int, ...],
+    n_worlds: int,
+    backend: str = "kinematic",
+    task: TaskConfig | None = None,
+    nthread: int | None = None,
+    seed: int = 0,
+) -> Any:
+    """One SB3 ``VecEnv`` env per world, ``n_worlds`` worlds of each team size, for a centralized
+    critic: the observation is every pursuer's ego observation (padded to the largest team's size)
+    stacked, absent pursuers as all-zero rows, ``(n_max * size,)``; the action is every pursuer's
+    (v, ω), ``(2 n_max,)``, of which a world of n uses the first 2n; the reward is the mean over its
+    pursuers of their individual plus the cooperative term. It steps the worlds of
+    :func:`MixedTeamVecEnv`, seeded the same way."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    agents = MixedTeamVecEnv(team_sizes, n_worlds, backend, task, nthread, seed)
+    n_max = max(team_sizes)
+    size = agents.observation_space.shape[0]
+    # agent rows of each world, in MixedTeamVecEnv's order
+    starts = np.cumsum([0] + [n_worlds * n for n in team_sizes])
+    members = [
+        (int(start) + w * n, n)
+        for start, n in zip(starts, team_sizes, strict=False)
+        for w in range(n_worlds)
+    ]
+    low, high = ego_observation_bounds(n_max)
+
+    class _TeamWorldVecEnv(VecEnv):
+        render_mode = None
+
+        def __init__(self) -> None:
+            self.num_envs = len(members)
+            self.agents = agents
+            super().__init__(
+                self.num_envs,
+                gym.spaces.Box(np.tile(low, n_max), np.tile(high, n_max), dtype=np.float32),
+                gym.spaces.Box(-1.0, 1.0, shape=(2 * n_max,), dtype=np.float32),
+            )
+
+        def _stack(self, rows: np.ndarray) -> np.ndarray:
+            out = np.zeros((self.num_envs, n_max, size), dtype=np.float32)
+            for w, (first, n) in enumerate(members):
+                out[w, :n] = rows[first : first + n]
+            return out.reshape(self.num_envs, -1)
+
+        def reset(self) -> np.ndarray:
+            return self._stack(agents.reset())
+
+        def seed(self, seed: int | None = None) -> list[int | None]:
+            agents.seed(seed)
+            return [None] * self.num_envs
+
+        def step_async(self, actions: np.ndarray) -> None:
+            per_agent = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, n_max, 2)
+            agents.step_async(
+                np.concatenate([per_agent[w, :n] for w, (_, n) in enumerate(members)])
+            )
+
+        def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+            rows, rewards, dones, infos = agents.step_wait()
+            world_infos: list[dict[str, Any]] = []
+            for first, n in members:
+                info = dict(infos[first])
+                if "terminal_observation" in info:
+                    final = np.zeros((n_max, size), dtype=np.float32)
+                    final[:n] = [infos[first + i]["terminal_observation"] for i in range(n)]
+                    info["terminal_observation"] = final.reshape(-1)
+                world_infos.append(info)
+            team_rewards = np.array([rewards[f : f + n].mean() for f, n in members], np.float32)
+            world_dones = np.array([dones[first] for first, _ in members])
+            return self._stack(rows), team_rewards, world_dones, world_infos
+
+        def close(self) -> None:
+            agents.close()
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self, attr_name, value)
+
+        def env_method(
+            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+        ) -> list[Any]:
+            raise AttributeError(f"TeamWorldVecEnv has no per-world env objects ({method_name!r})")
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            return [False] * len(self._indices(indices))
+
+        def _indices(self, indices: Any) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    _TeamWorldVecEnv.__name__ = _TeamWorldVecEnv.__qualname__ = "TeamWorldVecEnv"
+    return _TeamWorldVecEnv()

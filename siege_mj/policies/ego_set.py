@@ -64,8 +64,11 @@ class EgoSetEncoder(nn.Module):
         encoded = self.mate(th.cat([context, mates], dim=-1))  # (B, M, E)
         scores = th.einsum("be,bme->bm", self.query(own), self.key(encoded)) * self.scale
         scores = scores.masked_fill(padding[..., 0], -th.inf)
-        attended = th.einsum("bm,bme->be", th.softmax(scores, dim=-1), encoded)
+        # a row of padding only (an absent pursuer of a padded team) pools to zeros, not NaN
+        weights = th.softmax(scores, dim=-1).nan_to_num(0.0)
+        attended = th.einsum("bm,bme->be", weights, encoded)
         pooled = encoded.masked_fill(padding, -th.inf).max(dim=1).values
+        pooled = th.where(padding.all(dim=1), 0.0, pooled)
         return th.cat([own, attended, pooled], dim=-1)
 
 

@@ -24,10 +24,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
 
+from siege_mj import algorithms
 from siege_mj.algorithms import BASELINES_DIR
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig
 from siege_mj.files import sha256_file
@@ -75,9 +77,9 @@ def actor_into_ppo(actor: Any, policy: Any) -> None:
         raise ConfigError(f"train.init_policy does not fit the policy's shape: {err}") from None
 
 
-def load_init_actor(train: TrainConfig) -> Any:
+def load_init_actor(train: TrainConfig, squash: str) -> Any:
     """The ``init_policy`` actor (a path, also tried from the source checkout's root, or a
-    shipped name), checked to be the actor :func:`ppo_policy_kwargs` builds."""
+    shipped name), checked to be a ``SharedActor(squash)`` of ``net_arch[0]`` hidden units."""
     from siege_mj.evaluation.policies import PolicyError, resolve_agent_actor
 
     text = train.init_policy
@@ -88,11 +90,11 @@ def load_init_actor(train: TrainConfig) -> Any:
         actor = resolve_agent_actor(text)
     except PolicyError as err:
         raise ConfigError(f"train.init_policy: {err}") from None
-    if actor.squash != "clip" or actor.hidden != train.net_arch[0]:
+    if actor.squash != squash or actor.hidden != train.net_arch[0]:
         raise ConfigError(
             f"train.init_policy: {text} is a SharedActor(squash={actor.squash!r}, hidden="
-            f"{actor.hidden}); team_ppo needs squash='clip' and hidden = net_arch[0] = "
-            f"{train.net_arch[0]} (benchmarks/team_bc.py --squash clip writes one)"
+            f"{actor.hidden}); {train.algo} needs squash={squash!r} and hidden = net_arch[0] = "
+            f"{train.net_arch[0]} (benchmarks/team_bc.py --squash {squash} writes one)"
         )
     return actor
 
@@ -147,8 +149,25 @@ def _freeze_actor(policy: Any, frozen: bool) -> None:
     policy.log_std.requires_grad_(not frozen)
 
 
-class TeamTrainingRun(TrainingRun):
-    """A ``team_ppo`` run folder (see the module docstring)."""
+class TeamRun(TrainingRun):
+    """A run folder of a team algorithm: one shared per-agent actor, trained on batched worlds of
+    ``team_sizes``, evaluated at each and exported as a shared actor file. Subclasses say how to
+    build the model and its env, and how to read its actor."""
+
+    squash = "clip"  # the SharedActor shape of the subclass's actor
+
+    def make_env(self, env_seed: int) -> Any:
+        raise NotImplementedError
+
+    def build(self, vec_env: Any) -> Any:
+        raise NotImplementedError
+
+    def actor(self, model: Any) -> Any:
+        raise NotImplementedError
+
+    def learn(self, model: Any, fresh: bool) -> None:
+        if model.num_timesteps < self.train.total_steps:
+            self._learn(model, self.train.total_steps - int(model.num_timesteps), fresh)
 
     def __init__(
         self, train: TrainConfig, task: TaskConfig, run_dir: Path, *args: Any, **kwargs: Any
@@ -163,44 +182,25 @@ class TeamTrainingRun(TrainingRun):
         super().__init__(train, task, run_dir, *args, **kwargs)
         self.sizes = team_sizes(train, task)
         # checked before the run folder is touched
-        self.init_actor = load_init_actor(train) if train.init_policy else None
+        self.init_actor = load_init_actor(train, self.squash) if train.init_policy else None
 
-    # -- envs and model --------------------------------------------------------------------------
+    # -- envs ------------------------------------------------------------------------------------
     def _make_env(self, phase_index: int, env_seed: int) -> Any:
         from stable_baselines3.common.monitor import ResultsWriter
         from stable_baselines3.common.vec_env import VecMonitor
 
-        from siege_mj.envs.agents import MixedTeamVecEnv
-
         self.phase_index = phase_index
-        agents = MixedTeamVecEnv(
-            self.sizes,
-            self.train.n_envs,
-            self.train.backend,
-            self.task,
-            nthread=self.train.torch_threads,
-            seed=env_seed,
-        )
-        vec_env = VecMonitor(agents, None, info_keywords=("outcome",))
-        monitor_file = self.run_dir / f"monitor_{self.train.backend}_agents.monitor.csv"
+        env = self.make_env(env_seed)
+        vec_env = VecMonitor(env, None, info_keywords=("outcome",))
+        monitor_file = self.run_dir / f"monitor_{self.train.backend}_teams.monitor.csv"
         vec_env.results_writer = ResultsWriter(
             str(monitor_file),
-            header={"t_start": vec_env.t_start, "env_id": f"MixedTeamVecEnv{self.sizes}"},
+            header={"t_start": vec_env.t_start, "env_id": f"{type(env).__name__}{self.sizes}"},
             extra_keys=("outcome",),
             override_existing=not monitor_file.exists(),
         )
         vec_env.seed(env_seed)
         return vec_env
-
-    def _build(self, vec_env: Any) -> Any:
-        from stable_baselines3 import PPO
-
-        model = PPO(
-            "MlpPolicy", vec_env, **model_kwargs(self.train, self.seed, self.run_dir / "tb")
-        )
-        if self.init_actor is not None:
-            actor_into_ppo(self.init_actor, model.policy)
-        return model
 
     # -- checkpoints and exports -----------------------------------------------------------------
     def checkpoint(self, model: Any, phase: str = "rl", name: str | None = None) -> Path:
@@ -226,7 +226,7 @@ class TeamTrainingRun(TrainingRun):
         command = (
             f"siege-mj train {self.train.algo} --seed {self.seed} (step {model.num_timesteps})"
         )
-        save_agent_actor(self.run_dir / name, ppo_actor(model.policy), trained_on, command)
+        save_agent_actor(self.run_dir / name, self.actor(model), trained_on, command)
 
     # -- evaluation ------------------------------------------------------------------------------
     def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
@@ -234,7 +234,7 @@ class TeamTrainingRun(TrainingRun):
         from siege_mj.evaluation.policies import AgentPolicy
         from siege_mj.evaluation.runner import evaluate
 
-        actor = ppo_actor(model.policy)
+        actor = self.actor(model)
         seeds = range(self.train.eval_seed, self.train.eval_seed + self.train.eval_episodes)
         per_size = {}
         for n in self.sizes:
@@ -277,11 +277,18 @@ class TeamTrainingRun(TrainingRun):
 
     # -- the run ---------------------------------------------------------------------------------
     def _load(self, path: Path, state: dict[str, Any], vec_env: Any) -> Any:
-        from stable_baselines3 import PPO
-
-        model = PPO.load(
-            path / "model.zip", env=vec_env, device="cpu", tensorboard_log=str(self.run_dir / "tb")
+        model = (
+            algorithms.get(self.train.algo)
+            .model_class()
+            .load(
+                path / "model.zip",
+                env=vec_env,
+                device="cpu",
+                tensorboard_log=str(self.run_dir / "tb"),
+            )
         )
+        if hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(path / "replay_buffer.pkl")
         self.eval_history = state["eval_history"]
         self.best_success = state["best_success"]
         self.last_eval_step = state["last_eval_step"]
@@ -298,7 +305,7 @@ class TeamTrainingRun(TrainingRun):
         if found is None:
             for name in (*OUTPUT_FILES, *TEAM_OUTPUT_FILES, "eval_history.json", "summary.json"):
                 (self.run_dir / name).unlink(missing_ok=True)
-            model = self._build(self._make_env(0, self.seed))
+            model = self.build(self._make_env(0, self.seed))
         else:
             start = int(found[1]["num_timesteps"])
             # new worlds, seeded by the step, so a resume does not replay the first episodes
@@ -307,15 +314,7 @@ class TeamTrainingRun(TrainingRun):
             if run_state is not None:
                 restore_rngs(model, {}, run_state["rngs"])
         model.set_logger(self._tensorboard_logger(start))
-        total = self.train.total_steps
-        warmup = min(self.train.vf_warmup_steps, total)
-        if model.num_timesteps < warmup:
-            _freeze_actor(model.policy, True)
-            self._learn(model, warmup - int(model.num_timesteps), found is None)
-            _freeze_actor(model.policy, False)
-            self.log(f"step {model.num_timesteps}: value warm-up done, the actor learns from now")
-        if model.num_timesteps < total:
-            self._learn(model, total - int(model.num_timesteps), found is None and warmup == 0)
+        self.learn(model, found is None)
         self.checkpoint(model)
         tmp = self.run_dir / ".final_model.zip"
         model.save(tmp)
@@ -330,11 +329,132 @@ class TeamTrainingRun(TrainingRun):
             "seed": self.seed,
             "team_sizes": list(self.sizes),
             "worlds": worlds,
-            "agent_steps_per_s": int(model.num_timesteps) / max(self.wall_s(), 1e-9),
+            "steps_per_s": int(model.num_timesteps) / max(self.wall_s(), 1e-9),
         }
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
         self.log(
-            f"done: {summary['num_timesteps']} agent steps in {summary['wall_s'] / 60:.1f} min "
-            f"({summary['agent_steps_per_s']:.0f}/s) -> {self.run_dir}"
+            f"done: {summary['num_timesteps']} steps in {summary['wall_s'] / 60:.1f} min "
+            f"({summary['steps_per_s']:.0f}/s) -> {self.run_dir}"
         )
         return model
+
+
+class TeamTrainingRun(TeamRun):
+    """A ``team_ppo`` run: PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv` (agent steps)."""
+
+    squash = "clip"
+
+    def make_env(self, env_seed: int) -> Any:
+        from siege_mj.envs.agents import MixedTeamVecEnv
+
+        return MixedTeamVecEnv(
+            self.sizes, self.train.n_envs, self.train.backend, self.task,
+            nthread=self.train.torch_threads, seed=env_seed,
+        )  # fmt: skip
+
+    def build(self, vec_env: Any) -> Any:
+        from stable_baselines3 import PPO
+
+        model = PPO(
+            "MlpPolicy", vec_env, **model_kwargs(self.train, self.seed, self.run_dir / "tb")
+        )
+        if self.init_actor is not None:
+            actor_into_ppo(self.init_actor, model.policy)
+        return model
+
+    def actor(self, model: Any) -> Any:
+        return ppo_actor(model.policy)
+
+    def learn(self, model: Any, fresh: bool) -> None:
+        warmup = min(self.train.vf_warmup_steps, self.train.total_steps)
+        if model.num_timesteps < warmup:
+            _freeze_actor(model.policy, True)
+            self._learn(model, warmup - int(model.num_timesteps), fresh)
+            _freeze_actor(model.policy, False)
+            self.log(f"step {model.num_timesteps}: value warm-up done, the actor learns from now")
+            fresh = False
+        super().learn(model, fresh)
+
+
+class TeamSACRun(TeamRun):
+    """A ``team_sac`` run: SAC with :class:`~siege_mj.policies.team_sac.TeamSACPolicy` on
+    :func:`~siege_mj.envs.agents.TeamWorldVecEnv` (world steps). With ``init_policy`` (a tanh
+    shared actor such as ``team_bc``) the actor starts from it with std exp(``log_std_init``), and
+    ``bc_weight`` > 0 keeps it near that start: each actor update also descends ``bc_weight`` times
+    the squared distance between its deterministic actions and the start's on a replay batch
+    (the TD3+BC-style term the shipped runs need, toward the clone instead of demonstrations)."""
+
+    squash = "tanh"
+
+    def __init__(self, train: TrainConfig, *args: Any, **kwargs: Any) -> None:
+        if train.bc_weight > 0 and not train.init_policy:
+            raise ConfigError(
+                "train.bc_weight: team_sac keeps the actor near its init_policy; set one"
+            )
+        super().__init__(train, *args, **kwargs)
+
+    def make_env(self, env_seed: int) -> Any:
+        from siege_mj.envs.agents import TeamWorldVecEnv
+
+        return TeamWorldVecEnv(
+            self.sizes, self.train.n_envs, self.train.backend, self.task,
+            nthread=self.train.torch_threads, seed=env_seed,
+        )  # fmt: skip
+
+    def build(self, vec_env: Any) -> Any:
+        from stable_baselines3 import SAC
+
+        from siege_mj.policies.team_sac import TeamSACPolicy, load_shared_actor
+        from siege_mj.training.run import sb3_update_schedule
+
+        worlds = dataclasses.replace(self.train, n_envs=vec_env.num_envs)
+        train_freq, gradient_steps = sb3_update_schedule(worlds)
+        sb3_train = dataclasses.replace(
+            self.train, train_freq=train_freq, gradient_steps=gradient_steps
+        )
+        model = SAC(
+            TeamSACPolicy,
+            vec_env,
+            policy_kwargs={"hidden": int(self.train.net_arch[0])},
+            ent_coef=self.train.ent_coef,
+            **algorithms.off_policy_kwargs(sb3_train, self.seed, self.run_dir / "tb"),
+        )
+        if self.init_actor is not None:
+            load_shared_actor(model.actor, self.init_actor, math.exp(self.train.log_std_init))
+        return model
+
+    def actor(self, model: Any) -> Any:
+        from siege_mj.policies.team_sac import shared_actor
+
+        return shared_actor(model.actor)
+
+    def learn(self, model: Any, fresh: bool) -> None:
+        if self.train.bc_weight > 0:
+            install_prior_regularizer(model, self.init_actor, self.train.bc_weight)
+        super().learn(model, fresh)
+
+
+def install_prior_regularizer(model: Any, prior: Any, weight: float) -> None:
+    """Before each actor step of SB3's SAC, add the gradient of ``weight`` x the mean squared
+    difference between the actor's deterministic actions and ``prior``'s (present pursuers only)
+    on a replay batch. SB3's own update is unchanged."""
+    import torch as th
+
+    for parameter in prior.parameters():
+        parameter.requires_grad_(False)
+    optimizer = model.actor.optimizer
+    sb3_step = optimizer.step
+    n_max = model.actor.n_max
+
+    def step_with_prior(*args: Any, **kwargs: Any) -> Any:
+        obs = model.replay_buffer.sample(model.batch_size).observations
+        rows = obs.reshape(-1, obs.shape[-1] // n_max)
+        present = (rows != 0).any(dim=-1)
+        mean, _, _ = model.actor.get_action_dist_params(obs)
+        own = th.tanh(mean.reshape(-1, 2))[present]
+        with th.no_grad():
+            target = prior(rows[present])
+        (weight * ((own - target) ** 2).mean()).backward()
+        return sb3_step(*args, **kwargs)
+
+    optimizer.step = step_with_prior

@@ -1,6 +1,7 @@
-"""team_ppo: PPO with one shared per-agent policy on batched worlds of several team sizes, through
-the algorithm registry (``siege-mj train``, its shared-actor exports, ``eval`` at any n, a sweep
-trial), started from a clone and warmed up with the actor frozen."""
+"""team_ppo and team_sac: one shared per-agent policy trained on batched worlds of several team sizes
+through the algorithm registry (``siege-mj train``, its shared-actor exports, ``eval`` at any n, a
+sweep trial); PPO started from a clone and warmed up with the actor frozen; SAC with a centralized
+attention critic that ignores absent pursuers and the pursuers' order, kept near its start."""
 
 from __future__ import annotations
 
@@ -19,8 +20,9 @@ from siege_mj.config import ConfigError, TaskConfig, TrainConfig, load_train_con
 from siege_mj.envs.agents import MixedTeamVecEnv
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
 from siege_mj.policies.ego_set import SharedActor
+from siege_mj.policies.team_sac import shared_actor
 from siege_mj.task.observation import ego_observation_size
-from siege_mj.training.team import TeamTrainingRun, ppo_actor
+from siege_mj.training.team import TeamSACRun, TeamTrainingRun, ppo_actor
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_TRAIN = {
@@ -57,6 +59,7 @@ def clip_actor(path: Path) -> Path:
 def test_team_ppo_is_registered_with_its_run_class() -> None:
     entry = algorithms.get("team_ppo")
     assert entry.run_class is not None and entry.run_class() is TeamTrainingRun
+    assert algorithms.get("team_sac").run_class() is TeamSACRun  # type: ignore[misc]
     train, _ = load_train_config(ROOT / "baselines" / "team_ppo.toml")
     assert train.algo == "team_ppo" and train.team_sizes == (3, 4, 5, 6)
 
@@ -88,7 +91,7 @@ def test_the_exported_actor_is_the_ppo_policys_deterministic_action(tmp_path: Pa
     assert history[0]["step"] == 0
     assert set(history[-1]["team_sizes"]) == {"3", "5"}
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary["num_timesteps"] >= 1500 and summary["agent_steps_per_s"] > 0
+    assert summary["num_timesteps"] >= 1500 and summary["steps_per_s"] > 0
 
 
 def test_init_policy_starts_the_actor_and_the_warm_up_keeps_it(tmp_path: Path) -> None:
@@ -100,7 +103,7 @@ def test_init_policy_starts_the_actor_and_the_warm_up_keeps_it(tmp_path: Path) -
     # the whole run was value warm-up: the actor is still the init policy, the value net moved
     np.testing.assert_allclose(ppo_actor(model.policy).predict(obs)[0], start.predict(obs)[0])
     fresh = TeamTrainingRun(train, TaskConfig(), tmp_path / "other", 0, False, print)
-    built = fresh._build(fresh._make_env(0, 0))
+    built = fresh.build(fresh._make_env(0, 0))
     value = lambda m: m.policy.predict_values(th.as_tensor(obs)).detach().numpy()  # noqa: E731
     assert not np.allclose(value(model), value(built))
 
@@ -195,3 +198,89 @@ def test_team_ppo_configs_are_checked() -> None:
     fixed = dataclasses.replace(TaskConfig(), scenarios="paper")
     with pytest.raises(Exception, match="team_sizes"):
         TeamTrainingRun(tiny(), fixed, Path("/tmp/x"), 0)
+
+
+SAC_TRAIN = {
+    **TINY_TRAIN,
+    "algo": "team_sac",
+    "total_steps": 300,
+    "learning_starts": 50,
+    "batch_size": 32,
+    "buffer_size": 2000,
+    "ent_coef": 0.01,
+    "eval_every_steps": 150,
+    "checkpoint_every_steps": 100,
+}
+
+
+def test_team_worlds_stack_their_pursuers_and_ignore_absent_ones() -> None:
+    from siege_mj.envs.agents import TeamWorldVecEnv
+
+    worlds, agents = TeamWorldVecEnv((3, 5), 2, seed=2), MixedTeamVecEnv((3, 5), 2, seed=2)
+    obs, rows = worlds.reset(), agents.reset()
+    stacked = obs.reshape(4, 5, -1)
+    np.testing.assert_array_equal(stacked[0, :3], rows[:3])
+    np.testing.assert_array_equal(stacked[3], rows[6 + 5 :])
+    assert not stacked[:2, 3:].any()
+    actions = np.random.default_rng(0).uniform(-1, 1, (4, 10)).astype(np.float32)
+    other = actions.copy()
+    other[:2, 6:] = 0.5  # the absent pursuers' actions of the two three-pursuer worlds
+    per_agent = np.concatenate([actions[w].reshape(5, 2)[:n] for w, n in enumerate((3, 3, 5, 5))])
+    first = worlds.step(actions)
+    second = TeamWorldVecEnv((3, 5), 2, seed=2)
+    second.reset()
+    np.testing.assert_array_equal(second.step(other)[0], first[0])
+    _, rewards, _, _ = agents.step(per_agent)
+    np.testing.assert_allclose(first[1][0], rewards[:3].mean(), rtol=1e-6)
+
+
+def test_the_central_critic_ignores_order_and_absent_pursuers() -> None:
+    from siege_mj.envs.agents import TeamWorldVecEnv
+    from siege_mj.policies.team_sac import TeamSACPolicy
+
+    env = TeamWorldVecEnv((3, 5), 1, seed=0)
+    th.manual_seed(0)
+    policy = TeamSACPolicy(env.observation_space, env.action_space, lambda _: 1e-3)
+    obs = th.as_tensor(env.reset())
+    actions = th.rand(2, 10) * 2 - 1
+    q = policy.critic(obs, actions)[0]
+    order = th.tensor([2, 0, 1, 3, 4])
+    swapped = obs.reshape(2, 5, -1)[:, order].reshape(2, -1)
+    q_swapped = policy.critic(swapped, actions.reshape(2, 5, 2)[:, order].reshape(2, -1))[0]
+    th.testing.assert_close(q_swapped[0], q[0], rtol=1e-5, atol=1e-5)
+    absent = actions.clone()
+    absent[0, 6:] = 0.9
+    th.testing.assert_close(policy.critic(obs, absent)[0][0], q[0])
+    assert not th.allclose(policy.critic(obs, -actions)[0][0], q[0])
+
+
+def test_team_sac_starts_from_team_bc_and_its_prior_term_keeps_it_there(tmp_path: Path) -> None:
+    from siege_mj.evaluation.policies import resolve_agent_actor
+
+    bc = resolve_agent_actor("team_bc")
+    obs = MixedTeamVecEnv((3, 5), 1, seed=1).reset()
+    start = bc.predict(obs)[0]
+    drift = {}
+    for weight in (0.0, 1000.0):
+        out = tmp_path / f"w{weight}"
+        train = TrainConfig(**{**SAC_TRAIN, "init_policy": "team_bc", "bc_weight": weight})
+        model = TeamSACRun(train, TaskConfig(), out, 0, False, lambda _: None).run(False)
+        actor, metadata = load_agent_actor(out / "final.agent.pt")
+        assert metadata["trained_on"]["algo"] == "team_sac" and actor.squash == "tanh"
+        np.testing.assert_allclose(actor.predict(obs)[0], shared_actor(model.actor).predict(obs)[0])
+        drift[weight] = float(np.abs(actor.predict(obs)[0] - start).mean())
+        history = json.loads((out / "eval_history.json").read_text())
+        assert history[0]["step"] == 0
+    assert drift[1000.0] < drift[0.0]
+
+
+def test_a_team_sac_run_resumes_with_its_replay_buffer(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    TeamSACRun(TrainConfig(**{**SAC_TRAIN, "total_steps": 150}), TaskConfig(), out, 0, False,
+               lambda _: None).run(False)  # fmt: skip
+    model = TeamSACRun(TrainConfig(**SAC_TRAIN), TaskConfig(), out, 0, False, lambda _: None).run(
+        True
+    )
+    assert model.num_timesteps == 300 and model.replay_buffer.size() >= 300 // 4
+    with pytest.raises(ConfigError, match="bc_weight"):
+        TeamSACRun(TrainConfig(**{**SAC_TRAIN, "bc_weight": 1.0}), TaskConfig(), out, 0)
