@@ -57,9 +57,12 @@ def clip_actor(path: Path) -> Path:
 
 
 def test_team_ppo_is_registered_with_its_run_class() -> None:
-    entry = algorithms.get("team_ppo")
-    assert entry.run_class is not None and entry.run_class() is TeamTrainingRun
-    assert algorithms.get("team_sac").run_class() is TeamSACRun  # type: ignore[misc]
+    from siege_mj.training.run import training_run
+
+    for name, run_class in (("team_ppo", TeamTrainingRun), ("team_sac", TeamSACRun)):
+        train = TrainConfig(**{**TINY_TRAIN, "algo": name, "ent_coef": 0.01})
+        assert type(training_run(train, TaskConfig(), Path("/nonexistent"), 0)) is run_class
+    assert algorithms.get("sac").run_class is None
     train, _ = load_train_config(ROOT / "baselines" / "team_ppo.toml")
     assert train.algo == "team_ppo" and train.team_sizes == (3, 4, 5, 6)
 

@@ -46,9 +46,10 @@ class Algorithm:
       coefficient, exploration noise, ...), beside the ones every off-policy algorithm takes
       (:func:`off_policy_kwargs`);
     - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config;
-    - ``run_class()``: the :class:`~siege_mj.training.run.TrainingRun` subclass that trains it,
-      where the default (off-policy SB3 on team envs, SB3 policy files) does not fit; ``build``
-      and ``model_kwargs`` are then that class's business.
+    - ``run_class``: ``"module:Class"``, the :class:`~siege_mj.training.run.TrainingRun`
+      subclass that trains it where the default (off-policy SB3 on whole-team envs, SB3 policy
+      files) does not fit; ``build`` and ``model_kwargs`` are then that class's business. A name,
+      not the class: training sits above the registry and is imported only to train.
     """
 
     name: str
@@ -58,7 +59,7 @@ class Algorithm:
     policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
     model_kwargs: Callable[[TrainConfig, Any], dict[str, Any]] = lambda train, vec_env: {}
     baseline_config: Path | None = None
-    run_class: Callable[[], type] | None = None
+    run_class: str | None = None
 
     def build(
         self,

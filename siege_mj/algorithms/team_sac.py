@@ -27,12 +27,6 @@ def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
     return TeamSACPolicy, {"hidden": int(options["hidden"])}
 
 
-def run_class() -> type:
-    from siege_mj.training.team import TeamSACRun
-
-    return TeamSACRun
-
-
 ALGORITHM = register(
     Algorithm(
         name="team_sac",
@@ -41,6 +35,6 @@ ALGORITHM = register(
         policy_options=policy_options,
         policy_spec=policy_spec,
         baseline_config=baseline_path("team_sac"),
-        run_class=run_class,
+        run_class="siege_mj.training.team:TeamSACRun",
     )
 )

@@ -32,6 +32,7 @@ seeds 0..99 that reports and regression tests use, so checkpoint selection never
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 import math
 import os
@@ -188,8 +189,11 @@ def training_run(
         algorithm = algorithms.get(train.algo)
     except algorithms.UnknownAlgorithmError as err:
         raise ConfigError(f"train.algo: {err}") from None
-    run_class = algorithm.run_class() if algorithm.run_class else TrainingRun
-    return run_class(train, task, run_dir, seed, progress, log)  # type: ignore[no-any-return]
+    run_class: type[TrainingRun] = TrainingRun
+    if algorithm.run_class:
+        module, name = algorithm.run_class.split(":")
+        run_class = getattr(importlib.import_module(module), name)
+    return run_class(train, task, run_dir, seed, progress, log)
 
 
 def _callback_class() -> Any:

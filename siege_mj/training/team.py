@@ -31,6 +31,7 @@ from typing import Any
 
 from siege_mj import algorithms
 from siege_mj.algorithms import BASELINES_DIR
+from siege_mj.algorithms.team_ppo import model_kwargs
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig
 from siege_mj.files import sha256_file
 from siege_mj.training.checkpoints import write_checkpoint
@@ -43,27 +44,6 @@ TEAM_OUTPUT_FILES = ("best.agent.pt", "best.agent.json", "final.agent.pt", "fina
 def team_sizes(train: TrainConfig, task: TaskConfig) -> tuple[int, ...]:
     """The team sizes a run trains on: ``[train] team_sizes``, or the task's ``n_pursuers``."""
     return train.team_sizes or (task.n_pursuers,)
-
-
-def ppo_policy_kwargs(train: TrainConfig) -> dict[str, Any]:
-    """SB3 ``ActorCriticPolicy`` arguments whose actor is ``SharedActor(squash="clip")``: the
-    shared ego-set encoder, one ReLU layer of ``net_arch[0]`` units for the actor and for the
-    value function, and the Gaussian's initial log std."""
-    from torch import nn
-
-    from siege_mj.policies.ego_set import EgoSetExtractor
-
-    hidden = int(train.net_arch[0])
-    return {
-        "features_extractor_class": EgoSetExtractor,
-        # The value function has an encoder of its own: through a shared one, its loss (returns
-        # of +-30 and more) reshaped the cloned actor's features, and the policy fell from 69 % to
-        # 8 % success in 400k steps (docs/decisions.md, "team_ppo").
-        "share_features_extractor": False,
-        "net_arch": {"pi": [hidden], "vf": [hidden]},
-        "activation_fn": nn.ReLU,
-        "log_std_init": train.log_std_init,
-    }
 
 
 def actor_into_ppo(actor: Any, policy: Any) -> None:
@@ -119,25 +99,6 @@ def ppo_actor(policy: Any) -> Any:
     actor.head[2].load_state_dict(policy.action_net.state_dict())
     actor.eval()
     return actor
-
-
-def model_kwargs(train: TrainConfig, seed: int, tensorboard_dir: Path | None) -> dict[str, Any]:
-    """PPO's constructor arguments from ``[train]`` (``batch_size``: minibatch of agent steps)."""
-    return {
-        "learning_rate": train.learning_rate,
-        "n_steps": train.n_steps,
-        "batch_size": train.batch_size,
-        "n_epochs": train.n_epochs,
-        "gamma": train.gamma,
-        "gae_lambda": train.gae_lambda,
-        "clip_range": train.clip_range,
-        "ent_coef": float(train.ent_coef),
-        "seed": seed,
-        "verbose": 0,
-        "device": "cpu",
-        "tensorboard_log": str(tensorboard_dir) if tensorboard_dir else None,
-        "policy_kwargs": ppo_policy_kwargs(train),
-    }
 
 
 def _freeze_actor(policy: Any, frozen: bool) -> None:
