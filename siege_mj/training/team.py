@@ -1,23 +1,23 @@
-"""``team_ppo``: one shared per-agent policy trained with PPO on batched worlds of several team sizes.
+"""Runs of the team algorithms: one shared per-agent policy trained on batched worlds of several
+team sizes at once (``[train] n_envs`` worlds of each of ``team_sizes``), evaluated at each size and
+exported as a shared actor file (``best.agent.pt``/``final.agent.pt``, which ``siege-mj eval`` and
+``bench`` load at any n).
 
-Every pursuer of every world is one env of a :func:`~siege_mj.envs.agents.MixedTeamVecEnv`
-(``[train] n_envs`` worlds of each of ``team_sizes``), seeing its ego observation, so the policy is
-IPPO's: one actor and one value function, both on the agent's own observation, each through an
-:class:`~siege_mj.policies.ego_set.EgoSetExtractor` of its own. SB3's ``num_timesteps``, and with it
-``total_steps``, ``eval_every_steps`` and ``checkpoint_every_steps``, count agent steps (one world
-step of n pursuers is n of them).
+- ``team_ppo`` (:class:`TeamTrainingRun`): PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv`,
+  every pursuer of every world one env seeing its ego observation: IPPO, an actor and a value
+  function on the agent's own observation, each through an
+  :class:`~siege_mj.policies.ego_set.EgoSetExtractor` of its own. Its steps count agent steps (a
+  world step of n pursuers is n). The actor is ``SharedActor(squash="clip")`` with PPO's weights;
+  ``init_policy`` starts it from a clone of that shape (``benchmarks/team_bc.py --squash clip``)
+  and ``vf_warmup_steps`` first fit the value function with the actor frozen.
+- ``team_sac`` (:class:`TeamSACRun`): SAC with a shared per-agent actor and a centralized
+  attention critic (:mod:`siege_mj.policies.team_sac`) on
+  :func:`~siege_mj.envs.agents.TeamWorldVecEnv`, one env per world; steps count world steps.
 
-The actor is :class:`~siege_mj.policies.ego_set.SharedActor` (``squash="clip"``) with PPO's
-weights, and that is what the run exports (``best.agent.pt``, ``final.agent.pt``, loaded by
-``siege-mj eval``/``bench`` at any n) and what the periodic evaluation plays, at every team size.
-``init_policy`` starts the actor from a shared actor file of the same shape (a clone:
-``benchmarks/team_bc.py --squash clip``), and ``vf_warmup_steps`` first fits the value function to
-it with the actor frozen, so that the first policy updates use sensible advantages.
-
-:class:`TeamTrainingRun` is :class:`~siege_mj.training.run.TrainingRun` with these parts replaced;
-its folder layout, ``--resume`` and Ctrl-C handling are the same, except that a checkpoint holds no
-replay buffer and a resumed run restarts its worlds (episodes from new seeds), so it continues the
-learning but not bit for bit (docs/decisions.md, "team_ppo").
+:class:`TeamRun` is :class:`~siege_mj.training.run.TrainingRun` with the env, the model, the
+evaluation and the exports replaced; the folder layout, config check, ``--resume`` and Ctrl-C
+handling are the same, except that a resumed run restarts its worlds (episodes from new seeds), so
+it continues the learning but not bit for bit (docs/decisions.md, "team_ppo and team_sac").
 """
 
 from __future__ import annotations
