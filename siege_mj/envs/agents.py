@@ -95,6 +95,35 @@ def SiegeAgentVecEnv(
     return _AgentVecEnv()
 
 
+def _flat_vec_env() -> type:
+    """An SB3 ``VecEnv`` base for envs computed as arrays, with no env objects to reach into."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    class _FlatVecEnv(VecEnv):
+        render_mode = None  # nothing to render: SB3 asks every VecEnv
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self, attr_name, value)
+
+        def env_method(
+            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+        ) -> list[Any]:
+            raise AttributeError(f"{type(self).__name__} has no env objects ({method_name!r})")
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            return [False] * len(self._indices(indices))
+
+        def _indices(self, indices: Any) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    return _FlatVecEnv
+
+
 def pad_ego(observations: np.ndarray, size: int) -> np.ndarray:
     """Ego observations (rows) padded with zeros (empty teammate blocks) to ``size`` values."""
     out = np.zeros((len(observations), size), dtype=np.float32)
@@ -115,8 +144,6 @@ def MixedTeamVecEnv(
     Env indices run through the first size's agents, then the next size's."""
     import dataclasses
 
-    from stable_baselines3.common.vec_env import VecEnv
-
     task = task or TaskConfig()
     parts = [
         SiegeAgentVecEnv(
@@ -128,9 +155,7 @@ def MixedTeamVecEnv(
     bounds = ego_observation_bounds(max(team_sizes))
     starts = np.cumsum([0] + [p.num_envs for p in parts])
 
-    class _MixedTeamVecEnv(VecEnv):
-        render_mode = None
-
+    class _MixedTeamVecEnv(_flat_vec_env()):  # type: ignore[misc]
         def __init__(self) -> None:
             self.num_envs = int(starts[-1])
             self.parts = parts
@@ -178,25 +203,6 @@ def MixedTeamVecEnv(
             for p in parts:
                 p.close()
 
-        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            return [getattr(self, attr_name)] * len(self._indices(indices))
-
-        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            setattr(self, attr_name, value)
-
-        def env_method(
-            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
-        ) -> list[Any]:
-            raise AttributeError(f"MixedTeamVecEnv has no per-agent env objects ({method_name!r})")
-
-        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-            return [False] * len(self._indices(indices))
-
-        def _indices(self, indices: Any) -> list[int]:
-            if indices is None:
-                return list(range(self.num_envs))
-            return [indices] if isinstance(indices, int) else list(indices)
-
     _MixedTeamVecEnv.__name__ = _MixedTeamVecEnv.__qualname__ = "MixedTeamVecEnv"
     return _MixedTeamVecEnv()
 
@@ -215,8 +221,6 @@ def TeamWorldVecEnv(
     (v, ω), ``(2 n_max,)``, of which a world of n uses the first 2n; the reward is the mean over its
     pursuers of their individual plus the cooperative term. It steps the worlds of
     :func:`MixedTeamVecEnv`, seeded the same way."""
-    from stable_baselines3.common.vec_env import VecEnv
-
     agents = MixedTeamVecEnv(team_sizes, n_worlds, backend, task, nthread, seed)
     n_max = max(team_sizes)
     size = agents.observation_space.shape[0]
@@ -229,9 +233,7 @@ def TeamWorldVecEnv(
     ]
     low, high = ego_observation_bounds(n_max)
 
-    class _TeamWorldVecEnv(VecEnv):
-        render_mode = None
-
+    class _TeamWorldVecEnv(_flat_vec_env()):  # type: ignore[misc]
         def __init__(self) -> None:
             self.num_envs = len(members)
             self.agents = agents
@@ -276,25 +278,6 @@ def TeamWorldVecEnv(
 
         def close(self) -> None:
             agents.close()
-
-        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            return [getattr(self, attr_name)] * len(self._indices(indices))
-
-        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            setattr(self, attr_name, value)
-
-        def env_method(
-            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
-        ) -> list[Any]:
-            raise AttributeError(f"TeamWorldVecEnv has no per-world env objects ({method_name!r})")
-
-        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-            return [False] * len(self._indices(indices))
-
-        def _indices(self, indices: Any) -> list[int]:
-            if indices is None:
-                return list(range(self.num_envs))
-            return [indices] if isinstance(indices, int) else list(indices)
 
     _TeamWorldVecEnv.__name__ = _TeamWorldVecEnv.__qualname__ = "TeamWorldVecEnv"
     return _TeamWorldVecEnv()
