@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from siege_mj.config import TaskConfig
-from siege_mj.envs.vector import _sb3_vec_env_class
+from siege_mj.envs.vector import _flat_vec_env, _sb3_vec_env_class
 from siege_mj.task.observation import ego_observation_bounds, ego_observations_of
 
 
@@ -93,35 +93,6 @@ def SiegeAgentVecEnv(
 
     _AgentVecEnv.__name__ = _AgentVecEnv.__qualname__ = "SiegeAgentVecEnv"
     return _AgentVecEnv()
-
-
-def _flat_vec_env() -> type:
-    """An SB3 ``VecEnv`` base for envs computed as arrays, with no env objects to reach into."""
-    from stable_baselines3.common.vec_env import VecEnv
-
-    class _FlatVecEnv(VecEnv):
-        render_mode = None  # nothing to render: SB3 asks every VecEnv
-
-        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            return [getattr(self, attr_name)] * len(self._indices(indices))
-
-        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            setattr(self, attr_name, value)
-
-        def env_method(
-            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
-        ) -> list[Any]:
-            raise AttributeError(f"{type(self).__name__} has no env objects ({method_name!r})")
-
-        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-            return [False] * len(self._indices(indices))
-
-        def _indices(self, indices: Any) -> list[int]:
-            if indices is None:
-                return list(range(self.num_envs))
-            return [indices] if isinstance(indices, int) else list(indices)
-
-    return _FlatVecEnv
 
 
 def pad_ego(observations: np.ndarray, size: int) -> np.ndarray:

@@ -273,18 +273,43 @@ def make_vector_env(num_envs: int = 1, backend: str = "mujoco", **kwargs: Any) -
 
 
 @functools.cache
-def _sb3_vec_env_class() -> type:
+def _flat_vec_env() -> type:
+    """An SB3 ``VecEnv`` base for envs computed as arrays, with no env objects to reach into."""
     from stable_baselines3.common.vec_env import VecEnv
 
-    class _SiegeVecEnv(VecEnv):
+    class _FlatVecEnv(VecEnv):
+        render_mode = None  # nothing to render: SB3 asks every VecEnv
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self, attr_name, value)
+
+        def env_method(
+            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+        ) -> list[Any]:
+            raise AttributeError(f"{type(self).__name__} has no env objects ({method_name!r})")
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            return [False] * len(self._indices(indices))
+
+        def _indices(self, indices: Any) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    return _FlatVecEnv
+
+
+def _sb3_vec_env_class() -> type:
+    class _SiegeVecEnv(_flat_vec_env()):  # type: ignore[misc]
         """``n_envs`` siege worlds as one stable-baselines3 ``VecEnv`` (batched simulation).
 
         Infos are SB3's list of dicts: ``terminal_observation`` and ``TimeLimit.truncated`` where
         an episode ended, with the single env's last info (``outcome``, ``episode`` metrics) merged
         in; running worlds get empty dicts, since SB3 reads only those keys.
         """
-
-        render_mode = None  # nothing to render: SB3 asks every VecEnv
 
         def __init__(
             self,
@@ -336,27 +361,6 @@ def _sb3_vec_env_class() -> type:
 
         def close(self) -> None:
             pass
-
-        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            return [getattr(self, attr_name)] * len(self._indices(indices))
-
-        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            setattr(self, attr_name, value)
-
-        def env_method(
-            self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
-        ) -> list[Any]:
-            raise AttributeError(
-                f"SiegeVecEnv has no per-world env objects; {method_name!r} cannot be called"
-            )
-
-        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-            return [False] * len(self._indices(indices))
-
-        def _indices(self, indices: Any) -> list[int]:
-            if indices is None:
-                return list(range(self.num_envs))
-            return [indices] if isinstance(indices, int) else list(indices)
 
     _SiegeVecEnv.__name__ = _SiegeVecEnv.__qualname__ = "SiegeVecEnv"
     return _SiegeVecEnv

@@ -367,30 +367,32 @@ class TrainingRun:
             "wall_s": self.wall_s(),
             **{k: v for k, v in summary.items() if k != "per_episode"},
         }
-        self.eval_history.append(point)
-        self.last_eval_step = int(model.num_timesteps)
-        for key in (
-            "success_rate",
-            "capture_time_s",
-            "collision_rate",
-            "escape_rate",
-            "timeout_rate",
-        ):
-            if summary.get(key) is not None:
-                logger.record(f"eval/{key}", summary[key])
-        logger.dump(model.num_timesteps)
-        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
-        if summary["success_rate"] > self.best_success:
-            self.best_success = summary["success_rate"]
-            tmp = self.run_dir / ".best_model.zip"
-            model.save(tmp)
-            os.replace(tmp, self.run_dir / "best_model.zip")
-            self._export_policy(model, "best")
+        keys = ("success_rate", "capture_time_s", "collision_rate", "escape_rate", "timeout_rate")
+        self.record_evaluation(model, logger, point, {k: summary.get(k) for k in keys})
         self.log(
             f"step {point['step']}: eval success {summary['success_rate']:.0%} "
             f"(best {self.best_success:.0%}), wall {point['wall_s'] / 60:.1f} min"
         )
         return point
+
+    def record_evaluation(
+        self, model: Any, logger: Any, point: dict[str, Any], scalars: dict[str, Any]
+    ) -> None:
+        """Keep an evaluation ``point`` (its ``success_rate`` picks the best model): the history
+        file, TensorBoard's ``eval/`` scalars (None: not recorded), and the best model's files."""
+        self.eval_history.append(point)
+        self.last_eval_step = int(model.num_timesteps)
+        for key, value in scalars.items():
+            if value is not None:
+                logger.record(f"eval/{key}", value)
+        logger.dump(model.num_timesteps)
+        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
+        if point["success_rate"] > self.best_success:
+            self.best_success = point["success_rate"]
+            tmp = self.run_dir / ".best_model.zip"
+            model.save(tmp)
+            os.replace(tmp, self.run_dir / "best_model.zip")
+            self._export_policy(model, "best")
 
     def _check_config(self, found: tuple[Path, dict[str, Any]] | None) -> None:
         """config.toml must match on resume, except ``total_steps`` (a larger one extends the

@@ -215,20 +215,9 @@ class TeamRun(TrainingRun):
             "worst_success_rate": min(s["success_rate"] for s in per_size.values()),
             "team_sizes": per_size,
         }
-        self.eval_history.append(point)
-        self.last_eval_step = int(model.num_timesteps)
-        for key in (*mean, "worst_success_rate"):
-            logger.record(f"eval/{key}", point[key])
-        for n, summary in per_size.items():
-            logger.record(f"eval/success_rate_n{n}", summary["success_rate"])
-        logger.dump(model.num_timesteps)
-        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
-        if point["success_rate"] > self.best_success:
-            self.best_success = point["success_rate"]
-            tmp = self.run_dir / ".best_model.zip"
-            model.save(tmp)
-            os.replace(tmp, self.run_dir / "best_model.zip")
-            self._export_policy(model, "best")
+        scalars = {key: point[key] for key in (*mean, "worst_success_rate")}
+        scalars.update({f"success_rate_n{n}": s["success_rate"] for n, s in per_size.items()})
+        self.record_evaluation(model, logger, point, scalars)
         sizes = ", ".join(f"n={n} {s['success_rate']:.0%}" for n, s in per_size.items())
         self.log(
             f"step {point['step']}: eval success {point['success_rate']:.0%} ({sizes}; best "
