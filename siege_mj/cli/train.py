@@ -38,7 +38,10 @@ def add_parser(subparsers: Any) -> None:
             "(checkpoints/), best_model.zip and final_model.zip. Ctrl-C or SIGTERM stops at the next "
             "exactly reproducible point and writes a checkpoint (twice: abort without one); "
             "--resume continues from the newest valid one bit for bit, and a larger --steps "
-            "extends a finished run."
+            "extends a finished run. The team algorithms (team_ppo, team_sac) train one shared "
+            "per-agent actor on worlds of [train] team_sizes at once and also write it as "
+            "best.agent.pt / final.agent.pt, which eval and bench run at any n; their --resume "
+            "continues from the checkpoint with new episodes, not bit for bit."
         ),
     )
     p.add_argument(
