@@ -38,7 +38,10 @@ def add_parser(subparsers: Any) -> None:
             "(checkpoints/), best_model.zip and final_model.zip. Ctrl-C or SIGTERM stops at the next "
             "exactly reproducible point and writes a checkpoint (twice: abort without one); "
             "--resume continues from the newest valid one bit for bit, and a larger --steps "
-            "extends a finished run."
+            "extends a finished run. The team algorithms (team_ppo, team_sac) train one shared "
+            "per-agent actor on worlds of [train] team_sizes at once and also write it as "
+            "best.agent.pt / final.agent.pt, which eval and bench run at any n; their --resume "
+            "continues from the checkpoint with new episodes, not bit for bit."
         ),
     )
     p.add_argument(
@@ -79,7 +82,7 @@ def run(args: argparse.Namespace) -> None:
 
     from siege_mj import algorithms
     from siege_mj.config import load_params_file, load_train_config
-    from siege_mj.training.run import TrainingRun, baseline_config_path
+    from siege_mj.training.run import baseline_config_path, training_run
 
     try:
         algorithms.get(args.algo)
@@ -103,6 +106,6 @@ def run(args: argparse.Namespace) -> None:
         Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
     )
     print(f"training {args.algo} ({config_path}) for {train.total_steps} steps -> {out}")
-    TrainingRun(train, task, out, seed=args.seed, progress=not args.no_progress).run(
+    training_run(train, task, out, seed=args.seed, progress=not args.no_progress).run(
         resume=args.resume
     )
