@@ -139,7 +139,7 @@ class TraditionalGains:
 # edge and a strong repulsion that starts just below the slots' spacing. The default gains'
 # failures at n = 5 and 6 are pursuer-pursuer collisions: their repulsion starts 20 mm below a
 # spacing that is itself only 38 mm above the collision distance at n = 6, and is weak
-# (results/teams/README.md, "A demonstrator for every team size").
+# (results/teams/README.md, "A controller for every team size").
 TEAM_GAINS = TraditionalGains(
     shrink_speed_mps=0.1, capture_radius_m=0.29, separation_gain=40.0, separation_margin_m=0.005
 )
