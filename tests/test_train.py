@@ -60,7 +60,12 @@ def interrupt_at(monkeypatch, step: int) -> None:
     monkeypatch.setattr(train_module, "_callback_class", patched)
 
 
-@pytest.mark.parametrize("algo", algorithms.names())
+# The algorithms trained on whole-team envs with SB3 policy files (the team algorithms, which
+# name their own run class, are tested in tests/test_team_rl.py).
+SINGLE_POLICY = [name for name in algorithms.names() if algorithms.get(name).run_class is None]
+
+
+@pytest.mark.parametrize("algo", SINGLE_POLICY)
 def test_uninterrupted_run_reaches_its_budget(tmp_path, algo):
     config = dataclasses.replace(TINY, algo=algo, total_steps=200)
     model = run(tmp_path / algo, config)
@@ -69,7 +74,7 @@ def test_uninterrupted_run_reaches_its_budget(tmp_path, algo):
     assert summary["num_timesteps"] == 200 and (tmp_path / algo / "final_model.zip").exists()
 
 
-@pytest.mark.parametrize("algo", algorithms.names())
+@pytest.mark.parametrize("algo", SINGLE_POLICY)
 def test_run_writes_policy_only_files_that_act_like_its_models(tmp_path, algo):
     """best.policy.pt / final.policy.pt load without trust and act exactly as the zips do."""
     config = dataclasses.replace(TINY, algo=algo, total_steps=200)
@@ -164,9 +169,12 @@ def test_committed_configs_load(path):
     train, task = load_train_config(path)
     assert train.algo in algorithms.names()
     assert task.observation in ("paper", "paper_bearing", "relative")
-    # The final configurations, and the chain steps named after them, use noisy demonstrations.
+    # The final configurations, and the chain steps named after them, use noisy demonstrations;
+    # the team algorithms start from a clone instead.
+    team = algorithms.get(train.algo).run_class is not None
     noisy = path.parent == BASELINES or re.match(r"((sac|td3)_)?1[123]_", path.stem) is not None
-    assert (train.demo_action_noise_std > 0) == noisy
+    assert (train.demo_action_noise_std > 0) == (noisy and not team)
+    assert not team or train.init_policy
 
 
 def test_kinematic_pretraining_then_mujoco(tmp_path):
