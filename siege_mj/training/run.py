@@ -572,7 +572,8 @@ class TrainingRun:
                 tensorboard_log=str(self.run_dir / "tb"),
             )
         )
-        model.load_replay_buffer(path / "replay_buffer.pkl")
+        if hasattr(model, "load_replay_buffer"):  # off-policy; PPO (team_ppo) keeps none
+            model.load_replay_buffer(path / "replay_buffer.pkl")
         self.eval_history = state["eval_history"]
         self.best_success = state["best_success"]
         self.last_eval_step = state["last_eval_step"]

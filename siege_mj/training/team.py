@@ -226,28 +226,6 @@ class TeamRun(TrainingRun):
         return point
 
     # -- the run ---------------------------------------------------------------------------------
-    def _load(self, path: Path, state: dict[str, Any], vec_env: Any) -> Any:
-        model = (
-            algorithms.get(self.train.algo)
-            .model_class()
-            .load(
-                path / "model.zip",
-                env=vec_env,
-                device="cpu",
-                tensorboard_log=str(self.run_dir / "tb"),
-            )
-        )
-        if hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(path / "replay_buffer.pkl")
-        self.eval_history = state["eval_history"]
-        self.best_success = state["best_success"]
-        self.last_eval_step = state["last_eval_step"]
-        self.wall_s_before = state["wall_s"]
-        self.last_checkpoint_step = int(model.num_timesteps)
-        (self.run_dir / "eval_history.json").write_text(json.dumps(self.eval_history, indent=1))
-        self.log(f"resumed from {path} at step {model.num_timesteps} (new episodes)")
-        return model
-
     def _run(self, found: tuple[Path, dict[str, Any]] | None) -> Any:
         from siege_mj.training.checkpoints import load_run_state
 
