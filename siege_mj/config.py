@@ -718,6 +718,8 @@ TRAIN_BOUNDS = {
     "clip_range": Bound(0.0, 10.0, "a PPO ratio clip", low_open=True),
     "log_std_init": Bound(-20.0, 2.0, "a log standard deviation in action units"),
     "vf_warmup_steps": _STEPS,
+    "proximity_penalty": Bound(0.0, 1e6, "a finite weight"),
+    "proximity_distance_m": _length(10.0, "a distance between pursuers"),
 }
 
 
@@ -795,6 +797,10 @@ class TrainConfig:
     log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
     init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
     vf_warmup_steps: int = 0  # team_ppo: the first N steps update the value function only
+    # team runs: each pursuer also loses this much per step and per teammate closer than
+    # proximity_distance_m, scaled to 1 at the collision distance (siege_mj/envs/agents.Proximity)
+    proximity_penalty: float = 0.0
+    proximity_distance_m: float = 0.27
 
     def __post_init__(self) -> None:
         check_fields(self, "train", TRAIN_BOUNDS)
@@ -805,7 +811,8 @@ class TrainConfig:
             ok = isinstance(self.ent_coef, float | int) and not isinstance(self.ent_coef, bool)
             if not (ok and math.isfinite(self.ent_coef) and self.ent_coef >= 0):  # type: ignore[arg-type]
                 raise ConfigError(
-                    f"train.ent_coef: team_ppo takes a fixed number >= 0, got {self.ent_coef!r}"
+                    f"train.ent_coef: team_ppo takes a fixed number >= 0 (PPO's entropy bonus; "
+                    f'"auto" is SAC\'s tuned one, the default), got {self.ent_coef!r}'
                 )
         else:
             check_ent_coef(self.ent_coef)
@@ -817,6 +824,11 @@ class TrainConfig:
                     )
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
+        if self.proximity_penalty and self.algo not in TEAM_UNSUPPORTED:
+            raise ConfigError(
+                f"train.proximity_penalty: only the team algorithms ({', '.join(TEAM_UNSUPPORTED)})"
+                f" have it; {self.algo} needs 0"
+            )
 
 
 def check_ent_coef(value: float | str) -> None:
@@ -843,7 +855,27 @@ def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
         raise ConfigError(f"{path}: unknown table {unknown[0]!r} (expected [train] and [task])")
     train = from_mapping(TrainConfig, data.get("train", {}), f"{path}: [train]")
     task = from_mapping(TaskConfig, data.get("task", {}), f"{path}: [task]")
+    try:
+        check_train_task(train, task)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
     return train, task
+
+
+def check_train_task(train: TrainConfig, task: TaskConfig) -> None:
+    """What ``[train]`` needs of ``[task]``: team sizes that its starts can hold, and a proximity
+    penalty that starts outside the collision distance."""
+    fixed = task.scenarios not in ("random", "wide")
+    if fixed and any(n != task.n_pursuers for n in train.team_sizes):
+        raise ConfigError(
+            f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
+            f"[{task.n_pursuers}] or empty"
+        )
+    if train.proximity_penalty and train.proximity_distance_m <= task.collision_distance_m:
+        raise ConfigError(
+            f"train.proximity_distance_m must be > task.collision_distance_m "
+            f"({task.collision_distance_m}), got {train.proximity_distance_m}"
+        )
 
 
 def _toml_value(value: Any) -> str:

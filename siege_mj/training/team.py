@@ -32,7 +32,7 @@ from typing import Any
 from siege_mj import algorithms
 from siege_mj.algorithms import BASELINES_DIR
 from siege_mj.algorithms.team_ppo import model_kwargs
-from siege_mj.config import ConfigError, TaskConfig, TrainConfig
+from siege_mj.config import ConfigError, TaskConfig, TrainConfig, check_train_task
 from siege_mj.files import sha256_file
 from siege_mj.training.checkpoints import write_checkpoint
 from siege_mj.training.resume_state import restore_rngs, snapshot_rngs
@@ -120,6 +120,14 @@ class TeamRun(TrainingRun):
     def make_env(self, env_seed: int) -> Any:
         raise NotImplementedError
 
+    def proximity(self) -> Any:
+        """The envs' :class:`~siege_mj.envs.agents.Proximity` penalty, or None."""
+        from siege_mj.envs.agents import Proximity
+
+        if not self.train.proximity_penalty:
+            return None
+        return Proximity(self.train.proximity_penalty, self.train.proximity_distance_m)
+
     def build(self, vec_env: Any) -> Any:
         raise NotImplementedError
 
@@ -133,13 +141,7 @@ class TeamRun(TrainingRun):
     def __init__(
         self, train: TrainConfig, task: TaskConfig, run_dir: Path, *args: Any, **kwargs: Any
     ):
-        if task.scenarios not in ("random", "wide") and any(
-            n != task.n_pursuers for n in team_sizes(train, task)
-        ):
-            raise ConfigError(
-                f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
-                f"[{task.n_pursuers}] or empty"
-            )
+        check_train_task(train, task)
         super().__init__(train, task, run_dir, *args, **kwargs)
         self.sizes = team_sizes(train, task)
         # checked before the run folder is touched
@@ -277,7 +279,7 @@ class TeamTrainingRun(TeamRun):
 
         return MixedTeamVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
-            nthread=self.train.torch_threads, seed=env_seed,
+            nthread=self.train.torch_threads, seed=env_seed, proximity=self.proximity(),
         )  # fmt: skip
 
     def build(self, vec_env: Any) -> Any:
@@ -326,7 +328,7 @@ class TeamSACRun(TeamRun):
 
         return TeamWorldVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
-            nthread=self.train.torch_threads, seed=env_seed,
+            nthread=self.train.torch_threads, seed=env_seed, proximity=self.proximity(),
         )  # fmt: skip
 
     def build(self, vec_env: Any) -> Any:
