@@ -720,8 +720,6 @@ TRAIN_BOUNDS = {
     "vf_warmup_steps": _STEPS,
     "proximity_penalty": Bound(0.0, 1e6, "a finite weight"),
     "proximity_distance_m": _length(10.0, "a distance between pursuers"),
-    "teacher_weight": Bound(0.0, 1e6, "a finite weight"),
-    "teacher_within_m": _length(10.0, "a distance between pursuers"),
 }
 
 
@@ -734,11 +732,7 @@ _NO_DEMONSTRATIONS = (
     "pretrain_kinematic_steps",
     "curriculum_steps",
 )
-TEAM_UNSUPPORTED = {
-    "team_ppo": (*_NO_DEMONSTRATIONS, "bc_weight"),
-    "team_sac": (*_NO_DEMONSTRATIONS, "teacher_weight"),
-}
-TEAM_ONLY = ("proximity_penalty", "teacher_weight")  # the other algorithms need these at 0
+TEAM_UNSUPPORTED = {"team_ppo": (*_NO_DEMONSTRATIONS, "bc_weight"), "team_sac": _NO_DEMONSTRATIONS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -807,11 +801,6 @@ class TrainConfig:
     # proximity_distance_m, scaled to 1 at the collision distance (siege_mj/envs/agents.Proximity)
     proximity_penalty: float = 0.0
     proximity_distance_m: float = 0.27
-    # team_ppo: also descend teacher_weight x the squared distance between the policy's mean
-    # action and TEAM_GAINS' on visited states with a teammate within teacher_within_m
-    # (siege_mj/training/teacher.py)
-    teacher_weight: float = 0.0
-    teacher_within_m: float = 0.3
 
     def __post_init__(self) -> None:
         check_fields(self, "train", TRAIN_BOUNDS)
@@ -835,12 +824,11 @@ class TrainConfig:
                     )
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
-        for name in TEAM_ONLY if self.algo not in TEAM_UNSUPPORTED else ():
-            if getattr(self, name):
-                raise ConfigError(
-                    f"train.{name}: only the team algorithms ({', '.join(TEAM_UNSUPPORTED)}) "
-                    f"have it; {self.algo} needs 0"
-                )
+        if self.proximity_penalty and self.algo not in TEAM_UNSUPPORTED:
+            raise ConfigError(
+                f"train.proximity_penalty: only the team algorithms ({', '.join(TEAM_UNSUPPORTED)})"
+                f" have it; {self.algo} needs 0"
+            )
 
 
 def check_ent_coef(value: float | str) -> None:

@@ -203,10 +203,6 @@ def test_team_ppo_configs_are_checked() -> None:
         TeamTrainingRun(tiny(), fixed, Path("/tmp/x"), 0)
     with pytest.raises(ConfigError, match="proximity_penalty: only the team algorithms"):
         TrainConfig(algo="sac", proximity_penalty=1.0)
-    with pytest.raises(ConfigError, match="teacher_weight: only the team algorithms"):
-        TrainConfig(algo="td3", teacher_weight=1.0)
-    with pytest.raises(ConfigError, match="teacher_weight: team_sac does not support it"):
-        TrainConfig(algo="team_sac", teacher_weight=1.0)
     close = tiny(proximity_penalty=1.0, proximity_distance_m=0.2)
     with pytest.raises(ConfigError, match=r"proximity_distance_m must be > task\.collision"):
         TeamTrainingRun(close, TaskConfig(), Path("/tmp/x"), 0)
@@ -325,76 +321,3 @@ def test_a_team_sac_run_resumes_with_its_replay_buffer(tmp_path: Path) -> None:
     assert model.num_timesteps == 300 and model.replay_buffer.size() >= 300 // 4
     with pytest.raises(ConfigError, match="bc_weight"):
         TeamSACRun(TrainConfig(**{**SAC_TRAIN, "bc_weight": 1.0}), TaskConfig(), out, 0)
-
-
-def test_the_teacher_labels_crowded_pursuers_with_team_gains_and_changes_no_episode() -> None:
-    from siege_mj.control.traditional import TEAM_GAINS, TraditionalController
-    from siege_mj.sim.drive import commands_to_action
-    from siege_mj.training.teacher import TeacherDataset, TeacherVecEnv
-
-    task = dataclasses.replace(TaskConfig(), scenarios="random")
-    plain = MixedTeamVecEnv((5, 6), 3, task=task, seed=4)
-    dataset = TeacherDataset(10_000, plain.observation_space.shape[0], seed=0)
-    taught = TeacherVecEnv(MixedTeamVecEnv((5, 6), 3, task=task, seed=4), dataset, within_m=0.3)
-    np.testing.assert_array_equal(taught.reset(), plain.reset())
-    # the labels are the controller's actions on the same states (the n = 5 worlds come first)
-    worlds = taught.venv.parts[0].worlds
-    poses, velocities = worlds.measured_poses, worlds.velocities
-    commands = TraditionalController(
-        taught.venv.parts[0].config, 3, gains=TEAM_GAINS
-    ).world_commands(
-        np.arange(3), poses[:, -1], velocities[:, -1], poses[:, :-1], velocities[:, :-1]
-    )
-    expected = commands_to_action(commands.reshape(-1, 2), task.vehicle).reshape(-1, 2)
-    np.testing.assert_array_equal(taught.labels[:15], expected)
-    actions = np.random.default_rng(1).uniform(-1, 1, (60, plain.num_envs, 2)).astype(np.float32)
-    added = 0
-    for step_actions in actions:
-        crowded = taught.close_to_mate.copy()
-        before = len(dataset)
-        first = plain.step(step_actions)
-        second = taught.step(step_actions)
-        for a, b in zip(first[:3], second[:3], strict=True):
-            np.testing.assert_array_equal(a, b)
-        added += len(dataset) - before
-        assert len(dataset) - before == crowded.sum()
-    assert added > 0
-    # every kept row has a teammate within 0.3 m: a block's x, y in the agent's frame
-    mates = dataset.observations[: len(dataset), 7:].reshape(len(dataset), -1, 8)
-    present = (mates != 0).any(axis=-1)
-    nearest = np.where(present, np.hypot(mates[..., 0], mates[..., 1]), np.inf).min(axis=1)
-    assert (nearest < 0.3 + 1e-6).all()
-
-
-def test_the_teacher_term_pulls_the_mean_action_to_the_labels_once_the_actor_learns() -> None:
-    from stable_baselines3 import PPO
-
-    from siege_mj.algorithms.team_ppo import model_kwargs
-    from siege_mj.training.teacher import TeacherDataset, install_teacher_term
-    from siege_mj.training.team import _freeze_actor
-
-    env = MixedTeamVecEnv((3,), 2, seed=0)
-    model = PPO("MlpPolicy", env, **model_kwargs(tiny(learning_rate=1e-3, batch_size=96), 0, None))
-    observations = env.reset()
-    dataset = TeacherDataset(100, observations.shape[1], seed=0)
-    dataset.add(observations, np.full((len(observations), 2), 0.5, np.float32))
-    install_teacher_term(model, dataset, weight=1.0, batch_size=6)
-    policy = model.policy
-
-    def error() -> float:
-        with th.no_grad():
-            mean = policy.get_distribution(th.as_tensor(observations)).distribution.mean
-        return float(((mean - 0.5) ** 2).mean())
-
-    def steps(k: int) -> None:
-        for _ in range(k):
-            policy.optimizer.zero_grad()
-            policy.optimizer.step()
-
-    start = error()
-    _freeze_actor(policy, True)
-    steps(20)
-    assert error() == start  # the value warm-up: no teacher term
-    _freeze_actor(policy, False)
-    steps(50)
-    assert error() < 0.2 * start

@@ -277,17 +277,10 @@ class TeamTrainingRun(TeamRun):
     def make_env(self, env_seed: int) -> Any:
         from siege_mj.envs.agents import MixedTeamVecEnv
 
-        env = MixedTeamVecEnv(
+        return MixedTeamVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
             nthread=self.train.torch_threads, seed=env_seed, proximity=self.proximity(),
         )  # fmt: skip
-        if not self.train.teacher_weight:
-            return env
-        from siege_mj.training.teacher import TeacherDataset, TeacherVecEnv
-
-        # about 15 rollouts of crowded rows; a resumed run collects them anew
-        self.teacher_dataset = TeacherDataset(200_000, env.observation_space.shape[0], env_seed)
-        return TeacherVecEnv(env, self.teacher_dataset, self.train.teacher_within_m)
 
     def build(self, vec_env: Any) -> Any:
         from stable_baselines3 import PPO
@@ -303,12 +296,6 @@ class TeamTrainingRun(TeamRun):
         return ppo_actor(model.policy)
 
     def learn(self, model: Any, fresh: bool) -> None:
-        if self.train.teacher_weight:
-            from siege_mj.training.teacher import install_teacher_term
-
-            install_teacher_term(
-                model, self.teacher_dataset, self.train.teacher_weight, self.train.batch_size
-            )
         warmup = min(self.train.vf_warmup_steps, self.train.total_steps)
         if model.num_timesteps < warmup:
             _freeze_actor(model.policy, True)
