@@ -796,7 +796,7 @@ class TrainConfig:
     clip_range: float = 0.1
     log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
     init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
-    vf_warmup_steps: int = 0  # team_ppo: the first N steps update the value function only
+    vf_warmup_steps: int = 0  # the first N steps update only the value function (team_sac: critic)
     # team runs: each pursuer also loses this much per step and per teammate closer than
     # proximity_distance_m, scaled to 1 at the collision distance (siege_mj/envs/agents.Proximity)
     proximity_penalty: float = 0.0

@@ -311,6 +311,28 @@ def test_team_sac_starts_from_team_bc_and_its_prior_term_keeps_it_there(tmp_path
     assert drift[1000.0] < drift[0.0]
 
 
+def test_team_sacs_warm_up_trains_the_critic_and_keeps_the_actor(tmp_path: Path) -> None:
+    from siege_mj.evaluation.policies import resolve_agent_actor
+
+    obs = MixedTeamVecEnv((3, 5), 1, seed=1).reset()
+    train = TrainConfig(
+        **{**SAC_TRAIN, "init_policy": "team_bc", "bc_weight": 1.0, "vf_warmup_steps": 300}
+    )
+    run_ = TeamSACRun(train, TaskConfig(), tmp_path / "run", 0, False, lambda _: None)
+    model = run_.run(False)
+    # the whole run was the critic's warm-up (with the prior term installed): the actor is team_bc
+    np.testing.assert_allclose(
+        shared_actor(model.actor).predict(obs)[0], resolve_agent_actor("team_bc").predict(obs)[0]
+    )
+    fresh = TeamSACRun(train, TaskConfig(), tmp_path / "other", 0, False, lambda _: None)
+    built = fresh.build(fresh._make_env(0, 0))
+    moved = [
+        not th.equal(a, b)
+        for a, b in zip(model.critic.parameters(), built.critic.parameters(), strict=True)
+    ]
+    assert any(moved)
+
+
 def test_a_team_sac_run_resumes_with_its_replay_buffer(tmp_path: Path) -> None:
     out = tmp_path / "run"
     TeamSACRun(TrainConfig(**{**SAC_TRAIN, "total_steps": 150}), TaskConfig(), out, 0, False,

@@ -9,7 +9,8 @@ exported as a shared actor file (``best.agent.pt``/``final.agent.pt``, which ``s
   :class:`~siege_mj.policies.ego_set.EgoSetExtractor` of its own. Its steps count agent steps (a
   world step of n pursuers is n). The actor is ``SharedActor(squash="clip")`` with PPO's weights;
   ``init_policy`` starts it from a clone of that shape (``benchmarks/team_bc.py --squash clip``)
-  and ``vf_warmup_steps`` first fit the value function with the actor frozen.
+  and ``vf_warmup_steps`` first fit the value function with the actor frozen (team_sac's critic
+  likewise).
 - ``team_sac`` (:class:`TeamSACRun`): SAC with a shared per-agent actor and a centralized
   attention critic (:mod:`siege_mj.policies.team_sac`) on
   :func:`~siege_mj.envs.agents.TeamWorldVecEnv`, one env per world; steps count world steps.
@@ -134,7 +135,20 @@ class TeamRun(TrainingRun):
     def actor(self, model: Any) -> Any:
         raise NotImplementedError
 
+    def freeze_actor(self, model: Any, frozen: bool) -> None:
+        """Stop (or resume) the actor's learning; its value function or critic still learns."""
+        raise NotImplementedError
+
     def learn(self, model: Any, fresh: bool) -> None:
+        """``vf_warmup_steps`` with the actor frozen (the value function or critic fits the
+        starting actor first), then the rest of ``total_steps``."""
+        warmup = min(self.train.vf_warmup_steps, self.train.total_steps)
+        if model.num_timesteps < warmup:
+            self.freeze_actor(model, True)
+            self._learn(model, warmup - int(model.num_timesteps), fresh)
+            self.freeze_actor(model, False)
+            self.log(f"step {model.num_timesteps}: value warm-up done, the actor learns from now")
+            fresh = False
         if model.num_timesteps < self.train.total_steps:
             self._learn(model, self.train.total_steps - int(model.num_timesteps), fresh)
 
@@ -295,15 +309,8 @@ class TeamTrainingRun(TeamRun):
     def actor(self, model: Any) -> Any:
         return ppo_actor(model.policy)
 
-    def learn(self, model: Any, fresh: bool) -> None:
-        warmup = min(self.train.vf_warmup_steps, self.train.total_steps)
-        if model.num_timesteps < warmup:
-            _freeze_actor(model.policy, True)
-            self._learn(model, warmup - int(model.num_timesteps), fresh)
-            _freeze_actor(model.policy, False)
-            self.log(f"step {model.num_timesteps}: value warm-up done, the actor learns from now")
-            fresh = False
-        super().learn(model, fresh)
+    def freeze_actor(self, model: Any, frozen: bool) -> None:
+        _freeze_actor(model.policy, frozen)
 
 
 class TeamSACRun(TeamRun):
@@ -358,6 +365,11 @@ class TeamSACRun(TeamRun):
 
         return shared_actor(model.actor)
 
+    def freeze_actor(self, model: Any, frozen: bool) -> None:
+        # SB3 still computes the actor's loss, but a frozen actor has no gradient to step
+        for parameter in model.actor.parameters():
+            parameter.requires_grad_(not frozen)
+
     def learn(self, model: Any, fresh: bool) -> None:
         if self.train.bc_weight > 0:
             install_prior_regularizer(model, self.init_actor, self.train.bc_weight)
@@ -377,6 +389,8 @@ def install_prior_regularizer(model: Any, prior: Any, weight: float) -> None:
     n_max = model.actor.n_max
 
     def step_with_prior(*args: Any, **kwargs: Any) -> Any:
+        if not next(model.actor.parameters()).requires_grad:  # the critic's warm-up
+            return sb3_step(*args, **kwargs)
         obs = model.replay_buffer.sample(model.batch_size).observations
         rows = obs.reshape(-1, obs.shape[-1] // n_max)
         present = (rows != 0).any(dim=-1)
