@@ -443,7 +443,6 @@ TRAIN_BAD = {
     "backend": '"bullet"',
     "critic": '"big"',
     "actor_std_head": '"wide"',
-    "proximity_penalty": "1.0",  # the team algorithms' only
 }
 TEAM_TRAIN_BAD = {  # team_ppo's own keys, and what it refuses
     "team_sizes": "[2]",
@@ -462,9 +461,8 @@ TEAM_TRAIN_BAD = {  # team_ppo's own keys, and what it refuses
     "init_policy  ": '"baselines/team_ppo.toml"',
     "demo_transitions": "100",
     "curriculum_steps": "100",
-    "proximity_penalty": "-1",
-    "proximity_distance_m": "0",
-    "proximity_penalty ": "1.0\nproximity_distance_m = 0.2\nent_coef = 0.0",  # < collision_m
+    # [task] after the key: fixed starts hold one team size
+    "team_sizes   ": '[3, 4]\nent_coef = 0.0\n[task]\nscenarios = "paper"',
 }
 HUGE = "1" + "0" * 400  # a 401-digit integer: JSON reads it, float() overflows
 SCENARIOS_BAD = {

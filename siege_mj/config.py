@@ -718,8 +718,6 @@ TRAIN_BOUNDS = {
     "clip_range": Bound(0.0, 10.0, "a PPO ratio clip", low_open=True),
     "log_std_init": Bound(-20.0, 2.0, "a log standard deviation in action units"),
     "vf_warmup_steps": _STEPS,
-    "proximity_penalty": Bound(0.0, 1e6, "a finite weight"),
-    "proximity_distance_m": _length(10.0, "a distance between pursuers"),
 }
 
 
@@ -797,10 +795,6 @@ class TrainConfig:
     log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
     init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
     vf_warmup_steps: int = 0  # the first N steps update only the value function (team_sac: critic)
-    # team runs: each pursuer also loses this much per step and per teammate closer than
-    # proximity_distance_m, scaled to 1 at the collision distance (siege_mj/envs/agents.Proximity)
-    proximity_penalty: float = 0.0
-    proximity_distance_m: float = 0.27
 
     def __post_init__(self) -> None:
         check_fields(self, "train", TRAIN_BOUNDS)
@@ -824,11 +818,6 @@ class TrainConfig:
                     )
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
-        if self.proximity_penalty and self.algo not in TEAM_UNSUPPORTED:
-            raise ConfigError(
-                f"train.proximity_penalty: only the team algorithms ({', '.join(TEAM_UNSUPPORTED)})"
-                f" have it; {self.algo} needs 0"
-            )
 
 
 def check_ent_coef(value: float | str) -> None:
@@ -863,18 +852,12 @@ def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
 
 
 def check_train_task(train: TrainConfig, task: TaskConfig) -> None:
-    """What ``[train]`` needs of ``[task]``: team sizes that its starts can hold, and a proximity
-    penalty that starts outside the collision distance."""
+    """What ``[train]`` needs of ``[task]``: team sizes that its starts can hold."""
     fixed = task.scenarios not in ("random", "wide")
     if fixed and any(n != task.n_pursuers for n in train.team_sizes):
         raise ConfigError(
             f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
             f"[{task.n_pursuers}] or empty"
-        )
-    if train.proximity_penalty and train.proximity_distance_m <= task.collision_distance_m:
-        raise ConfigError(
-            f"train.proximity_distance_m must be > task.collision_distance_m "
-            f"({task.collision_distance_m}), got {train.proximity_distance_m}"
         )
 
 

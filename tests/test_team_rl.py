@@ -201,40 +201,6 @@ def test_team_ppo_configs_are_checked() -> None:
     fixed = dataclasses.replace(TaskConfig(), scenarios="paper")
     with pytest.raises(Exception, match="team_sizes"):
         TeamTrainingRun(tiny(), fixed, Path("/tmp/x"), 0)
-    with pytest.raises(ConfigError, match="proximity_penalty: only the team algorithms"):
-        TrainConfig(algo="sac", proximity_penalty=1.0)
-    close = tiny(proximity_penalty=1.0, proximity_distance_m=0.2)
-    with pytest.raises(ConfigError, match=r"proximity_distance_m must be > task\.collision"):
-        TeamTrainingRun(close, TaskConfig(), Path("/tmp/x"), 0)
-
-
-def test_the_proximity_penalty_falls_on_the_pursuers_that_come_close() -> None:
-    from siege_mj.envs.agents import Proximity, SiegeAgentVecEnv, pair_members, proximity_penalties
-
-    proximity = Proximity(2.0, 0.3)
-    # pairs of 4 pursuers: (0,1) (0,2) (0,3) (1,2) (1,3) (2,3); only (0,2) inside 0.3 m, halfway
-    distances = np.array([[0.5, 0.25, 0.9, 0.31, 1.0, 0.4]])
-    penalties = proximity_penalties(distances, pair_members(4), proximity, collision_m=0.2)
-    np.testing.assert_allclose(penalties, [[1.0, 0.0, 1.0, 0.0]])
-
-    task = dataclasses.replace(TaskConfig(), n_pursuers=6, scenarios="random")
-    plain = SiegeAgentVecEnv(4, task=task, seed=3)
-    shaped = SiegeAgentVecEnv(4, task=task, seed=3, proximity=Proximity(1.0, 0.27))
-    plain.reset(), shaped.reset()
-    actions = np.random.default_rng(0).uniform(-1, 1, (40, plain.num_envs, 2)).astype(np.float32)
-    penalized = 0
-    for step_actions in actions:  # same worlds, same actions: only the rewards differ
-        obs, reward, done, _ = plain.step(step_actions)
-        shaped_obs, shaped_reward, _, _ = shaped.step(step_actions)
-        np.testing.assert_array_equal(shaped_obs, obs)
-        expected = proximity_penalties(
-            shaped.worlds.judgement.pair_distances, pair_members(6), Proximity(1.0, 0.27), 0.232
-        ).reshape(-1)
-        # a world that ended has restarted: its geometry is the new start's, not the penalized one
-        running = ~done
-        np.testing.assert_allclose((reward - shaped_reward)[running], expected[running], atol=1e-5)
-        penalized += int((expected[running] > 0).sum())
-    assert penalized > 0  # random actions from crowded starts do come close
 
 
 SAC_TRAIN = {

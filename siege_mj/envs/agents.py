@@ -14,17 +14,10 @@ PettingZoo env, one world at a time.
 ``VecEnv``: every observation is padded with all-zero teammate blocks to the largest team's size,
 which :class:`~siege_mj.policies.ego_set.EgoSetEncoder` ignores, so one policy trains on all of
 them in one batch.
-
-A :class:`Proximity` penalty is a training aid of these envs only (the task's reward and its
-outcomes are unchanged): each pursuer also loses, every step, ``weight`` times how far each
-teammate is inside ``distance_m`` (1 per teammate at the collision distance). Unlike the shared
-collision penalty it falls on the pursuers that come close, before they collide
-(docs/decisions.md, "team_ppo's proximity penalty").
 """
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -33,35 +26,6 @@ import numpy as np
 from siege_mj.config import TaskConfig
 from siege_mj.envs.vector import _flat_vec_env, _sb3_vec_env_class
 from siege_mj.task.observation import ego_observation_bounds, ego_observations_of
-
-
-@dataclasses.dataclass(frozen=True)
-class Proximity:
-    """Each pursuer's per-step penalty ``weight * sum_j clip((distance_m - d_ij) / (distance_m -
-    collision_distance_m), 0)`` over its teammates j (``[train] proximity_penalty`` and
-    ``proximity_distance_m``)."""
-
-    weight: float
-    distance_m: float
-
-
-def pair_members(n: int) -> np.ndarray:
-    """(n (n - 1) / 2, n) 0/1 matrix: row k marks the two pursuers of pair k, in the order of
-    :class:`~siege_mj.task.rules.Judgement`'s ``pair_distances`` (i < j, i major)."""
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    members = np.zeros((len(pairs), n))
-    for k, (i, j) in enumerate(pairs):
-        members[k, i] = members[k, j] = 1.0
-    return members
-
-
-def proximity_penalties(
-    pair_distances: np.ndarray, members: np.ndarray, proximity: Proximity, collision_m: float
-) -> np.ndarray:
-    """(W, n) :class:`Proximity` penalties (>= 0) of each pursuer from (W, pairs) distances and
-    the :func:`pair_members` matrix."""
-    depth = (proximity.distance_m - pair_distances) / (proximity.distance_m - collision_m)
-    return proximity.weight * np.clip(depth, 0.0, None) @ members
 
 
 def _ego_rows(worlds: Any, world_ids: Any) -> np.ndarray:
@@ -74,10 +38,8 @@ def SiegeAgentVecEnv(
     task: TaskConfig | None = None,
     nthread: int | None = None,
     seed: int = 0,
-    proximity: Proximity | None = None,
 ) -> Any:
-    """An SB3 ``VecEnv`` of ``n_worlds`` batched worlds x n pursuers (see the module docstring),
-    with an optional :class:`Proximity` penalty in the rewards."""
+    """An SB3 ``VecEnv`` of ``n_worlds`` batched worlds x n pursuers (see the module docstring)."""
     from stable_baselines3.common.vec_env import VecEnv
 
     base = _sb3_vec_env_class()
@@ -95,7 +57,6 @@ def SiegeAgentVecEnv(
                 gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
             )
             self._seeds = seed  # the worlds' first seed, as in SiegeVecEnv
-            self._pair_members = pair_members(self.n)
 
         def _all_ego(self) -> np.ndarray:
             return _ego_rows(self.worlds, range(self.runner.n_worlds))
@@ -112,15 +73,7 @@ def SiegeAgentVecEnv(
             flat = np.asarray(self._actions, dtype=float).reshape(runner.n_worlds, 2 * n)
             _, _, terminated, truncated, ended, _ = runner.step(flat)
             j = self.worlds.judgement
-            rewards = j.individual + j.cooperative[:, None]
-            if proximity is not None and proximity.weight > 0:
-                rewards = rewards - proximity_penalties(
-                    j.pair_distances,
-                    self._pair_members,
-                    proximity,
-                    self.config.collision_distance_m,
-                )
-            rewards = rewards.reshape(-1).astype(np.float32)
+            rewards = (j.individual + j.cooperative[:, None]).reshape(-1).astype(np.float32)
             infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
             if ended.size:
                 final = _ego_rows(self.worlds, ended)  # before the restart replaces the states
@@ -156,20 +109,16 @@ def MixedTeamVecEnv(
     task: TaskConfig | None = None,
     nthread: int | None = None,
     seed: int = 0,
-    proximity: Proximity | None = None,
 ) -> Any:
     """One SB3 ``VecEnv`` of :func:`SiegeAgentVecEnv` envs, ``n_worlds`` worlds of each team size
     (the k-th size's worlds seeded from ``seed + 100_000 k``), observations padded to the largest.
     Env indices run through the first size's agents, then the next size's."""
+    import dataclasses
+
     task = task or TaskConfig()
     parts = [
         SiegeAgentVecEnv(
-            n_worlds,
-            backend,
-            dataclasses.replace(task, n_pursuers=n),
-            nthread,
-            seed + 100_000 * k,
-            proximity,
+            n_worlds, backend, dataclasses.replace(task, n_pursuers=n), nthread, seed + 100_000 * k
         )
         for k, n in enumerate(team_sizes)
     ]
@@ -236,7 +185,6 @@ def TeamWorldVecEnv(
     task: TaskConfig | None = None,
     nthread: int | None = None,
     seed: int = 0,
-    proximity: Proximity | None = None,
 ) -> Any:
     """One SB3 ``VecEnv`` env per world, ``n_worlds`` worlds of each team size, for a centralized
     critic: the observation is every pursuer's ego observation (padded to the largest team's size)
@@ -244,7 +192,7 @@ def TeamWorldVecEnv(
     (v, ω), ``(2 n_max,)``, of which a world of n uses the first 2n; the reward is the mean over its
     pursuers of their individual plus the cooperative term. It steps the worlds of
     :func:`MixedTeamVecEnv`, seeded the same way."""
-    agents = MixedTeamVecEnv(team_sizes, n_worlds, backend, task, nthread, seed, proximity)
+    agents = MixedTeamVecEnv(team_sizes, n_worlds, backend, task, nthread, seed)
     n_max = max(team_sizes)
     size = agents.observation_space.shape[0]
     # agent rows of each world, in MixedTeamVecEnv's order

@@ -121,14 +121,6 @@ class TeamRun(TrainingRun):
     def make_env(self, env_seed: int) -> Any:
         raise NotImplementedError
 
-    def proximity(self) -> Any:
-        """The envs' :class:`~siege_mj.envs.agents.Proximity` penalty, or None."""
-        from siege_mj.envs.agents import Proximity
-
-        if not self.train.proximity_penalty:
-            return None
-        return Proximity(self.train.proximity_penalty, self.train.proximity_distance_m)
-
     def build(self, vec_env: Any) -> Any:
         raise NotImplementedError
 
@@ -293,7 +285,7 @@ class TeamTrainingRun(TeamRun):
 
         return MixedTeamVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
-            nthread=self.train.torch_threads, seed=env_seed, proximity=self.proximity(),
+            nthread=self.train.torch_threads, seed=env_seed,
         )  # fmt: skip
 
     def build(self, vec_env: Any) -> Any:
@@ -335,7 +327,7 @@ class TeamSACRun(TeamRun):
 
         return TeamWorldVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
-            nthread=self.train.torch_threads, seed=env_seed, proximity=self.proximity(),
+            nthread=self.train.torch_threads, seed=env_seed,
         )  # fmt: skip
 
     def build(self, vec_env: Any) -> Any:
