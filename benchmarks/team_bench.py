@@ -6,7 +6,10 @@ and collision rates; the Traditional controller with its default gains is the pa
 ``traditional_team`` the same controller with TEAM_GAINS.
 
     python benchmarks/team_bench.py [--policies traditional,traditional_team,team_bc,...]
-        [--ns 3,4,5,6] [--episodes 100] [--backend mujoco] [--scenarios random]
+        [--ns 3,4,5,6] [--episodes 100] [--backend mujoco] [--scenarios random] [--first-seed 0]
+
+``--first-seed`` moves the random starts (a validation set beside the bench's seeds 0..99 to choose
+between checkpoints; the held-out sets, files of 100 starts, are then left out).
 """
 
 from __future__ import annotations
@@ -31,14 +34,17 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--backend", default="mujoco", choices=("mujoco", "kinematic"))
     parser.add_argument("--scenarios", default="random", help="the starts at every n")
+    parser.add_argument("--first-seed", type=int, default=0, help="seed of the first start")
     args = parser.parse_args()
     policies = args.policies.split(",")
     rows = [(int(n), args.scenarios) for n in args.ns.split(",")]
-    if any(n == 3 for n, _ in rows):
+    if any(n == 3 for n, _ in rows) and args.first_seed == 0:
         rows += [(3, str(RESULTS / name)) for name in HELDOUT]
+    seeds = range(args.first_seed, args.first_seed + args.episodes)
     started = time.perf_counter()
     print(
-        f"{args.episodes} episodes per row (seeds 0..{args.episodes - 1}), {args.backend} backend"
+        f"{args.episodes} episodes per row (seeds {seeds.start}..{seeds.stop - 1}), "
+        f"{args.backend} backend"
     )
     print("success / collisions per policy\n")
     print("| n | starts | " + " | ".join(policies) + " |")
@@ -48,7 +54,7 @@ def main() -> None:
         cells = []
         for name in policies:
             summary = evaluate(
-                resolve_policy(name, task), task, args.backend, range(args.episodes),
+                resolve_policy(name, task), task, args.backend, seeds,
                 progress=False, policy_name=name,
             ).summary  # fmt: skip
             cells.append(f"{summary['success_rate']:.0%} / {summary['collision_rate']:.0%}")

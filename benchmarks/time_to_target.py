@@ -1,9 +1,9 @@
 """When a run's own evaluations first reached a success rate: steps and wall time (issue 15's
 "time to 90 %"), from ``eval_history.json`` files of runs that continue one another.
 
-Each ``--runs FILE[@STEP]`` is one stage; a later stage starts from the earlier one's evaluation
-at STEP (default: its last), so the steps and wall time up to that evaluation are added to the
-later stage's. For each stage it prints the first evaluation whose mean success over the team
+Each ``--runs FILE[@STEP]`` is one stage; a later stage starts from the earlier one's model at
+STEP (default: its last evaluation), so the steps and wall time of the earlier stage's last
+evaluation at or before STEP are added to the later stage's. For each stage it prints the first evaluation whose mean success over the team
 sizes, and the first whose worst team size, reached ``--target``.
 
     python benchmarks/time_to_target.py --runs results/teams/team_ppo_eval_history.json@6605280
@@ -47,10 +47,10 @@ def main() -> None:
             print(f"| {Path(path).name} | {len(history)} | {cells} |")
         end = history[-1]
         if until:
-            matches = [p for p in history if p["step"] == int(until)]
+            matches = [p for p in history if p["step"] <= int(until)]
             if not matches:
-                parser.error(f"{path} has no evaluation at step {until}")
-            end = matches[0]
+                parser.error(f"{path} has no evaluation at or before step {until}")
+            end = matches[-1]
         steps_before += end["step"]
         wall_before += end["wall_s"]
 

@@ -571,7 +571,8 @@ def resolve_policy(
     An SB3 ``.zip`` path loads only with ``trust`` (:func:`require_trust`); names and
     ``.policy.pt`` files need none.
     """
-    text = os.fspath(name_or_path)
+    # a path inside a list (``--policies a,~/b``) reaches us without the shell's ~ expansion
+    text = os.path.expanduser(os.fspath(name_or_path))
     if text in POLICY_FACTORIES:
         return POLICY_FACTORIES[text](task)
     if text in SHIPPED_POLICIES:
