@@ -176,7 +176,8 @@ def test_torchrl_pettingzoo_wrapper_passes_check_env_specs(agent_observation: st
     )
     assert env.group_map == {"pursuer": ["pursuer_0", "pursuer_1", "pursuer_2"]}
     check_env_specs(env)
-    rollout = env.rollout(5)
+    # random actions can end an episode within 5 steps (a collision): roll on through the reset
+    rollout = env.rollout(5, break_when_any_done=False)
     assert rollout["pursuer", "observation"].shape[:2] == (5, 3)
 
 
