@@ -302,6 +302,7 @@ def _flat_vec_env() -> type:
     return _FlatVecEnv
 
 
+@functools.cache
 def _sb3_vec_env_class() -> type:
     class _SiegeVecEnv(_flat_vec_env()):  # type: ignore[misc]
         """``n_envs`` siege worlds as one stable-baselines3 ``VecEnv`` (batched simulation).
