@@ -346,6 +346,7 @@ TASK_BAD = {
     "reward.shaping_gamma ": "nan",
     "reward.kind": '"bogus"',
     "reward.angle_unit": '"grad"',
+    "reward.collision_credit": '"shared"',
     "capture.d_min_m": "nan",
     "capture.d_max_m": "1e300",
     "capture.d_max_m ": "0.1",

@@ -490,6 +490,8 @@ class EvaderConfig:
 
 REWARD_KINDS = ("paper", "shaped", "traditional")
 ANGLE_UNITS = ("radians", "degrees")
+# Who of a team bears the collision penalty in the per-agent rewards (docs/decisions.md).
+COLLISION_CREDITS = ("team", "involved")
 
 
 # A NaN or infinite weight makes every return NaN or infinite: learning stops without an error.
@@ -518,6 +520,12 @@ class RewardConfig:
     ``shaped``: the paper's dense terms as a potential Φ, reward γΦ(s') − Φ(s) plus the sparse terms,
     so that ending an episode early is never attractive (docs/design.md, "Two traps").
     ``traditional``: −Σ d_Pi per step, +30 on capture, −10 on collision or too far (our definition).
+
+    ``collision_credit`` splits the collision penalty in the per-agent rewards (PettingZoo, the
+    team algorithms): ``team`` puts it in the cooperative term that every pursuer receives;
+    ``involved`` shares it in equal parts among the pursuers within the collision distance of a
+    teammate or the target, in their individual terms. The single-agent reward is the same either
+    way.
     """
 
     kind: str = "paper"
@@ -529,11 +537,13 @@ class RewardConfig:
     too_far_penalty: float = -10.0
     time_penalty: float = -0.1
     shaping_gamma: float = 0.99
+    collision_credit: str = "team"
 
     def __post_init__(self) -> None:
         check_fields(self, "reward", REWARD_BOUNDS)
         check_choice("reward", "kind", self.kind, REWARD_KINDS)
         check_choice("reward", "angle_unit", self.angle_unit, ANGLE_UNITS)
+        check_choice("reward", "collision_credit", self.collision_credit, COLLISION_CREDITS)
 
 
 OBSERVATIONS = ("paper", "paper_bearing", "relative")

@@ -127,6 +127,30 @@ def test_reward_split_and_team_reward(kind):
             break
 
 
+def test_involved_collision_credit_charges_only_the_colliding_pursuers():
+    # The paper's start at n = 3 has pursuers 1 and 2 0.53 m apart and every pursuer > 0.63 m from
+    # the target: at 0.6 m, a standstill collides that pair alone.
+    rewards = {}
+    for credit in ("team", "involved"):
+        env = kinematic(
+            scenarios="paper", collision_distance_m=0.6,
+            reward={"kind": "shaped", "collision_credit": credit},
+        )  # fmt: skip
+        env.reset(seed=0)
+        standstill = {a: np.array([-1.0, 0.0], np.float32) for a in env.agents}
+        _, rewards[credit], _, _, infos = env.step(standstill)
+        assert infos["pursuer0"]["outcome"] == "collision"
+    penalty = -10.0
+    team, involved = rewards["team"], rewards["involved"]
+    assert involved["pursuer0"] == pytest.approx(team["pursuer0"] - penalty)
+    for agent in ("pursuer1", "pursuer2"):
+        assert involved[agent] == pytest.approx(team[agent] - penalty + penalty / 2)
+    # The team's reward is the same: the pair shares the penalty.
+    assert infos["pursuer0"]["team_reward"] == pytest.approx(
+        sum(involved.values()) - (env.n - 1) * infos["pursuer0"]["cooperative_reward"]
+    )
+
+
 def test_action_mapping():
     env = kinematic()
     env.reset(seed=0)

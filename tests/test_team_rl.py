@@ -93,6 +93,14 @@ def test_the_exported_actor_is_the_ppo_policys_deterministic_action(tmp_path: Pa
     history = json.loads((tmp_path / "run" / "eval_history.json").read_text())
     assert history[0]["step"] == 0
     assert set(history[-1]["team_sizes"]) == {"3", "5"}
+    # every evaluated actor is kept, under its step
+    kept = sorted((tmp_path / "run" / "eval_actors").glob("*.agent.pt"))
+    assert [p.name for p in kept] == [f"step_{h['step']:09d}.agent.pt" for h in history]
+    rates = [h["success_rate"] for h in history]
+    at_best = kept[rates.index(max(rates))]  # the first evaluation at the best rate
+    kept_best, best = th.load(at_best), th.load(tmp_path / "run" / "best.agent.pt")
+    assert kept_best.keys() == best.keys()
+    assert all(th.equal(kept_best[k], best[k]) for k in best)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["num_timesteps"] >= 1500 and summary["steps_per_s"] > 0
 

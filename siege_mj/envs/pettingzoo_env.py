@@ -48,7 +48,9 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
 
     **Rewards.** The paper's individual/cooperative split: agent i receives
     ``individual_rewards[i] + cooperative_reward`` from the task's step info (the dense per-pursuer
-    term plus the shared capture/collision/too-far events and time penalty). The team reward of the
+    term plus the shared capture/collision/too-far events and time penalty; with
+    ``[task.reward] collision_credit = "involved"`` the colliding pursuers share the collision
+    penalty in their individual terms instead). The team reward of the
     Gymnasium env is ``sum(individual) + cooperative``, so
     ``sum(rewards.values()) == team_reward + (n - 1) * cooperative_reward``. Every agent's info has
     the task's step info (``reward_terms``, ``reward_weights``, ``individual_rewards``,

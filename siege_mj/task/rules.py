@@ -77,8 +77,9 @@ MAX_TERMS = 6
     HEADING_GAIN,
     MAX_YAW_RATE,
     OBSERVATION_KIND,
+    INVOLVED_CREDIT,
     N_PARAMS,
-) = range(27)
+) = range(28)
 
 
 def rule_params(task: TaskConfig) -> np.ndarray:
@@ -101,6 +102,7 @@ def rule_params(task: TaskConfig) -> np.ndarray:
     p[FLEE_WEIGHT], p[HEADING_GAIN] = evader.flee_weight, evader.heading_gain
     p[MAX_YAW_RATE] = evader.max_yaw_rate_radps
     p[OBSERVATION_KIND] = OBSERVATION_KINDS.index(task.observation)
+    p[INVOLVED_CREDIT] = reward.collision_credit == "involved"
     p.setflags(write=False)
     return p
 
@@ -260,16 +262,21 @@ def _reward(
     r_distance,
     r_angle,
     dense,
+    involved,
 ) -> float:
     """One step's reward of world w: its terms and weights (REWARD_TERMS order), the
-    individual/cooperative split; updates ``previous_dense`` for the shaped reward."""
+    individual/cooperative split; updates ``previous_dense`` for the shaped reward. ``involved``
+    (n,) flags the pursuers in a collision, who alone share its penalty under INVOLVED_CREDIT
+    (in equal parts, so the individual terms plus the cooperative one still sum to the reward)."""
     n = dist.shape[1]
     kind = int(params[REWARD_KIND])
     events = (1.0 if captured else 0.0, 1.0 if collided else 0.0, 1.0 if too_far else 0.0)
     event_weights = (params[CAPTURE_REWARD], params[COLLISION_PENALTY], params[TOO_FAR_PENALTY])
+    by_involved = params[INVOLVED_CREDIT] != 0.0
     coop = 0.0
     for k in range(3):
-        coop += event_weights[k] * events[k]
+        if not (k == 1 and by_involved):
+            coop += event_weights[k] * events[k]
     if kind == 0:  # traditional
         total = 0.0
         for i in range(n):
@@ -298,6 +305,13 @@ def _reward(
                 total += individual[w, i]
                 previous_dense[w, i] = dense[i]
             terms[w, 0], weights[w, 0], first = total, 1.0, 1
+    if collided and by_involved:
+        count = 0
+        for i in range(n):
+            count += involved[i]
+        for i in range(n):
+            if involved[i]:
+                individual[w, i] += params[COLLISION_PENALTY] / count
     for k in range(3):
         terms[w, first + k], weights[w, first + k] = events[k], event_weights[k]
     cooperative[w] = coop
@@ -305,6 +319,21 @@ def _reward(
     for k in range(first + 3):
         reward += weights[w, k] * terms[w, k]
     return reward
+
+
+@_jit
+def _involved_in_collision(dist, pair_d, w, collision_m, involved) -> None:
+    """Flag into ``involved`` (n,) the pursuers of world w within ``collision_m`` of the target or
+    of a teammate (pairs in :func:`_geometry`'s order)."""
+    n = dist.shape[1]
+    for i in range(n):
+        involved[i] = dist[w, i] <= collision_m
+    k = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            if pair_d[w, k] <= collision_m:
+                involved[i] = involved[j] = True
+            k += 1
 
 
 # -- kernels ---------------------------------------------------------------------------------
@@ -410,6 +439,7 @@ def judge(
     n = pursuers.shape[1]
     order = np.empty(n, np.int64)
     r_distance, r_angle, dense = np.empty(n), np.empty(n), np.empty(n)
+    involved = np.zeros(n, np.bool_)
     for w in range(target.shape[0]):
         if not active[w]:
             continue
@@ -428,6 +458,8 @@ def judge(
         for k in range(pair_d.shape[1]):
             closest = min(closest, pair_d[w, k])
         collided = closest <= params[COLLISION_M]
+        if collided:
+            _involved_in_collision(dist, pair_d, w, params[COLLISION_M], involved)
         too_far = farthest >= params[TOO_FAR_M]
         streak[w] = streak[w] + 1 if captured_now[w] else 0
         captured = streak[w] >= params[HOLD_STEPS] and not collided and not too_far
@@ -467,6 +499,7 @@ def judge(
             r_distance,
             r_angle,
             dense,
+            involved,
         )
         if len(observation):
             target_speed, pursuer_speeds, low, high, out = observation

@@ -1,7 +1,9 @@
 """Runs of the team algorithms: one shared per-agent policy trained on batched worlds of several
 team sizes at once (``[train] n_envs`` worlds of each of ``team_sizes``), evaluated at each size and
 exported as a shared actor file (``best.agent.pt``/``final.agent.pt``, which ``siege-mj eval`` and
-``bench`` load at any n).
+``bench`` load at any n). Every evaluated actor is also kept, as ``eval_actors/step_<N>.agent.pt``,
+so that a checkpoint can be chosen afterwards on starts of one's own (``benchmarks/team_bench.py
+--first-seed``) rather than by the run's evaluation alone.
 
 - ``team_ppo`` (:class:`TeamTrainingRun`): PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv`,
   every pursuer of every world one env seeing its ego observation: IPPO, an actor and a value
@@ -27,6 +29,7 @@ import dataclasses
 import json
 import math
 import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +43,7 @@ from siege_mj.training.resume_state import restore_rngs, snapshot_rngs
 from siege_mj.training.run import OUTPUT_FILES, TrainingRun
 
 TEAM_OUTPUT_FILES = ("best.agent.pt", "best.agent.json", "final.agent.pt", "final.agent.json")
+EVAL_ACTORS = "eval_actors"  # the run folder's copy of every evaluated actor
 
 
 def team_sizes(train: TrainConfig, task: TaskConfig) -> tuple[int, ...]:
@@ -178,10 +182,9 @@ class TeamRun(TrainingRun):
         self.last_checkpoint_step = int(model.num_timesteps)
         return path
 
-    def _export_policy(self, model: Any, name: str) -> None:
+    def _export_actor(self, model: Any, stem: Path, source: dict[str, str] | None) -> None:
         from siege_mj.evaluation.shared import save_agent_actor
 
-        model_zip = self.run_dir / f"{name}_model.zip"
         trained_on = {
             "algo": self.train.algo,
             "team_sizes": list(self.sizes),
@@ -190,12 +193,17 @@ class TeamRun(TrainingRun):
             "agent_steps": int(model.num_timesteps),
             "seed": self.seed,
             "init_policy": self.train.init_policy,
-            "source": {"file": model_zip.name, "sha256": sha256_file(model_zip)},
+            **({"source": source} if source else {}),
         }
         command = (
             f"siege-mj train {self.train.algo} --seed {self.seed} (step {model.num_timesteps})"
         )
-        save_agent_actor(self.run_dir / name, self.actor(model), trained_on, command)
+        save_agent_actor(stem, self.actor(model), trained_on, command)
+
+    def _export_policy(self, model: Any, name: str) -> None:
+        model_zip = self.run_dir / f"{name}_model.zip"
+        source = {"file": model_zip.name, "sha256": sha256_file(model_zip)}
+        self._export_actor(model, self.run_dir / name, source)
 
     # -- evaluation ------------------------------------------------------------------------------
     def evaluate(self, model: Any, logger: Any) -> dict[str, Any]:
@@ -226,6 +234,8 @@ class TeamRun(TrainingRun):
         scalars = {key: point[key] for key in (*mean, "worst_success_rate")}
         scalars.update({f"success_rate_n{n}": s["success_rate"] for n, s in per_size.items()})
         self.record_evaluation(model, logger, point, scalars)
+        # every evaluated actor, to choose among afterwards on starts of one's own
+        self._export_actor(model, self.run_dir / EVAL_ACTORS / f"step_{point['step']:09d}", None)
         sizes = ", ".join(f"n={n} {s['success_rate']:.0%}" for n, s in per_size.items())
         self.log(
             f"step {point['step']}: eval success {point['success_rate']:.0%} ({sizes}; best "
@@ -241,6 +251,7 @@ class TeamRun(TrainingRun):
         if found is None:
             for name in (*OUTPUT_FILES, *TEAM_OUTPUT_FILES, "eval_history.json", "summary.json"):
                 (self.run_dir / name).unlink(missing_ok=True)
+            shutil.rmtree(self.run_dir / EVAL_ACTORS, ignore_errors=True)
             model = self.build(self._make_env(0, self.seed))
         else:
             start = int(found[1]["num_timesteps"])
