@@ -728,6 +728,8 @@ TRAIN_BOUNDS = {
     "clip_range": Bound(0.0, 10.0, "a PPO ratio clip", low_open=True),
     "log_std_init": Bound(-20.0, 2.0, "a log standard deviation in action units"),
     "vf_warmup_steps": _STEPS,
+    "safety_keep_distance_m": Bound(0.0, 10.0, "a distance between vehicles", "m"),
+    "safety_horizon_s": Bound(0.0, 60.0, "a braking time", "s", low_open=True),
 }
 
 
@@ -805,6 +807,9 @@ class TrainConfig:
     log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
     init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
     vf_warmup_steps: int = 0  # the first N steps update only the value function (team_sac: critic)
+    # team_ppo: > 0 puts the safety layer (siege_mj/task/safety.py) in training and in the actor
+    safety_keep_distance_m: float = 0.0
+    safety_horizon_s: float = 0.2
 
     def __post_init__(self) -> None:
         check_fields(self, "train", TRAIN_BOUNDS)
@@ -826,6 +831,11 @@ class TrainConfig:
                     raise ConfigError(
                         f"train.{name}: {self.algo} does not support it (set it to 0)"
                     )
+        if self.safety_keep_distance_m and self.algo != "team_ppo":
+            raise ConfigError(
+                f"train.safety_keep_distance_m: only team_ppo has a safety layer, not {self.algo} "
+                "(set it to 0)"
+            )
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
 
@@ -862,12 +872,19 @@ def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
 
 
 def check_train_task(train: TrainConfig, task: TaskConfig) -> None:
-    """What ``[train]`` needs of ``[task]``: team sizes that its starts can hold."""
+    """What ``[train]`` needs of ``[task]``: team sizes that its starts can hold, a safety layer
+    that keeps more than the collision distance."""
     fixed = task.scenarios not in ("random", "wide")
     if fixed and any(n != task.n_pursuers for n in train.team_sizes):
         raise ConfigError(
             f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
             f"[{task.n_pursuers}] or empty"
+        )
+    keep = train.safety_keep_distance_m
+    if keep and keep <= task.collision_distance_m:
+        raise ConfigError(
+            f"train.safety_keep_distance_m = {keep} must exceed task.collision_distance_m = "
+            f"{task.collision_distance_m}: the layer keeps pursuers that far apart"
         )
 
 

@@ -24,6 +24,8 @@ import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
+from siege_mj.policies.safety import SafetyLayer
+
 
 class EgoSetEncoder(nn.Module):
     """The encoding itself, for any number of teammates: (B, own + M * mate) -> (B, 3 * embedding)."""
@@ -110,11 +112,13 @@ class SharedActor(nn.Module):
         embedding: int = 64,
         hidden: int = 64,
         squash: str = "tanh",
+        safety: dict[str, float] | None = None,
     ) -> None:
         super().__init__()
         if squash not in ("tanh", "clip"):
             raise ValueError(f"squash must be 'tanh' or 'clip', got {squash!r}")
         self.hidden, self.squash = hidden, squash
+        self.safety = SafetyLayer(**safety) if safety else None
         self.encoder = EgoSetEncoder(own_features, mate_features, embedding)
         layers: list[nn.Module] = [
             nn.Linear(3 * embedding, hidden),
@@ -133,13 +137,18 @@ class SharedActor(nn.Module):
         }
         if self.squash != "tanh":  # team_bc's file predates the option
             options["squash"] = self.squash
+        if self.safety is not None:
+            options["safety"] = self.safety.options()
         return options
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         return self.head(self.encoder(observations))
 
     def predict(self, observations: Any, deterministic: bool = True) -> tuple[Any, None]:
-        """SB3's ``predict`` shape: numpy (n, obs) in, (n, 2) actions in [-1, 1] out."""
+        """SB3's ``predict`` shape: numpy (n, obs) in, (n, 2) actions in [-1, 1] out (speeds
+        limited by the safety layer, when the actor has one)."""
         with th.no_grad():
-            actions = self(th.as_tensor(observations, dtype=th.float32))
-        return actions.clamp(-1.0, 1.0).numpy(), None
+            actions = self(th.as_tensor(observations, dtype=th.float32)).clamp(-1.0, 1.0).numpy()
+        if self.safety is not None:
+            actions = self.safety.limit(observations, actions)
+        return actions, None

@@ -84,9 +84,43 @@ def load_init_actor(train: TrainConfig, squash: str) -> Any:
     return actor
 
 
-def ppo_actor(policy: Any) -> Any:
+def safety_layer(train: TrainConfig, task: TaskConfig) -> Any:
+    """The run's :class:`~siege_mj.policies.safety.SafetyLayer`, or None (``[train]
+    safety_keep_distance_m = 0``)."""
+    if not train.safety_keep_distance_m:
+        return None
+    from siege_mj.policies.safety import SafetyLayer
+
+    return SafetyLayer(
+        train.safety_keep_distance_m, train.safety_horizon_s, task.vehicle.max_speed_mps
+    )
+
+
+def SafetyVecEnv(venv: Any, layer: Any) -> Any:
+    """``venv`` (agent envs of ego observations) with ``layer`` limiting every action it is sent,
+    from the observation the action answers: the env that PPO learns with its safety layer in."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class _SafetyVecEnv(VecEnvWrapper):  # type: ignore[misc]
+        def reset(self) -> Any:
+            self.last_obs = self.venv.reset()
+            return self.last_obs
+
+        def step_async(self, actions: Any) -> None:
+            self.venv.step_async(layer.limit(self.last_obs, actions))
+
+        def step_wait(self) -> Any:
+            obs, rewards, dones, infos = self.venv.step_wait()
+            self.last_obs = obs  # after an episode's end: the next episode's first observation
+            return obs, rewards, dones, infos
+
+    return _SafetyVecEnv(venv)
+
+
+def ppo_actor(policy: Any, safety: Any = None) -> Any:
     """The deterministic actor of a PPO policy as a :class:`SharedActor` (``squash="clip"``):
-    the Gaussian's mean, clipped to the action box as SB3's ``predict`` does."""
+    the Gaussian's mean, clipped to the action box as SB3's ``predict`` does, then limited by the
+    ``safety`` layer (a :class:`~siege_mj.policies.safety.SafetyLayer`) if given."""
     import copy
 
     from siege_mj.policies.ego_set import SharedActor
@@ -98,6 +132,7 @@ def ppo_actor(policy: Any) -> Any:
         encoder.embedding,
         policy.mlp_extractor.policy_net[0].out_features,
         squash="clip",
+        safety=None if safety is None else safety.options(),
     )
     actor.encoder.load_state_dict(copy.deepcopy(encoder.state_dict()))
     actor.head[0].load_state_dict(policy.mlp_extractor.policy_net[0].state_dict())
@@ -294,10 +329,12 @@ class TeamTrainingRun(TeamRun):
     def make_env(self, env_seed: int) -> Any:
         from siege_mj.envs.agents import MixedTeamVecEnv
 
-        return MixedTeamVecEnv(
+        env = MixedTeamVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
             nthread=self.train.torch_threads, seed=env_seed,
         )  # fmt: skip
+        layer = safety_layer(self.train, self.task)
+        return env if layer is None else SafetyVecEnv(env, layer)
 
     def build(self, vec_env: Any) -> Any:
         from stable_baselines3 import PPO
@@ -310,7 +347,7 @@ class TeamTrainingRun(TeamRun):
         return model
 
     def actor(self, model: Any) -> Any:
-        return ppo_actor(model.policy)
+        return ppo_actor(model.policy, safety_layer(self.train, self.task))
 
     def freeze_actor(self, model: Any, frozen: bool) -> None:
         _freeze_actor(model.policy, frozen)
