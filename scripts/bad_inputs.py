@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import collections
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -462,6 +463,9 @@ TEAM_TRAIN_BAD = {  # team_ppo's own keys, and what it refuses
     "init_policy  ": '"baselines/team_ppo.toml"',
     "demo_transitions": "100",
     "curriculum_steps": "100",
+    "safety_keep_distance_m": "-0.1",
+    "safety_keep_distance_m ": "0.2\nent_coef = 0.0",  # within the collision distance
+    "safety_horizon_s": "0",
     # [task] after the key: fixed starts hold one team size
     "team_sizes   ": '[3, 4]\nent_coef = 0.0\n[task]\nscenarios = "paper"',
 }
@@ -919,6 +923,8 @@ def cases() -> list[Case]:
         "kinematic"), ("bad.agent.pt", "checksum"))  # fmt: skip
     add("agent file no json", ("eval", "{d}/lonely.agent.pt", "--episodes", "1", "--backend",
         "kinematic"), ("lonely.agent.json",))  # fmt: skip
+    add("agent file bad safety layer", ("eval", "{d}/unsafe.agent.pt", "--episodes", "1",
+        "--backend", "kinematic"), ("unsafe.agent.pt", "horizon_s"))  # fmt: skip
     add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
@@ -944,6 +950,11 @@ def _extra_inputs(d: Path) -> None:
     (d / "bad.agent.pt").write_bytes((shipped / "team_bc.agent.pt").read_bytes()[:-10])
     (d / "bad.agent.json").write_text((shipped / "team_bc.agent.json").read_text())
     (d / "lonely.agent.pt").write_bytes(b"weights")
+    # a consistent file whose safety layer has a horizon of -1 s
+    (d / "unsafe.agent.pt").write_bytes((shipped / "team_bc.agent.pt").read_bytes())
+    unsafe = json.loads((shipped / "team_bc.agent.json").read_text())
+    unsafe["actor"]["safety"] = {"keep_distance_m": 0.24, "horizon_s": -1, "max_speed_mps": 0.5}
+    (d / "unsafe.agent.json").write_text(json.dumps(unsafe))
     broken = d / "runs_broken" / "runs" / "t"
     broken.mkdir(parents=True)
     (broken / "result.json").write_text("{not json")

@@ -73,7 +73,7 @@ def load_agent_actor(weights: str | Path) -> tuple[Any, dict[str, Any]]:
     try:
         actor = SharedActor(**options)
         actor.load_state_dict(th.load(weights, map_location="cpu", weights_only=True))
-    except (TypeError, RuntimeError, KeyError) as err:
+    except (TypeError, ValueError, RuntimeError, KeyError) as err:
         raise AgentFileError(f"{weights}: cannot rebuild the actor of {path.name}: {err}") from None
     actor.eval()
     return actor, metadata
