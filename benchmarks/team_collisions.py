@@ -1,13 +1,13 @@
 """Who collides, and when: every collision of a policy on random starts at one team size.
 
-Plays ``--policy`` on ``--episodes`` random starts at ``--n`` pursuers from ``--first-seed``
+Plays ``--policy`` on ``--episodes`` random (or ``--scenarios wide``) starts at ``--n`` pursuers from ``--first-seed``
 (default 2,000,000, the validation set of benchmarks/choose_actor.py) on the kinematic twin, and
 prints one row per episode that ended in a collision: its seed, step, and the vehicles within the
 collision distance (pursuers by their index in the start, whose random layout spreads them over an
 arc in index order; or the target).
 
     python benchmarks/team_collisions.py [--policy baselines/init/team_ppo_stage3.agent.pt]
-        [--n 6] [--episodes 200] [--first-seed 2000000] [--backend kinematic]
+        [--n 6] [--episodes 200] [--first-seed 2000000] [--backend kinematic] [--scenarios random]
 """
 
 from __future__ import annotations
@@ -49,12 +49,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--first-seed", type=int, default=2_000_000)
     parser.add_argument("--backend", default="kinematic", choices=("mujoco", "kinematic"))
+    parser.add_argument("--scenarios", default="random", choices=("random", "wide"))
     args = parser.parse_args()
-    config = dataclasses.replace(TaskConfig(), n_pursuers=args.n, scenarios="random")
+    config = dataclasses.replace(TaskConfig(), n_pursuers=args.n, scenarios=args.scenarios)
     policy = resolve_policy(args.policy, config)
     task = SiegeTask(config, args.backend)
     last = args.first_seed + args.episodes - 1
-    print(f"{args.policy}, n = {args.n}, seeds {args.first_seed}..{last}, {args.backend} backend\n")
+    print(
+        f"{args.policy}, n = {args.n}, {args.scenarios} starts, seeds {args.first_seed}..{last}, "
+        f"{args.backend} backend\n"
+    )
     print("| seed | step | within the collision distance |\n|---:|---:|:---|")
     counts: collections.Counter[str] = collections.Counter()
     for seed in range(args.first_seed, args.first_seed + args.episodes):
