@@ -807,7 +807,8 @@ class TrainConfig:
     log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
     init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
     vf_warmup_steps: int = 0  # the first N steps update only the value function (team_sac: critic)
-    # team_ppo: > 0 puts the safety layer (siege_mj/task/safety.py) in training and in the actor
+    # team_ppo: > 0 puts the safety layer (siege_mj/policies/safety.py) in training and in the
+    # exported actors (an init_policy's own layer is not carried over: this setting decides)
     safety_keep_distance_m: float = 0.0
     safety_horizon_s: float = 0.2
 
