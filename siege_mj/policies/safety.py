@@ -8,11 +8,12 @@ may fall no faster than h / horizon_s, and since driving at speed v toward a tea
 changes r at -v·x/r, the speed is limited to (r - keep)·r / (x·horizon) for every teammate ahead
 (x > 0), and to 0 once within keep; turning is left alone, and so is driving sideways or away. Two
 pursuers that close on each other each brake for the other; one that stands still is driven
-around, not into. The teammates' own motion is not predicted; with ``horizon_s`` two control steps,
-each of two pursuers closing on each other takes at most half the gap per step, so together they do
-not step inside keep_distance_m either (up to their turning within the step; ``tests/test_safety.py``
-drives six at full speed with random turns). With one step, only a single mover is held off. The target is no obstacle: pursuers must close on it to capture
-(docs/decisions.md, "team_ppo's safety layer").
+around, not into. The teammates' own motion is not predicted: with ``horizon_s`` one control step,
+only a single mover is held off; with two, each of two pursuers closing on each other takes at most
+half the gap per step, so together they stay outside keep_distance_m too (up to their turning
+within the step: ``tests/test_safety.py`` drives six at full speed with random turns). The target
+is no obstacle: pursuers must close on it to capture (docs/decisions.md, "team_ppo and team_sac",
+has the choice of the shipped settings).
 
 The limit acts on the action's speed value ``a_v`` (speed ``(a_v + 1) / 2 · max_speed_mps``,
 :func:`siege_mj.sim.drive.action_to_commands`). Training applies it to the actions PPO sends to

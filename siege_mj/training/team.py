@@ -2,8 +2,10 @@
 team sizes at once (``[train] n_envs`` worlds of each of ``team_sizes``), evaluated at each size and
 exported as a shared actor file (``best.agent.pt``/``final.agent.pt``, which ``siege-mj eval`` and
 ``bench`` load at any n). Every evaluated actor is also kept, as ``eval_actors/step_<N>.agent.pt``,
-so that a checkpoint can be chosen afterwards on starts of one's own (``benchmarks/team_bench.py
---first-seed``) rather than by the run's evaluation alone.
+so that one can be chosen afterwards on starts of one's own (``benchmarks/choose_actor.py``)
+rather than by the run's evaluation alone. ``[train] safety_keep_distance_m`` puts the safety layer
+(:mod:`siege_mj.policies.safety`) between PPO and its env (:func:`SafetyVecEnv`) and into the
+exported actors.
 
 - ``team_ppo`` (:class:`TeamTrainingRun`): PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv`,
   every pursuer of every world one env seeing its ego observation: IPPO, an actor and a value
