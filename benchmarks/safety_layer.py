@@ -2,10 +2,10 @@
 
 Plays ``--actor`` (a ``NAME.agent.pt`` or a shipped name) without a layer and with each
 ``keep_distance_m:horizon_s`` pair of ``--layers`` (siege_mj/policies/safety.py) on the same
-``--episodes`` random starts per team size, from ``--first-seed`` (default 2,000,000: beside the
-bench's seeds 0..99 and the runs' evaluation seeds from 1,000,000), and prints success /
-collisions / escapes per n. ``--save STEM`` writes the actor with the one layer of ``--layers`` as
-``STEM.agent.pt``: the same weights, the layer in its options, what it was trained on kept.
+``--episodes`` random starts per team size of the validation set (benchmarks/validation_set.py),
+and prints success / collisions / escapes per n. ``--save STEM`` writes the actor with the one
+layer of ``--layers`` as ``STEM.agent.pt``: the same weights, the layer in its options, what it was
+trained on kept.
 
     python benchmarks/safety_layer.py [--actor baselines/init/team_ppo_stage3.agent.pt]
         [--layers 0.24:0.1,0.24:0.2] [--ns 3,4,5,6] [--episodes 200] [--backend kinematic]
@@ -16,14 +16,19 @@ from __future__ import annotations
 
 import argparse
 import copy
-import dataclasses
 import shlex
 import sys
 import time
 
+import validation_set
+
 from siege_mj.config import TaskConfig
-from siege_mj.evaluation.policies import AgentPolicy, PolicyError, resolve_agent_actor
-from siege_mj.evaluation.runner import evaluate
+from siege_mj.evaluation.policies import (
+    SHIPPED_AGENT_POLICIES,
+    AgentPolicy,
+    PolicyError,
+    resolve_agent_actor,
+)
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
 from siege_mj.policies.safety import SafetyLayer
 
@@ -44,10 +49,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--actor", default="baselines/init/team_ppo_stage3.agent.pt")
     parser.add_argument("--layers", default="0.24:0.1", help="keep_distance_m:horizon_s,...")
-    parser.add_argument("--ns", default="3,4,5,6", help="team sizes, comma-separated")
-    parser.add_argument("--episodes", type=int, default=200, help="random starts per team size")
-    parser.add_argument("--backend", default="kinematic", choices=("mujoco", "kinematic"))
-    parser.add_argument("--first-seed", type=int, default=2_000_000, help="seed of the first start")
+    validation_set.add_arguments(parser)
     parser.add_argument("--save", metavar="STEM", help="write the actor with the one layer")
     args = parser.parse_args()
     task = TaskConfig()
@@ -59,42 +61,27 @@ def main() -> None:
     except PolicyError as err:
         sys.exit(f"safety_layer: --actor: {err}")
     actor.safety = None  # the network alone first, whatever its file says
-    ns = [int(n) for n in args.ns.split(",")]
-    seeds = range(args.first_seed, args.first_seed + args.episodes)
     started = time.perf_counter()
-    print(
-        f"{args.actor}: {args.episodes} random starts per n (seeds {seeds.start}.."
-        f"{seeds.stop - 1}), {args.backend} backend; success / collisions / escapes\n"
-    )
-    print("| layer (keep m, horizon s) | " + " | ".join(f"n = {n}" for n in ns) + " |")
-    print("|:---|" + "---:|" * len(ns))
+    print(f"{args.actor}: ", end="")
+    validation_set.print_header(args, "layer (keep m, horizon s)", "success / collisions / escapes")
     for layer in [None, *layers]:
         variant = copy.deepcopy(actor)
         variant.safety = layer
-        cells = []
-        for n in ns:
-            task_n = dataclasses.replace(task, n_pursuers=n, scenarios="random")
-            s = evaluate(
-                AgentPolicy(variant, task_n.vehicle), task_n, args.backend, seeds, progress=False
-            ).summary
-            cells.append(
-                f"{s['success_rate']:.1%} / {s['collision_rate']:.1%} / {s['escape_rate']:.1%}"
+        cells = [
+            f"{s['success_rate']:.1%} / {s['collision_rate']:.1%} / {s['escape_rate']:.1%}"
+            for s in validation_set.summaries(
+                lambda task, net=variant: AgentPolicy(net, task.vehicle), args
             )
+        ]
         name = "none" if layer is None else f"{layer.keep_distance_m:g}, {layer.horizon_s:g}"
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
     print(f"\n({time.perf_counter() - started:.0f} s)")
     if args.save:
         actor.safety = layers[0]
-        _, metadata = load_agent_actor(resolve_agent_path(args.actor))
+        _, metadata = load_agent_actor(SHIPPED_AGENT_POLICIES.get(args.actor, args.actor))
         command = "python benchmarks/safety_layer.py " + shlex.join(sys.argv[1:])
         path = save_agent_actor(args.save, actor, metadata["trained_on"], command)
         print(f"wrote {path}")
-
-
-def resolve_agent_path(text: str) -> str:
-    from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES
-
-    return str(SHIPPED_AGENT_POLICIES.get(text, text))
 
 
 if __name__ == "__main__":
