@@ -15,7 +15,6 @@ trained on kept.
 from __future__ import annotations
 
 import argparse
-import copy
 import shlex
 import sys
 import time
@@ -60,18 +59,14 @@ def main() -> None:
         actor = resolve_agent_actor(args.actor)
     except PolicyError as err:
         sys.exit(f"safety_layer: --actor: {err}")
-    actor.safety = None  # the network alone first, whatever its file says
     started = time.perf_counter()
     print(f"{args.actor}: ", end="")
     validation_set.print_header(args, "layer (keep m, horizon s)", "success / collisions / escapes")
     for layer in [None, *layers]:
-        variant = copy.deepcopy(actor)
-        variant.safety = layer
+        actor.safety = layer
         cells = [
             f"{s['success_rate']:.1%} / {s['collision_rate']:.1%} / {s['escape_rate']:.1%}"
-            for s in validation_set.summaries(
-                lambda task, net=variant: AgentPolicy(net, task.vehicle), args
-            )
+            for s in validation_set.summaries(lambda task: AgentPolicy(actor, task.vehicle), args)
         ]
         name = "none" if layer is None else f"{layer.keep_distance_m:g}, {layer.horizon_s:g}"
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)

@@ -20,6 +20,7 @@ import numpy as np
 
 from siege_mj.config import TaskConfig
 from siege_mj.evaluation.policies import resolve_policy
+from siege_mj.evaluation.runner import run_episode
 from siege_mj.task.task import SiegeTask
 
 
@@ -62,15 +63,7 @@ def main() -> None:
     print("| seed | step | within the collision distance |\n|---:|---:|:---|")
     counts: collections.Counter[str] = collections.Counter()
     for seed in range(args.first_seed, args.first_seed + args.episodes):
-        policy.reset()
-        observation, _ = task.reset(seed)
-        while True:
-            commands = np.asarray(policy.commands(task.state(), observation), dtype=float)
-            result = task.step(commands)
-            observation = result.observation
-            if result.terminated or result.truncated:
-                break
-        episode = result.info["episode"]
+        episode = run_episode(task, policy, seed)  # the task is left at the episode's end
         if episode["outcome"] == "collision":
             who = colliding(task, config.collision_distance_m)
             counts.update(who)
