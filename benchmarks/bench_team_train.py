@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 from siege_mj.config import load_train_config
-from siege_mj.training.run import baseline_config_path, training_run
+from siege_mj.training.registry import training_run
+from siege_mj.training.run import baseline_config_path
 
 
 def main() -> None:

@@ -4,6 +4,8 @@ no chain of imports, lazy ones inside functions included, comes back to where it
 from __future__ import annotations
 
 import ast
+import re
+import tomllib
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "siege_mj"
@@ -40,10 +42,32 @@ def layer_of(module: str) -> int:
     raise AssertionError(f"{module} belongs to no layer: add it to LAYERS in {Path(__file__).name}")
 
 
-def imports_of(module: str) -> set[str]:
-    """siege_mj modules that ``module`` imports anywhere (top level or inside functions)."""
+# A dotted name in a string (``importlib.import_module("siege_mj.x")``, ``"siege_mj.x.y:Class"``
+# in a registry entry or an entry point) is a dependency too, resolved at run time.
+NAME_IN_STRING = re.compile(r"siege_mj(?:\.\w+)+(?::\w+)?")
+
+
+def named_module(text: str) -> str | None:
+    """The siege_mj module a whole string names (``pkg.mod``, ``pkg.mod:attr``, ``pkg.mod.attr``),
+    or None when the string is not such a name."""
+    if not NAME_IN_STRING.fullmatch(text):
+        return None
+    parts = text.split(":")[0].split(".")
+    for end in range(len(parts), 1, -1):
+        if (name := ".".join(parts[:end])) in MODULES:
+            return name
+    return None
+
+
+def imports_of(module: str, source: str | None = None) -> set[str]:
+    """siege_mj modules that ``module`` imports anywhere (top level or inside functions) or names
+    in a string constant."""
     found: set[str] = set()
-    for node in ast.walk(ast.parse(MODULES[module].read_text())):
+    for node in ast.walk(ast.parse(MODULES[module].read_text() if source is None else source)):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            if (named := named_module(node.value)) is not None:
+                found.add(named)
+            continue
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
@@ -61,6 +85,23 @@ GRAPH = {module: imports_of(module) for module in MODULES if module != "siege_mj
 def test_every_module_has_a_layer():
     for module in GRAPH:
         layer_of(module)
+
+
+def test_names_in_strings_count_as_imports():
+    source = (
+        'import importlib\nimportlib.import_module("siege_mj.training.run")\n'
+        'ENTRY = "siege_mj.training.team:TeamSACRun"\nTEXT = "see siege_mj.cli for more"\n'
+    )
+    found = imports_of("siege_mj.algorithms", source)
+    assert found == {"siege_mj.training.run", "siege_mj.training.team"}
+
+
+def test_entry_points_name_existing_modules_of_the_top_layer():
+    project = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["project"]
+    for entry, target in project["scripts"].items():
+        module = named_module(target)
+        assert module is not None, f"[project.scripts] {entry} = {target!r}: no such module"
+        assert layer_of(module) == len(LAYERS) - 1, f"{entry} -> {module}: not the CLI layer"
 
 
 def test_no_module_imports_a_higher_layer():

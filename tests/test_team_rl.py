@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 import torch as th
 
-from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, load_train_config
 from siege_mj.envs.agents import MixedTeamVecEnv
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
@@ -57,12 +56,13 @@ def clip_actor(path: Path) -> Path:
 
 
 def test_team_ppo_is_registered_with_its_run_class() -> None:
-    from siege_mj.training.run import training_run
+    from siege_mj.training.registry import run_class, training_run
+    from siege_mj.training.run import TrainingRun
 
-    for name, run_class in (("team_ppo", TeamTrainingRun), ("team_sac", TeamSACRun)):
+    for name, expected in (("team_ppo", TeamTrainingRun), ("team_sac", TeamSACRun)):
         train = TrainConfig(**{**TINY_TRAIN, "algo": name, "ent_coef": 0.01})
-        assert type(training_run(train, TaskConfig(), Path("/nonexistent"), 0)) is run_class
-    assert algorithms.get("sac").run_class is None
+        assert type(training_run(train, TaskConfig(), Path("/nonexistent"), 0)) is expected
+    assert run_class("sac") is TrainingRun
     train, _ = load_train_config(ROOT / "baselines" / "team_ppo.toml")
     assert train.algo == "team_ppo" and train.team_sizes == (3, 4, 5, 6)
 

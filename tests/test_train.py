@@ -20,6 +20,7 @@ from siege_mj.evaluation.policies import resolve_policy
 from siege_mj.training import checkpoints as checkpoint_module
 from siege_mj.training import demonstrations
 from siege_mj.training import run as train_module
+from siege_mj.training.registry import is_team_algorithm
 from siege_mj.training.run import TrainingRun
 
 TINY = TrainConfig(
@@ -61,8 +62,8 @@ def interrupt_at(monkeypatch, step: int) -> None:
 
 
 # The algorithms trained on whole-team envs with SB3 policy files (the team algorithms, which
-# name their own run class, are tested in tests/test_team_rl.py).
-SINGLE_POLICY = [name for name in algorithms.names() if algorithms.get(name).run_class is None]
+# have their own run class, are tested in tests/test_team_rl.py).
+SINGLE_POLICY = [name for name in algorithms.names() if not is_team_algorithm(name)]
 
 
 @pytest.mark.parametrize("algo", SINGLE_POLICY)
@@ -171,7 +172,7 @@ def test_committed_configs_load(path):
     assert task.observation in ("paper", "paper_bearing", "relative")
     # The final configurations, and the chain steps named after them, use noisy demonstrations;
     # the team algorithms start from a clone instead.
-    team = algorithms.get(train.algo).run_class is not None
+    team = is_team_algorithm(train.algo)
     noisy = path.parent == BASELINES or re.match(r"((sac|td3)_)?1[123]_", path.stem) is not None
     assert (train.demo_action_noise_std > 0) == (noisy and not team)
     assert not team or train.init_policy

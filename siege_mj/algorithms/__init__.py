@@ -45,11 +45,11 @@ class Algorithm:
     - ``model_kwargs(train, vec_env)``: the algorithm's own constructor arguments (entropy
       coefficient, exploration noise, ...), beside the ones every off-policy algorithm takes
       (:func:`off_policy_kwargs`);
-    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config;
-    - ``run_class``: ``"module:Class"``, the :class:`~siege_mj.training.run.TrainingRun`
-      subclass that trains it where the default (off-policy SB3 on whole-team envs, SB3 policy
-      files) does not fit; ``build`` and ``model_kwargs`` are then that class's business. A name,
-      not the class: training sits above the registry and is imported only to train.
+    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config.
+
+    An algorithm that the default run (off-policy SB3 on whole-team envs, SB3 policy files) does
+    not fit has a run class of its own, listed in :mod:`siege_mj.training.registry` (training sits
+    above this registry); ``build`` and ``model_kwargs`` are then that class's business.
     """
 
     name: str
@@ -59,7 +59,6 @@ class Algorithm:
     policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
     model_kwargs: Callable[[TrainConfig, Any], dict[str, Any]] = lambda train, vec_env: {}
     baseline_config: Path | None = None
-    run_class: str | None = None
 
     def build(
         self,

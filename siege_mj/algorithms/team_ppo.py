@@ -79,6 +79,5 @@ ALGORITHM = register(
         policy_options=policy_options,
         policy_spec=policy_spec,
         baseline_config=baseline_path("team_ppo"),
-        run_class="siege_mj.training.team:TeamTrainingRun",
     )
 )

@@ -35,6 +35,5 @@ ALGORITHM = register(
         policy_options=policy_options,
         policy_spec=policy_spec,
         baseline_config=baseline_path("team_sac"),
-        run_class="siege_mj.training.team:TeamSACRun",
     )
 )

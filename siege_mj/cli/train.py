@@ -82,7 +82,8 @@ def run(args: argparse.Namespace) -> None:
 
     from siege_mj import algorithms
     from siege_mj.config import load_params_file, load_train_config
-    from siege_mj.training.run import baseline_config_path, training_run
+    from siege_mj.training.registry import training_run
+    from siege_mj.training.run import baseline_config_path
 
     try:
         algorithms.get(args.algo)

@@ -774,7 +774,8 @@ def reexec_with_osmesa(err: Exception) -> None:
     env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa", GL_FALLBACK_ENV: "1"}
     sys.stdout.flush()
     sys.stderr.flush()
-    os.execve(sys.executable, [sys.executable, "-m", "siege_mj.cli", *sys.argv[1:]], env)
+    # The interpreter's own argv replays the command without this layer naming the CLI's module.
+    os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], env)
 
 
 def run_rendering_command(command: str, fn: Any, *args: Any) -> Any:

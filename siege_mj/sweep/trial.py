@@ -104,7 +104,7 @@ def _run_trial(
     trial: Trial, evaluation: EvalSpec, run_dir: Path, cpus: float, log: Callable[[str], None]
 ) -> dict[str, Any]:
     from siege_mj.evaluation.runner import evaluate
-    from siege_mj.training.run import training_run
+    from siege_mj.training.registry import training_run
 
     result = read_result(run_dir, trial)
     if result is not None:

@@ -32,7 +32,6 @@ seeds 0..99 that reports and regression tests use, so checkpoint selection never
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
 import math
 import os
@@ -174,26 +173,6 @@ def build_model(
 
 
 # -- the run ---------------------------------------------------------------------------------
-
-
-def training_run(
-    train: TrainConfig,
-    task: TaskConfig,
-    run_dir: Path,
-    seed: int,
-    progress: bool = True,
-    log: Any = print,
-) -> TrainingRun:
-    """The run of ``train.algo``: its registry entry's ``run_class``, else :class:`TrainingRun`."""
-    try:
-        algorithm = algorithms.get(train.algo)
-    except algorithms.UnknownAlgorithmError as err:
-        raise ConfigError(f"train.algo: {err}") from None
-    run_class: type[TrainingRun] = TrainingRun
-    if algorithm.run_class:
-        module, name = algorithm.run_class.split(":")
-        run_class = getattr(importlib.import_module(module), name)
-    return run_class(train, task, run_dir, seed, progress, log)
 
 
 def _callback_class() -> Any:
