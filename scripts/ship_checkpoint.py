@@ -9,9 +9,16 @@ selected the model, and the command that trained it).
 
     python scripts/ship_checkpoint.py ALGO RUN_DIR [--model best|final] [--command "siege-mj train ..."]
     python scripts/ship_checkpoint.py ALGO --convert ZIP   # ZIP with ALGO.toml already shipped
+    python scripts/ship_checkpoint.py --resign FILE.policy.pt|FILE.agent.pt [...]
 
 --convert rewrites an SB3 zip that was shipped before (its ALGO.toml, budget and curve files stay
 as they are) in the policy-only format.
+
+--resign signs the JSON of policy files (``.policy.pt`` / ``.agent.pt``) of the unsigned format
+(``siege_mj.policy/1``, ``siege_mj.agent_actor/1``), or of a file whose JSON you edited on purpose:
+it checks the weights' checksum and every field, sets the format to the signed one and writes the
+signature over the weights and the JSON (:func:`siege_mj.files.file_signature`). The weights' bytes
+are not touched. Sign only files you have looked at: the loaders trust a signed file's JSON.
 
 Loading an SB3 zip unpickles objects that can run code, so ``siege-mj eval`` and the other commands
 refuse zips without ``--trust-checkpoint``; this script loads the zip it is given as trusted (with a
@@ -28,8 +35,15 @@ import sys
 from pathlib import Path
 
 from siege_mj import algorithms
-from siege_mj.algorithms.policy_file import WEIGHTS_SUFFIX, save_policy_file, zip_policy_sha256
+from siege_mj.algorithms.policy_file import (
+    WEIGHTS_SUFFIX,
+    PolicyFileError,
+    resign,
+    save_policy_file,
+    zip_policy_sha256,
+)
 from siege_mj.config import load_train_config
+from siege_mj.evaluation import shared
 from siege_mj.evaluation.policies import load_sb3_model
 from siege_mj.files import sha256_file
 from siege_mj.reporting.plots import load_run_curve
@@ -66,14 +80,38 @@ def write_policy(name: str, model_zip: Path, config_toml: Path, command: str) ->
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("algo")
+    parser.add_argument("algo", nargs="?")
     parser.add_argument("run_dir", type=Path, nargs="?")
     parser.add_argument("--model", choices=("best", "final"), default="best")
     parser.add_argument("--convert", type=Path, metavar="ZIP", help="a previously shipped SB3 zip")
     parser.add_argument(
         "--command", help="the command that trained the run (recorded in the budget file)"
     )
+    parser.add_argument(
+        "--resign",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        help="sign the JSON of these .policy.pt / .agent.pt files (weights untouched)",
+    )
     args = parser.parse_args()
+    if args.resign:
+        for weights in args.resign:
+            try:
+                if weights.name.endswith(shared.WEIGHTS_SUFFIX):
+                    path = shared.resign(weights)
+                elif weights.name.endswith(WEIGHTS_SUFFIX):
+                    path = resign(weights)
+                else:
+                    raise SystemExit(
+                        f"{weights}: --resign takes {WEIGHTS_SUFFIX} or {shared.WEIGHTS_SUFFIX} files"
+                    )
+            except (PolicyFileError, shared.AgentFileError) as err:
+                raise SystemExit(f"ship_checkpoint: {err}") from None
+            print(f"signed {_display(path)}")
+        return
+    if args.algo is None:
+        parser.error("ALGO is required (or --resign FILE ...)")
     this_command = shlex.join(["python", "scripts/ship_checkpoint.py", *sys.argv[1:]])
     folder = checkpoint_dir()
     if args.convert is not None:

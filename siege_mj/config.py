@@ -285,6 +285,15 @@ def _checked_kwargs(cls: type, mapping: dict[str, Any], where: str) -> dict[str,
         raise ConfigError(
             f"{where}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(fields))})"
         )
+    missing = [
+        name
+        for name, field in fields.items()
+        if field.default is dataclasses.MISSING
+        and field.default_factory is dataclasses.MISSING
+        and name not in mapping
+    ]
+    if missing:  # the configs' fields all have defaults; the files' descriptions need some
+        raise ConfigError(f"{where}: missing key {missing[0]!r}")
     kwargs: dict[str, Any] = {}
     for key, value in mapping.items():
         annotation = hints[key]

@@ -20,6 +20,40 @@ def sha256_file(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+SIGNATURE_KEY = "signature"
+_SIGNATURE_DOMAIN = b"siege_mj signed file\0"
+
+
+def canonical_json(payload: Any) -> bytes:
+    """``payload`` as JSON with sorted keys and no spaces (no NaN): the bytes a signature covers.
+
+    A JSON file read back with :func:`json.loads` gives the same bytes, whatever its indentation.
+    """
+    return json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+
+def file_signature(weights: str | Path, metadata: dict[str, Any]) -> str:
+    """The signature of a policy file: the hex sha256 over the weights' bytes and the canonical
+    JSON of every key of its sidecar ``metadata`` but ``"signature"`` itself.
+
+    It is a checksum, not a secret key's signature: it tells a file edited or damaged after it was
+    written (a hand-edited ``action_space``, a truncated ``.pt``) from the file that was written,
+    so the loaders refuse the first by name; anyone can re-sign a file on purpose
+    (``scripts/ship_checkpoint.py --resign``).
+    """
+    body = {key: value for key, value in metadata.items() if key != SIGNATURE_KEY}
+    digest = hashlib.sha256(_SIGNATURE_DOMAIN)
+    digest.update(bytes.fromhex(sha256_file(weights)))
+    digest.update(canonical_json(body))
+    return digest.hexdigest()
+
+
+def sign(weights: str | Path, metadata: dict[str, Any]) -> dict[str, Any]:
+    """``metadata`` with its ``"signature"`` (:func:`file_signature`) set last."""
+    body = {key: value for key, value in metadata.items() if key != SIGNATURE_KEY}
+    return {**body, SIGNATURE_KEY: file_signature(weights, body)}
+
+
 def make_folder(path: str | Path) -> Path:
     """``path`` as a folder, created with its parents if missing.
 

@@ -18,6 +18,7 @@ each example writes into its own ``tempfile.TemporaryDirectory()``.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import functools
@@ -50,6 +51,7 @@ from siege_mj.config import (
     load_train_config,
     task_overrides,
 )
+from siege_mj.files import sign
 from siege_mj.resources import checkpoint_dir
 from siege_mj.sim2real.logio import COLUMNS, LogFormatError, TrajectoryLog, read_log
 from siege_mj.task.scenarios import Scenario, ScenarioError, load_scenarios, paper_scenario
@@ -544,11 +546,15 @@ def test_load_policy_file(
             data += b"\x00" * (at % 100 + 1)
         else:
             data = hashlib.sha256(str(at).encode()).digest() * (at % 32)  # deterministic noise
-    if fix_checksum:  # past the checksum, to reach torch.load and the rebuild
+    if fix_checksum:  # past the checksum (and the signature), to reach torch.load and the rebuild
         meta["weights_sha256"] = hashlib.sha256(data).hexdigest()
     with tempfile.TemporaryDirectory() as folder:
         weights = Path(folder) / f"{name}.policy.pt"
         weights.write_bytes(data)
+        if fix_checksum and isinstance(meta, dict):  # and past the signature
+            # NaN, which JSON has not, cannot be signed: the loader refuses it unsigned too
+            with contextlib.suppress(ValueError):
+                meta = sign(weights, meta)
         weights.with_name(f"{name}.policy.json").write_text(json.dumps(meta))
         try:
             policy, loaded = load_policy_file(weights)

@@ -11,10 +11,18 @@ name and policy options (:class:`siege_mj.algorithms.Algorithm`), the exact cons
 the observation and action spaces, what the policy was trained on, the source checkpoint's sha256
 and the command that wrote the files. The critic of a rebuilt policy keeps its random
 initialisation: these files are for acting, not for further training.
+
+The JSON's ``signature`` (:func:`siege_mj.files.file_signature`) covers the weights and every other
+key of the JSON, so a file edited after it was written (an ``action_space`` widened to [-100, 100]
+ran at 17 % success instead of 100 %) is refused by name; every field is then checked against its
+range and reason (:data:`BOX_BOUNDS`, the rules of :mod:`siege_mj.config`). Files of the unsigned
+format ``siege_mj.policy/1`` are refused with the command that signs them after a look
+(``python scripts/ship_checkpoint.py --resign FILE.policy.pt``; docs/decisions.md).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import zipfile
@@ -24,12 +32,24 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from siege_mj import algorithms
-from siege_mj.files import sha256_file, write_json_atomic
+from siege_mj.config import (
+    OBSERVATIONS,
+    REWARD_KINDS,
+    TASK_BOUNDS,
+    Bound,
+    ConfigError,
+    check_choice,
+    check_fields,
+    from_mapping,
+)
+from siege_mj.files import SIGNATURE_KEY, file_signature, sha256_file, sign, write_json_atomic
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
 
-FORMAT = "siege_mj.policy/1"
+FORMAT = "siege_mj.policy/2"  # /2: the JSON is signed with the weights (``signature``)
+UNSIGNED_FORMATS = ("siege_mj.policy/1",)
+RESIGN_COMMAND = "python scripts/ship_checkpoint.py --resign"
 WEIGHTS_SUFFIX = ".policy.pt"
 METADATA_SUFFIX = ".policy.json"
 
@@ -122,35 +142,169 @@ def save_policy_file(
             "torch": torch.__version__.split("+")[0],
         },
     }
-    return weights, write_json_atomic(metadata_path(weights), metadata)
+    return weights, write_json_atomic(metadata_path(weights), sign(weights, metadata))
 
 
-def read_metadata(weights: Path) -> dict[str, Any]:
-    """The JSON beside ``weights``, checked for format and the weights' checksum."""
-    path = metadata_path(weights)
+def check_signed(
+    weights: Path, path: Path, metadata: Any, formats: tuple[str, ...], unsigned: tuple[str, ...]
+) -> None:
+    """Refuse, naming the file, a JSON of another format, an unsigned one, or one whose weights'
+    checksum or signature (:func:`siege_mj.files.file_signature`) does not match.
+
+    Shared by the policy files and the shared-actor files (``siege_mj/evaluation/shared.py``); the
+    error is a :class:`PolicyFileError`, which the callers rename."""
+    if not isinstance(metadata, dict):
+        raise PolicyFileError(f"{path}: not a {formats[0]} description (not a JSON object)")
+    found = metadata.get("format")
+    if found in unsigned:
+        raise PolicyFileError(
+            f"{path}: format {found!r} is unsigned (its JSON is not covered by a checksum); if "
+            f"you trust the file, check its fields and sign it: {RESIGN_COMMAND} {weights}"
+        )
+    if found not in formats:
+        raise PolicyFileError(f"{path}: 'format' must be {formats[0]!r}, got {_short(found)}")
+    if not weights.is_file():
+        raise PolicyFileError(f"{weights}: not found")
+    if sha256_file(weights) != metadata.get("weights_sha256"):
+        raise PolicyFileError(f"{weights}: does not match the checksum in {path.name}")
+    recorded = metadata.get(SIGNATURE_KEY)
+    if not isinstance(recorded, str):
+        raise PolicyFileError(f"{path}: 'signature' must be a JSON string, got {_short(recorded)}")
     try:
-        metadata = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise PolicyFileError(f"{path}: missing or unreadable ({err})") from None
-    if not isinstance(metadata, dict) or metadata.get("format") != FORMAT:
+        expected = file_signature(weights, metadata)
+    except ValueError as err:  # NaN or Infinity, which Python's json reads but JSON has not
+        raise PolicyFileError(f"{path}: not valid JSON ({err})") from None
+    if recorded != expected:
+        raise PolicyFileError(
+            f"{path}: 'signature' does not match {weights.name} and this JSON: the file was "
+            f"edited or damaged after it was written (if you changed it on purpose, check it and "
+            f"re-sign it: {RESIGN_COMMAND} {weights})"
+        )
+
+
+def read_json(path: Path, error: type[ValueError]) -> Any:
+    """The JSON value of ``path``, or ``error`` naming the file."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
+        raise error(f"{path}: missing or unreadable ({err})") from None
+
+
+def read_metadata(weights: Path, *, verify: bool = True) -> dict[str, Any]:
+    """The JSON beside ``weights``, checked for format, signature and every field's type and range
+    (``verify=False`` skips the signature, for :func:`resign`)."""
+    path = metadata_path(weights)
+    metadata = read_json(path, PolicyFileError)
+    if verify:
+        check_signed(weights, path, metadata, (FORMAT,), UNSIGNED_FORMATS)
+    check_policy_fields(path, metadata)
+    return metadata
+
+
+def resign(weights: Path) -> Path:
+    """Sign the JSON of ``weights`` (an unsigned ``/1`` file or an edited one) after checking its
+    weights' checksum and every field; the weights' bytes are left as they are."""
+    path = metadata_path(weights)
+    metadata = read_json(path, PolicyFileError)
+    if not isinstance(metadata, dict) or metadata.get("format") not in (FORMAT, *UNSIGNED_FORMATS):
         raise PolicyFileError(f"{path}: not a {FORMAT} policy description")
     if not weights.is_file():
         raise PolicyFileError(f"{weights}: not found")
     if sha256_file(weights) != metadata.get("weights_sha256"):
         raise PolicyFileError(f"{weights}: does not match the checksum in {path.name}")
+    metadata["format"] = FORMAT
+    check_policy_fields(path, metadata)
+    return write_json_atomic(path, sign(weights, metadata))
+
+
+# -- the fields of NAME.policy.json: types, ranges and reasons, as the configs' ------------------
+
+_HEX64 = frozenset("0123456789abcdef")
+BOX_BOUNDS = {
+    "shape": Bound(1, 65_536, "the length of an observation or action vector"),
+    # the env's bounds: observations within the arena's distances, actions in [-1, 1]
+    "low": Bound(-1e6, 1e6, "a finite bound of a policy's space"),
+    "high": Bound(-1e6, 1e6, "a finite bound of a policy's space"),
+}
+BOX_DTYPES = ("float32", "float64")
+
+
+@dataclasses.dataclass(frozen=True)
+class BoxFields:
+    """An ``observation_space`` or ``action_space`` entry of a policy JSON."""
+
+    shape: tuple[int, ...]
+    dtype: str
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        check_fields(self, "space", BOX_BOUNDS)
+        check_choice("space", "dtype", self.dtype, BOX_DTYPES)
+        if len(self.shape) != 1:
+            raise ConfigError(f"space.shape must list one length, got {list(self.shape)}")
+        for name in ("low", "high"):
+            if len(getattr(self, name)) != self.shape[0]:
+                raise ConfigError(
+                    f"space.{name} must list shape[0] = {self.shape[0]} values, got "
+                    f"{len(getattr(self, name))}"
+                )
+        if not all(lo <= hi for lo, hi in zip(self.low, self.high, strict=True)):
+            raise ConfigError("space.low must be <= space.high value by value")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainedOn:
+    """The ``trained_on`` entry of a policy JSON: what the evaluation checks the task against."""
+
+    observation: str
+    n_pursuers: int
+    reward: str
+
+    def __post_init__(self) -> None:
+        check_fields(self, "trained_on", {"n_pursuers": TASK_BOUNDS["n_pursuers"]})
+        check_choice("trained_on", "observation", self.observation, OBSERVATIONS)
+        check_choice("trained_on", "reward", self.reward, REWARD_KINDS)
+
+
+def check_hex_digest(path: Path, key: str, value: object) -> None:
+    """``value`` must be a sha256 as 64 lowercase hex digits."""
+    if not (isinstance(value, str) and len(value) == 64 and set(value) <= _HEX64):
+        raise PolicyFileError(
+            f"{path}: {key!r} must be a sha256 (64 lowercase hex digits), got {_short(value)}"
+        )
+
+
+def check_policy_fields(path: Path, metadata: dict[str, Any]) -> None:
+    """Every field of a policy JSON: its JSON type, and its range and reason where it has one."""
     for key, kind in _REQUIRED.items():
         if not isinstance(metadata.get(key), kind):
             raise PolicyFileError(
                 f"{path}: {key!r} must be a JSON {_JSON_NAMES[kind]}, got {_short(metadata.get(key))}"
             )
-    trained = metadata["trained_on"]
-    for key, kind in (("observation", str), ("n_pursuers", int), ("reward", str)):
-        value = trained.get(key)
-        if not isinstance(value, kind) or isinstance(value, bool):
-            raise PolicyFileError(
-                f"{path}: 'trained_on.{key}' must be a JSON {_JSON_NAMES[kind]}, got {_short(value)}"
-            )
-    return metadata
+    unknown = sorted(set(metadata) - set(_KNOWN))
+    if unknown:
+        raise PolicyFileError(
+            f"{path}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(_KNOWN))})"
+        )
+    check_hex_digest(path, "weights_sha256", metadata.get("weights_sha256"))
+    if metadata.get("contents", "actor") != "actor":
+        raise PolicyFileError(
+            f"{path}: 'contents' must be 'actor', got {_short(metadata['contents'])}"
+        )
+    try:
+        boxes = {key: from_mapping(BoxFields, metadata[key], key) for key in _SPACES}
+        from_mapping(TrainedOn, metadata["trained_on"], "trained_on")
+    except ConfigError as err:
+        raise PolicyFileError(f"{path}: {err}".replace(": space.", ".")) from None
+    action = boxes["action_space"]
+    if set(action.low) != {-1.0} or set(action.high) != {1.0}:
+        # the env's actions (siege_mj.sim.drive.action_to_commands); the policy's output is scaled
+        # from this box, so a wider one drives the robots with clipped, wrong commands
+        raise PolicyFileError(
+            f"{path}: action_space must be [-1, 1] in every value (the env's action space), got "
+            f"low {_short(list(action.low))}, high {_short(list(action.high))}"
+        )
 
 
 # The fields a rebuild and its checks (evaluation/policies.py) read; a hand-edited or truncated
@@ -164,6 +318,20 @@ _REQUIRED: dict[str, type] = {
     "trained_on": dict,
 }
 _JSON_NAMES = {str: "string", dict: "object", int: "integer"}
+_SPACES = ("observation_space", "action_space")
+# Also recorded, and covered by the signature: the rest of what save_policy_file writes.
+_KNOWN = (
+    *_REQUIRED,
+    "format",
+    "policy_class",
+    "contents",
+    "weights",
+    "weights_sha256",
+    "source",
+    "command",
+    "versions",
+    SIGNATURE_KEY,
+)
 
 
 def _short(value: object) -> str:
