@@ -51,6 +51,7 @@ class StartRecorder:
 @pytest.fixture
 def nothing_shipped(monkeypatch):
     monkeypatch.setattr(policies, "SHIPPED_POLICIES", {})
+    monkeypatch.setattr(policies, "SHIPPED_AGENT_POLICIES", {})
 
 
 @pytest.fixture
@@ -154,10 +155,23 @@ def test_shipped_checkpoints_join_the_default(monkeypatch, tmp_path):
     fake = tmp_path / "sac.policy.pt"
     fake.write_bytes(b"not really a policy")
     monkeypatch.setattr(policies, "SHIPPED_POLICIES", {"sac": fake})
+    monkeypatch.setattr(policies, "SHIPPED_AGENT_POLICIES", {})
     algorithms, skipped = select_algorithms(None)
     assert [a.name for a in algorithms] == ["traditional", "sac"]
     assert algorithms[1].source["kind"] == "shipped" and len(algorithms[1].source["sha256"]) == 64
     assert set(skipped) == set(registry.names()) - {"sac"}
+
+
+def test_shipped_team_actors_of_registered_algorithms_join_the_default():
+    """The shipped team_ppo (an .agent.pt) is in the default list; a clone that is no registered
+    algorithm (team_bc) is not, and only algorithms with nothing shipped are skipped."""
+    algorithms, skipped = select_algorithms(None)
+    names = [a.name for a in algorithms]
+    assert names[0] == "traditional" and "team_ppo" in names and "team_bc" not in names
+    assert {*names, *skipped} >= set(registry.names())
+    assert not set(names) & set(skipped)
+    assert all(algo in policies.SHIPPED_POLICIES or algo in policies.SHIPPED_AGENT_POLICIES
+               for algo in names[1:])  # fmt: skip
 
 
 def test_named_unshipped_algorithm_is_an_error(nothing_shipped, tmp_path, capsys):
@@ -286,6 +300,27 @@ def test_demo_small_run(tmp_path, nothing_shipped):
     assert any(line.startswith("demo wall time") for line in lines)
     page = (out / "index.html").read_text()
     assert "traditional alone" in page and "https://" not in page
+    # traditional_team plays the six-pursuer clip even with nothing shipped
+    assert list(metrics["team_scenario"]["episodes"]) == ["traditional_team"]
+    assert (out / "team_n6.mp4").is_file() and (out / "team_n6.png").is_file()
+    n6 = metrics["team_random_scenarios"]
+    assert n6["n_pursuers"] == 6 and list(n6["algorithms"]) == ["traditional_team"]
+    assert "6 pursuers" in page and 'class="note"' not in page
+
+
+def test_demo_shows_the_shipped_team_policy(tmp_path):
+    """team_ppo plays the paper scenario beside the others and the six-pursuer clip beside
+    traditional_team; nothing shipped is reported missing."""
+    lines: list[str] = []
+    payload = run_demo(
+        tmp_path / "demo", episodes=0, max_frames=3, progress=False, log=lines.append
+    )
+    assert "team_ppo" in payload["paper_scenario"] and "attn_sac" in payload["paper_scenario"]
+    assert list(payload["team_scenario"]["episodes"]) == ["team_ppo", "traditional_team"]
+    assert payload["team_scenario"]["episodes"]["team_ppo"]["outcome"] == "captured"
+    shipped = {*policies.SHIPPED_POLICIES, *policies.SHIPPED_AGENT_POLICIES}
+    assert not set(payload["skipped"]) & shipped
+    assert not any("team_ppo" in line and "skip" in line for line in lines)
 
 
 # -- training curves -------------------------------------------------------------------------

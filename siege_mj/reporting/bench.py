@@ -158,8 +158,9 @@ def select_algorithms(
     """(algorithms to run, {skipped name: reason}).
 
     ``requested`` None: ``traditional``, the shipped learned algorithms in registry order
-    (:func:`siege_mj.algorithms.names`), then any other shipped names; the registered algorithms
-    without a checkpoint are skipped. Named algorithms must be built-in, shipped or a checkpoint
+    (:func:`siege_mj.algorithms.names`; a team algorithm's shipped ``NAME.agent.pt`` counts), then
+    any other shipped ``.policy.pt`` names; the registered algorithms without a shipped policy are
+    skipped, with the reason. Named algorithms must be built-in, shipped or a checkpoint
     path (reported under its file stem); an SB3 zip only with ``trust``
     (:func:`siege_mj.evaluation.policies.require_trust`).
     """
@@ -177,14 +178,14 @@ def select_algorithms(
     skipped: dict[str, str] = {}
     algorithms: list[Algorithm] = []
     if requested is None:
-        names = [
-            a for a in ("traditional", *learned) if a in POLICY_FACTORIES or a in SHIPPED_POLICIES
-        ]
+        shipped = {*SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES}
+        names = [a for a in ("traditional", *learned) if a in POLICY_FACTORIES or a in shipped]
         names += sorted(set(SHIPPED_POLICIES) - set(names))
         for algo in learned:
-            if algo not in SHIPPED_POLICIES:
+            if algo not in shipped:
                 skipped[algo] = (
-                    f"no shipped checkpoint ({display_path(shipped_path(algo))} not found)"
+                    f"no shipped checkpoint in {display_path(shipped_path(algo).parent)} "
+                    f"('siege-mj train {algo}' makes one)"
                 )
         requested = names
     seen: set[str] = set()
@@ -537,11 +538,10 @@ def bench_html(results: dict[str, Any]) -> str:
         "[95% interval].</p>",
     ]
     if results["skipped"]:
-        notes = "".join(
-            f"<li><code>{html.escape(k)}</code>: {html.escape(v)}</li>"
+        body += [
+            f'<p class="muted">Not run: <code>{html.escape(k)}</code>, {html.escape(v)}.</p>'
             for k, v in results["skipped"].items()
-        )
-        body.append(f'<div class="note"><b>Skipped</b><ul>{notes}</ul></div>')
+        ]
     body += [
         "<h2>Results</h2>",
         html_table(headers, rows),

@@ -12,7 +12,8 @@ sides alike:
 - **the kinematic twin** at 1, 64, 1024 and 4096 worlds (``SiegeVectorEnv``, random actions);
 - **evaluation**: 100 Traditional episodes batched vs one at a time, on both backends;
 - **memory**: resident memory added by 1024 MuJoCo worlds;
-- **training**: env-steps/s of each registered algorithm at ``n_envs`` 1 and 8.
+- **training**: steps/s of each registered algorithm at ``n_envs`` 1 and 8 (team algorithms:
+  ``n_envs`` worlds of each team size, their own step counts).
 """
 
 from __future__ import annotations
@@ -302,34 +303,65 @@ def _memory_child(n_worlds: int) -> None:
 
 
 def training_rate(algo: str, n_envs: int, steps: int, threads: int = 1) -> float:
-    """Env-steps/s of ``algo`` learning ``steps`` steps on ``n_envs`` MuJoCo worlds with its
-    baseline hyperparameters, after a 1000-step random warm-up (not timed)."""
+    """Steps/s of ``algo`` learning ``steps`` steps on ``n_envs`` worlds (of each team size, for a
+    team algorithm) with its baseline hyperparameters, after a warm-up that is not timed: 1000
+    random steps for an off-policy algorithm, for a team algorithm PPO's first rollout and update, or
+    SAC's random steps (at most 1000). Steps are what the algorithm counts (:func:`training_unit`).
+    """
+    import tempfile
+    from pathlib import Path
+
     import torch
 
     from siege_mj import algorithms
     from siege_mj.config import load_train_config
+    from siege_mj.training.registry import is_team_algorithm, training_run
     from siege_mj.training.run import build_model, make_vec_env
 
     train, task = load_train_config(algorithms.get(algo).baseline_config)
-    train = dataclasses.replace(
-        train, learning_starts=1000, demo_transitions=0, n_envs=n_envs, torch_threads=threads
-    )
     torch.set_num_threads(threads)
-    model = build_model(train, task, make_vec_env(train, task, 0, None), 0, None)
-    model.learn(total_timesteps=train.learning_starts)
-    done = model.num_timesteps
-    start = time.perf_counter()
-    model.learn(total_timesteps=steps, reset_num_timesteps=False)
-    return (model.num_timesteps - done) / (time.perf_counter() - start)
+    with tempfile.TemporaryDirectory(prefix="siege-perf-") as folder:
+        if is_team_algorithm(algo):
+            train = dataclasses.replace(
+                train, n_envs=n_envs, torch_threads=threads, vf_warmup_steps=0,
+                learning_starts=min(train.learning_starts, 1000),
+            )  # fmt: skip
+            run = training_run(train, task, Path(folder) / "run", 0, False, lambda _: None)
+            model = run.build(run.make_env(0))
+            # SAC's random steps before it learns; PPO (no such phase) one rollout and update
+            model.learn(total_timesteps=max(getattr(model, "learning_starts", 0), steps))
+        else:
+            train = dataclasses.replace(
+                train, learning_starts=1000, demo_transitions=0, n_envs=n_envs,
+                torch_threads=threads,
+            )  # fmt: skip
+            model = build_model(train, task, make_vec_env(train, task, 0, None), 0, None)
+            model.learn(total_timesteps=train.learning_starts)
+        done = model.num_timesteps
+        start = time.perf_counter()
+        model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        return (model.num_timesteps - done) / (time.perf_counter() - start)
+
+
+def training_unit(algo: str) -> str:
+    """What ``algo``'s training counts as a step: team_ppo counts each pursuer's step (agent
+    steps), team_sac world steps, the whole-team algorithms env steps."""
+    from siege_mj.training.registry import is_team_algorithm
+
+    if not is_team_algorithm(algo):
+        return "env-steps/s"
+    return "agent-steps/s" if algo == "team_ppo" else "world-steps/s"
 
 
 def training_rows(steps: int, algorithms_: Sequence[str], repeats: int) -> list[Row]:
-    """Env-steps/s of SB3 learning (each algorithm) at ``n_envs`` 8 against 1."""
+    """Training steps/s of each algorithm at ``n_envs`` 8 against 1."""
     rows = []
     for name in algorithms_:
         one = max(training_rate(name, 1, steps) for _ in range(repeats))
         eight = max(training_rate(name, 8, steps) for _ in range(repeats))
-        rows.append(Row(f"training {name}", "n_envs 8", eight, "n_envs 1", one))
+        rows.append(
+            Row(f"training {name}", "n_envs 8", eight, "n_envs 1", one, training_unit(name))
+        )
     return rows
 
 
