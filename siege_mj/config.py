@@ -158,6 +158,16 @@ class VehicleSpec:
             )
 
     @property
+    def footprint_radius_m(self) -> float:
+        """The radius of the smallest circle about the vehicle's centre that holds it seen from
+        above: the chassis' corners, the wheels' contact spheres and their visual width. Two
+        vehicles whose centres are closer than twice this may overlap (scenarios check starts)."""
+        chassis = math.hypot(0.5 * self.chassis_length_m, 0.5 * self.chassis_width_m)
+        spheres = 0.5 * self.track_m + self.wheel_radius_m
+        wheels = math.hypot(self.wheel_radius_m, 0.5 * (self.track_m + self.wheel_width_m))
+        return max(chassis, spheres, wheels)
+
+    @property
     def wheels_mass_kg(self) -> float:
         """Mass of both wheels; the chassis carries the rest of ``PhysicsParams.vehicle_mass_kg``."""
         return 2 * self.wheel_mass_kg
@@ -828,9 +838,10 @@ class TrainConfig:
         check_choice("train", "actor_std_head", self.actor_std_head, ("sb3", "paper"))
         if self.algo == "team_ppo":  # PPO's entropy bonus: a fixed weight, 0 allowed
             ok = isinstance(self.ent_coef, float | int) and not isinstance(self.ent_coef, bool)
-            if not (ok and math.isfinite(self.ent_coef) and self.ent_coef >= 0):  # type: ignore[arg-type]
+            if not (ok and ENT_COEF_BOUND.contains(self.ent_coef)):  # type: ignore[arg-type]
                 raise ConfigError(
-                    f"train.ent_coef: team_ppo takes a fixed number >= 0 (PPO's entropy bonus; "
+                    f"train.ent_coef: team_ppo takes a fixed number in {ENT_COEF_BOUND.describe()} "
+                    f"(PPO's entropy bonus, {ENT_COEF_BOUND.why}; "
                     f'"auto" is SAC\'s tuned one, the default), got {self.ent_coef!r}'
                 )
         else:
@@ -850,19 +861,25 @@ class TrainConfig:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
 
 
+# An entropy weight beside rewards of at most 30 a step: at 1e300 the losses overflow and training
+# died on a NaN tensor that named no key
+ENT_COEF_BOUND = Bound(0.0, 100.0, "a weight beside the rewards; beyond, the losses overflow")
+
+
 def check_ent_coef(value: float | str) -> None:
-    """SAC's entropy coefficient: "auto", "auto_<initial value>" or a fixed value, all > 0."""
+    """SAC's entropy coefficient: "auto", "auto_<initial value>" or a fixed value, all in
+    (0, 100] (:data:`ENT_COEF_BOUND`)."""
     text = value.removeprefix("auto_") if isinstance(value, str) else value
     if text == "auto":
         return
     try:
         number = float(text)
-    except ValueError:
+    except (ValueError, OverflowError):
         number = math.nan
-    if not (math.isfinite(number) and number > 0):
+    if not (number > 0 and ENT_COEF_BOUND.contains(number)):
         raise ConfigError(
-            'train.ent_coef must be "auto", "auto_<number > 0>" (tuned from that value) or a '
-            f"number > 0, got {value!r}"
+            'train.ent_coef must be "auto", "auto_<number>" (tuned from that value) or a number, '
+            f"the number in (0, {ENT_COEF_BOUND.high:g}] ({ENT_COEF_BOUND.why}), got {value!r}"
         )
 
 

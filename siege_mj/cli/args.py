@@ -47,9 +47,71 @@ def non_negative_int(text: str) -> int:
     return value
 
 
+# Caps on the sizes a command is given, checked as the arguments are parsed (before anything is
+# allocated), each with its reason (docs/decisions.md, "Caps on the command line").
+SEED_LIMIT = 2**128 - 1  # numpy's SeedSequence pools 128 bits: a longer seed adds no new starts
+SEED_WHY = "numpy's SeedSequence keeps 128 bits of a seed"
+# SB3's set_random_seed seeds numpy's legacy global generator and Python's random, which take 32 bits
+TRAIN_SEED_LIMIT = 2**32 - 1
+TRAIN_SEED_WHY = "stable-baselines3's set_random_seed seeds numpy's legacy generator: 32 bits"
+# Per-episode records stay in memory until the JSON is written (a billion asked for 5.5 GB and
+# died after 21 s); a million MuJoCo episodes already take days on a laptop's cores
+EPISODES_LIMIT = 1_000_000
+EPISODES_WHY = "per-episode results are kept in memory; a million episodes take days"
+WORLDS_LIMIT = 1024  # as [train] n_envs: one batch's arrays grow with it, no CPU needs more
+WORLDS_WHY = "batched worlds in one process, as [train] n_envs"
+THREADS_LIMIT = 1024  # as [train] torch_threads; mujoco.batch takes a C int
+THREADS_WHY = "CPU threads, as [train] torch_threads"
+
+
+def bounded_int(low: int, high: int, why: str) -> Callable[[str], int]:
+    """An argparse type: a whole number in [low, high]; the error gives the range and ``why``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number, got {text[:40]!r}"
+            ) from None
+        if not low <= value <= high:
+            shown = (
+                str(value)
+                if len(str(value)) <= 40
+                else f"{str(value)[:20]}... ({len(str(value))} digits)"
+            )
+            raise argparse.ArgumentTypeError(
+                f"must be in [{low}, {high if high < 10**6 else _power(high)}] ({why}), got {shown}"
+            )
+        return value
+
+    parse.__name__ = "whole number"  # argparse's "invalid <name> value" when parse raises otherwise
+    return parse
+
+
+def _power(value: int) -> str:
+    """``2**128 - 1`` for the caps that are powers of two minus one, else the number."""
+    bits = (value + 1).bit_length() - 1
+    return f"2**{bits} - 1" if value + 1 == 1 << bits else f"{value:,}".replace(",", "_")
+
+
 def seed(text: str) -> int:
-    """An episode or training seed: a whole number >= 0 (numpy's generators refuse negatives)."""
-    return non_negative_int(text)
+    """An episode seed: a whole number in [0, 2**128 - 1] (numpy's generators refuse negatives;
+    beyond 64 bits a seed still plays its own episode: :func:`siege_mj.task.worlds.episode_seeds`)."""
+    return _SEED(text)
+
+
+def train_seed(text: str) -> int:
+    """A training seed: a whole number in [0, 2**32 - 1] (SB3's ``set_random_seed``)."""
+    return _TRAIN_SEED(text)
+
+
+_SEED = bounded_int(0, SEED_LIMIT, SEED_WHY)
+_TRAIN_SEED = bounded_int(0, TRAIN_SEED_LIMIT, TRAIN_SEED_WHY)
+episodes = bounded_int(1, EPISODES_LIMIT, EPISODES_WHY)
+episodes_or_none = bounded_int(0, EPISODES_LIMIT, EPISODES_WHY)
+worlds = bounded_int(1, WORLDS_LIMIT, WORLDS_WHY)
+threads = bounded_int(1, THREADS_LIMIT, THREADS_WHY)
 
 
 def positive_int(text: str) -> int:
@@ -173,7 +235,7 @@ def add_worlds(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument(
         "--worlds",
-        type=positive_int,
+        type=worlds,
         default=DEFAULT_WORLDS,
         metavar="N",
         help="episodes played at once as batched worlds (one mujoco.batch.Batch, or one numpy "
@@ -182,7 +244,7 @@ def add_worlds(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--threads",
-        type=positive_int,
+        type=threads,
         default=None,
         metavar="N",
         help="threads of the batched MuJoCo simulation (default: all cores)",

@@ -11,7 +11,7 @@ from siege_mj.cli.args import (
     add_task_options,
     add_trust_checkpoint,
     comma_list,
-    positive_int,
+    episodes,
     seed,
     task_from_args,
 )
@@ -42,7 +42,7 @@ def add_parser(subparsers: Any) -> None:
         "(default: traditional plus every shipped policy)",
     )
     p.add_argument(
-        "--episodes", type=positive_int, default=100, metavar="N", help="episodes (default 100)"
+        "--episodes", type=episodes, default=100, metavar="N", help="episodes (default 100)"
     )
     p.add_argument(
         "--seed", type=seed, default=0, metavar="S", help="first episode seed (default 0)"
@@ -72,7 +72,7 @@ def add_parser(subparsers: Any) -> None:
         "siege-mj gap)",
     )
     p.add_argument(
-        "--gap-episodes", type=positive_int, default=50, help="episodes per robustness condition"
+        "--gap-episodes", type=episodes, default=50, help="episodes per robustness condition"
     )
     add_trust_checkpoint(p)
     p.set_defaults(handler=run)

@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from siege_mj.cli.args import add_backend, add_no_progress, non_negative_int, positive_int
+from siege_mj.cli.args import (
+    add_backend,
+    add_no_progress,
+    episodes_or_none,
+    positive_int,
+)
 from siege_mj.reporting.demo import DEFAULT_EPISODES, DEFAULT_OUT
 
 
@@ -27,7 +32,7 @@ def add_parser(subparsers: Any) -> None:
     add_backend(p)
     p.add_argument(
         "--episodes",
-        type=non_negative_int,
+        type=episodes_or_none,
         default=DEFAULT_EPISODES,
         metavar="N",
         help=f"random-start episodes per policy for the metrics table (default {DEFAULT_EPISODES}; "

@@ -13,7 +13,7 @@ from siege_mj.cli.args import (
     add_task_options,
     add_trust_checkpoint,
     add_worlds,
-    positive_int,
+    episodes,
     seed,
     task_from_args,
 )
@@ -41,7 +41,7 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--episodes",
-        type=positive_int,
+        type=episodes,
         default=100,
         metavar="N",
         help="episodes to play (default: 100)",

@@ -12,7 +12,7 @@ from siege_mj.cli.args import (
     add_scenarios,
     add_trust_checkpoint,
     comma_numbers,
-    positive_int,
+    episodes,
     seed,
     task_from_args,
 )
@@ -37,7 +37,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--latencies", default=",".join(f"{f:g}" for f in DEFAULT_LATENCIES_S), help="seconds"
     )
-    p.add_argument("--episodes", type=positive_int, default=50)
+    p.add_argument("--episodes", type=episodes, default=50)
     p.add_argument("--seed", type=seed, default=0)
     add_scenarios(p, None, default="random", metavar=None)
     add_params(p, "base physics (default: nominal)")

@@ -7,7 +7,11 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import add_no_progress, comma_list, positive_int
+from siege_mj.cli.args import add_no_progress, bounded_int, comma_list
+
+# Each window re-runs the whole figure (minutes at 3): beyond 100 a run takes hours, and more
+# windows no longer move the best of them
+REPEATS = bounded_int(1, 100, "timed windows per figure, each re-running it")
 
 SECTIONS = ("single", "batched", "threads", "kinematic", "eval", "memory", "train")
 
@@ -33,10 +37,10 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--repeats",
-        type=positive_int,
+        type=REPEATS,
         default=3,
         metavar="N",
-        help="timed windows per figure, the best kept (default: 3)",
+        help="timed windows per figure, the best kept, in [1, 100] (default: 3)",
     )
     p.add_argument(
         "--only",
@@ -59,6 +63,8 @@ def run(args: argparse.Namespace) -> None:
     from siege_mj.files import write_json_atomic
     from siege_mj.reporting.perf import format_perf, run_perf
 
+    if args.only is not None and not args.only:
+        raise UsageError(f"--only: name at least one part, of {', '.join(SECTIONS)}")
     unknown = sorted(set(args.only or ()) - set(SECTIONS))
     if unknown:
         raise UsageError(f"--only: unknown part {unknown[0]!r} (parts: {', '.join(SECTIONS)})")

@@ -14,7 +14,7 @@ from siege_mj.cli.args import (
     add_params,
     add_randomize,
     positive_int,
-    seed,
+    train_seed,
 )
 
 
@@ -63,7 +63,12 @@ def add_parser(subparsers: Any) -> None:
         metavar="N",
         help="checkpoint every N environment steps (overrides [train] checkpoint_every_steps)",
     )
-    p.add_argument("--seed", type=seed, default=0, help="training seed (default 0)")
+    p.add_argument(
+        "--seed",
+        type=train_seed,
+        default=0,
+        help="training seed, in [0, 2**32 - 1] (stable-baselines3's set_random_seed; default 0)",
+    )
     add_params(p)
     p.add_argument("--out", metavar="DIR", help="run folder (default ~/siege-runs/ALGO_seedS)")
     p.add_argument(

@@ -18,6 +18,16 @@ class TaskAccess:
         self, backend: str, task: TaskConfig | None, overrides: dict[str, Any]
     ) -> TaskConfig:
         """Build ``self.task`` from a TaskConfig (default: the defaults) and keyword overrides."""
+        if task is not None and not isinstance(task, TaskConfig):
+            hint = f" (for the start layout: scenarios={task!r})" if isinstance(task, str) else ""
+            raise TypeError(
+                f"task must be a siege_mj.config.TaskConfig or None, got {task!r:.60}{hint}; "
+                "task options go in as keywords (n_pursuers=4, reward={'kind': 'shaped'}, ...)"
+            )
+        if not isinstance(backend, str):
+            raise TypeError(
+                f"backend must be a string ('mujoco' or 'kinematic'), got {backend!r:.60}"
+            )
         self.config = task_overrides(task or TaskConfig(), overrides)
         self.task = SiegeTask(self.config, backend)
         return self.config

@@ -17,6 +17,17 @@ from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.task.observation import observation_bounds
 
 
+def check_reset_seed(seed: object) -> None:
+    """``reset(seed=...)``: None or a whole number >= 0 of any size (2**70 plays its own episode:
+    :func:`siege_mj.task.worlds.episode_seeds`); anything else is ValueError naming ``seed``."""
+    if seed is None:
+        return
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer):
+        raise ValueError(f"reset(seed=...) must be None or a whole number >= 0, got {seed!r:.60}")
+    if seed < 0:
+        raise ValueError(f"reset(seed=...) must be >= 0 (numpy's SeedSequence), got {seed!r}")
+
+
 class SiegeEnv(TaskAccess, gym.Env):
     """n pursuers (one flat action) against one scripted evader.
 
@@ -29,8 +40,9 @@ class SiegeEnv(TaskAccess, gym.Env):
     arrays only, the metrics as ``siege_*`` keys (:mod:`siege_mj.envs.infos`), so SB3's Monitor and
     Gymnasium's RecordEpisodeStatistics own ``info["episode"]``.
 
-    ``reset(seed=s)`` plays scenario ``s`` (the same start for every algorithm); without a seed the
-    episode seed is drawn from the env's generator. Task options are keyword arguments
+    ``reset(seed=s)`` plays scenario ``s`` (the same start for every algorithm; any whole number
+    >= 0, beyond 64 bits too: numpy's ``SeedSequence`` takes it whole); without a seed the episode
+    seed is drawn from the env's generator. Task options are keyword arguments
     (``n_pursuers=4``, ``scenarios="paper"``, ``reward={"kind": "shaped"}``, ...) or a ``task``.
     """
 
@@ -68,6 +80,7 @@ class SiegeEnv(TaskAccess, gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        check_reset_seed(seed)
         super().reset(seed=seed)
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
         observation, info = self.task.reset(episode_seed)

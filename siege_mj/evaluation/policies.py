@@ -39,7 +39,7 @@ from siege_mj.algorithms.policy_file import (
 )
 from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.evaluation.shared import WEIGHTS_SUFFIX as AGENT_SUFFIX
-from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
+from siege_mj.evaluation.shared import AgentFileError, check_actor_task, load_agent_actor
 from siege_mj.resources import checkpoint_dir
 from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands, actions_to_commands
 from siege_mj.task.observation import (
@@ -317,6 +317,7 @@ def load_agent_policy(path: str | Path, task: TaskConfig) -> AgentPolicy:
     """A shared per-agent actor file as an :class:`AgentPolicy` (any ``task.n_pursuers``)."""
     try:
         actor, _ = load_agent_actor(path)
+        check_actor_task(Path(path), actor, task)
     except AgentFileError as err:
         raise PolicyError(str(err)) from None
     return AgentPolicy(actor, task.vehicle)

@@ -57,7 +57,7 @@ def action_to_commands(
     The action must be numbers of exactly shape (2n,) (``n_pursuers`` when given, else any even
     length): nothing is broadcast or flattened, since a (2,) action meant for one pursuer, or a
     (n, 2) array, would otherwise drive the team without a word. NaN or inf raises ValueError naming
-    the entry.
+    the entry; so do booleans (True is not a speed).
     """
     return _map_actions(action, spec, n_pursuers, worlds=False)
 
@@ -83,7 +83,7 @@ def _map_actions(
         raise ValueError(
             f"{name} must be an array of numbers, got {action!r:.60} ({err})"
         ) from None
-    if raw.dtype.kind not in "biuf":
+    if raw.dtype.kind not in "iuf":  # a bool array would drive at True = 1, False = 0
         raise ValueError(f"{name} must be numbers, got an array of {raw.dtype}")
     length = raw.shape[-1] if raw.ndim else 0
     bad_length = length % 2 or (n_pursuers is not None and length != 2 * n_pursuers)

@@ -218,6 +218,28 @@ def start_problems(scenario: Scenario, task: TaskConfig, clearance_m: float = 0.
     return problems
 
 
+def overlap_problem(scenario: Scenario, task: TaskConfig) -> str | None:
+    """Why the vehicles of ``task.vehicle`` cannot stand at the start ``scenario`` (two of them
+    closer than the vehicle's footprint, twice :attr:`VehicleSpec.footprint_radius_m`: they would
+    start inside each other and MuJoCo's contacts throw them apart), or None if they fit."""
+    size = 2 * task.vehicle.footprint_radius_m
+    xy = np.vstack([scenario.pursuers[:, :2], scenario.target[None, :2]])
+    names = [f"pursuers[{i}]" for i in range(len(scenario.pursuers))] + ["target"]
+    for i in range(len(xy)):
+        for j in range(i + 1, len(xy)):
+            d = _norm(xy[i] - xy[j])
+            if d < size:
+                v = task.vehicle
+                return (
+                    f"{names[i]} and {names[j]} start {d:.3f} m apart, less than the "
+                    f"{size:.3f} m footprint of the vehicle (vehicle.chassis_length_m = "
+                    f"{v.chassis_length_m:g}, chassis_width_m = {v.chassis_width_m:g}, track_m = "
+                    f"{v.track_m:g}, wheel_radius_m = {v.wheel_radius_m:g}): the robots would "
+                    "start inside each other"
+                )
+    return None
+
+
 def _pose(value: object, where: str, length: int = 3) -> np.ndarray:
     if not isinstance(value, list | tuple) or len(value) != length:
         raise ScenarioError(f"{where}: expected a list of {length} numbers, got {_short(value)}")
@@ -296,6 +318,9 @@ def load_scenarios(path: str | Path, task: TaskConfig) -> list[Scenario]:
         problems = start_problems(scenario, task)
         if problems:
             raise ScenarioError(f"{where}: {problems[0]}")
+        overlap = overlap_problem(scenario, task)
+        if overlap:
+            raise ScenarioError(f"{where}: {overlap}; use a smaller [vehicle] or wider starts")
         scenarios.append(scenario)
     return scenarios
 
@@ -320,7 +345,17 @@ class ScenarioSource:
         self._file: list[Scenario] | None = None
         if self.kind not in BUILTIN_SCENARIOS:
             self._file = load_scenarios(self.kind, task)
-        elif task.n_pursuers > 3:
+            return
+        # The built-in starts are the paper's layout and draws around it: a vehicle too large for
+        # the layout itself starts inside another in (nearly) every episode.
+        overlap = overlap_problem(paper_scenario(task), task)
+        if overlap:
+            raise ScenarioError(
+                f"the vehicle does not fit the built-in starts ({self.kind!r}, drawn around the "
+                f"paper's layout): there {overlap}; use a smaller [vehicle] or a scenario file "
+                "with wider starts"
+            )
+        if task.n_pursuers > 3:
             # The arc that nominal_pursuer_xy spreads n > 3 pursuers over must hold them apart;
             # "random" and "wide" draw around it, so where it collides they fail too. At n = 3 it
             # is the paper's own start, kept as given: tests end episodes at once with a large

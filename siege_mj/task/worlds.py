@@ -27,6 +27,28 @@ from siege_mj.task import rules
 from siege_mj.task.observation import observation_bounds, observation_size
 from siege_mj.task.scenarios import Scenario, ScenarioSource
 
+
+def episode_seeds(seeds: Sequence[int] | np.ndarray) -> list[int]:
+    """``seeds`` as Python ints, each a whole number >= 0 of any size (ValueError names the seed).
+
+    A seed is turned into generators by ``np.random.default_rng(seed)`` (the scenario) and
+    ``default_rng([seed, stream])`` (domain randomization): numpy's ``SeedSequence`` takes the
+    Python int whole, as 32-bit words, and hashes them into its 128-bit pool, so a seed below 2**64
+    plays exactly the episode it always did and a longer one (2**70) gets its own, reproducible
+    episode; nothing here converts a seed to a C long (docs/decisions.md, "Seeds of any size").
+    ``np.asarray`` is not used on a list: it turns ``[2**63 - 1, 2**63]`` into float64.
+    """
+    values = seeds.reshape(-1).tolist() if isinstance(seeds, np.ndarray) else list(seeds)
+    out = []
+    for value in values:
+        if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+            raise ValueError(f"seed must be a whole number >= 0, got {value!r}")
+        if value < 0:
+            raise ValueError(f"seed must be >= 0 (numpy's SeedSequence), got {value!r}")
+        out.append(int(value))
+    return out
+
+
 OUTCOMES = ("captured", "collision", "too_far", "escaped", "timeout", "diverged")
 BATCHED_BACKENDS = ("mujoco", "kinematic")
 
@@ -127,7 +149,8 @@ class SiegeWorlds:
         self._noisy = task.randomization.enabled and (
             task.randomization.position_noise_m != 0 or task.randomization.yaw_noise_rad != 0
         )
-        self.seeds = np.full(w, -1, dtype=np.int64)
+        # Python ints (dtype object): an episode seed may have any number of bits (episode_seeds)
+        self.seeds = np.full(w, -1, dtype=object)
         self.scenario: list[Scenario | None] = [None] * w
         self.episode_physics: list[dict[str, Any] | None] = [None] * w
         self._noise_rngs: list[np.random.Generator | None] = [None] * w
@@ -276,7 +299,7 @@ class SiegeWorlds:
         Their observations are then in :attr:`observations` and their infos in :meth:`reset_info`.
         """
         worlds = np.asarray(worlds, dtype=np.int64).reshape(-1)
-        seeds = [int(s) for s in np.asarray(seeds).reshape(-1)]
+        seeds = episode_seeds(seeds)
         if len(seeds) != len(worlds):
             raise ValueError(f"got {len(seeds)} seeds for {len(worlds)} worlds")
         if len(set(worlds.tolist())) != len(worlds):
