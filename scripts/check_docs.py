@@ -58,7 +58,8 @@ results/*/README.md (the *docs*):
    ``siege_mj/``), relative links, and dotted ``siege_mj.a.b.C`` names (a module file or package,
    then names defined in it; the wheel's data packages from pyproject's ``package-dir``); and, in
    the layout block of README.md (lines ``siege_mj/PKG/  text``), every single lower-case word of
-   the text, split at commas, colons and parentheses, must be a module or subpackage of PKG.
+   the text outside parentheses, split at commas, colons, semicolons and " and ", must be a module
+   or subpackage of PKG (so name modules there, and describe them in parentheses).
 """
 
 from __future__ import annotations
@@ -116,7 +117,7 @@ SCALE = {"k": 1e3, "M": 1e6}
 LABEL_BEFORE = re.compile(
     r"(?:\beqs?\.|\bTable|\bFig\.|\bissues?|\bsections?|\bsteps?|\bseeds?|\bn|\bW|\bstage|"
     r"\btrials?|\blines?|\bversion|\bv|\bpython|\bPython|#|==|≥|>=|\bseed\(s\)|\bn_envs|\bk|"
-    r"\bstd|\bcommit|\bplot|\bshrink|\bband|\bfrom seed|\bworld|\bpursuers?)\s*[=≤≥<>]?\s*\(?$"
+    r"\bstd|\bcommit|\bplot|\bshrink|\bband|\bfrom seed|\bseeds from|\bworld|\bpursuers?)\s*[=≤≥<>]?\s*\(?$"
 )
 DIRECTIVE = re.compile(r"<!--\s*check-docs\s+(source|allow|count|unverified|gone)\b(.*?)-->", re.S)
 COMMENT = re.compile(r"<!--.*?-->", re.S)
@@ -549,7 +550,7 @@ def layout_problems(root: Path, doc: str, code: list[tuple[int, str]]) -> Iterat
                 doc, number, f"layout names siege_mj/{match.group(1)}/, which is not a folder"
             )
             continue
-        for item in re.split(r"[,:;()]", match.group(2)):
+        for item in re.split(r"[,:;]| and ", re.sub(r"\([^)]*\)", "", match.group(2))):
             word = item.strip()
             if re.fullmatch(r"[a-z][a-z0-9_]*", word) and not (
                 (package / f"{word}.py").is_file() or (package / word).is_dir()
