@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -171,6 +172,30 @@ def comma_numbers(text: str, option: str, bound: Bound | None = None) -> list[fl
 def comma_list(text: str) -> list[str]:
     """``"a, b,,c"`` -> ["a", "b", "c"]: the non-empty comma-separated items, stripped."""
     return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Whether two paths name one file: the same inode if both exist (links, ``./`` and ``..``
+    included), else the same absolute path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def check_outputs(
+    outputs: dict[str, str | os.PathLike[str] | None],
+    inputs: dict[str, str | os.PathLike[str] | None],
+) -> None:
+    """Raise :class:`UsageError` where an output (``{"--out": path}``) is one of the command's
+    inputs (``{"LOG.csv": path, "--initial": path}``): writing it would destroy what is read."""
+    for out_name, out in outputs.items():
+        for in_name, source in inputs.items():
+            if out is not None and source is not None and same_file(out, source):
+                raise UsageError(
+                    f"{out_name} {out} is the input {in_name} {source}: the command would write "
+                    f"over its own input; choose another {out_name}"
+                )
 
 
 # -- shared options --------------------------------------------------------------------------

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import UsageError, add_backend, comma_list, finite_float
+from siege_mj.cli.args import UsageError, add_backend, check_outputs, comma_list, finite_float
 from siege_mj.sim2real.calibrate import CALIBRATABLE, POOR_FIT_RATIO
 from siege_mj.sim2real.shooting import DEFAULT_HORIZON_S, HORIZON_BOUNDS_S
 
@@ -86,6 +86,8 @@ def run(args: argparse.Namespace) -> None:
     from siege_mj.sim2real.calibrate import MIN_ROWS_PER_VEHICLE, calibrate, write_fit
     from siege_mj.sim2real.logio import read_log
 
+    inputs = {"LOG.csv": args.log, "--initial": args.initial}
+    check_outputs({"--out": args.out, "--plot": args.plot}, inputs)
     names = comma_list(args.params)
     if not names:
         raise UsageError(f"--params: name at least one of {', '.join(CALIBRATABLE)}")
@@ -98,6 +100,7 @@ def run(args: argparse.Namespace) -> None:
         if args.per_vehicle:
             out = out.with_name(f"{out.stem}_{vehicles[0]}{out.suffix}")
             plot = plot and plot.with_name(f"{plot.stem}_{vehicles[0]}{plot.suffix}")
+            check_outputs({"--out (per vehicle)": out, "--plot (per vehicle)": plot}, inputs)
             print(f"== {vehicles[0]}")
         try:
             result = calibrate(

@@ -13,6 +13,7 @@ from siege_mj.cli.args import (
     add_task_options,
     add_trust_checkpoint,
     add_worlds,
+    check_outputs,
     episodes,
     seed,
     task_from_args,
@@ -77,12 +78,30 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(handler=run)
 
 
+def _sidecar(policy: str) -> str | None:
+    """The JSON beside a ``.policy.pt`` or ``.agent.pt`` file (None for other policies)."""
+    for weights, metadata in ((".policy.pt", ".policy.json"), (".agent.pt", ".agent.json")):
+        if policy.endswith(weights):
+            return policy.removesuffix(weights) + metadata
+    return None
+
+
 def run(args: argparse.Namespace) -> None:
     """Evaluate POLICY and print (and optionally write) the results."""
     from siege_mj.evaluation.policies import resolve_policy
     from siege_mj.evaluation.runner import evaluate
     from siege_mj.task.scenarios import ScenarioSource
 
+    check_outputs(
+        {"--json": args.json},
+        {
+            "POLICY": args.policy,
+            "POLICY's JSON": _sidecar(args.policy),
+            "--config": args.config,
+            "--params": args.params,
+            "--scenarios": args.scenarios,
+        },
+    )
     task = task_from_args(args)
     ScenarioSource(task)  # a malformed scenario file fails here, before a policy is loaded
     policy = resolve_policy(args.policy, task, trust=args.trust)

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import UsageError, comma_list
+from siege_mj.cli.args import UsageError, check_outputs, comma_list
 from siege_mj.sim2real.calibrate import CALIBRATABLE
 
 # The settings of plan_excitation and the flags that set them, for the one-line errors.
@@ -109,6 +109,7 @@ def run(args: argparse.Namespace) -> None:
     )
     from siege_mj.sim2real.logio import write_log
 
+    check_outputs({"--out": args.out}, {"--initial": args.initial})
     try:
         names = check_params(comma_list(args.params))
     except ValueError as err:

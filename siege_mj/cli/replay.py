@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import PARAMS_HELP, add_backend, add_params
+from siege_mj.cli.args import PARAMS_HELP, add_backend, add_params, check_outputs
 
 
 def add_parser(subparsers: Any) -> None:
@@ -36,6 +36,7 @@ def run(args: argparse.Namespace) -> None:
     from siege_mj.sim2real.logio import read_log, write_log
     from siege_mj.sim2real.replay import StartOverlapError, replay_log
 
+    check_outputs({"--out": args.out}, {"COMMANDS.csv": args.commands, "--params": args.params})
     commands = read_log(args.commands, min_rows_per_vehicle=1)
     params = load_params_file(args.params) if args.params else None  # [physics] and [vehicle]
     try:
