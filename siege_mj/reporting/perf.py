@@ -302,11 +302,14 @@ def _memory_child(n_worlds: int) -> None:
     print(json.dumps({"worlds": n_worlds, "rss_added_mb": after - before, "rss_mb": after}))
 
 
-def training_rate(algo: str, n_envs: int, steps: int, threads: int = 1) -> float:
+def training_rate(
+    algo: str, n_envs: int, steps: int, threads: int = 1, warmup_steps: int = 1000
+) -> float:
     """Steps/s of ``algo`` learning ``steps`` steps on ``n_envs`` worlds (of each team size, for a
-    team algorithm) with its baseline hyperparameters, after a warm-up that is not timed: 1000
-    random steps for an off-policy algorithm, for a team algorithm PPO's first rollout and update, or
-    SAC's random steps (at most 1000). Steps are what the algorithm counts (:func:`training_unit`).
+    team algorithm) with its baseline hyperparameters, after a warm-up that is not timed:
+    ``warmup_steps`` random steps for an off-policy algorithm, for a team algorithm PPO's first
+    rollout and update, or SAC's random steps (at most ``warmup_steps``). Steps are what the
+    algorithm counts (:func:`training_unit`).
     """
     import tempfile
     from pathlib import Path
@@ -324,7 +327,7 @@ def training_rate(algo: str, n_envs: int, steps: int, threads: int = 1) -> float
         if is_team_algorithm(algo):
             train = dataclasses.replace(
                 train, n_envs=n_envs, torch_threads=threads, vf_warmup_steps=0,
-                learning_starts=min(train.learning_starts, 1000),
+                learning_starts=min(train.learning_starts, warmup_steps),
             )  # fmt: skip
             run = training_run(train, task, Path(folder) / "run", 0, False, lambda _: None)
             model = run.build(run.make_env(0))
@@ -332,7 +335,7 @@ def training_rate(algo: str, n_envs: int, steps: int, threads: int = 1) -> float
             model.learn(total_timesteps=max(getattr(model, "learning_starts", 0), steps))
         else:
             train = dataclasses.replace(
-                train, learning_starts=1000, demo_transitions=0, n_envs=n_envs,
+                train, learning_starts=warmup_steps, demo_transitions=0, n_envs=n_envs,
                 torch_threads=threads,
             )  # fmt: skip
             model = build_model(train, task, make_vec_env(train, task, 0, None), 0, None)
@@ -353,12 +356,14 @@ def training_unit(algo: str) -> str:
     return "agent-steps/s" if algo == "team_ppo" else "world-steps/s"
 
 
-def training_rows(steps: int, algorithms_: Sequence[str], repeats: int) -> list[Row]:
+def training_rows(
+    steps: int, algorithms_: Sequence[str], repeats: int, warmup_steps: int = 1000
+) -> list[Row]:
     """Training steps/s of each algorithm at ``n_envs`` 8 against 1."""
     rows = []
     for name in algorithms_:
-        one = max(training_rate(name, 1, steps) for _ in range(repeats))
-        eight = max(training_rate(name, 8, steps) for _ in range(repeats))
+        one = max(training_rate(name, 1, steps, 1, warmup_steps) for _ in range(repeats))
+        eight = max(training_rate(name, 8, steps, 1, warmup_steps) for _ in range(repeats))
         rows.append(
             Row(f"training {name}", "n_envs 8", eight, "n_envs 1", one, training_unit(name))
         )
@@ -392,7 +397,9 @@ def run_perf(
         ("memory", lambda: memory_row(16 if quick else 1024)),
         (
             "train",
-            lambda: training_rows(64 if quick else 1024, algorithms.names(), 1),
+            lambda: training_rows(
+                64 if quick else 1024, algorithms.names(), 1, 100 if quick else 1000
+            ),
         ),
     ]
     chosen = [(name, fn) for name, fn in plan if sections is None or name in sections]
