@@ -110,14 +110,16 @@ NUMBER = re.compile(
 )
 UNIT = re.compile(
     r"[ \u00a0\u2009\u202f]?(%|×|x(?![a-zA-Z])|k(?![a-zA-Z])|M(?![a-zA-Z])|µs|ms|min(?![a-z])"
-    r"|mm|s(?![a-zA-Z])|m(?![a-zA-Z])|°|KB|MB|GB|points?(?![a-z])|[\w-]*steps?/s)"
+    r"|mm|s(?![a-zA-Z])|m(?![a-zA-Z])|°|KB|MB|GB|points?(?![a-z])"
+    r"|(?:[\w-]+ )?[\w-]*(?:steps?|episodes?)/s)"
 )
 SCALE = {"k": 1e3, "M": 1e6}
+RANGE_END = re.compile(r"[-–]\d+(?:\.\d+)?\s?(k|M)(?![a-zA-Z])")
 # a number right after these words is a label, not a figure
 LABEL_BEFORE = re.compile(
     r"(?:\beqs?\.|\bTable|\bFig\.|\bissues?|\bsections?|\bsteps?|\bseeds?|\bn|\bW|\bstage|"
     r"\btrials?|\blines?|\bversion|\bv|\bpython|\bPython|#|==|≥|>=|\bseed\(s\)|\bn_envs|\bk|"
-    r"\bstd|\bcommit|\bplot|\bshrink|\bband|\bfrom seed|\bseeds from|\bworld|\bpursuers?)\s*[=≤≥<>]?\s*\(?$"
+    r"\b[Bb]atch|\bstd|\bcommit|\bplot|\bshrink|\bband|\bfrom seed|\bseeds from|\bworld|\bpursuers?)\s*[=≤≥<>]?\s*\(?$"
 )
 DIRECTIVE = re.compile(r"<!--\s*check-docs\s+(source|allow|count|unverified|gone)\b(.*?)-->", re.S)
 COMMENT = re.compile(r"<!--.*?-->", re.S)
@@ -127,7 +129,7 @@ PATH = re.compile(
     r"(?<![\w/.~$-])((?:" + "|".join(ROOTS) + r")/(?:\{[^}\s]*\}|[\w./<>*\-])*(?:::\w+)?)"
 )
 GYM_ID = re.compile(r"siege_mj/[A-Z]\w*-v\d+")
-BARE_FILE = re.compile(r"(?<![\w/.-])([\w.-]+\.(?:txt|json|md|csv|toml))\b")
+BARE_FILE = re.compile(r"(?<![\w/.-])([\w.-]+(?:/[\w.-]+)*\.(?:txt|json|md|csv|toml))\b")
 RELATIVE_PY = re.compile(r"(?<![\w/.~$-])([a-z_0-9]+/[\w/]*\w\.py)(?:::(\w+))?\b")
 MODULE = re.compile(r"(?<![\w/.])(siege_mj(?:\.\w+)+)")
 MEASURING = re.compile(
@@ -158,7 +160,7 @@ class Block:
     counts: list[str] = dataclasses.field(default_factory=list)
     gone: list[str] = dataclasses.field(default_factory=list)
     unverified: bool = False
-    inherited_from: Block | None = None
+    parents: list[Block] = dataclasses.field(default_factory=list)  # a row's paragraph, table
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,6 +170,7 @@ class Figure:
     decimals: int
     unit: str
     line_offset: int
+    bare: bool = False  # an integer with no unit
 
 
 # ---------------------------------------------------------------------------------------------
@@ -218,7 +221,10 @@ def blocks_of(doc: str, text: str) -> tuple[list[Block], list[tuple[int, str]]]:
                 continue
             blocks.append(Block(doc, number, stripped, "row"))
             continue
-        if re.match(r"^\s{0,3}(?:[-*]|\d+\.)\s", line) or (line.startswith("    ") and not current):
+        if line.startswith("    ") and not current and (not blocks or blocks[-1].kind != "item"):
+            code.append((number, line))  # an indented code block
+            continue
+        if re.match(r"^\s{0,3}(?:[-*]|\d+\.)\s", line):
             flush()
             start, kind = number, "item"
             current = [line]
@@ -231,9 +237,10 @@ def blocks_of(doc: str, text: str) -> tuple[list[Block], list[tuple[int, str]]]:
 
 
 def apply_directives(blocks: list[Block], problems: list[Problem]) -> list[Block]:
-    """Directives into their blocks; table rows inherit the paragraph above their table."""
+    """Directives into their blocks; table rows inherit the paragraph above their table and the
+    markers on lines of their own just before it."""
     pending: list[tuple[str, str, int]] = []
-    above: Block | None = None  # the paragraph just before the current table
+    parents: list[Block] = []  # of the current table's rows
     previous: Block | None = None
     out: list[Block] = []
     for block in blocks:
@@ -242,16 +249,21 @@ def apply_directives(blocks: list[Block], problems: list[Problem]) -> list[Block
             pending += found
             continue
         if block.kind == "heading":
-            pending, above, previous = [], None, block
+            pending, parents, previous = [], [], block
             continue
-        for directive, body, line in pending + found:
+        target = block
+        if block.kind == "row" and (previous is None or previous.kind != "row"):
+            parents = [previous] if previous is not None and previous.kind != "heading" else []
+            if pending:  # markers on their own lines before a table: the whole table's
+                target = Block(block.doc, pending[0][2], "", "table")
+                parents.append(target)
+        for directive, body, line in pending:
+            _apply(target, directive, body, line, problems)
+        for directive, body, line in found:
             _apply(block, directive, body, line, problems)
         pending = []
         if block.kind == "row":
-            if previous is None or previous.kind != "row":
-                above = previous if previous is not None and previous.kind != "heading" else None
-            if above is not None:
-                block.inherited_from = above
+            block.parents = list(parents)
         previous = block
         out.append(block)
     return out
@@ -308,6 +320,9 @@ def figures(text: str, counts: Iterable[str] = ()) -> list[Figure]:
         before = plain[max(0, match.start() - 24) : match.start()]
         unit_match = UNIT.match(plain, match.end())
         unit = unit_match.group(1) if unit_match else ""
+        ranged = RANGE_END.match(plain, match.end())
+        if not unit and ranged:  # "1.8-2.7M": the range's unit
+            unit = ranged.group(1)
         end = unit_match.end() if unit_match else match.end()
         written = (sign + digits + plain[match.end() : end]).strip()
         is_count = digits.replace(",", "") in wanted_counts
@@ -326,13 +341,13 @@ def figures(text: str, counts: Iterable[str] = ()) -> list[Figure]:
         decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
         decimals -= int(exponent or 0)  # 3.5e-10: the last digit shown is 1e-11
         bare_integer = "." not in digits and "," not in digits and not unit
-        if bare_integer and not is_count:
-            continue
+        if bare_integer and not is_count and ("e" in digits or int(digits) < 10 or sign):
+            continue  # small counts (n = 3), settings (penalty -30, learning rate 3e-5)
         if re.match(r"\d+\.\d+\.\d+", plain[match.start() :]):  # a version number
             continue
         value = abs(float(digits.replace(",", "").replace("−", "-")))
         line_offset = text.count("\n", 0, match.start())
-        found.append(Figure(written, value, decimals, unit, line_offset))
+        found.append(Figure(written, value, decimals, unit, line_offset, bare_integer))
     return found
 
 
@@ -365,12 +380,14 @@ def candidates(figure: Figure) -> Iterator[tuple[float, float]]:
     half = 0.5 * 10 ** (-figure.decimals) * (1 + 1e-9) + 1e-12
     scale = SCALE.get(figure.unit, 1.0)
     yield (figure.value - half) * scale, (figure.value + half) * scale
+    if figure.unit in SCALE:  # step counts: "900k" for 900,720 (within 0.1 %)
+        yield figure.value * scale * 0.999, figure.value * scale * 1.001
     if figure.unit in ("%", "points", "point") or not figure.unit:
         yield (figure.value - half) / 100, (figure.value + half) / 100
     if figure.unit == "" and figure.value <= 1:
         yield (figure.value - half) * 100, (figure.value + half) * 100
-    if figure.unit in ("s",):  # minutes and seconds: "18.7 min" vs 1124 s is not converted
-        pass
+    if figure.unit == "min":  # "18.7 min" for a wall time of 1124 s
+        yield (figure.value - half) * 60, (figure.value + half) * 60
 
 
 # ---------------------------------------------------------------------------------------------
@@ -396,6 +413,9 @@ def resolve_sources(root: Path, doc: str, names: Iterable[str]) -> tuple[list[Pa
                 continue
         else:
             hits = [hit]
+        for path in list(hits):
+            if path.suffix == ".toml":  # a run's config: its outputs beside it (NAME_*.json)
+                hits += sorted(p for p in path.parent.glob(path.stem + "_*") if p.is_file())
         for path in hits:
             if path.is_dir():
                 files += sorted(p for p in path.rglob("*") if p.is_file() and usable(p))
@@ -654,7 +674,7 @@ def check(
 
 def cited(root: Path, block: Block) -> tuple[list[Path], list[str]]:
     names = list(block.sources)
-    texts = [block.text] + ([block.inherited_from.text] if block.inherited_from else [])
+    texts = [block.text] + [parent.text for parent in block.parents]
     for text in texts:
         names += [m.group(1) for m in PATH.finditer(COMMENT.sub("", text))]
         names += [m.group(2) for m in LINK.finditer(text)]
@@ -663,8 +683,8 @@ def cited(root: Path, block: Block) -> tuple[list[Path], list[str]]:
             for m in BARE_FILE.finditer(COMMENT.sub("", text))
             if (root / Path(block.doc).parent / m.group(1)).is_file()
         ]
-    if block.inherited_from:
-        names += block.inherited_from.sources
+    for parent in block.parents:
+        names += parent.sources
     files, missing = resolve_sources(root, block.doc, names)
     outputs = [f for f in files if is_output(root, f)]
     return list(dict.fromkeys(outputs)), [m for m in missing if m in block.sources]
@@ -673,14 +693,15 @@ def cited(root: Path, block: Block) -> tuple[list[Path], list[str]]:
 def unused_markers(blocks: list[Block]) -> Iterator[Problem]:
     """Markers whose figure neither their block nor the table rows under it quote."""
     written: dict[int, set[str]] = {}
+    owners: list[Block] = []
     for block in blocks:
-        texts = {f.text.replace(" ", "") for f in figures(block.text, block.counts)}
-        owner = block.inherited_from or block
-        if block.inherited_from is not None:
-            texts |= {f.text.replace(" ", "") for f in figures(block.text, owner.counts)}
-        written.setdefault(id(owner), set()).update(texts)
-        written.setdefault(id(block), set()).update(texts)
-    for block in blocks:
+        counts = block.counts + [c for parent in block.parents for c in parent.counts]
+        texts = {f.text.replace(" ", "") for f in figures(block.text, counts)}
+        for owner in [block, *block.parents]:
+            written.setdefault(id(owner), set()).update(texts)
+            if owner not in owners:
+                owners.append(owner)
+    for block in owners:
         for marker in block.allow + block.counts:
             if marker.replace(" ", "") not in written.get(id(block), set()):
                 yield Problem(
@@ -693,11 +714,9 @@ def unused_markers(blocks: list[Block]) -> Iterator[Problem]:
 def figure_problems(root: Path, block: Block, cache: dict[Path, Source]) -> Iterator[Problem]:
     if block.kind not in ("paragraph", "item", "row"):
         return
-    unverified = block.unverified or (
-        block.inherited_from is not None and block.inherited_from.unverified
-    )
-    allow = block.allow + (block.inherited_from.allow if block.inherited_from else [])
-    counts = block.counts + (block.inherited_from.counts if block.inherited_from else [])
+    unverified = block.unverified or any(parent.unverified for parent in block.parents)
+    allow = block.allow + [a for parent in block.parents for a in parent.allow]
+    counts = block.counts + [c for parent in block.parents for c in parent.counts]
     found = figures(block.text, counts)
     if unverified:
         return
@@ -708,14 +727,15 @@ def figure_problems(root: Path, block: Block, cache: dict[Path, Source]) -> Iter
     if not checked:
         return
     if not outputs:
-        context = block.text + (block.inherited_from.text if block.inherited_from else "")
+        context = " ".join([block.text] + [parent.text for parent in block.parents])
         measuring = MEASURING.search(COMMENT.sub("", context))
-        if measuring:
-            shown = ", ".join(f.text for f in checked[:6])
+        quoted = [f for f in checked if not f.bare]  # counts alone are no measurement
+        if measuring and quoted:
+            shown = ", ".join(f.text for f in quoted[:6])
             yield Problem(
                 block.doc,
                 block.line,
-                f"quotes {shown}{' ...' if len(checked) > 6 else ''} from `{measuring.group(0)}` "
+                f"quotes {shown}{' ...' if len(quoted) > 6 else ''} from `{measuring.group(0)}` "
                 "but cites no committed output (results/ or reports/); cite it, or mark the block "
                 "<!-- check-docs unverified: where they come from -->",
             )
