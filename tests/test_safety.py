@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, check_train_task
+from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
 from siege_mj.policies.ego_set import SharedActor
 from siege_mj.policies.safety import SafetyLayer
@@ -19,6 +20,9 @@ from siege_mj.task.task import SiegeTask
 
 # two control steps: each of two pursuers closing on each other may take half the gap per step
 LAYER = SafetyLayer(keep_distance_m=0.24, horizon_s=0.2, max_speed_mps=0.5)
+# the shipped team_ppo's layer, as its actor file carries it (one control step)
+SHIPPED = load_agent_actor(SHIPPED_AGENT_POLICIES["team_ppo"])[0].safety
+TURN_SLACK_M = 1e-3  # a step's turning bends its chord; 0.3 mm measured here
 
 
 def ego(*mates: tuple[float, float]) -> np.ndarray:
@@ -53,23 +57,53 @@ def test_the_limit_keeps_the_step_outside_the_keep_distance() -> None:
     np.testing.assert_array_equal(LAYER.limit(ego((0.29, 0.0)), slow), slow)
 
 
-def test_pursuers_at_full_speed_with_the_layer_never_collide_with_each_other() -> None:
-    cfg = TaskConfig(n_pursuers=6, scenarios="random")
-    task = SiegeTask(cfg, "kinematic")
+def closest_approach(layer: SafetyLayer | None, movers: int, seeds: int = 40) -> float:
+    """The closest two of six pursuers came: ``movers`` of them at full speed with random turns,
+    the others standing, over ``seeds`` random starts of up to 60 steps (kinematic twin)."""
+    task = SiegeTask(TaskConfig(n_pursuers=6, scenarios="random"), "kinematic")
     rng = np.random.default_rng(0)
     closest = np.inf
-    for seed in range(40):
+    for seed in range(seeds):
         task.reset(seed)
         for _ in range(60):
             actions = np.c_[np.ones(6), rng.uniform(-1, 1, 6)].astype(np.float32)
-            actions = LAYER.limit(ego_observations_of(task.state()), actions)
+            actions[movers:] = (-1.0, 0.0)  # speed value -1: stand still
+            if layer is not None:
+                actions = layer.limit(ego_observations_of(task.state()), actions)
             result = task.step(action_to_commands(actions.reshape(-1), n_pursuers=6))
             xy = task.state().pursuer_poses[:, :2]
             pair = np.linalg.norm(xy[:, None] - xy[None], axis=-1)[np.triu_indices(6, 1)]
             closest = min(closest, pair.min())
             if result.terminated or result.truncated:
                 break
-    assert cfg.collision_distance_m < closest
+    return float(closest)
+
+
+def test_the_shipped_layer_holds_one_mover_off_at_its_keep_distance() -> None:
+    """What the README says of the shipped layer: a pursuer driving at teammates that stand never
+    ends a step within keep_distance_m of them."""
+    assert SHIPPED is not None and SHIPPED.horizon_s == pytest.approx(0.1)
+    collision = TaskConfig().collision_distance_m
+    assert closest_approach(SHIPPED, movers=1) >= SHIPPED.keep_distance_m - TURN_SLACK_M
+    assert closest_approach(None, movers=1) < collision  # without it, the same drive collides
+
+
+def test_the_shipped_layer_lets_two_movers_close_to_keep_less_one_step() -> None:
+    """With a one-step horizon each of two pursuers driving at each other may take the whole gap
+    beyond keep_distance_m, so together they can end a step at keep less one step at full speed
+    (0.24 - 0.05 = 0.19 m), inside the collision distance: the layer holds off one mover, not two
+    (docs/decisions.md; the two-step layer below holds off both)."""
+    step_m = SHIPPED.max_speed_mps * TaskConfig().control_dt_s
+    closest = closest_approach(SHIPPED, movers=6)
+    assert closest >= SHIPPED.keep_distance_m - step_m - TURN_SLACK_M
+    assert closest < TaskConfig().collision_distance_m  # the README must not promise more
+    assert closest_approach(None, movers=6) < closest
+
+
+def test_a_two_step_layer_holds_pursuers_at_full_speed_apart() -> None:
+    cfg = TaskConfig(n_pursuers=6, scenarios="random")
+    assert cfg.collision_distance_m < closest_approach(LAYER, movers=6)
+    task = SiegeTask(cfg, "kinematic")
     # the same drive without the layer does collide
     task.reset(0)
     outcomes = set()
