@@ -381,9 +381,11 @@ def trained_on(checkpoint: Path) -> dict[str, Any] | None:
 
 
 def is_sb3_zip(path: str | Path) -> bool:
-    """Whether ``path`` is a file that the SB3 loader would open: a zip, not a ``.policy.pt``."""
+    """Whether ``path`` is a file that the SB3 loader would open: a zip, not a ``.policy.pt`` or
+    ``.agent.pt`` (torch saves those as zips too, but they are read with ``weights_only=True``)."""
     path = Path(path)
-    return not path.name.endswith(WEIGHTS_SUFFIX) and path.is_file() and zipfile.is_zipfile(path)
+    own = path.name.endswith((WEIGHTS_SUFFIX, AGENT_SUFFIX))
+    return not own and path.is_file() and zipfile.is_zipfile(path)
 
 
 def require_trust(path: str | Path, trust: bool) -> None:
@@ -396,8 +398,8 @@ def require_trust(path: str | Path, trust: bool) -> None:
     if not trust and is_sb3_zip(path):
         raise UntrustedCheckpointError(
             f"{path} is an SB3 zip, which can run code when loaded; pass {TRUST_FLAG} "
-            "(trust=True in Python) if you trust it (shipped policies and NAME.policy.pt files "
-            "need no flag)"
+            "(trust=True in Python) if you trust it (shipped policies, NAME.policy.pt and "
+            "NAME.agent.pt files need no flag)"
         )
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
-from siege_mj.files import make_folder, sha256_file
+from siege_mj.files import replace_folder, sha256_file
 
 RATE_KEYS = ("success_rate", "collision_rate", "escape_rate", "timeout_rate", "too_far_rate")
 MEAN_KEYS = ("path_length_m", "capture_time_s", "formation_time_s")
@@ -382,18 +382,39 @@ def run_bench(
             f"over {episodes} episodes ({wall:.1f} s)"
         )
     results["identical_episodes"] = True  # checked above: every algorithm played `seeds`
-    make_folder(out_dir)
     if video_tile is None:
         video_tile = (480, 360) if len(algorithms) == 1 else (320, 240)
-    files = write_bench_report(results, out_dir, policies, task, video, video_tile)
-    results["files"] = files
-    results["wall_s"] = time.perf_counter() - started
-    make_readable(write_json_atomic(out_dir / "results.json", results))
+    tile = video_tile
+
+    def build(folder: Path) -> None:
+        results["files"] = write_bench_report(results, folder, policies, task, video, tile)
+        results["wall_s"] = time.perf_counter() - started
+        make_readable(write_json_atomic(folder / "results.json", results))
+        if gap_episodes:
+            add_gap_sections(folder, policies, task, gap_episodes, seed, progress)
+
+    # The report is written into a temporary sibling and then takes out_dir's place: a run stopped
+    # while writing it leaves the old report whole (or none), never its files beside the new plot.
+    replace_folder(build, out_dir, own=is_bench_output)
     log(format_console_table(results))
     log(f"wrote {out_dir}/results.json, results.md, index.html ({results['wall_s']:.1f} s)")
-    if gap_episodes:
-        add_gap_sections(out_dir, policies, task, gap_episodes, seed, progress)
     return results
+
+
+BENCH_OUTPUTS = (
+    "results.json",
+    "results.md",
+    "index.html",
+    "bench.png",
+    "episode.mp4",
+    "episode.png",
+)
+
+
+def is_bench_output(name: str) -> bool:
+    """Whether ``name`` is a file ``run_bench`` writes (some runs leave out the video and the
+    robustness plots ``gap_NAME.png``): an old one is not carried into a new report."""
+    return name in BENCH_OUTPUTS or (name.startswith("gap_") and name.endswith(".png"))
 
 
 def make_readable(path: Path) -> Path:

@@ -138,7 +138,7 @@ def run_demo(
     from siege_mj.config import TaskConfig
     from siege_mj.evaluation.policies import resolve_policy
     from siege_mj.evaluation.runner import run_config
-    from siege_mj.files import make_folder, save_figure, write_json_atomic
+    from siege_mj.files import commit_folder, save_figure, staging_folder, write_json_atomic
     from siege_mj.reporting.bench import make_readable, select_algorithms
     from siege_mj.reporting.plots import (
         distance_angle_figure,
@@ -171,7 +171,7 @@ def run_demo(
     }
 
     # The paper scenario: one episode per policy, recorded, drawn and plotted.
-    make_folder(out_dir)
+    final_dir, out_dir = out_dir, staging_folder(out_dir)  # renamed into place at the end
     recordings, files, video = _clip(policies, task, 0, backend, out_dir, "demo", max_frames, fps)
     for r in recordings:
         rec = r.record
@@ -221,7 +221,7 @@ def run_demo(
                 "siege-mj",
                 "demo",
                 "--out",
-                str(out_dir),
+                str(final_dir),
                 "--backend",
                 backend,
                 "--episodes",
@@ -246,9 +246,16 @@ def run_demo(
     payload["wall_s"] = time.perf_counter() - started
     (out_dir / "index.html").write_text(demo_html(payload))
     make_readable(write_json_atomic(out_dir / "metrics.json", payload))
-    log(f"wrote {out_dir}/index.html, {files['video']}, metrics.json and plots")
+    commit_folder(out_dir, final_dir, own=is_demo_output)  # the old report or this, never a mix
+    log(f"wrote {final_dir}/index.html, {files['video']}, metrics.json and plots")
     log(f"demo wall time: {payload['wall_s']:.1f} s")
     return payload
+
+
+def is_demo_output(name: str) -> bool:
+    """Whether ``name`` is a file :func:`run_demo` writes (not carried from an old report)."""
+    own = ("index.html", "metrics.json", "trajectories.png", "distances_angles.png")
+    return name in own or name.startswith(("demo.", "team_n6.", "training_curves."))
 
 
 def demo_html(payload: dict[str, Any]) -> str:

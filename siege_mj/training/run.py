@@ -43,7 +43,7 @@ from typing import Any
 
 from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml
-from siege_mj.files import make_folder, sha256_file
+from siege_mj.files import folder_lock, make_folder, sha256_file
 from siege_mj.training.checkpoints import (
     CheckpointError,
     checkpoint_folders,
@@ -467,6 +467,11 @@ class TrainingRun:
 
         torch.set_num_threads(self.train.torch_threads)
         make_folder(self.run_dir)
+        # run.lock: a second train into the same --out stops here instead of replacing this one
+        with folder_lock(self.run_dir, "another siege-mj train", self.log):
+            return self._run_locked(resume)
+
+    def _run_locked(self, resume: bool) -> Any:
         folders = checkpoint_folders(self.run_dir)
         found = None
         if resume:
