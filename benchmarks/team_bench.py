@@ -7,6 +7,10 @@ and collision rates; the Traditional controller with its default gains is the pa
 
     python benchmarks/team_bench.py [--policies traditional,traditional_team,team_bc,...]
         [--ns 3,4,5,6] [--episodes 100] [--backend mujoco] [--scenarios random] [--first-seed 0]
+        [--json OUT]
+
+``--json`` also writes every episode of every row (``{policy: {"n=N starts": [episode, ...]}}``,
+the runner's per-episode records), the reference that tests/test_regression.py pins.
 
 ``--first-seed`` moves the random starts (a validation set beside the bench's seeds 0..99 to choose
 between checkpoints; the held-out sets, files of 100 starts, are then left out).
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import time
 from pathlib import Path
 
@@ -35,6 +40,7 @@ def main() -> None:
     parser.add_argument("--backend", default="mujoco", choices=("mujoco", "kinematic"))
     parser.add_argument("--scenarios", default="random", help="the starts at every n")
     parser.add_argument("--first-seed", type=int, default=0, help="seed of the first start")
+    parser.add_argument("--json", metavar="OUT", help="also write every episode to OUT")
     args = parser.parse_args()
     policies = args.policies.split(",")
     rows = [(int(n), args.scenarios) for n in args.ns.split(",")]
@@ -49,18 +55,24 @@ def main() -> None:
     print("success / collisions per policy\n")
     print("| n | starts | " + " | ".join(policies) + " |")
     print("|---:|:---|" + "---:|" * len(policies))
+    episodes: dict[str, dict[str, list[dict]]] = {name: {} for name in policies}
     for n, scenarios in rows:
+        starts = Path(scenarios).name.removesuffix("_scenarios.json")
         task = dataclasses.replace(TaskConfig(), n_pursuers=n, scenarios=scenarios)
         cells = []
         for name in policies:
-            summary = evaluate(
+            result = evaluate(
                 resolve_policy(name, task), task, args.backend, seeds,
                 progress=False, policy_name=name,
-            ).summary  # fmt: skip
+            )  # fmt: skip
+            summary = result.summary
+            episodes[name][f"n={n} {starts}"] = result.per_episode
             cells.append(f"{summary['success_rate']:.0%} / {summary['collision_rate']:.0%}")
-        starts = Path(scenarios).name.removesuffix("_scenarios.json")
         print(f"| {n} | {starts} | " + " | ".join(cells) + " |", flush=True)
     print(f"\n({time.perf_counter() - started:.0f} s)")
+    if args.json:
+        meta = {"backend": args.backend, "seeds": [seeds.start, seeds.stop]}
+        Path(args.json).write_text(json.dumps({**meta, "episodes": episodes}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
