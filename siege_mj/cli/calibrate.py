@@ -80,6 +80,11 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(handler=run)
 
 
+def _progress(line: str) -> None:
+    """A stage line before the report, flushed at once (errors alone go to stderr)."""
+    print(f"calibrate: {line}", flush=True)
+
+
 def run(args: argparse.Namespace) -> None:
     """Fit the parameters, print the report and write FITTED.toml and the plot."""
     from siege_mj.config import ParamsFile, PhysicsParams, load_params_file
@@ -91,7 +96,11 @@ def run(args: argparse.Namespace) -> None:
     names = comma_list(args.params)
     if not names:
         raise UsageError(f"--params: name at least one of {', '.join(CALIBRATABLE)}")
+    _progress(f"reading {args.log} ...")
     log = read_log(args.log, min_rows_per_vehicle=MIN_ROWS_PER_VEHICLE)
+    rows = sum(len(track.t) for track in log.tracks.values())
+    span = max(float(track.t[-1] - track.t[0]) for track in log.tracks.values())
+    _progress(f"read {rows} rows of {len(log.vehicles)} vehicle(s), {span:.0f} s")
     start = load_params_file(args.initial) if args.initial else ParamsFile(PhysicsParams(), None)
     groups = [(v,) for v in log.vehicles] if args.per_vehicle else [tuple(log.vehicles)]
     poor = []
@@ -102,6 +111,12 @@ def run(args: argparse.Namespace) -> None:
             plot = plot and plot.with_name(f"{plot.stem}_{vehicles[0]}{plot.suffix}")
             check_outputs({"--out (per vehicle)": out, "--plot (per vehicle)": plot}, inputs)
             print(f"== {vehicles[0]}")
+        # the fit simulates every segment at each design point: minutes for a long log
+        _progress(
+            f"fitting {', '.join(names)} to {', '.join(vehicles)} on the {args.backend} backend "
+            f"(segments of {args.horizon_s:g} s; about {span * len(vehicles) / args.horizon_s:.0f} "
+            "segments, a long log takes minutes) ..."
+        )
         try:
             result = calibrate(
                 log,
