@@ -28,7 +28,10 @@ def assert_same(a, b, where):
             assert_same(a[key], b[key], f"{where}[{key!r}]")
     elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         a, b = np.asarray(a), np.asarray(b)
-        assert a.shape == b.shape and a.tobytes() == b.tobytes(), where
+        if a.dtype == object or b.dtype == object:  # seeds beyond int64 are Python ints
+            assert a.shape == b.shape and a.tolist() == b.tolist(), where
+        else:
+            assert a.shape == b.shape and a.tobytes() == b.tobytes(), where
     else:
         assert type(a) is type(b) and (a == b or (a != a and b != b)), f"{where}: {a!r} != {b!r}"
 
@@ -50,17 +53,21 @@ def singles_play(task, backend, seeds, actions):
 
 
 @pytest.mark.parametrize(
-    ("backend", "nthread", "randomized"),
+    ("backend", "nthread", "randomized", "first_seed"),
     [
-        ("kinematic", None, False),
-        ("mujoco", 1, False),
-        ("mujoco", 2, False),
-        ("mujoco", 2, True),
+        ("kinematic", None, False, 11),
+        ("mujoco", 1, False, 11),
+        ("mujoco", 2, False, 11),
+        ("mujoco", 2, True, 11),
+        # seeds of any size (worlds.episode_seeds): beyond 64 bits, and across int64's end
+        ("kinematic", None, True, 2**70),
+        ("mujoco", 2, True, 2**70),
+        ("mujoco", 1, True, 2**63 - 1),
     ],
 )
-def test_world_w_is_the_single_env_across_autoresets(backend, nthread, randomized):
+def test_world_w_is_the_single_env_across_autoresets(backend, nthread, randomized, first_seed):
     task = TaskConfig(randomization=RANDOMIZED if randomized else RandomizationConfig(), **SHORT)
-    seeds = [11, 12, 13]
+    seeds = [first_seed + w for w in range(3)]
     steps = 60 if backend == "mujoco" else 120
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, 3, 6)).astype(np.float32)
     env = SiegeVectorEnv(3, backend, task=task, nthread=nthread)
@@ -95,6 +102,38 @@ def test_world_w_is_the_single_env_across_autoresets(backend, nthread, randomize
                     expected = np.asarray(expected, dtype=np.asarray(got).dtype)
                     assert_same(np.asarray(got), expected, f"{where} {key}")
     assert ended >= 3  # the comparison crossed autoresets
+
+
+def test_seeds_of_any_size_are_numpys_seed_sequence_of_the_whole_int():
+    """A seed is never cut to 64 bits: 2**70 plays default_rng(2**70)'s start, not seed 0's
+    (2**70 mod 2**64); the info reports it whole; seeds below 2**64 are what they always were."""
+    from siege_mj.task.scenarios import random_scenario
+
+    task = TaskConfig()
+    worlds = SiegeWorlds(task, "kinematic", 3)
+    seeds = [2**70, 2**63 - 1, 2**64 - 1]
+    worlds.reset([0, 1, 2], seeds)
+    for world, seed in enumerate(seeds):
+        expected = random_scenario(task, np.random.default_rng(seed))
+        assert worlds.scenario[world].pursuers.tobytes() == expected.pursuers.tobytes()
+        assert worlds.reset_info(world)["seed"] == seed
+    assert worlds.scenario[0].pursuers.tobytes() != (
+        random_scenario(task, np.random.default_rng(0)).pursuers.tobytes()
+    )
+    # a list that np.asarray would turn into float64 keeps every seed exact
+    worlds.reset([0, 1], [2**63 - 1, 2**63])
+    assert list(worlds.seeds[:2]) == [2**63 - 1, 2**63]
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "3", None])
+def test_a_bad_seed_names_the_seed(bad):
+    worlds = SiegeWorlds(TaskConfig(), "kinematic", 1)
+    with pytest.raises(ValueError, match="seed"):
+        worlds.reset([0], [bad])
+    env = SiegeEnv("kinematic")
+    if bad is not None:
+        with pytest.raises(ValueError, match=r"reset\(seed=\.\.\.\)"):
+            env.reset(seed=bad)
 
 
 def test_make_vec_builds_the_batched_env_with_same_step_autoreset():
