@@ -151,3 +151,189 @@ def test_every_shipped_policy_resolves_without_trust_and_without_unpickling(monk
     assert SHIPPED_POLICIES
     for name in SHIPPED_POLICIES:
         assert isinstance(policies.resolve_policy(name, TaskConfig()), policies.SB3Policy)
+
+
+# -- signed policy files: the JSON sidecar is covered too (issue 25) --------------------------
+
+_AGENT_FILES = sorted(
+    [
+        *Path(__file__).resolve().parents[1].glob("baselines/checkpoints/*.agent.pt"),
+        *Path(__file__).resolve().parents[1].glob("baselines/init/*.agent.pt"),
+    ]
+)
+
+
+def _copy_agent(tmp_path: Path, name: str = "team_ppo") -> tuple[Path, dict]:
+    from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES
+
+    source = SHIPPED_AGENT_POLICIES[name]
+    weights = tmp_path / f"{name}.agent.pt"
+    weights.write_bytes(source.read_bytes())
+    metadata = json.loads(source.with_name(f"{name}.agent.json").read_text())
+    return weights, metadata
+
+
+def _write(weights: Path, metadata: dict, suffix: str = ".agent.json") -> None:
+    stem = weights.name.removesuffix(".agent.pt").removesuffix(".policy.pt")
+    weights.with_name(stem + suffix).write_text(json.dumps(metadata))
+
+
+def test_every_shipped_file_is_signed_and_loads():
+    from siege_mj.algorithms.policy_file import FORMAT, load_policy_file
+    from siege_mj.evaluation.shared import FORMAT as AGENT_FORMAT
+    from siege_mj.evaluation.shared import load_agent_actor
+    from siege_mj.files import file_signature
+
+    assert len(_AGENT_FILES) >= 6 and len(SHIPPED_POLICIES) >= 3
+    for weights in SHIPPED_POLICIES.values():
+        _, metadata = load_policy_file(weights)
+        assert metadata["format"] == FORMAT
+        assert metadata["signature"] == file_signature(weights, metadata)
+    for weights in _AGENT_FILES:
+        _, metadata = load_agent_actor(weights)
+        assert metadata["format"] == AGENT_FORMAT
+        assert metadata["signature"] == file_signature(weights, metadata)
+
+
+def test_an_edited_sidecar_is_refused_by_name(tmp_path):
+    """The reader's edit: the action space widened to [-100, 100] (17 % success, exit 0)."""
+    from siege_mj.algorithms.policy_file import PolicyFileError, load_policy_file
+
+    source = SHIPPED_POLICIES["sac"]
+    weights = tmp_path / "sac.policy.pt"
+    weights.write_bytes(source.read_bytes())
+    metadata = json.loads(source.with_name("sac.policy.json").read_text())
+    metadata["action_space"]["low"] = [-100.0] * 6
+    metadata["action_space"]["high"] = [100.0] * 6
+    _write(weights, metadata, ".policy.json")
+    with pytest.raises(PolicyFileError, match=r"sac\.policy\.json: 'signature' does not match"):
+        load_policy_file(weights)
+    # re-signed on purpose, the field is still checked against the env's action space
+    from siege_mj.files import sign
+
+    _write(weights, sign(weights, metadata), ".policy.json")
+    with pytest.raises(PolicyFileError, match=r"action_space must be \[-1, 1\]"):
+        load_policy_file(weights)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda m: m["actor"].update(hidden=65), r"'signature' does not match"),
+        (lambda m: m["trained_on"].update(seed=1), r"'signature' does not match"),
+        (lambda m: m.pop("signature"), r"'signature' must be a JSON string, got None"),
+        (lambda m: m.update(format="siege_mj.agent_actor/1"), r"is unsigned.*--resign"),
+        (lambda m: m.update(format="other/9"), r"'format' must be 'siege_mj\.agent_actor/2'"),
+    ],
+)
+def test_an_edited_agent_sidecar_is_refused_by_name(tmp_path, change, message):
+    from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
+
+    weights, metadata = _copy_agent(tmp_path)
+    change(metadata)
+    _write(weights, metadata)
+    with pytest.raises(AgentFileError, match=message) as error:
+        load_agent_actor(weights)
+    assert str(tmp_path) in str(error.value)
+
+
+def test_resign_migrates_an_unsigned_file_without_touching_its_weights(tmp_path):
+    from siege_mj.evaluation.shared import load_agent_actor, resign
+
+    weights, metadata = _copy_agent(tmp_path)
+    before = weights.read_bytes()
+    old = {k: v for k, v in metadata.items() if k != "signature"}
+    old["format"] = "siege_mj.agent_actor/1"
+    _write(weights, old)
+    resign(weights)
+    _actor, loaded = load_agent_actor(weights)
+    assert weights.read_bytes() == before and loaded["signature"] == metadata["signature"]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (("actor", "embedding"), -3, r"actor\.embedding must be in \[1, 65536\] \(a layer width\)"),
+        (("actor", "embedding"), 64.5, r"actor\.embedding: expected int, got 64\.5"),
+        (("actor", "hidden"), 65_536, r"actor\.hidden = 65536 exceeds the weights' largest"),
+        (("actor", "squash"), "relu", r"actor\.squash must be one of"),
+        (("actor", "bogus"), 1, r"actor: unknown key 'bogus'"),
+        (("actor",), None, r"'actor' must be a JSON object, got None"),
+        (("actor", "safety", "keep_distance_m"), 1e300, r"keep_distance_m must be in \(0, 10\]"),
+        (("actor", "safety", "horizon_s"), 0, r"actor\.safety\.horizon_s must be in \(0, 60\]"),
+        (("actor", "safety", "own_features"), 6, r"must equal actor\.own_features"),
+        (("weights_sha256",), "ab", r"'weights_sha256' must be a sha256"),
+        (("command",), 3, r"'command' must be a JSON string"),
+        (("extra",), 3, r"unknown key 'extra'"),
+    ],
+)
+def test_every_agent_field_is_checked_with_its_range(tmp_path, path, value, message):
+    """Signed on purpose (the check after the signature): the key and its range are named."""
+    from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
+    from siege_mj.files import sign
+
+    weights, metadata = _copy_agent(tmp_path)
+    table = metadata
+    for key in path[:-1]:
+        table = table[key]
+    table[path[-1]] = value
+    if path == ("weights_sha256",):
+        metadata = {**metadata}
+    _write(weights, sign(weights, metadata))
+    if path == ("weights_sha256",):  # the checksum itself: caught before, as a mismatch
+        message = r"does not match the checksum"
+    with pytest.raises(AgentFileError, match=message) as error:
+        load_agent_actor(weights)
+    assert str(tmp_path) in str(error.value)
+
+
+def test_a_missing_actor_key_is_named(tmp_path):
+    from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
+    from siege_mj.files import sign
+
+    weights, metadata = _copy_agent(tmp_path)
+    del metadata["actor"]["hidden"]
+    _write(weights, sign(weights, metadata))
+    with pytest.raises(AgentFileError, match=r"agent\.json: actor: missing key 'hidden'"):
+        load_agent_actor(weights)
+
+
+def test_an_empty_weights_file_with_its_checksum_is_named(tmp_path):
+    """torch.load's EOFError on an empty file whose recorded sha256 matches: one line, the file."""
+    import hashlib
+
+    from siege_mj.evaluation.shared import AgentFileError, load_agent_actor
+    from siege_mj.files import sign
+
+    weights, metadata = _copy_agent(tmp_path)
+    weights.write_bytes(b"")
+    metadata["weights_sha256"] = hashlib.sha256(b"").hexdigest()
+    _write(weights, sign(weights, metadata))
+    with pytest.raises(AgentFileError, match=r"team_ppo\.agent\.pt: cannot load the actor weights"):
+        load_agent_actor(weights)
+
+
+def test_a_safety_layer_that_forbids_capture_is_refused_for_the_task(tmp_path):
+    """keep_distance_m beyond the widest spacing in the capture band (1e300 ended every episode
+    too_far); the shipped 0.24 m fits n = 3..6."""
+    from siege_mj.evaluation.policies import PolicyError, load_agent_policy
+    from siege_mj.files import sign
+
+    weights, metadata = _copy_agent(tmp_path)
+    _write(weights, metadata)
+    for n in (3, 6):
+        load_agent_policy(weights, TaskConfig(n_pursuers=n))
+    metadata["actor"]["safety"]["keep_distance_m"] = 0.6
+    _write(weights, sign(weights, metadata))
+    with pytest.raises(PolicyError, match=r"keep_distance_m = 0\.6 m must be < 0\.5196 m"):
+        load_agent_policy(weights, TaskConfig(n_pursuers=3))
+
+
+def test_bench_takes_an_agent_file_without_the_flag():
+    """team_ppo's own .agent.pt (a torch zip) is not an SB3 zip: bench runs it as eval does."""
+    from siege_mj.reporting.bench import select_algorithms
+
+    path = str(_AGENT_FILES[0])
+    assert not policies.is_sb3_zip(path) and zipfile.is_zipfile(path)
+    algorithms, _ = select_algorithms([path], trust=False)
+    assert algorithms[0].ref == path
