@@ -91,6 +91,18 @@ UNCERTAINTY_BOX_SIGMAS = 10.0  # the bootstrap's design spans ±10 sigma
 # follows the jitter (docs/decisions.md).
 MIN_BOX = 0.05
 LATENCY_ROUNDS = 2  # latency scan, continuous fit, again
+# Parameter values are rounded to 9 significant digits before they reach MuJoCo. The search's
+# arithmetic (lstsq, dot products) rounds differently with OpenBLAS's kernel for the CPU
+# (SkylakeX, Haswell, generic); the simulation is chaotic at the ulp scale and the residual jagged,
+# so one ulp in a design point moved the fitted friction of one log from 0.3007 to 0.3166
+# (results/calibration/spread.txt). Rounded, every machine simulates the same points.
+PARAMETER_DIGITS = 9
+
+
+def snap_parameter(value: float) -> float:
+    """``value`` rounded to :data:`PARAMETER_DIGITS` significant digits (correctly rounded
+    decimal: the same on every machine)."""
+    return float(f"{value:.{PARAMETER_DIGITS}g}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,6 +117,24 @@ class Fit:
     note: str = ""
     formal_std: float | None = None
     bootstrap_std: float | None = None
+    profile: tuple[float, float] | None = None  # the 2-sigma profile interval (continuous ones)
+
+    @property
+    def relative_std(self) -> float:
+        """The reported 1σ over the value (inf without one): what :data:`IDENTIFIABLE_REL_STD`
+        bounds."""
+        if self.std is None:
+            return math.inf
+        return self.std / max(abs(self.value), 1e-12)
+
+    @property
+    def profile_spread(self) -> float:
+        """The profile interval's wider side over the value (inf without one): what
+        :data:`PROFILE_REL_SPREAD` bounds."""
+        if self.profile is None:
+            return math.inf
+        lo, hi = self.profile
+        return max(self.value - lo, hi - self.value) / max(abs(self.value), 1e-12)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -209,7 +239,8 @@ class _Problem:
         changes: dict[str, float] = {}
         for name, value in zip(self.names, z, strict=True):
             low, high, log_space = BOUNDS[name]
-            changes[name] = float(np.clip(math.exp(value) if log_space else value, low, high))
+            value = math.exp(value) if log_space else value
+            changes[name] = float(np.clip(snap_parameter(value), low, high))
         if latency_s is not None:
             changes[LATENCY] = latency_s
         return dataclasses.replace(self.base, **changes)
@@ -286,7 +317,7 @@ def calibrate(
     position_std = max(noise.position_std_m, MIN_POSITION_NOISE_M)
     yaw_std = max(noise.yaw_std_rad, MIN_YAW_NOISE_RAD)
     # Each residual weighted by its precision: yaw in units of the log's own position noise.
-    yaw_weight = float(np.clip(position_std / yaw_std, 0.01, 10.0))
+    yaw_weight = snap_parameter(float(np.clip(position_std / yaw_std, 0.01, 10.0)))
     shooting = ShootingProblem(segments, initial, vehicle, nthread, yaw_weight_m_per_rad=yaw_weight)
     continuous = [p for p in params if p != LATENCY]
     problem = _Problem(shooting, continuous, initial)
@@ -418,7 +449,8 @@ def _aligned(
 def _segment_costs(shooting: ShootingProblem, physics: Sequence[PhysicsParams]) -> np.ndarray:
     """(segments, k) each segment's sum of squared residuals under each parameter set."""
     return np.array(
-        [[float(r @ r) for r in runs] for runs in shooting.segment_residuals(physics)]
+        # A pairwise sum, not BLAS's dot: the same bits on every CPU (shooting._project_out).
+        [[float(np.sum(r * r)) for r in runs] for runs in shooting.segment_residuals(physics)]
     ).T
 
 
@@ -703,6 +735,7 @@ def _uncertainty(
                 note,
                 formal_std if np.isfinite(formal_std) else None,
                 boot_std if np.isfinite(boot_std) else None,
+                (lo, hi),
             )
         )
     return fits, correlation

@@ -59,6 +59,8 @@ ALIGNMENT_DOF = 3
 # Finite differences of the start velocity: forward m/s, yaw rate rad/s, sideways m/s.
 VELOCITY_STEP = (0.02, 0.1, 0.02)
 _SHOOTING_VEHICLE = ("pursuer0",)
+VELOCITY_DECIMALS = 9  # start velocities are rounded to this many decimals (estimate_velocity)
+BASIS_TOLERANCE = 1e-6  # start-velocity directions weaker than this (relative) are not fitted
 # Local fits for the noise floor and the start velocities: 5 consecutive poses within 1 s.
 _FIT_POSES = 5
 _FIT_SPAN_S = 1.0
@@ -124,7 +126,10 @@ def estimate_velocity(times_s: np.ndarray, poses: np.ndarray, index: int) -> np.
     values = np.column_stack([poses[:, 0], poses[:, 1], np.unwrap(poses[:, 2])])
     _, slope = _local_fits(times_s, values, index)
     yaw = poses[index, 2]
-    return np.array([slope[0] * math.cos(yaw) + slope[1] * math.sin(yaw), slope[2]])
+    velocity = np.array([slope[0] * math.cos(yaw) + slope[1] * math.sin(yaw), slope[2]])
+    # Rounded to 1e-9 (m/s, rad/s), the sign of zero dropped: the least-squares slope's last bits
+    # depend on the CPU's BLAS kernel, and the simulation it starts amplifies them.
+    return np.round(velocity, VELOCITY_DECIMALS) + 0.0
 
 
 def noise_floor(log: TrajectoryLog) -> NoiseFloor:
@@ -247,31 +252,61 @@ def align(
     rigid motion of the simulated segment (about its first pose) that best fits the logged one.
 
     The rotation comes from the linearized problem (small angles: it corrects pose noise), then
-    is applied exactly and the shift refitted for it.
+    is applied exactly and the shift refitted for it. Elementwise numpy and pairwise sums only, no
+    BLAS: the result is the same bits on every CPU (see :func:`_project_out`).
     """
     q0 = simulated[0, :2]
     d = simulated[:, :2] - q0
-    n = len(simulated)
-    design = np.zeros((3 * n, 3))
-    design[0::3, 0] = 1.0
-    design[1::3, 1] = 1.0
-    design[0::3, 2] = -d[:, 1]
-    design[1::3, 2] = d[:, 0]
-    design[2::3, 2] = w
-    misfit = np.column_stack(
-        [
-            simulated[:, :2] - logged[:, :2],
-            w * wrap_angle(simulated[:, 2] - logged[:, 2]),
-        ]
-    ).ravel()
-    phi = float(np.linalg.lstsq(design, -misfit, rcond=None)[0][2])
+    misfit = simulated[:, :2] - logged[:, :2]
+    yaw_misfit = w * wrap_angle(simulated[:, 2] - logged[:, 2])
+    # The linearized least squares in closed form: with the shift eliminated (centred columns),
+    # phi minimizes sum (mx - phi dy)^2 + (my + phi dx)^2 + (w phi + myaw)^2.
+    dc = d - np.mean(d, axis=0)
+    mc = misfit - np.mean(misfit, axis=0)
+    numerator = np.sum(dc[:, 1] * mc[:, 0]) - np.sum(dc[:, 0] * mc[:, 1]) - w * np.sum(yaw_misfit)
+    denominator = np.sum(dc * dc) + len(simulated) * w * w
+    phi = float(numerator / denominator)
     c, s = math.cos(phi), math.sin(phi)
-    rotated = q0 + d @ np.array([[c, s], [-s, c]])
+    rotated = np.column_stack(
+        [q0[0] + (d[:, 0] * c - d[:, 1] * s), q0[1] + (d[:, 0] * s + d[:, 1] * c)]
+    )
     shift = np.mean(logged[:, :2] - rotated, axis=0)
     # The shift's weight on the yaw rows is nil, so refitting it alone keeps the optimum's shape.
     return np.column_stack(
         [rotated + shift - logged[:, :2], w * wrap_angle(simulated[:, 2] + phi - logged[:, 2])]
     )
+
+
+def _orthonormal_basis(columns: np.ndarray) -> np.ndarray:
+    """(m, r) orthonormal basis of the columns (m, k) that the residual responds to: modified
+    Gram-Schmidt, the largest remaining column first, stopping below
+    :data:`BASIS_TOLERANCE` of the first column's norm."""
+    remaining = [columns[:, j].copy() for j in range(columns.shape[1])]
+    basis: list[np.ndarray] = []
+    first = 0.0
+    while remaining:
+        norms = [math.sqrt(float(np.sum(v * v))) for v in remaining]
+        j = int(np.argmax(norms))
+        first = first or norms[j]
+        if norms[j] <= BASIS_TOLERANCE * max(first, 1e-300):
+            break
+        q = remaining.pop(j) / norms[j]
+        basis.append(q)
+        remaining = [v - q * float(np.sum(q * v)) for v in remaining]
+    return np.stack(basis, axis=1) if basis else np.zeros((columns.shape[0], 0))
+
+
+def _project_out(residual: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """``residual`` less its part along the orthonormal ``basis`` columns.
+
+    Elementwise products and numpy's pairwise sums, not BLAS: OpenBLAS picks its kernel by CPU
+    (SkylakeX, Haswell, generic), whose dot products round differently, and the calibration's
+    search amplified those last bits into a different fit (results/calibration/spread.txt).
+    """
+    for k in range(basis.shape[1]):
+        q = basis[:, k]
+        residual = residual - q * float(np.sum(q * residual))
+    return residual
 
 
 class ShootingProblem:
@@ -347,7 +382,7 @@ class ShootingProblem:
             ]
             if self._velocity_basis is not None:
                 residuals = [
-                    r - q @ (q.T @ r) for r, q in zip(residuals, self._velocity_basis, strict=True)
+                    _project_out(r, q) for r, q in zip(residuals, self._velocity_basis, strict=True)
                 ]
             out.append(residuals)
         return out
@@ -373,9 +408,8 @@ class ShootingProblem:
             jacobian = np.stack(
                 [(x - r[0]) / h for x, h in zip(r[1:], VELOCITY_STEP, strict=True)], axis=1
             )
-            q, singular, _ = np.linalg.svd(jacobian, full_matrices=False)
             # Only directions the residual responds to: a gripping vehicle forgets its start speed.
-            basis.append(q[:, singular > 1e-6 * max(singular.max(), 1e-300)])
+            basis.append(_orthonormal_basis(jacobian))
         self._velocity_basis = basis
 
     def _run(
