@@ -90,3 +90,144 @@ def test_debug_shows_the_traceback(tmp_path):
         main(["--debug", "replay", str(tmp_path), "--out", str(tmp_path / "traj.csv")])
     with pytest.raises(IsADirectoryError):
         main(["--debug", *QUICK_EVAL, "--json", str(tmp_path)])
+
+
+# -- round three (issue 25): caps, own inputs, locks, whole reports -----------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag", "reason"),
+    [
+        (["eval", "traditional", "--episodes", "1000000000"], "--episodes", "kept in memory"),
+        (["bench", "--episodes", "1000001"], "--episodes", "kept in memory"),
+        (["gap", "traditional", "--episodes", "10000000"], "--episodes", "kept in memory"),
+        (["eval", "traditional", "--worlds", "5000"], "--worlds", "n_envs"),
+        (["eval", "traditional", "--threads", str(2**70)], "--threads", "torch_threads"),
+        (["eval", "traditional", "--seed", str(2**128)], "--seed", "SeedSequence"),
+        (["train", "sac", "--seed", "4294967296"], "--seed", "set_random_seed"),
+        (["perf", "--repeats", "1000"], "--repeats", "timed windows"),
+        (["perf", "--repeats", "0"], "--repeats", "timed windows"),
+    ],
+)
+def test_sizes_are_capped_with_their_reason(capsys, argv, flag, reason):
+    from siege_mj.cli import build_parser
+
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args(argv)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and f"error: argument {flag}: must be in" in err and reason in err
+
+
+def test_eval_runs_seeds_beyond_64_bits(capsys):
+    assert main([*QUICK_EVAL, "--episodes", "2", "--seed", str(2**70)]) == 0
+    assert main([*QUICK_EVAL, "--episodes", "2", "--seed", str(2**63 - 1)]) == 0
+    assert main([*QUICK_EVAL, "--seed", str(2**128 - 1)]) == 0
+
+
+def test_train_seed_beyond_32_bits_leaves_no_run_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit):
+        main(["train", "sac", "--seed", "4294967296", "--out", str(out)])
+    assert not out.exists()
+
+
+def test_perf_only_empty_is_refused(capsys):
+    assert main(["perf", "--only", ","]) == 2
+    assert "--only: name at least one part" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["calibrate", "{f}", "--out", "{f}"], "LOG.csv"),
+        (["calibrate", "{f}", "--out", "{d}/fit.toml", "--plot", "{f}"], "LOG.csv"),
+        (["calibrate", "{d}/other.csv", "--initial", "{f}", "--out", "{f}"], "--initial"),
+        (["replay", "{f}", "--out", "{d}/./{n}"], "COMMANDS.csv"),
+        (["excite", "--params", "wheel_friction", "--initial", "{f}", "--out", "{f}"], "--initial"),
+        ([*QUICK_EVAL, "--config", "{f}", "--json", "{f}"], "--config"),
+    ],
+)
+def test_no_command_writes_over_its_own_input(tmp_path, capsys, argv, name):
+    path = tmp_path / "input.txt"
+    path.write_text(LOG)
+    (tmp_path / "other.csv").write_text(LOG)
+    argv = [a.format(f=path, d=tmp_path, n=path.name) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "would write over its own input" in err and name in err and str(path) in err
+    assert path.read_text() == LOG
+
+
+def test_a_symlinked_output_onto_the_input_is_caught(tmp_path, capsys):
+    log = tmp_path / "log.csv"
+    log.write_text(LOG)
+    (tmp_path / "link.csv").symlink_to(log)
+    assert main(["replay", str(log), "--out", str(tmp_path / "link.csv")]) == 2
+    assert "would write over its own input" in capsys.readouterr().err
+
+
+def test_a_live_lock_refuses_a_second_run_and_a_dead_ones_is_taken_over(tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    from siege_mj.files import LOCK_NAME, FolderLockedError, folder_lock
+
+    with folder_lock(tmp_path, "a test") as lock:
+        assert lock.read_text().split()[0] == str(os.getpid())
+        with (
+            pytest.raises(FolderLockedError, match=rf"a test \(pid {os.getpid()}, still") as error,
+            folder_lock(tmp_path, "a test"),
+        ):
+            pass
+        assert error.value.filename == str(tmp_path / LOCK_NAME)
+    assert not lock.exists()  # released
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], check=True,
+                          capture_output=True, text=True).stdout.strip()  # fmt: skip
+    lock.write_text(f"{dead} {socket.gethostname()}\n")
+    lines: list[str] = []
+    with folder_lock(tmp_path, "a test", lines.append):
+        assert lock.read_text().split()[0] == str(os.getpid())
+    assert len(lines) == 1 and f"stale lock of pid {dead}" in lines[0]
+
+
+def test_train_into_a_locked_folder_is_refused_by_name(tmp_path, capsys):
+    import socket
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "run.lock").write_text(f"{os.getpid()} {socket.gethostname()}\n")
+    argv = ["train", "sac", "--steps", "10", "--out", str(out)]
+    _one_line_error(capsys, argv, out / "run.lock", "locked by another siege-mj train")
+    assert sorted(p.name for p in out.iterdir()) == ["run.lock"]
+
+
+def test_an_interrupted_report_leaves_the_old_one_whole(tmp_path):
+    from siege_mj.files import replace_folder
+
+    out = tmp_path / "report"
+    out.mkdir()
+    for name in ("results.json", "index.html", "mine.txt"):
+        (out / name).write_text("old")
+
+    def interrupted(folder: Path) -> None:
+        (folder / "bench.png").write_text("new")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        replace_folder(interrupted, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]  # no staging left
+    assert {p.name: p.read_text() for p in out.iterdir()} == dict.fromkeys(
+        ("results.json", "index.html", "mine.txt"), "old"
+    )
+
+    def whole(folder: Path) -> None:
+        (folder / "results.json").write_text("new")
+
+    replace_folder(whole, out, own=lambda name: name == "index.html")
+    # the old report's index.html is not kept beside the new results; the user's file is
+    assert {p.name: p.read_text() for p in out.iterdir()} == {
+        "results.json": "new",
+        "mine.txt": "old",
+    }
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]

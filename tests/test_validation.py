@@ -382,3 +382,89 @@ def test_the_harness_on_a_quick_subset(tmp_path):
     assert [
         (o.case.name, o.kind, o.detail) for o in outcomes if o.kind not in ("ok", "clean")
     ] == []
+
+
+# -- round three (issue 25): layouts, API arguments, finite train keys ------------------------
+
+
+@pytest.mark.parametrize("kind", ["paper", "random", "wide"])
+def test_a_vehicle_too_large_for_the_builtin_starts_is_refused(kind):
+    """A 2 m robot (within [vehicle]'s bounds) started inside its teammates: every episode ended
+    too_far at step 1."""
+    big = VehicleSpec(chassis_length_m=2.0, chassis_width_m=2.0)
+    with pytest.raises(ScenarioError, match=r"footprint of the vehicle.*chassis_length_m = 2"):
+        ScenarioSource(TaskConfig(scenarios=kind, vehicle=big))
+    ScenarioSource(TaskConfig(scenarios=kind))  # the paper's robot fits
+    ScenarioSource(TaskConfig(scenarios=kind, vehicle=VehicleSpec(chassis_length_m=0.3)))
+
+
+def test_a_vehicle_too_large_for_a_scenario_file_names_the_scenario(tmp_path):
+    path = tmp_path / "s.json"
+    path.write_text(
+        '{"scenarios": [{"target": [0.5, 0.5, 0], '
+        '"pursuers": [[0.9, 1.0, 0], [-0.1, 0.5, 0], [0.0, 0.0, 0]]}]}'
+    )
+    load_scenarios(path, TaskConfig())
+    wide = VehicleSpec(chassis_length_m=0.6, chassis_width_m=0.6)
+    with pytest.raises(ScenarioError, match=r"s\.json: scenarios\[0\]: .* footprint"):
+        load_scenarios(path, TaskConfig(vehicle=wide))
+
+
+def test_the_footprint_covers_chassis_and_wheels():
+    spec = VehicleSpec()
+    assert spec.footprint_radius_m == pytest.approx(math.hypot(0.11975, 0.10501) / 2)
+    wheels = VehicleSpec(track_m=0.4, wheel_radius_m=0.05)
+    assert wheels.footprint_radius_m == pytest.approx(0.25)  # track / 2 + the contact sphere
+
+
+@pytest.mark.parametrize(
+    ("algo", "value"),
+    [("sac", 1e300), ("sac", "auto_1e300"), ("team_ppo", 1e300), ("team_ppo", 101.0)],
+)
+def test_ent_coef_has_a_finite_range(algo, value):
+    with pytest.raises(ConfigError, match=r"train\.ent_coef.*100"):
+        TrainConfig(algo=algo, ent_coef=value)
+    TrainConfig(algo=algo, ent_coef=0.01 if algo == "sac" else 0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"task": "paper"}, r"task must be a siege_mj\.config\.TaskConfig.*scenarios='paper'"),
+        ({"task": {"n_pursuers": 4}}, r"task must be a siege_mj\.config\.TaskConfig"),
+        ({"backend": 3}, r"backend must be a string"),
+    ],
+)
+def test_gym_make_names_the_bad_argument(kwargs, message):
+    import gymnasium as gym
+
+    import siege_mj.envs  # noqa: F401  (registers the environments)
+
+    with pytest.raises(TypeError, match=message):
+        gym.make("siege_mj/SiegeKinematic-v0", **kwargs)
+
+
+def test_bool_actions_are_refused():
+    import gymnasium as gym
+
+    import siege_mj.envs  # noqa: F401  (registers the environments)
+
+    env = gym.make("siege_mj/SiegeKinematic-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be numbers, got an array of bool"):
+        env.step(np.ones(6, dtype=bool))
+    env.step(np.ones(6, dtype=np.int64))  # whole numbers are numbers
+
+
+def test_reset_takes_a_seed_beyond_64_bits():
+    import gymnasium as gym
+
+    import siege_mj.envs  # noqa: F401  (registers the environments)
+
+    env = gym.make("siege_mj/SiegeKinematic-v0")
+    obs, info = env.reset(seed=2**70)
+    assert info["seed"] == 2**70 and np.isfinite(obs).all()
+    again, _ = env.reset(seed=2**70)
+    assert again.tobytes() == obs.tobytes()
+    with pytest.raises(ValueError, match=r"reset\(seed=\.\.\.\) must be >= 0"):
+        env.reset(seed=-1)
