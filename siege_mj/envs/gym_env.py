@@ -15,17 +15,7 @@ from siege_mj.envs.infos import INFO_FORMATS, flat_info
 from siege_mj.sim.drive import action_to_commands
 from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.task.observation import observation_bounds
-
-
-def check_reset_seed(seed: object) -> None:
-    """``reset(seed=...)``: None or a whole number >= 0 of any size (2**70 plays its own episode:
-    :func:`siege_mj.task.worlds.episode_seeds`); anything else is ValueError naming ``seed``."""
-    if seed is None:
-        return
-    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer):
-        raise ValueError(f"reset(seed=...) must be None or a whole number >= 0, got {seed!r:.60}")
-    if seed < 0:
-        raise ValueError(f"reset(seed=...) must be >= 0 (numpy's SeedSequence), got {seed!r}")
+from siege_mj.task.worlds import check_reset_seed
 
 
 class SiegeEnv(TaskAccess, gym.Env):

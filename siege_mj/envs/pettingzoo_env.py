@@ -21,6 +21,7 @@ from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.sim.scene import pursuer_name
 from siege_mj.task.observation import observation_bounds, observation_size, observe
 from siege_mj.task.task import SiegeState
+from siege_mj.task.worlds import check_reset_seed
 
 
 class SiegeParallelEnv(TaskAccess, ParallelEnv):
@@ -158,6 +159,7 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        check_reset_seed(seed)  # gymnasium's seeding error names no argument
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
         episode_seed = seed if seed is not None else int(self._np_random.integers(2**31 - 1))

@@ -32,7 +32,7 @@ from siege_mj.envs.infos import INFO_FORMATS, NOT_YET
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.rules import REWARD_TERMS
-from siege_mj.task.worlds import OUTCOMES, SiegeWorlds
+from siege_mj.task.worlds import OUTCOMES, SiegeWorlds, check_reset_seed
 
 _EPISODE_SEED_BOUND = 2**31 - 1  # SiegeEnv.reset draws episode seeds below this
 
@@ -243,6 +243,8 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         seed: int | list[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        for value in seed if isinstance(seed, list | tuple) else [seed]:
+            check_reset_seed(value)  # gymnasium's own error names no argument
         if seed is not None:
             self._np_random, self._np_random_seed = seeding.np_random(
                 seed if isinstance(seed, int) else None
