@@ -30,6 +30,15 @@ shooting").
   :data:`POOR_FIT_RATIO` times that the fit is flagged as poor: the model cannot explain the log
   (wrong parameters, unmodelled effects, or a log the vehicles' mutual collisions shaped).
 
+- **The same numbers on every machine.** The search is a chain of discrete choices (grid minima,
+  polynomial minima on a dense grid, box sizes) over a jagged cost, so one different last bit
+  early on sends it to another end: with OpenBLAS's Haswell or generic kernel instead of this
+  machine's SkylakeX one, a log's friction was fitted 0.3166 instead of 0.3007, its verdict flipped
+  (results/calibration/spread.txt). The residual is therefore computed without BLAS (elementwise
+  numpy and pairwise sums, whose order does not depend on the CPU), and what enters MuJoCo is
+  rounded (parameter values to :data:`PARAMETER_DIGITS` digits, start velocities to 1e-9): the
+  remaining rounding differences (the polynomials' least squares) stay far below both.
+
 ``mujoco.sysid`` was weighed again (docs/decisions.md): its residuals come from ``mujoco.rollout``
 of sensor time series and it recompiles the spec per parameter vector; a ``CustomRolloutFn`` would
 carry our segments, latency and alignment, leaving it only the optimizer and the formal intervals.
@@ -79,6 +88,12 @@ IDENTIFIABLE_REL_STD = 0.025
 PROFILE_REL_SPREAD = 0.05
 EDGE_SHARE = 0.25  # resampled minima at the design box's edge beyond this share: no minimum
 POOR_FIT_RATIO = 2.0  # a fit whose RMSE exceeds twice the noise's is flagged
+# A verdict whose statistic lies within 20 % of its threshold (1 sigma in 2.0-3.1 %, fit/noise in
+# 1.6-2.5x, ...) is reported as borderline: the search's path over the jagged cost moved one
+# log's 1 sigma between 2.2 and 4.3 % (issue 25), so a slightly different log or code may decide
+# it otherwise. The verdict itself is unchanged.
+BORDERLINE = 0.8
+BORDERLINE_NOTE = "borderline: within 20 % of a threshold"
 MIN_ROWS_PER_VEHICLE = 10
 GRID_POINTS = {1: 25, 2: 9}  # log-spaced grid points per parameter; coordinate scans beyond 2
 SCAN_POINTS = 9
@@ -118,6 +133,7 @@ class Fit:
     formal_std: float | None = None
     bootstrap_std: float | None = None
     profile: tuple[float, float] | None = None  # the 2-sigma profile interval (continuous ones)
+    borderline: bool = False  # a statistic within BORDERLINE of its threshold decided it
 
     @property
     def relative_std(self) -> float:
@@ -170,6 +186,11 @@ class CalibrationResult:
     def poor_fit(self) -> bool:
         """The fit does not come down to the noise: the model cannot explain the log."""
         return self.fit_to_noise > POOR_FIT_RATIO
+
+    @property
+    def poor_fit_borderline(self) -> bool:
+        """The poor-fit verdict is within :data:`BORDERLINE` of its threshold, either way."""
+        return BORDERLINE * POOR_FIT_RATIO < self.fit_to_noise < POOR_FIT_RATIO / BORDERLINE
 
     def quality(self, log_name: str = "", accepted: bool = False) -> FitQuality:
         """The ``[calibration]`` record of this fit."""
@@ -226,6 +247,8 @@ class CalibrationResult:
                 f"explains (threshold {POOR_FIT_RATIO:g}x). The model with these parameters "
                 "does not reproduce the log; do not trust the numbers above.\n"
             )
+        if self.poor_fit_borderline:
+            out.write(f"the poor-fit verdict is {BORDERLINE_NOTE} ({POOR_FIT_RATIO:g}x)\n")
         return out.getvalue()
 
 
@@ -706,6 +729,13 @@ def _uncertainty(
         identifiable = bool(np.isfinite(std) and not at_bound and not unbounded)
         identifiable &= relative <= IDENTIFIABLE_REL_STD
         identifiable &= spread <= PROFILE_REL_SPREAD
+        # Each statistic over its threshold: identifiable needs all <= 1, so the verdict is
+        # borderline when the largest is within BORDERLINE of 1 on either side.
+        ratios = [relative / IDENTIFIABLE_REL_STD, spread / PROFILE_REL_SPREAD]
+        ratios.append(edges[i] / EDGE_SHARE)
+        clear_failure = at_bound or not np.isfinite(std) or not np.isfinite(formal_std)
+        largest = max(ratios)
+        borderline = not clear_failure and BORDERLINE < largest < 1 / BORDERLINE
         interval = f"2 sigma profile [{lo:.4g}, {hi:.4g}]"
         if identifiable:
             note = f"1 sigma = {relative:.1%}, {interval}"
@@ -725,6 +755,8 @@ def _uncertainty(
                 f"not identifiable: the log does not pin it ({interval}, "
                 f"{spread:.0%} > {PROFILE_REL_SPREAD:.0%} on one side)"
             )
+        if borderline:
+            note += f" ({BORDERLINE_NOTE})"
         fits.append(
             Fit(
                 name,
@@ -736,6 +768,7 @@ def _uncertainty(
                 formal_std if np.isfinite(formal_std) else None,
                 boot_std if np.isfinite(boot_std) else None,
                 (lo, hi),
+                bool(borderline),
             )
         )
     return fits, correlation
@@ -756,6 +789,7 @@ def _latency_fit(
     best = int(np.argmin(total))
     flat = float(np.ptp(total)) <= 1e-12 * max(float(total[best]), 1e-300)
     identifiable = boot_std <= dt and not flat
+    borderline = not flat and BORDERLINE < boot_std / dt < 1 / BORDERLINE
     if identifiable:
         note = f"scanned over whole {dt * 1e3:g} ms physics steps"
     elif flat:
@@ -765,6 +799,8 @@ def _latency_fit(
             f"not identifiable: segment resamples put it anywhere in "
             f"{boot.min():.3f}-{boot.max():.3f} s (1 sigma {boot_std * 1e3:.0f} ms)"
         )
+    if borderline:
+        note += f" ({BORDERLINE_NOTE})"
     return Fit(
         LATENCY,
         initial.actuation_latency_s,
@@ -774,6 +810,7 @@ def _latency_fit(
         note,
         dt / 2,
         boot_std,
+        borderline=bool(borderline),
     )
 
 
