@@ -35,9 +35,12 @@ shooting").
   early on sends it to another end: with OpenBLAS's Haswell or generic kernel instead of this
   machine's SkylakeX one, a log's friction was fitted 0.3166 instead of 0.3007, its verdict flipped
   (results/calibration/spread.txt). The residual is therefore computed without BLAS (elementwise
-  numpy and pairwise sums, whose order does not depend on the CPU), and what enters MuJoCo is
-  rounded (parameter values to :data:`PARAMETER_DIGITS` digits, start velocities to 1e-9): the
-  remaining rounding differences (the polynomials' least squares) stay far below both.
+  numpy and pairwise sums, whose order does not depend on the CPU), and what enters MuJoCo or
+  weights the residual is rounded (parameter values and the yaw weight to
+  :data:`PARAMETER_DIGITS` digits, start velocities to 1e-9): the remaining rounding differences
+  (the polynomials' least squares) stay far below both. A verdict within :data:`BORDERLINE` of
+  its threshold says so: reproducible is not robust, and another log's or version's path may
+  decide it otherwise.
 
 ``mujoco.sysid`` was weighed again (docs/decisions.md): its residuals come from ``mujoco.rollout``
 of sensor time series and it recompiles the spec per parameter vector; a ``CustomRolloutFn`` would

@@ -29,6 +29,9 @@ polynomial fits average out.
   m/rad. The calibrator sets the weight to the log's position noise over its yaw noise, so that
   every residual counts by its own precision (weighted least squares);
   :data:`DEFAULT_YAW_WEIGHT_M_PER_RAD` otherwise.
+- **The same bits on every CPU.** The alignment, the start-velocity directions and their
+  projection use elementwise numpy and pairwise sums, not BLAS, whose kernel (chosen per CPU)
+  rounds differently; the estimated start velocities are rounded to 1e-9 (issue 25).
 
 The log's noise floor is estimated from the log alone (:func:`noise_floor`): the scatter of its
 poses about local quadratic fits, robust to the kinks where commands change.
