@@ -131,7 +131,7 @@ PATH = re.compile(
 GYM_ID = re.compile(r"siege_mj/[A-Z]\w*-v\d+")
 BARE_FILE = re.compile(r"(?<![\w/.-])([\w.-]+(?:/[\w.-]+)*\.(?:txt|json|md|csv|toml))\b")
 RELATIVE_PY = re.compile(r"(?<![\w/.~$-])([a-z_0-9]+/[\w/]*\w\.py)(?:::(\w+))?\b")
-MODULE = re.compile(r"(?<![\w/.])(siege_mj(?:\.\w+)+)")
+MODULE = re.compile(r"(?<![\w/.])(siege_mj(?:\.\w+)+)(?![\w/])")  # not siege_mj.policy/2
 MEASURING = re.compile(
     r"benchmarks/\w+\.(?:py|sh)|scripts/bad_inputs\.py|siege-mj (?:perf|bench|gap|eval|calibrate"
     r"|sweep)\b"
@@ -324,6 +324,8 @@ def figures(text: str, counts: Iterable[str] = ()) -> list[Figure]:
         if not unit and ranged:  # "1.8-2.7M": the range's unit
             unit = ranged.group(1)
         end = unit_match.end() if unit_match else match.end()
+        if re.match(r"\w", plain[end : end + 1]):
+            continue  # part of a word: a commit hash (159bce6), a name (team_ppo_stage2)
         written = (sign + digits + plain[match.end() : end]).strip()
         is_count = digits.replace(",", "") in wanted_counts
         # a range continues a label: "seeds 0-99", "n = 3..6", "steps 10, 11, 12"
