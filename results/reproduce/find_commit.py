@@ -10,10 +10,11 @@ baselines/attn_sac.toml kinematic 40000 /tmp/repro/d_old_k.npz`).
 
 import os
 import subprocess
+from pathlib import Path
 
 import numpy as np
 
-ROOT = "/work/main"
+ROOT = str(Path(__file__).resolve().parents[2])
 commits = subprocess.run(
     ["git", "-C", ROOT, "rev-list", "--reverse", "8cbcccc..c09ca65", "--", "siege_mj"],
     capture_output=True,
@@ -21,10 +22,10 @@ commits = subprocess.run(
     check=True,
 ).stdout.split()
 ref = np.load("/tmp/repro/d_old_k.npz")["commands"][:1000]
-cache = {}
+cache: dict[str, bool | None] = {}
 
 
-def differs(i):
+def differs(i: int) -> bool | None:
     c = commits[i]
     if c in cache:
         return cache[c]
