@@ -9,36 +9,48 @@ What it checks, in README.md, docs/*.md, baselines/README.md, baselines/init/REA
 results/*/README.md (the *docs*):
 
 1. **Figures against their outputs.** A doc is cut into blocks: paragraphs, list items and table
-   rows (fenced code is not a block). A block *cites* an output when it names an existing file or
-   folder under ``results/`` or ``reports/`` (or a ``baselines/checkpoints/*.json`` record), as a
-   link or in plain text; a table row also cites what the paragraph just above its table cites.
-   In a citing block every figure must occur in one of the cited files (a folder: every text file
-   in it). A figure is a number with a decimal point or a thousands separator, or one followed by
-   a unit (%, ×, x, k, M, s, ms, µs, min, mm, m, °, KB, MB, GB, points, .../s), outside inline
-   code, links' targets and paths. Counts and labels are not figures unless marked (below):
-   "seeds 0-99", "n = 6", "issue 13", "eq. (12)", "step 06" and bare integers are skipped.
+   rows (fenced and indented code are not blocks). A block *cites* an output when it names an
+   existing file or folder under ``results/`` or ``reports/`` (or a ``baselines/checkpoints/*.json``
+   record), as a link, a path or a file name beside the doc; a cited ``NAME.toml`` brings its
+   ``NAME_*`` outputs (a run's config and its evaluation history). A table row also cites what the
+   paragraph just above its table cites. In a citing block every figure must occur in one of the
+   cited files (a folder: every text file in it). A figure is a number outside inline code, link
+   targets, paths, file names and words (``159bce6``, ``team_ppo_stage2``) that has a decimal
+   point, a thousands separator or a unit (%, ×, x, k, M, s, ms, µs, min, mm, m, °, KB, MB, GB,
+   points, ... steps/s, episodes/s), or is an integer of 10 or more. Not figures: integers below 10,
+   signed integers and e-notation without a unit (settings: penalty -30, learning rate 3e-5),
+   dates, version numbers, and numbers after a label word ("seeds 0-99", "n = 6", "issue 13",
+   "eq. (12)", "step 06", "batch 128", ranges continuing them).
    Matching allows the formatting that docs use: rounding to the digits shown (``8.25 s`` matches
    ``8.2540``), a percentage against a fraction (``98 %`` matches ``0.98``), ``15 k`` against
-   ``14,565``, ``1.5 M`` against ``1,512,000``, thousands separators, ``×``/``x`` suffixes, and
-   signs (``−0.6`` matches ``-0.6`` and ``0.6``).
+   ``14,565`` and ``900k`` steps against 900,720 (k and M within 0.1 %), ``18.7 min`` against
+   1124 s, thousands separators, ``×``/``x`` suffixes, and signs (``−0.6`` matches ``-0.6``).
+   A figure is found when its value occurs anywhere in a cited file, so citing a large file (a
+   folder, a ``results.json`` with every episode) makes the check weak: cite the file the figure
+   is read from.
 
-   A block that quotes figures and names a command that measures (``benchmarks/...``,
-   ``scripts/bad_inputs.py``, ``siege-mj perf|bench|gap|eval|calibrate|sweep``) but cites no output
-   is an error too: the figure has no committed source.
+   A block that quotes figures with units or decimals and names a command that measures
+   (``benchmarks/...``, ``scripts/bad_inputs.py``, ``siege-mj perf|bench|gap|eval|calibrate|sweep``)
+   but cites no output is an error too: the figure has no committed source. Blocks that cite
+   nothing and name no such command are not checked.
 
-   Markers, as HTML comments (invisible on the rendered page), each with a reason after the colon:
+   Markers, as HTML comments (invisible on the rendered page), each with a reason after the colon
+   and every quoted figure before it:
 
    - ``<!-- check-docs source PATH [PATH ...]: reason -->`` adds cited outputs to its block;
-   - ``<!-- check-docs allow "0.24 m" "1.46×": reason -->``: figures of the block that are not
-     measurements in the cited files (settings, dimensions, derived ratios);
-   - ``<!-- check-docs count "526": reason -->``: bare integers of the block that *are*
-     measurements (a number of cases), checked like figures;
+   - ``<!-- check-docs allow "0.24 m" "1.55×": reason -->``: figures of the block that are not in
+     the cited files (settings, dimensions, labels, ratios derived from them; the reason says);
+   - ``<!-- check-docs count "526": reason -->``: integers below 10 or others that would be
+     skipped but *are* measurements (a number of cases), checked like figures;
    - ``<!-- check-docs unverified: reason -->``: the block's figures have no committed output
-     (the reason says where they came from); nothing in the block is checked.
+     (the reason says where they came from); nothing in the block is checked;
+   - ``<!-- check-docs gone "PATH": reason -->``: a path the doc names as history (a removed
+     file); it holds for the whole doc and is an error once the path exists again.
 
-   A marker on a line of its own applies to the next block (a table's rows included); one inside
-   a paragraph to that paragraph. A marker's figures that its block does not quote are an error,
-   so markers do not outlive their text.
+   A marker on a line of its own applies to the next block, and before a table to all its rows;
+   one inside a paragraph or row to that block (and a paragraph's to the table under it). A
+   marker's figures that neither its block nor the rows under it quote are an error, so markers do
+   not outlive their text.
 
 2. **Outputs older than the code that makes them.** ``scripts/check_docs.toml`` declares, for each
    committed output, the files that produce it (the script or module that measures, the shipped
