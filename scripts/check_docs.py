@@ -71,7 +71,8 @@ results/*/README.md (the *docs*):
    then names defined in it; the wheel's data packages from pyproject's ``package-dir``); and, in
    the layout block of README.md (lines ``siege_mj/PKG/  text``), every single lower-case word of
    the text outside parentheses, split at commas, colons, semicolons and " and ", must be a module
-   or subpackage of PKG (so name modules there, and describe them in parentheses).
+   or subpackage of PKG (so name modules there, and describe them in parentheses); a bare
+   ``name.py`` anywhere must be the name of some Python file of the repository.
 """
 
 from __future__ import annotations
@@ -148,6 +149,7 @@ MEASURING = re.compile(
     r"benchmarks/\w+\.(?:py|sh)|scripts/bad_inputs\.py|siege-mj (?:perf|bench|gap|eval|calibrate"
     r"|sweep)\b"
 )
+BARE_PY = re.compile(r"(?<![\w/.~$-])([A-Za-z_]\w*\.py)\b")
 LAYOUT_LINE = re.compile(r"^siege_mj/(\w+)/\s{2,}(.*)$")
 
 
@@ -573,6 +575,25 @@ def check_module(root: Path, dotted: str) -> str | None:
     return None
 
 
+def python_files(root: Path) -> set[str]:
+    """The names of the repository's Python files (under its top folders, no virtualenv)."""
+    names = {p.name for p in root.glob("*.py")}
+    for top in ROOTS:
+        names |= {p.name for p in (root / top).rglob("*.py") if "__pycache__" not in p.parts}
+    return names
+
+
+def bare_module_problems(
+    doc: str, line: int, text: str, known: set[str], gone: frozenset[str]
+) -> Iterator[Problem]:
+    """A bare ``name.py`` (no folder) must be some file of the repository."""
+    for match in BARE_PY.finditer(text):
+        name = match.group(1)
+        if name not in known and name not in gone:
+            offset = text.count("\n", 0, match.start())
+            yield Problem(doc, line + offset, f"names {name}, which is no file in the repository")
+
+
 def layout_problems(root: Path, doc: str, code: list[tuple[int, str]]) -> Iterator[Problem]:
     for number, line in code:
         match = LAYOUT_LINE.match(line)
@@ -659,6 +680,7 @@ def check(
     texts = dict(texts or {})
     problems: list[Problem] = []
     cache: dict[Path, Source] = {}
+    known = python_files(root)
     for doc in sorted(set(doc_paths(root)) | set(texts)):
         text = texts[doc] if doc in texts else (root / doc).read_text()
         raw, code = blocks_of(doc, text)
@@ -675,10 +697,12 @@ def check(
                 problems.append(Problem(doc, 1, f'check-docs gone "{name}": it exists'))
         for number, line in code:
             problems += path_problems(root, doc, number, line, False, gone)
+            problems += bare_module_problems(doc, number, line, known, gone)
         if doc == "README.md":
             problems += layout_problems(root, doc, code)
         for block in blocks:
             problems += path_problems(root, doc, block.line, block.text, True, gone)
+            problems += bare_module_problems(doc, block.line, block.text, known, gone)
             problems += figure_problems(root, block, cache)
         problems += unused_markers(blocks)
     if staleness:

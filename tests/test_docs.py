@@ -56,8 +56,8 @@ def test_a_planted_stale_figure_is_caught_naming_doc_line_figure_and_source() ->
 def test_a_missing_module_path_and_layout_entry_are_caught() -> None:
     texts = readme_with(
         "(`siege_mj/task/rules.py`) that the single env runs",
-        "(`siege_mj/task/rules.py`, `siege_mj.task.evader.evade` and `siege_mj/task/reward.py`) "
-        "that the single env runs",
+        "(`siege_mj/task/rules.py`, `siege_mj.task.evader.evade`, `siege_mj/task/reward.py` and "
+        "`evader.py`) that the single env runs",
     )
     text = texts["README.md"]
     line = next(x for x in text.splitlines() if x.startswith("siege_mj/task/"))
@@ -66,6 +66,7 @@ def test_a_missing_module_path_and_layout_entry_are_caught() -> None:
     assert "siege_mj.task.evader" in found and "does not exist" in found
     assert "siege_mj/task/reward.py, which does not exist" in found
     assert "layout lists 'evader' in siege_mj/task/" in found
+    assert "names evader.py, which is no file in the repository" in found
 
 
 def test_a_name_the_module_does_not_define_is_caught() -> None:
