@@ -4,6 +4,7 @@ module or path that does not exist, a stale output and a marker that outlived it
 from __future__ import annotations
 
 import importlib.util
+import re
 import shutil
 import subprocess
 import sys
@@ -43,13 +44,19 @@ def readme_with(old: str, new: str) -> dict[str, str]:
 
 
 def test_a_planted_stale_figure_is_caught_naming_doc_line_figure_and_source() -> None:
-    old = "sac 212, td3 328 env steps/s"
-    texts = readme_with(old, "sac 212, td3 341 env steps/s")
+    text = (ROOT / "README.md").read_text()
+    found = re.search(r"td3 (\d+) env steps/s", text)
+    assert found, "the README no longer quotes td3's training rate: update the test"
+    perf = [
+        check_docs.Source(ROOT / "results" / "perf" / name) for name in ("perf.txt", "perf.json")
+    ]
+    stale = next(v for v in range(9973, 1, -7) if not any(s.has(v - 0.5, v + 0.5) for s in perf))
+    start, end = found.span(1)
+    texts = {"README.md": text[:start] + str(stale) + text[end:]}
     problems = [p for p in check_docs.check(ROOT, texts, staleness=False) if p.doc == "README.md"]
-    hits = [p for p in problems if '"341 env steps/s"' in p.message]
+    hits = [p for p in problems if f'"{stale} env steps/s"' in p.message]
     assert len(hits) == 1, messages(problems)
-    line = texts["README.md"].splitlines()[hits[0].line - 1]
-    assert "341" in line
+    assert str(stale) in texts["README.md"].splitlines()[hits[0].line - 1]
     assert "results/perf/perf.txt" in hits[0].message
 
 
