@@ -348,7 +348,7 @@ def test_sigterm_to_a_training_process_checkpoints_and_resume_is_bit_exact(tmp_p
     import sys
     import time
 
-    train = config("sac", total_steps=1500, eval_every_steps=10**6)
+    train = config("sac", total_steps=700, eval_every_steps=10**6)
     path = tmp_path / "c.toml"
     path.write_text(config_to_toml(train, TASK))
     out = tmp_path / "run"
@@ -365,7 +365,7 @@ def test_sigterm_to_a_training_process_checkpoints_and_resume_is_bit_exact(tmp_p
     assert process.returncode == 130, output
     assert "SIGTERM" in output and "interrupted at step" in output
     found = checkpoint_module.latest_valid_checkpoint(out, quiet)
-    assert found is not None and 200 <= found[1]["num_timesteps"] < 1500
+    assert found is not None and 200 <= found[1]["num_timesteps"] < 700
     resumed = subprocess.run([*argv, "--resume"], env=env, capture_output=True, timeout=300)
     assert resumed.returncode == 0, resumed.stdout.decode() + resumed.stderr.decode()
     reference = run(tmp_path / "reference", train)

@@ -198,15 +198,15 @@ def test_kinematic_pretraining_then_mujoco(tmp_path):
 def test_curriculum_shrinks_the_capture_tolerance_to_the_task(tmp_path):
     config = dataclasses.replace(
         TINY,
-        total_steps=3000,
-        curriculum_steps=2000,
+        total_steps=1100,  # past the one update (every CURRICULUM_UPDATE_STEPS) that ends it
+        curriculum_steps=1000,
         eval_every_steps=10**6,
         checkpoint_every_steps=10**6,
     )
     run_ = TrainingRun(config, TASK, tmp_path / "r", seed=0, progress=False, log=quiet)
     assert run_.curriculum_task(0).capture.d_max_m == pytest.approx(0.5)
-    assert run_.curriculum_task(1000).capture.angle_tol_deg == pytest.approx(20.0)
-    assert run_.curriculum_task(2000) == TASK
+    assert run_.curriculum_task(500).capture.angle_tol_deg == pytest.approx(20.0)
+    assert run_.curriculum_task(1000) == TASK
     model = run_.run(resume=False)
     assert [env.unwrapped.task.config.capture for env in model.get_env().envs] == [TASK.capture]
 
