@@ -1,7 +1,8 @@
 """Success-rate regression tests (``pytest -m regression``): every shipped policy, loaded on the CPU
 with no network, evaluated on 100 seeded random-scenario episodes, must reach its floor in
-``baselines/regression_floors.toml``, and play each episode as the code did before the package
-layout changed (``results/layout/``)."""
+``baselines/regression_floors.toml``, and play each episode exactly as recorded: the n = 3 policies as
+the code did before the package layout changed (``results/layout/``), the team policies at every n
+as ``benchmarks/team_bench.py --json`` recorded them (``results/teams/episodes_mujoco.json``)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,17 @@ FLOORS_FILE = ROOT / "baselines" / "regression_floors.toml"
 FLOORS = tomllib.loads(FLOORS_FILE.read_text())
 # The bench of the code before the package was split (results/layout/README.md).
 BEFORE_MOVE = json.loads((ROOT / "results" / "layout" / "bench_before_move.json").read_text())
+# Every episode of the team policies at n = 3..6 (results/teams/README.md has the command).
+TEAM_EPISODES = json.loads((ROOT / "results" / "teams" / "episodes_mujoco.json").read_text())
 EPISODES = 100
+
+
+def recorded_episodes(name: str, n: int) -> list[dict] | None:
+    """The recorded episodes of ``name`` on random starts 0..99 at ``n`` pursuers, if any."""
+    if n == 3 and name in BEFORE_MOVE["algorithms"]:
+        return BEFORE_MOVE["algorithms"][name]["per_episode"]
+    return TEAM_EPISODES["episodes"].get(name, {}).get(f"n={n} random")
+
 
 pytestmark = pytest.mark.regression
 
@@ -56,9 +67,9 @@ def test_success_rate_floor(name, monkeypatch):
     assert success >= entry["floor"], (
         f"{name}: success {success:.0%} < floor {entry['floor']:.0%} (measured {entry['measured']:.0%})"
     )
-    reference = BEFORE_MOVE["algorithms"].get(name)
+    reference = recorded_episodes(name, 3)
     if reference is not None:
-        assert_same_episodes(name, result.per_episode, reference["per_episode"])
+        assert_same_episodes(name, result.per_episode, reference)
 
 
 def assert_same_episodes(name: str, episodes: list[dict], reference: list[dict]) -> None:
@@ -82,11 +93,23 @@ TEAM_SIZES = [
 ]
 
 
+def test_every_policy_is_pinned_episode_by_episode_at_every_team_size():
+    unpinned = [
+        f"{name} at n = {n}"
+        for name in FLOORS
+        for n in (3, *(int(k) for k in FLOORS[name].get("team_sizes", {})))
+        if recorded_episodes(name, n) is None
+    ]
+    assert not unpinned, f"no recorded episodes for {unpinned}"
+    assert TEAM_EPISODES["backend"] == "mujoco" and TEAM_EPISODES["seeds"] == [0, EPISODES]
+
+
 @pytest.mark.parametrize(("name", "n", "floor"), TEAM_SIZES)
 def test_team_size_floor(name, n, floor):
-    # A shared per-agent actor is one checkpoint for every team size: each has a floor.
+    # A shared per-agent actor is one checkpoint for every team size: each has a floor, and each
+    # episode must end as recorded.
     task = TaskConfig(scenarios="random", n_pursuers=n)
-    success = evaluate(name, task, "mujoco", range(EPISODES), progress=False).summary[
-        "success_rate"
-    ]
+    result = evaluate(name, task, "mujoco", range(EPISODES), progress=False)
+    success = result.summary["success_rate"]
     assert success >= floor, f"{name} at n = {n}: success {success:.0%} < floor {floor:.0%}"
+    assert_same_episodes(f"{name} at n = {n}", result.per_episode, recorded_episodes(name, n))
