@@ -262,8 +262,9 @@ def test_the_aggregate_is_rliables_and_marks_a_single_run(tmp_path: Path) -> Non
     for seed, rate in enumerate(a):
         fake_result(tmp_path, "a", seed, {"test": rate, "heldout": rate - 0.3})
     fake_result(tmp_path, "b", 0, {"test": 0.5, "heldout": 0.2})
-    payload = aggregate_runs(tmp_path, log=lambda text: None)
-    again = aggregate_runs(tmp_path, log=lambda text: None)  # the bootstraps are seeded
+    # 500 resamples (the report's 5,000 take 20 s a call here): the same seeded statistics
+    payload = aggregate_runs(tmp_path, log=lambda text: None, reps=500)
+    again = aggregate_runs(tmp_path, log=lambda text: None, reps=500)  # the bootstraps are seeded
     assert again["pairs"] == payload["pairs"] and again["groups"] == payload["groups"]
     a_all = payload["groups"]["a"]["success_rate"]["all"]
     assert a_all["runs"] == 4

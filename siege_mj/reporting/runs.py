@@ -15,6 +15,7 @@ Writes ``results.json``, ``results.md``, ``index.html`` and ``profiles.png`` int
 
 from __future__ import annotations
 
+import functools
 import html
 import itertools
 import json
@@ -99,11 +100,22 @@ def score_matrix(results: list[dict[str, Any]], metric: str, sets: list[str]) ->
     )
 
 
-def aggregate_runs(sweep_dir: str | Path, log: Callable[[str], None] = print) -> dict[str, Any]:
-    """The aggregate's JSON payload (see the module docstring)."""
+def aggregate_runs(
+    sweep_dir: str | Path,
+    log: Callable[[str], None] = print,
+    reps: int | None = None,
+) -> dict[str, Any]:
+    """The aggregate's JSON payload (see the module docstring). ``reps``: bootstrap resamples of
+    every interval, for a quicker look (default: the aggregate module's, 5,000 and 2,000 for
+    pairs and profiles)."""
     import warnings
 
     from siege_mj.evaluation.aggregate import iqm_and_mean, pairwise, performance_profiles
+
+    if reps is not None:
+        iqm_and_mean = functools.partial(iqm_and_mean, reps=reps)
+        pairwise = functools.partial(pairwise, reps=reps)
+        performance_profiles = functools.partial(performance_profiles, reps=reps)
 
     groups = load_runs(sweep_dir)
     sets = list(next(iter(groups.values()))[0]["sets"])
