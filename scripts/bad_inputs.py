@@ -30,6 +30,9 @@ import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
+
+from siege_mj.files import sign
 
 KINDS = ("ok", "clean", "traceback", "vague", "silent", "hang")
 PY = sys.executable
@@ -445,6 +448,13 @@ TRAIN_BAD = {
     "backend": '"bullet"',
     "critic": '"big"',
     "actor_std_head": '"wide"',
+    # round three: finite ranges (1e300 passed and training died on a NaN tensor)
+    "ent_coef      ": "1e300",
+    "ent_coef       ": '"auto_1e300"',
+    "ent_coef        ": "100.5",
+    "ent_coef         ": "1e400",
+    "learning_rate    ": "1e300",
+    "bc_weight  ": "1e300",
 }
 TEAM_TRAIN_BAD = {  # team_ppo's own keys, and what it refuses
     "team_sizes": "[2]",
@@ -466,6 +476,9 @@ TEAM_TRAIN_BAD = {  # team_ppo's own keys, and what it refuses
     "safety_keep_distance_m": "-0.1",
     "safety_keep_distance_m ": "0.2\nent_coef = 0.0",  # within the collision distance
     "safety_horizon_s": "0",
+    "ent_coef  ": "1e300",
+    "ent_coef   ": "101.0",
+    "ent_coef    ": "inf",
     # [task] after the key: fixed starts hold one team size
     "team_sizes   ": '[3, 4]\nent_coef = 0.0\n[task]\nscenarios = "paper"',
 }
@@ -924,11 +937,420 @@ def cases() -> list[Case]:
     add("agent file no json", ("eval", "{d}/lonely.agent.pt", "--episodes", "1", "--backend",
         "kinematic"), ("lonely.agent.json",))  # fmt: skip
     add("agent file bad safety layer", ("eval", "{d}/unsafe.agent.pt", "--episodes", "1",
-        "--backend", "kinematic"), ("unsafe.agent.pt", "horizon_s"))  # fmt: skip
+        "--backend", "kinematic"), ("unsafe.agent.json", "horizon_s"))  # fmt: skip
     add("ok render mp4 upper", (*RENDER, "--out", "{d}/V.MP4"), None)
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
+    _round_three(add)
     return out
+
+
+# -- round three (issue 25): signed policy files, every JSON field, seeds of any size, caps,
+# outputs over inputs, locks, vehicles that do not fit, the Python API ---------------------------
+
+SHIPPED = ROOT / "baselines" / "checkpoints"
+EVAL_A = ("--episodes", "1", "--backend", "kinematic", "--no-progress")
+# (file stem, change to the shipped team_ppo actor's JSON, re-signed?, expected substrings)
+AGENT_BAD: dict[str, tuple[Any, bool, tuple[str, ...]]] = {
+    "own_neg": (("actor", "own_features", -1), True, ("actor.own_features", "[1, 1024]")),
+    "own_zero": (("actor", "own_features", 0), True, ("actor.own_features",)),
+    "own_float": (("actor", "own_features", 7.5), True, ("actor.own_features", "expected int")),
+    "own_string": (("actor", "own_features", "7"), True, ("actor.own_features",)),
+    "own_bool": (("actor", "own_features", True), True, ("actor.own_features",)),
+    "own_null": (("actor", "own_features", None), True, ("actor.own_features",)),
+    "own_huge": (("actor", "own_features", 2000), True, ("actor.own_features",)),
+    "own_6": (("actor", "own_features", 6), True, ("own_features",)),
+    "mate_neg": (("actor", "mate_features", -1), True, ("actor.mate_features",)),
+    "mate_float": (("actor", "mate_features", 8.5), True, ("actor.mate_features",)),
+    "emb_neg": (("actor", "embedding", -3), True, ("actor.embedding", "a layer width")),
+    "emb_float": (("actor", "embedding", 64.5), True, ("actor.embedding", "expected int")),
+    "emb_zero": (("actor", "embedding", 0), True, ("actor.embedding",)),
+    "emb_1e9": (("actor", "embedding", 10**9), True, ("actor.embedding",)),
+    "emb_65536": (("actor", "embedding", 65536), True, ("actor.embedding", "largest dimension")),
+    "emb_null": (("actor", "embedding", None), True, ("actor.embedding",)),
+    "emb_huge": (("actor", "embedding", 10**400), True, ("actor.embedding",)),
+    "hidden_neg": (("actor", "hidden", -1), True, ("actor.hidden",)),
+    "hidden_float": (("actor", "hidden", 64.0), True, ("actor.hidden", "expected int")),
+    "hidden_65": (("actor", "hidden", 65), True, ("team_ppo_hidden_65.agent.pt", "cannot")),
+    "hidden_1e5": (("actor", "hidden", 100_000), True, ("actor.hidden",)),
+    "hidden_list": (("actor", "hidden", [64]), True, ("actor.hidden",)),
+    "squash_relu": (("actor", "squash", "relu"), True, ("actor.squash",)),
+    "squash_int": (("actor", "squash", 3), True, ("actor.squash",)),
+    "squash_null": (("actor", "squash", None), True, ("actor.squash",)),
+    "actor_bogus": (("actor", "bogus", 1), True, ("actor", "bogus")),
+    "keep_1e300": (("actor", "safety", "keep_distance_m", 1e300), True, ("keep_distance_m",)),
+    "keep_neg": (("actor", "safety", "keep_distance_m", -1), True, ("keep_distance_m",)),
+    "keep_zero": (("actor", "safety", "keep_distance_m", 0), True, ("keep_distance_m",)),
+    "keep_string": (("actor", "safety", "keep_distance_m", "x"), True, ("keep_distance_m",)),
+    "keep_null": (("actor", "safety", "keep_distance_m", None), True, ("keep_distance_m",)),
+    "keep_0_6": (("actor", "safety", "keep_distance_m", 0.6), True, ("keep_distance_m", "capture")),
+    "horizon_zero": (("actor", "safety", "horizon_s", 0), True, ("actor.safety.horizon_s",)),
+    "horizon_1e300": (("actor", "safety", "horizon_s", 1e300), True, ("horizon_s",)),
+    "speed_100": (("actor", "safety", "max_speed_mps", 100), True, ("max_speed_mps",)),
+    "speed_zero": (("actor", "safety", "max_speed_mps", 0), True, ("max_speed_mps",)),
+    "safety_own_6": (("actor", "safety", "own_features", 6), True, ("safety.own_features",)),
+    "safety_bogus": (("actor", "safety", "bogus", 1), True, ("actor.safety", "bogus")),
+    "safety_list": (("actor", "safety", [1]), True, ("actor.safety",)),
+    "actor_null": (("actor", None), True, ("'actor'", "object")),
+    "actor_list": (("actor", []), True, ("'actor'", "object")),
+    "actor_missing": (("actor", "DELETE"), True, ("'actor'",)),
+    "hidden_missing": (("actor", "hidden", "DELETE"), True, ("missing key 'hidden'",)),
+    "trained_null": (("trained_on", None), True, ("'trained_on'",)),
+    "command_int": (("command", 3), True, ("'command'",)),
+    "extra_key": (("extra", 1), True, ("unknown key 'extra'",)),
+    "sha_short": (("weights_sha256", "ab"), True, ("checksum",)),
+    # edited and not re-signed: the reader's hand edits
+    "edit_hidden": (("actor", "hidden", 65), False, ("'signature' does not match", "--resign")),
+    "edit_keep": (("actor", "safety", "keep_distance_m", 0.3), False, ("'signature'",)),
+    "edit_trained": (("trained_on", "seed", 7), False, ("'signature'",)),
+    "edit_command": (("command", "x"), False, ("'signature'",)),
+    "no_signature": (("signature", "DELETE"), False, ("'signature' must be a JSON string",)),
+    "signature_int": (("signature", 3), False, ("'signature'",)),
+    "format_old": (("format", "siege_mj.agent_actor/1"), False, ("unsigned", "--resign")),
+    "format_other": (("format", "x/1"), False, ("'format'",)),
+    "format_missing": (("format", "DELETE"), False, ("'format'",)),
+}
+POLICY_BAD: dict[str, tuple[Any, bool, tuple[str, ...]]] = {
+    "act_100": (("action_space", "high", [100.0] * 6), False, ("'signature' does not match",)),
+    "act_100_signed": (("action_space", "high", [100.0] * 6), True, ("action_space", "[-1, 1]")),
+    "act_low_0": (("action_space", "low", [0.0] * 6), True, ("action_space",)),
+    "act_short": (("action_space", "high", [1.0] * 5), True, ("action_space.high",)),
+    "obs_shape_neg": (("observation_space", "shape", [-1]), True, ("observation_space.shape",)),
+    "obs_shape_zero": (("observation_space", "shape", [0]), True, ("observation_space.shape",)),
+    "obs_shape_str": (("observation_space", "shape", "24"), True, ("observation_space.shape",)),
+    "obs_shape_2d": (("observation_space", "shape", [24, 1]), True, ("observation_space.shape",)),
+    "obs_dtype_obj": (("observation_space", "dtype", "object"), True, ("observation_space.dtype",)),
+    "obs_dtype_int": (("observation_space", "dtype", "int8"), True, ("observation_space.dtype",)),
+    "obs_low_1e300": (("observation_space", "low", [1e300] * 24), True, ("observation_space.low",)),
+    "obs_low_str": (("observation_space", "low", ["a"] * 24), True, ("observation_space.low",)),
+    "obs_swapped": (("observation_space", "low", [100.0] * 24), True, ("space.low must be <=",)),
+    "obs_missing": (("observation_space", "DELETE"), True, ("'observation_space'",)),
+    "n_zero": (("trained_on", "n_pursuers", 0), True, ("trained_on.n_pursuers",)),
+    "n_float": (("trained_on", "n_pursuers", 3.5), True, ("trained_on.n_pursuers",)),
+    "n_100": (("trained_on", "n_pursuers", 100), True, ("trained_on.n_pursuers",)),
+    "obs_kind": (("trained_on", "observation", "bogus"), True, ("trained_on.observation",)),
+    "reward_kind": (("trained_on", "reward", "bogus"), True, ("trained_on.reward",)),
+    "reward_missing": (("trained_on", "reward", "DELETE"), True, ("missing key 'reward'",)),
+    "options_null": (("policy_options", None), True, ("'policy_options'",)),
+    "kwargs_list": (("policy_kwargs", []), True, ("'policy_kwargs'",)),
+    "arch_1e9": (("policy_options", "net_arch", [10**9]), True, ("net_arch",)),
+    "algo_unknown": (("algorithm", "ppo9"), True, ("ppo9",)),
+    "algo_int": (("algorithm", 3), True, ("'algorithm'",)),
+    "contents": (("contents", "critic"), True, ("'contents'",)),
+    "sha_x": (("weights_sha256", "x"), True, ("checksum",)),
+    "unknown": (("bogus", 1), True, ("unknown key 'bogus'",)),
+    "format_old": (("format", "siege_mj.policy/1"), False, ("unsigned", "--resign")),
+    "no_signature": (("signature", "DELETE"), False, ("'signature'",)),
+}
+
+
+def _mutate(metadata: dict[str, Any], change: tuple[Any, ...]) -> dict[str, Any]:
+    """``metadata`` (a deep copy) with ``change`` = (key, ..., value) applied; value "DELETE"
+    removes the key."""
+    import copy
+
+    metadata = copy.deepcopy(metadata)
+    *path, value = change
+    table = metadata
+    for key in path[:-1]:
+        table = table[key]
+    if value == "DELETE":
+        table.pop(path[-1], None)
+    else:
+        table[path[-1]] = value
+    return metadata
+
+
+def _round_three_inputs(d: Path) -> None:
+    """The files of :func:`_round_three`'s cases."""
+    import hashlib
+    import socket
+
+    agent = json.loads((SHIPPED / "team_ppo.agent.json").read_text())
+    agent_pt = (SHIPPED / "team_ppo.agent.pt").read_bytes()
+    for stem, (change, signed, _) in AGENT_BAD.items():
+        weights = d / f"team_ppo_{stem}.agent.pt"
+        weights.write_bytes(agent_pt)
+        metadata = _mutate(agent, change)
+        if signed and isinstance(metadata, dict):
+            metadata = sign(weights, metadata)
+        weights.with_name(f"team_ppo_{stem}.agent.json").write_text(json.dumps(metadata))
+    policy = json.loads((SHIPPED / "sac.policy.json").read_text())
+    policy_pt = (SHIPPED / "sac.policy.pt").read_bytes()
+    for stem, (change, signed, _) in POLICY_BAD.items():
+        weights = d / f"sac_{stem}.policy.pt"
+        weights.write_bytes(policy_pt)
+        metadata = _mutate(policy, change)
+        if signed:
+            metadata = sign(weights, metadata)
+        weights.with_name(f"sac_{stem}.policy.json").write_text(json.dumps(metadata))
+    # weights the checksum and signature vouch for, which torch cannot read
+    for stem, data in (("empty", b""), ("noise", b"\x00not a torch file" * 10)):
+        for kind, meta, suffix in (("agent", agent, ".agent"), ("policy", policy, ".policy")):
+            weights = d / f"{stem}_{kind}{suffix}.pt"
+            weights.write_bytes(data)
+            changed = {**meta, "weights_sha256": hashlib.sha256(data).hexdigest()}
+            weights.with_name(f"{stem}_{kind}{suffix}.json").write_text(
+                json.dumps(sign(weights, changed))
+            )
+    for stem, text in (("syntax", "{not json"), ("list", "[]"), ("nan", '{"format": NaN}')):
+        (d / f"json_{stem}.agent.pt").write_bytes(agent_pt)
+        (d / f"json_{stem}.agent.json").write_text(text)
+    (d / "a_copy.agent.pt").write_bytes(agent_pt)
+    (d / "a_copy.agent.json").write_text((SHIPPED / "team_ppo.agent.json").read_text())
+    # vehicles that do not fit the starts
+    vehicles = {
+        "veh_2m": "chassis_length_m = 2.0\nchassis_width_m = 2.0",
+        "veh_0_6m": "chassis_length_m = 0.6\nchassis_width_m = 0.6",
+        "veh_track_1m": "track_m = 1.0",
+        "veh_wheel_0_5": "wheel_radius_m = 0.5",
+        "veh_ok_0_2m": "chassis_length_m = 0.2\nchassis_width_m = 0.15",
+    }
+    for stem, body in vehicles.items():
+        (d / f"{stem}.toml").write_text(f"[vehicle]\n{body}\n")
+    (d / "task_veh_2m.toml").write_text(
+        "[task]\nmax_steps = 5\n[task.vehicle]\nchassis_length_m = 2.0\nchassis_width_m = 2.0\n"
+    )
+    (d / "scen_close.json").write_text(
+        _scenario(pursuers=[[0.91, 1.0, 0.0], [0.3, 0.48, 0.0], [0.0, 0.0, 0.0]])
+    )
+    # inputs that commands are asked to write over
+    (d / "own_log.csv").write_text(_log(LOG_ROWS))
+    (d / "own_cmds.csv").write_text(_log(LOG_ROWS))
+    (d / "own_phys.toml").write_text("[physics]\nwheel_friction = 0.9\n")
+    (d / "own_task.toml").write_text(SHORT_TASK)
+    (d / "own_scen.json").write_text(_scenario())
+    (d / "own_link.csv").symlink_to(d / "own_log.csv")
+    (d / "fit_pursuer0.csv").write_text(_log(LOG_ROWS))  # calibrate --per-vehicle's output name
+    # a run folder held by a live process (this harness) and its config
+    locked = d / "run_locked"
+    locked.mkdir()
+    (locked / "run.lock").write_text(f"{os.getpid()} {socket.gethostname()}\n")
+    (d / "team_init_bad.toml").write_text(
+        f'[train]\nalgo = "team_ppo"\nent_coef = 0.0\ninit_policy = "{d}/team_ppo_edit_hidden.agent.pt"\n'
+    )
+    (d / "team_init_keep.toml").write_text(
+        f'[train]\nalgo = "team_ppo"\nent_coef = 0.0\ninit_policy = "{d}/team_ppo_keep_1e300.agent.pt"\n'
+    )
+    (d / "bench_old").mkdir()
+    for name in ("results.json", "index.html", "episode.mp4", "notes.txt"):
+        (d / "bench_old" / name).write_text("old")
+
+
+# The Python API, one subprocess a case: an error must be ValueError or TypeError naming the
+# argument (printed as the CLI prints its errors), anything else is a traceback.
+API_TEMPLATE = """
+import sys, warnings
+warnings.simplefilter("ignore")
+import gymnasium as gym
+import numpy as np
+import siege_mj
+gym.logger.min_level = 50  # the -v0 ids' deprecation notice is not the case's output
+from siege_mj.envs.vector import SiegeVectorEnv, SiegeVecEnv
+from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
+K = "siege_mj/SiegeKinematic-v1"
+try:
+{code}
+except (ValueError, TypeError) as err:
+    print(f"siege-mj api: error: {{type(err).__name__}}: {{err}}", file=sys.stderr)
+    sys.exit(2)
+"""
+API_CASES: dict[str, tuple[str, tuple[str, ...] | None]] = {
+    "make task string": ("gym.make(K, task='paper')", ("task must be", "scenarios='paper'")),
+    "make task dict": ("gym.make(K, task={'n_pursuers': 4})", ("task must be",)),
+    "make task int": ("gym.make(K, task=3)", ("task must be",)),
+    "make backend int": ("gym.make('siege_mj/Siege-v1', backend=3)", ("backend",)),
+    "make unknown option": ("gym.make(K, bogus=1)", ("bogus",)),
+    "make n_pursuers 2": ("gym.make(K, n_pursuers=2)", ("n_pursuers",)),
+    "make n_pursuers bool": ("gym.make(K, n_pursuers=True)", ("n_pursuers",)),
+    "make reward string": ("gym.make(K, reward='shaped')", ("reward",)),
+    "make vehicle 2m": (
+        "gym.make(K, vehicle={'chassis_length_m': 2.0, 'chassis_width_m': 2.0})",
+        ("footprint", "chassis_length_m"),
+    ),
+    "make vehicle 1e300": ("gym.make(K, vehicle={'track_m': 1e300})", ("vehicle", "track_m")),
+    "make info_format": ("gym.make(K, info_format='x')", ("info_format",)),
+    "make render_mode": ("gym.make(K, render_mode='bogus')", ("render_mode",)),
+    "make v0 task string": ("gym.make('siege_mj/SiegeKinematic-v0', task='paper')", ("task",)),
+    "ok reset seed 2**70": ("e = gym.make(K); e.reset(seed=2**70); e.step(np.zeros(6))", None),
+    "ok reset seed 2**63-1": (
+        "e = gym.make(K); e.reset(seed=2**63 - 1); e.step(np.zeros(6))",
+        None,
+    ),
+    "ok reset seed 2**64": ("e = gym.make(K); e.reset(seed=2**64)", None),
+    "ok reset seed np.uint64": ("e = gym.make(K); e.reset(seed=np.uint64(2**64 - 1))", None),
+    "reset seed -1": ("gym.make(K).reset(seed=-1)", ("seed", ">= 0")),
+    "reset seed float": ("gym.make(K).reset(seed=1.5)", ("seed", "1.5")),
+    "reset seed bool": ("gym.make(K).reset(seed=True)", ("seed", "True")),
+    "reset seed string": ("gym.make(K).reset(seed='3')", ("seed",)),
+    "step bool array": ("e = gym.make(K); e.reset(seed=0); e.step(np.ones(6, bool))", ("bool",)),
+    "step bool list": ("e = gym.make(K); e.reset(seed=0); e.step([True] * 6)", ("bool",)),
+    "step complex": ("e = gym.make(K); e.reset(seed=0); e.step(np.ones(6, complex))", ("complex",)),
+    "step nan": ("e = gym.make(K); e.reset(seed=0); e.step(np.full(6, np.nan))", ("action",)),
+    "step short": ("e = gym.make(K); e.reset(seed=0); e.step(np.zeros(4))", ("shape",)),
+    "step strings": ("e = gym.make(K); e.reset(seed=0); e.step(['a'] * 6)", ("action",)),
+    "ok vector seed 2**70": ("SiegeVectorEnv(2, 'kinematic').reset(seed=2**70)", None),
+    "vector seed -1": ("SiegeVectorEnv(2, 'kinematic').reset(seed=-1)", ("seed", ">= 0")),
+    "vector seed float": ("SiegeVectorEnv(2, 'kinematic').reset(seed=1.5)", ("seed",)),
+    "vector seed list bad": ("SiegeVectorEnv(2, 'kinematic').reset(seed=[0, -3])", ("seed",)),
+    "vector bool actions": (
+        "e = SiegeVectorEnv(2, 'kinematic'); e.reset(seed=0); e.step(np.ones((2, 6), bool))",
+        ("bool",),
+    ),
+    "ok sb3 vec seed 2**70": ("SiegeVecEnv(2, 'kinematic', seed=2**70).reset()", None),
+    "ok parallel seed 2**70": ("SiegeParallelEnv(backend='kinematic').reset(seed=2**70)", None),
+    "parallel seed -1": ("SiegeParallelEnv(backend='kinematic').reset(seed=-1)", ("seed",)),
+}
+
+
+def _round_three(add: Any) -> None:
+    """The cases of issue 25's third round (inputs: :func:`_round_three_inputs`)."""
+    # every field of a shared actor's JSON, edited (signature) or signed (its own check)
+    for stem, (_, _, expect) in AGENT_BAD.items():
+        add(f"r3 agent eval {stem}", ("eval", f"{{d}}/team_ppo_{stem}.agent.pt", *EVAL_A),
+            (f"team_ppo_{stem}.agent", *expect))  # fmt: skip
+    for stem in ("keep_1e300", "edit_hidden", "format_old", "emb_65536", "actor_null"):
+        _, _, expect = AGENT_BAD[stem]
+        add(f"r3 agent bench {stem}", (*BENCH[:2], f"{{d}}/team_ppo_{stem}.agent.pt", *BENCH[3:],
+            "--out", "{d}/b_r3"), (f"team_ppo_{stem}.agent", *expect),
+            untouched="{d}/b_r3")  # fmt: skip
+        add(f"r3 agent render {stem}", ("render", f"{{d}}/team_ppo_{stem}.agent.pt", *RENDER[2:],
+            "--out", "{d}/v_r3.mp4"), (f"team_ppo_{stem}.agent", *expect))  # fmt: skip
+    for stem, (_, _, expect) in POLICY_BAD.items():
+        add(f"r3 policy eval {stem}", ("eval", f"{{d}}/sac_{stem}.policy.pt", *EVAL_A),
+            (f"sac_{stem}.policy", *expect))  # fmt: skip
+    for stem in ("act_100", "format_old", "obs_dtype_obj"):
+        _, _, expect = POLICY_BAD[stem]
+        add(f"r3 policy bench {stem}", (*BENCH[:2], f"{{d}}/sac_{stem}.policy.pt", *BENCH[3:],
+            "--out", "{d}/b_r3"), (f"sac_{stem}.policy", *expect),
+            untouched="{d}/b_r3")  # fmt: skip
+    for stem in ("empty", "noise"):
+        for kind in ("agent", "policy"):
+            name = f"{stem}_{kind}.{kind}.pt"
+            add(f"r3 weights {stem} {kind}", ("eval", f"{{d}}/{name}", *EVAL_A),
+                (name, "cannot load the actor weights"))  # fmt: skip
+    for stem, what in (("syntax", "unreadable"), ("list", "not a"), ("nan", "'format'")):
+        add(f"r3 agent json {stem}", ("eval", f"{{d}}/json_{stem}.agent.pt", *EVAL_A),
+            (f"json_{stem}.agent.json", what))  # fmt: skip
+    add("r3 ok eval agent copy", ("eval", "{d}/a_copy.agent.pt", *EVAL_A), None)
+    add("r3 ok bench team_ppo agent file", (*BENCH[:2], f"{SHIPPED}/team_ppo.agent.pt",
+        *BENCH[3:], "--out", "{d}/b_agent"), None)  # fmt: skip
+    add("r3 ok bench agent copy", (*BENCH[:2], "{d}/a_copy.agent.pt", *BENCH[3:], "--out",
+        "{d}/b_copy"), None)  # fmt: skip
+    add("r3 ok bench over an old report", (*BENCH, "--out", "{d}/bench_old"), None)
+    add("r3 train init_policy edited", ("train", "team_ppo", "--steps", "1", "--config",
+        "{d}/team_init_bad.toml", "--out", "{d}/run_r3"), ("init_policy", "signature"),
+        untouched="{d}/run_r3")  # fmt: skip
+    add("r3 train init_policy keep 1e300", ("train", "team_ppo", "--steps", "1", "--config",
+        "{d}/team_init_keep.toml", "--out", "{d}/run_r3"), ("init_policy", "keep_distance_m"),
+        untouched="{d}/run_r3")  # fmt: skip
+
+    # seeds of any size; caps with reasons
+    big = {"2**70": str(2**70), "2**63-1": str(2**63 - 1), "2**64": str(2**64),
+           "2**128-1": str(2**128 - 1)}  # fmt: skip
+    for label, value in big.items():
+        add(f"r3 ok eval seed {label}", (*EVAL_K, "--episodes", "2", "--seed", value), None)
+    add("r3 ok eval seed 2**70 mujoco randomized", (*EVAL_M, "--config", "{d}/short.toml",
+        "--randomize", "--episodes", "2", "--worlds", "2", "--seed", str(2**70)), None)  # fmt: skip
+    add("r3 ok eval seed 2**63-1 worlds", (*EVAL_K, "--episodes", "3", "--worlds", "3", "--seed",
+        str(2**63 - 1)), None)  # fmt: skip
+    add("r3 ok bench seed 2**70", (*BENCH, "--seed", str(2**70), "--out", "{d}/b_seed"), None)
+    add("r3 ok gap seed 2**70", (*GAP, "--seed", str(2**70), "--out", "{d}/gap_seed"), None)
+    add("r3 ok render seed 2**70", (*RENDER, "--seed", str(2**70), "--out", "{d}/v_seed.mp4"),
+        None)  # fmt: skip
+    for label, value, what in (
+        ("2**128", str(2**128), "SeedSequence"),
+        ("10**5000", "1" * 5000, "whole number"),
+        ("-1", "-1", "must be in"),
+        ("1e3", "1e3", "whole number"),
+        ("0x10", "0x10", "whole number"),
+        ("empty", "", "whole number"),
+    ):
+        for command in (EVAL_K, BENCH, GAP, RENDER):
+            add(f"r3 seed {command[0]} {label}", (*command, "--seed", value), ("--seed", what))
+    for label, value in (("2**32", str(2**32)), ("2**70", str(2**70)), ("-1", "-1")):
+        add(f"r3 train seed {label}", ("train", "sac", "--steps", "1", "--seed", value, "--out",
+            "{d}/run_seed"), ("--seed",), untouched="{d}/run_seed")  # fmt: skip
+    for value in ("1000000000", "1000001", "0", str(2**70)):
+        add(f"r3 eval episodes {value[:12]}", (*EVAL_K[:3], value, *EVAL_K[4:]), ("--episodes",))
+        add(f"r3 bench episodes {value[:12]}", (*BENCH[:4], value, *BENCH[5:]), ("--episodes",))
+        add(f"r3 gap episodes {value[:12]}", (*GAP[:3], value, *GAP[4:]), ("--episodes",))
+    add("r3 bench gap-episodes 1e9", (*BENCH, "--gap-episodes", "1000000000"), ("--gap-episodes",))
+    add("r3 demo episodes 1e9", ("demo", "--episodes", "1000000000"), ("--episodes",))
+    for value in ("0", "1025", "5000", str(2**70)):
+        add(f"r3 eval worlds {value[:12]}", (*EVAL_K, "--worlds", value), ("--worlds",))
+        add(f"r3 eval threads {value[:12]}", (*EVAL_K, "--threads", value), ("--threads",))
+    add("r3 ok eval worlds 1024", (*EVAL_K, "--worlds", "1024"), None)
+    for value in ("0", "101", str(2**70), "-1", "x"):
+        add(f"r3 perf repeats {value[:12]}", ("perf", "--repeats", value), ("--repeats",))
+    for value in ("", ",", " , "):
+        add(f"r3 perf only {value!r}", ("perf", "--only", value), ("--only",))
+
+    # no command writes over its own input
+    log, cmds, phys = "{d}/own_log.csv", "{d}/own_cmds.csv", "{d}/own_phys.toml"
+    own = {
+        "calibrate out=log": (("calibrate", log, "--out", log), ("--out", "LOG.csv")),
+        "calibrate out=./log": (("calibrate", log, "--out", "{d}/./own_log.csv"), ("LOG.csv",)),
+        "calibrate out=link": (("calibrate", log, "--out", "{d}/own_link.csv"), ("LOG.csv",)),
+        "calibrate plot=log": (("calibrate", log, "--out", "{d}/f.toml", "--plot", log),
+                               ("--plot", "LOG.csv")),
+        "calibrate out=initial": (("calibrate", log, "--initial", phys, "--out", phys),
+                                  ("--initial",)),
+        "calibrate per-vehicle": (("calibrate", "{d}/fit_pursuer0.csv", "--per-vehicle",
+                                   "--out", "{d}/fit.csv"), ("fit_pursuer0.csv",)),
+        "replay out=commands": (("replay", cmds, "--out", cmds), ("COMMANDS.csv",)),
+        "replay out=relative": (("replay", cmds, "--out", "own_cmds.csv"), ("COMMANDS.csv",)),
+        "replay out=params": (("replay", cmds, "--params", phys, "--out", phys), ("--params",)),
+        "excite out=initial": (("excite", "--params", "wheel_friction", "--initial", phys,
+                                "--out", phys), ("--initial",)),
+        "eval json=config": ((*EVAL_K, "--config", "{d}/own_task.toml", "--json",
+                              "{d}/own_task.toml"), ("--config",)),
+        "eval json=params": ((*EVAL_K, "--params", phys, "--json", phys), ("--params",)),
+        "eval json=scenarios": ((*EVAL_K, "--scenarios", "{d}/own_scen.json", "--json",
+                                 "{d}/own_scen.json"), ("--scenarios",)),
+        "eval json=agent json": (("eval", "{d}/a_copy.agent.pt", *EVAL_A, "--json",
+                                  "{d}/a_copy.agent.json"), ("POLICY's JSON",)),
+        "eval json=agent pt": (("eval", "{d}/a_copy.agent.pt", *EVAL_A, "--json",
+                                "{d}/a_copy.agent.pt"), ("POLICY",)),
+    }  # fmt: skip
+    for name, (argv, expect) in own.items():
+        add(f"r3 own input {name}", argv, ("would write over its own input", *expect))
+
+    # two runs in one folder
+    add(
+        "r3 train locked folder",
+        ("train", "sac", "--steps", "1", "--out", "{d}/run_locked"),
+        ("run_locked/run.lock", "locked by another siege-mj train", str(os.getpid())),
+    )
+    add("r3 train team locked folder", ("train", "team_ppo", "--steps", "1", "--out",
+        "{d}/run_locked"), ("run.lock", "pid"))  # fmt: skip
+
+    # vehicles that do not fit the start layout
+    for stem in ("veh_2m", "veh_0_6m", "veh_track_1m", "veh_wheel_0_5"):
+        for scenarios in ("paper", "random", "wide"):
+            add(f"r3 {stem} eval {scenarios}", (*EVAL_K, "--params", f"{{d}}/{stem}.toml",
+                "--scenarios", scenarios), ("footprint", scenarios))  # fmt: skip
+        add(f"r3 {stem} eval mujoco", (*EVAL_M, "--config", "{d}/short.toml", "--params",
+            f"{{d}}/{stem}.toml"), ("footprint",))  # fmt: skip
+    add("r3 veh_2m scenario file", (*EVAL_K, "--params", "{d}/veh_2m.toml", "--scenarios",
+        "{d}/own_scen.json"), ("own_scen.json", "scenarios[0]", "footprint"))  # fmt: skip
+    add("r3 veh_0_6m close scenario file", (*EVAL_K, "--params", "{d}/veh_0_6m.toml",
+        "--scenarios", "{d}/scen_close.json"), ("scen_close.json", "footprint"))  # fmt: skip
+    add("r3 veh_2m task config", (*EVAL_K, "--config", "{d}/task_veh_2m.toml"), ("footprint",))
+    add("r3 veh_2m bench", (*BENCH, "--params", "{d}/veh_2m.toml", "--out", "{d}/b_veh"),
+        ("footprint",), untouched="{d}/b_veh")  # fmt: skip
+    add("r3 veh_2m gap", (*GAP, "--params", "{d}/veh_2m.toml", "--out", "{d}/g_veh"),
+        ("footprint",))  # fmt: skip
+    add("r3 veh_2m render", (*RENDER, "--params", "{d}/veh_2m.toml", "--out", "{d}/v_veh.mp4"),
+        ("footprint",))  # fmt: skip
+    add("r3 veh_2m train", ("train", "sac", "--steps", "1", "--params", "{d}/veh_2m.toml",
+        "--out", "{d}/run_veh"), ("footprint",), untouched="{d}/run_veh")  # fmt: skip
+    add("r3 ok veh_ok_0_2m eval", (*EVAL_M, "--config", "{d}/short.toml", "--params",
+        "{d}/veh_ok_0_2m.toml"), None)  # fmt: skip
+
+    # the Python API
+    for name, (code, expect) in API_CASES.items():
+        add(f"r3 api {name}", ("api", code), expect)
 
 
 def _extra_inputs(d: Path) -> None:
@@ -954,7 +1376,8 @@ def _extra_inputs(d: Path) -> None:
     (d / "unsafe.agent.pt").write_bytes((shipped / "team_bc.agent.pt").read_bytes())
     unsafe = json.loads((shipped / "team_bc.agent.json").read_text())
     unsafe["actor"]["safety"] = {"keep_distance_m": 0.24, "horizon_s": -1, "max_speed_mps": 0.5}
-    (d / "unsafe.agent.json").write_text(json.dumps(unsafe))
+    # signed, as a file written with that layer would be: the field check names the key
+    (d / "unsafe.agent.json").write_text(json.dumps(sign(d / "unsafe.agent.pt", unsafe)))
     broken = d / "runs_broken" / "runs" / "t"
     broken.mkdir(parents=True)
     (broken / "result.json").write_text("{not json")
@@ -994,7 +1417,11 @@ def _usage_line(line: str) -> bool:
 
 def run_case(case: Case, d: Path) -> Outcome:
     """Run one case as a subprocess with its time limit."""
-    argv = [*CLI, *(a.format(d=d) for a in case.argv)]
+    if case.argv[0] == "api":  # a Python API case: its code in a subprocess
+        code = "\n".join(f"    {line}" for line in case.argv[1].split("; "))
+        argv = [PY, "-c", API_TEMPLATE.format(code=code)]
+    else:
+        argv = [*CLI, *(a.format(d=d) for a in case.argv)]
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     start = time.perf_counter()
     try:
@@ -1019,6 +1446,7 @@ def prepare(d: Path) -> None:
     """Write every input of :func:`cases` into ``d``."""
     write_inputs(d)
     _extra_inputs(d)
+    _round_three_inputs(d)
 
 
 def main() -> int:

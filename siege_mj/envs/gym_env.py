@@ -70,7 +70,7 @@ class SiegeEnv(TaskAccess, gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        check_reset_seed(seed)
+        seed = check_reset_seed(seed)
         super().reset(seed=seed)
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
         observation, info = self.task.reset(episode_seed)

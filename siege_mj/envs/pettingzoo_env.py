@@ -159,7 +159,7 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        check_reset_seed(seed)  # gymnasium's seeding error names no argument
+        seed = check_reset_seed(seed)  # gymnasium's seeding error names no argument
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
         episode_seed = seed if seed is not None else int(self._np_random.integers(2**31 - 1))

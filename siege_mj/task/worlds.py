@@ -49,15 +49,16 @@ def episode_seeds(seeds: Sequence[int] | np.ndarray) -> list[int]:
     return out
 
 
-def check_reset_seed(seed: object) -> None:
+def check_reset_seed(seed: object) -> int | None:
     """``reset(seed=...)``: None or a whole number >= 0 of any size (2**70 plays its own episode:
     :func:`siege_mj.task.worlds.episode_seeds`); anything else is ValueError naming ``seed``."""
     if seed is None:
-        return
+        return None
     if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer):
         raise ValueError(f"reset(seed=...) must be None or a whole number >= 0, got {seed!r:.60}")
     if seed < 0:
         raise ValueError(f"reset(seed=...) must be >= 0 (numpy's SeedSequence), got {seed!r}")
+    return int(seed)  # a numpy integer as a Python int: gymnasium's seeding takes only those
 
 
 OUTCOMES = ("captured", "collision", "too_far", "escaped", "timeout", "diverged")
