@@ -5,6 +5,7 @@ every kind of malformed log into a one-line error."""
 from __future__ import annotations
 
 import dataclasses
+import re
 import tomllib
 
 import numpy as np
@@ -13,13 +14,44 @@ import pytest
 from siege_mj.cli import main
 from siege_mj.config import PhysicsParams, load_params_file
 from siege_mj.sim2real import shooting
-from siege_mj.sim2real.calibrate import calibrate
+from siege_mj.sim2real.calibrate import (
+    BORDERLINE,
+    IDENTIFIABLE_REL_STD,
+    POOR_FIT_RATIO,
+    PROFILE_REL_SPREAD,
+    Fit,
+    calibrate,
+)
 from siege_mj.sim2real.excite import excitation_log
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log, write_log
 from siege_mj.sim2real.replay import replay_log
 
 RATE_HZ = 10
 NOISE = (0.005, 0.005, 0.01)
+# A verdict a test asserts must hold with room to spare on the statistic that decides it, the
+# calibrator's own borderline margin: a statistic within 20 % of its threshold is a borderline log,
+# whose verdict a slightly different log or code may flip. Issue 25: such a test passed on one
+# machine only.
+MARGIN = BORDERLINE
+
+
+def assert_clearly_identifiable(fit: Fit) -> None:
+    """Identifiable, with the 1 sigma and the profile within :data:`MARGIN` of their thresholds."""
+    assert fit.identifiable and not fit.borderline, fit.note
+    assert fit.relative_std <= MARGIN * IDENTIFIABLE_REL_STD, fit.note
+    assert fit.profile_spread <= MARGIN * PROFILE_REL_SPREAD, fit.note
+
+
+def assert_clearly_not_identifiable(fit: Fit) -> None:
+    """Not identifiable, and not by a hair: at a bound, unexcited, or a statistic beyond its
+    threshold over :data:`MARGIN`."""
+    assert not fit.identifiable and not fit.borderline and "not identifiable" in fit.note, fit.note
+    assert (
+        "search bound" in fit.note
+        or "does not excite" in fit.note
+        or fit.relative_std >= IDENTIFIABLE_REL_STD / MARGIN
+        or fit.profile_spread >= PROFILE_REL_SPREAD / MARGIN
+    ), fit.note
 
 
 def logged(
@@ -73,7 +105,8 @@ def test_the_issues_log_is_never_confidently_wrong_and_the_excite_log_pins_it():
     commands = excitation_log(["wheel_friction"], duration_s=40.0).track("pursuer0").cmd
     result = calibrate(logged(commands, with_friction(0.37), seed=3), ["wheel_friction"])
     (fit,) = result.fits
-    assert fit.identifiable and abs(fit.value - 0.37) / 0.37 < 0.05
+    assert_clearly_identifiable(fit)
+    assert abs(fit.value - 0.37) / 0.37 < 0.05
     assert fit.bootstrap_std is not None and fit.formal_std is not None
     assert result.physics.wheel_friction == fit.value
 
@@ -106,28 +139,32 @@ def test_latency_is_identified_from_step_responses():
     truth = dataclasses.replace(PhysicsParams(), actuation_latency_s=0.06)
     result = calibrate(logged(aggressive(5), truth, seed=1), ["actuation_latency_s"])
     (fit,) = result.fits
+    # Identifiable needs a bootstrap spread of at most one 5 ms step: asserted with the margin.
     assert fit.identifiable and fit.value == pytest.approx(0.06)
+    assert fit.bootstrap_std is not None and fit.bootstrap_std <= MARGIN * 0.005, fit.note
 
 
 def test_friction_of_a_log_that_never_slips_is_not_identifiable():
     result = calibrate(logged(gentle(12.0), with_friction(0.6)), ["wheel_friction"])
     (fit,) = result.fits
-    assert not fit.identifiable and "not identifiable" in fit.note
+    assert_clearly_not_identifiable(fit)
     assert result.physics.wheel_friction == PhysicsParams().wheel_friction  # kept, not written
 
 
 def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys):
-    """The robot drives at 80 % of its logged commands, which no friction explains: the report
-    says POOR FIT, the TOML is marked, and the CLI exits 3 unless --accept-poor-fit."""
+    """The robot drives at 70 % of its logged commands, which no friction explains: the report
+    says POOR FIT, the TOML is marked, and the CLI exits 3 unless --accept-poor-fit. (At 80 % this
+    log fitted at 2.13x the noise floor, a borderline poor fit; at 70 % 2.8x.)"""
     log_path, out = tmp_path / "robot.csv", tmp_path / "fitted.toml"
-    write_log(log_path, logged(aggressive(3), with_friction(0.5), command_gain=0.8))
+    write_log(log_path, logged(aggressive(3), with_friction(0.5), command_gain=0.7))
     argv = ["calibrate", str(log_path), "--params", "wheel_friction", "--out", str(out)]
     assert _exit_code(argv) == 3
     captured = capsys.readouterr()
     assert "POOR FIT" in captured.out and "--accept-poor-fit" in captured.err
+    assert "poor-fit verdict is borderline" not in captured.out
     record = tomllib.loads(out.read_text())["calibration"]
     assert record["poor_fit"] is True and record["poor_fit_accepted"] is False
-    assert record["fit_to_noise"] > 2
+    assert record["fit_to_noise"] > POOR_FIT_RATIO / MARGIN  # poor, and not by a hair
     assert _exit_code([*argv, "--accept-poor-fit"]) == 0
     assert load_params_file(out).calibration.poor_fit_accepted is True
 
@@ -148,6 +185,10 @@ def test_cli_writes_params_that_replay_accepts(tmp_path, capsys):
     assert _exit_code(argv) == 0
     printed = capsys.readouterr().out
     assert "position RMSE" in printed and "noise floor" in printed
+    # Identified with room to spare (the note prints the reported 1 sigma).
+    sigma = re.search(r"1 sigma = ([0-9.]+)%", printed)
+    assert sigma is not None and float(sigma[1]) / 100 <= MARGIN * IDENTIFIABLE_REL_STD, printed
+    assert "POOR FIT" not in printed and "borderline" not in printed
     params = load_params_file(out)
     assert params.physics.wheel_torque_limit_nm == pytest.approx(0.05, rel=0.05)
     assert params.calibration.identified == ("wheel_torque_limit_nm",)
@@ -173,8 +214,11 @@ def test_friction_and_torque_are_fitted_jointly_with_their_correlation():
 
 
 def _fit(log: TrajectoryLog, identifiable: bool = True) -> float:
+    """The fitted friction; with ``identifiable``, asserted clearly identifiable."""
     (fit,) = calibrate(log, ["wheel_friction"]).fits
-    assert fit.std is not None and (fit.identifiable or not identifiable)
+    assert fit.std is not None
+    if identifiable:
+        assert_clearly_identifiable(fit)
     return fit.value
 
 
@@ -192,8 +236,8 @@ def _sparse(log: TrajectoryLog, keep_pose, keep_cmd) -> TrajectoryLog:
     return TrajectoryLog(tracks)
 
 
-def excite_commands(seed: int = 0) -> np.ndarray:
-    return excitation_log(["wheel_friction"], seed=seed).track("pursuer0").cmd
+def excite_commands(seed: int = 0, duration_s: float = 20.0) -> np.ndarray:
+    return excitation_log(["wheel_friction"], duration_s, seed=seed).track("pursuer0").cmd
 
 
 @pytest.fixture(scope="module")
@@ -207,21 +251,30 @@ def test_commands_logged_only_when_they_change_give_the_same_fit(slipping_log):
 
     sparse = _sparse(slipping_log, lambda i: True, changed)
     assert np.isnan(sparse.track("pursuer0").cmd[:, 0]).sum() > 50
-    assert _fit(sparse) == _fit(slipping_log)
+    # The same fit to the last bit, 1 sigma, profile and verdict included. Not asserted
+    # identifiable: this log's profile (4.1 % of 5 %) is borderline.
+    (fit,) = calibrate(sparse, ["wheel_friction"]).fits
+    assert fit == calibrate(slipping_log, ["wheel_friction"]).fits[0]
+    assert fit.std is not None and fit.value == pytest.approx(0.3, rel=0.05)
 
 
 def test_poses_and_commands_at_different_rates(slipping_log):
     """Poses at 5 Hz, commands at 10 Hz, interleaved: command-only and pose-only rows. Half the
-    poses pin the friction less (the 1 sigma may exceed the identifiability threshold)."""
-    value = _fit(_sparse(slipping_log, lambda i: i % 2 == 0, lambda i, c: True), False)
-    assert value == pytest.approx(0.3, rel=0.05)
+    poses pin the friction less: its verdict is borderline (the profile 5.7 % of 5 %), so what is
+    asserted is that a withheld number is near and a reported one right."""
+    half = _sparse(slipping_log, lambda i: i % 2 == 0, lambda i, c: True)
+    (fit,) = calibrate(half, ["wheel_friction"]).fits
+    assert fit.std is not None and fit.value == pytest.approx(0.3, rel=0.1)  # 0.3127
+    assert not fit.identifiable or fit.value == pytest.approx(0.3, rel=0.05)
 
 
 def test_gaps_and_irregular_pose_times(tmp_path):
     """Poses at irregular times (70-130 ms apart) with a 2 s gap where the tracker lost the robot,
-    commands every 100 ms, through the CSV file: pose-only, command-only and full rows."""
+    commands every 100 ms, through the CSV file: pose-only, command-only and full rows. 40 s: of
+    the 20 s log's irregular poses the friction's bootstrap 1 sigma was 2.2-4.3 % depending on the
+    search's path (issue 25), a borderline verdict at 2.5 %; 40 s pin it clearly."""
     fine_hz = 100  # the robot's motion sampled finely, then logged as a tracker would
-    cmd = np.repeat(excite_commands(), fine_hz // RATE_HZ, axis=0)
+    cmd = np.repeat(excite_commands(duration_s=40.0), fine_hz // RATE_HZ, axis=0)
     t = np.arange(len(cmd)) / fine_hz
     dense = VehicleTrack("pursuer0", t, np.zeros((len(t), 3)), cmd)
     clean = replay_log(TrajectoryLog({"pursuer0": dense}), "mujoco", with_friction(0.3))
@@ -244,7 +297,7 @@ def test_gaps_and_irregular_pose_times(tmp_path):
     assert _fit(read_log(path)) == pytest.approx(0.3, rel=0.05)
 
 
-def test_several_vehicles_jointly_and_per_vehicle(tmp_path):
+def test_several_vehicles_jointly_and_per_vehicle(tmp_path, capsys):
     a = logged(excite_commands(1), with_friction(0.2), seed=5, name="pursuer0")
     b = logged(excite_commands(2), with_friction(0.45), seed=6, name="pursuer1", start=(4, 0, 0))
     path = tmp_path / "two.csv"
@@ -252,10 +305,21 @@ def test_several_vehicles_jointly_and_per_vehicle(tmp_path):
     out = tmp_path / "fit.toml"
     argv = ["calibrate", str(path), "--params", "wheel_friction", "--out", str(out)]
     assert _exit_code([*argv, "--per-vehicle"]) == 0
+    printed = capsys.readouterr().out
     first = load_params_file(tmp_path / "fit_pursuer0.toml")
     second = load_params_file(tmp_path / "fit_pursuer1.toml")
-    assert first.physics.wheel_friction == pytest.approx(0.2, rel=0.05)
-    assert second.physics.wheel_friction == pytest.approx(0.45, rel=0.05)
+    # Each robot its own friction, as fitted (the summaries' table rows): pursuer0's verdict is
+    # borderline (1 sigma 2.1 %), pursuer1's clear (1.8 %, profile 3.1 %); a number written only
+    # where identified, and then right.
+    fitted = re.findall(r"^wheel_friction +\S+ +([0-9.e+-]+)", printed, re.MULTILINE)
+    assert [float(v) for v in fitted] == pytest.approx([0.2, 0.45], rel=0.1)
+    for params, truth in ((first, 0.2), (second, 0.45)):
+        written = params.physics.wheel_friction
+        if "wheel_friction" in params.calibration.identified:
+            assert written == pytest.approx(truth, rel=0.05)
+        else:
+            assert written == PhysicsParams().wheel_friction
+    assert second.calibration.identified == ("wheel_friction",)
     assert first.calibration.vehicles == ("pursuer0",)
     # One fit to both robots explains them worse than each robot's own fit does.
     _exit_code([*argv, "--accept-poor-fit"])
