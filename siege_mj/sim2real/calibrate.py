@@ -18,9 +18,11 @@ shooting").
 - **Uncertainty from the data.** The formal 1σ (the polynomial's curvature, 2σ²H⁻¹) trusts that
   residuals are independent; they are not along a segment, and the jitter is not noise. A
   bootstrap over segments (the polynomial refitted to each resample's segment costs) measures how
-  much the answer moves with the data; the larger of the two is reported, with the parameters'
-  correlations and a 2σ profile interval widened by the jitter. Latency's bootstrap takes the
-  best scanned step of each resample.
+  much the answer moves with the data. It refits the same design points, so it cannot see how
+  much the points place the minimum: the design 1σ is how far the wide uncertainty design's
+  minimum lies from the narrower last design's. The largest of the three is reported, with the
+  parameters' correlations and a 2σ profile interval widened by the jitter. Latency's bootstrap
+  takes the best scanned step of each resample.
 - **Identifiable** means the reported 1σ is at most :data:`IDENTIFIABLE_REL_STD` of the value, the
   profile interval within :data:`PROFILE_REL_SPREAD` on both sides (for latency: a bootstrap
   spread of at most one physics step), and the fit not pinned at a bound. Other parameters keep
@@ -125,7 +127,7 @@ def snap_parameter(value: float) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class Fit:
-    """One parameter's result; ``std`` is the larger of the formal and the bootstrap 1σ."""
+    """One parameter's result; ``std`` is the largest of the formal, bootstrap and design 1σ."""
 
     name: str
     initial: float
@@ -137,6 +139,7 @@ class Fit:
     bootstrap_std: float | None = None
     profile: tuple[float, float] | None = None  # the 2-sigma profile interval (continuous ones)
     borderline: bool = False  # a statistic within BORDERLINE of its threshold decided it
+    design_std: float | None = None  # the wide and the narrow design's minima apart
 
     @property
     def relative_std(self) -> float:
@@ -219,17 +222,17 @@ class CalibrationResult:
         out = io.StringIO()
         out.write(
             f"{'parameter':24s} {'initial':>10s} {'fitted':>17s} {'1 sigma':>10s} "
-            f"{'formal':>9s} {'bootstrap':>9s}  note\n"
+            f"{'formal':>9s} {'bootstrap':>9s} {'design':>9s}  note\n"
         )
         for fit in self.fits:
             value = f"{fit.value:.4g}" + ("" if fit.identifiable else " (kept)")
-            std, formal, boot = (
+            std, formal, boot, design = (
                 f"{v:.3g}" if v is not None else "-"
-                for v in (fit.std, fit.formal_std, fit.bootstrap_std)
+                for v in (fit.std, fit.formal_std, fit.bootstrap_std, fit.design_std)
             )
             out.write(
                 f"{fit.name:24s} {fit.initial:10.4g} {value:>17s} {std:>10s} {formal:>9s} "
-                f"{boot:>9s}  {fit.note}\n"
+                f"{boot:>9s} {design:>9s}  {fit.note}\n"
             )
         for (i, a), (j, b) in itertools.combinations(enumerate(self.correlated), 2):
             out.write(f"correlation {a} / {b}: {self.correlation[i, j]:+.2f}\n")
@@ -410,7 +413,7 @@ def calibrate(
         radius = np.maximum(radius, MIN_BOX)
         surface = _refine(problem, last.center, radius, low, high, 0)
         z, fitted = surface.center, problem.to_params(surface.center)
-        fits, correlation = _uncertainty(problem, surface, fitted, initial, counts)
+        fits, correlation = _uncertainty(problem, surface, fitted, initial, counts, last.center)
     else:
         fits, correlation = [], np.zeros((0, 0))
     if LATENCY in params:
@@ -677,11 +680,16 @@ def _uncertainty(
     fitted: PhysicsParams,
     initial: PhysicsParams,
     counts: np.ndarray,
+    settled: np.ndarray,
 ) -> tuple[list[Fit], np.ndarray]:
-    """The continuous parameters' fits with formal and bootstrap 1σ, and their correlations.
+    """The continuous parameters' fits with formal, bootstrap and design 1σ, and their
+    correlations.
 
     Formal: the surface's curvature, 2 σ² H⁻¹ with σ² the residual variance. Bootstrap: the
     minimum of the surface refitted to each resample of segments (its box holds about 3 sigma).
+    Design: how far the surface's minimum lies from ``settled``, the minimum of the local search's
+    last (narrower) design: the same data placed elsewhere by other points of a jagged cost, or by
+    a polynomial that does not follow it over the wider box.
     """
     n = len(problem.names)
     z = surface.center
@@ -716,7 +724,11 @@ def _uncertainty(
             return float(value * std_z) if log_space else float(std_z)
 
         formal_std, boot_std = to_value(formal_z[i]), to_value(boot_z[i])
-        std = max(formal_std, boot_std)
+        # The bootstrap resamples segments at the same design points, so it cannot see how much
+        # the points themselves place the minimum: a wide box's quartic put one log's friction
+        # 5 % above the narrow box's, with a bootstrap of 2.5 % (issue 25).
+        design_std = to_value(abs(float(z[i] - settled[i])))
+        std = max(formal_std, boot_std, design_std)
         relative = std / max(abs(value), 1e-12)
         at_bound = min(z[i] - low[i], high[i] - z[i]) < 1e-6
         unbounded = edges[i] > EDGE_SHARE or not np.isfinite(formal_std)
@@ -748,6 +760,11 @@ def _uncertainty(
             note = (
                 "not identifiable: the log does not excite it (the residual has no minimum in it)"
             )
+        elif relative > IDENTIFIABLE_REL_STD and design_std >= max(formal_std, boot_std):
+            note = (
+                f"not identifiable: the fit depends on the design (the wide design's minimum "
+                f"{relative:.1%} from the narrow one's > {IDENTIFIABLE_REL_STD:.1%})"
+            )
         elif relative > IDENTIFIABLE_REL_STD:
             note = (
                 f"not identifiable: the log does not pin it (1 sigma = {relative:.0%} > "
@@ -772,6 +789,7 @@ def _uncertainty(
                 boot_std if np.isfinite(boot_std) else None,
                 (lo, hi),
                 bool(borderline),
+                design_std,
             )
         )
     return fits, correlation
