@@ -308,21 +308,6 @@ def test_demo_small_run(tmp_path, nothing_shipped):
     assert "6 pursuers" in page and 'class="note"' not in page
 
 
-def test_demo_shows_the_shipped_team_policy(tmp_path):
-    """team_ppo plays the paper scenario beside the others and the six-pursuer clip beside
-    traditional_team; nothing shipped is reported missing."""
-    lines: list[str] = []
-    payload = run_demo(
-        tmp_path / "demo", episodes=0, max_frames=3, progress=False, log=lines.append
-    )
-    assert "team_ppo" in payload["paper_scenario"] and "attn_sac" in payload["paper_scenario"]
-    assert list(payload["team_scenario"]["episodes"]) == ["team_ppo", "traditional_team"]
-    assert payload["team_scenario"]["episodes"]["team_ppo"]["outcome"] == "captured"
-    shipped = {*policies.SHIPPED_POLICIES, *policies.SHIPPED_AGENT_POLICIES}
-    assert not set(payload["skipped"]) & shipped
-    assert not any("team_ppo" in line and "skip" in line for line in lines)
-
-
 # -- training curves -------------------------------------------------------------------------
 
 

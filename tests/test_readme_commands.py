@@ -1,0 +1,194 @@
+"""Every command of the README's table runs, as a user types it, with its smallest flags.
+
+The table is read from README.md: a command added there without a smoke run here fails
+:func:`test_every_readme_command_has_a_smoke_run`. Each smoke run is the installed ``siege-mj``
+in a subprocess, over every registered algorithm where the command takes one (``train`` and
+``eval`` of each, ``perf --quick`` times each), so that a new algorithm, option or backend that
+breaks a command cannot land.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from siege_mj import algorithms
+from siege_mj.config import config_to_toml, load_train_config
+from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES, SHIPPED_POLICIES
+from siege_mj.training.registry import is_team_algorithm
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+SIEGE_MJ = (sys.executable, "-m", "siege_mj.cli")
+BIG_SEED = "1180591620717411303424"  # 2**70: seeds of any size are reduced, not refused
+
+
+def readme_commands() -> set[str]:
+    """The commands of the README's table: ``NAME`` or ``NAME --flag`` where one command has two
+    rows (``bench`` and ``bench --runs``)."""
+    found = set()
+    for line in README.read_text().splitlines():
+        match = re.match(r"\| `siege-mj (\w+)((?: --\w[\w-]*)?)", line)
+        if match:
+            found.add(match.group(1) + (match.group(2) if match.group(2) == " --runs" else ""))
+    return found
+
+
+def siege_mj(*argv: str, cwd: Path, timeout_s: float = 600) -> subprocess.CompletedProcess:
+    """Run ``siege-mj ARGV`` in ``cwd``; assert exit 0 and no traceback."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    done = subprocess.run(
+        [*SIEGE_MJ, *argv], cwd=cwd, capture_output=True, text=True, timeout=timeout_s, env=env,
+        check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, f"siege-mj {' '.join(argv)}: exit {done.returncode}\n{done.stderr}"
+    assert "Traceback" not in done.stderr, done.stderr
+    return done
+
+
+# The smoke run of each README command: a test here, or one elsewhere that already runs the command
+# through the CLI (the sweep's kill-and-resume test runs ``sweep`` and ``bench --runs``).
+HERE = Path(__file__).name
+SWEEP_TEST = "test_sweep.py::test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate"
+SMOKE = {
+    "replay": f"{HERE}::test_excite_replay_calibrate",
+    "excite": f"{HERE}::test_excite_replay_calibrate",
+    "calibrate": f"{HERE}::test_excite_replay_calibrate",
+    "eval": f"{HERE}::test_train_then_eval_every_algorithm",
+    "train": f"{HERE}::test_train_then_eval_every_algorithm",
+    "gap": f"{HERE}::test_gap_and_render",
+    "render": f"{HERE}::test_gap_and_render",
+    "bench": f"{HERE}::test_bench_and_demo",
+    "demo": f"{HERE}::test_bench_and_demo",
+    "perf": f"{HERE}::test_perf_quick",
+    "sweep": SWEEP_TEST,
+    "bench --runs": SWEEP_TEST,
+}
+
+
+def string_constants(test: str) -> set[str]:
+    """The string literals in the body of ``file.py::test_name`` (its CLI arguments)."""
+    file, name = test.split("::")
+    tree = ast.parse((Path(__file__).parent / file).read_text())
+    (function,) = [n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == name]
+    return {
+        n.value
+        for n in ast.walk(function)
+        if isinstance(n, ast.Constant) and isinstance(n.value, str)
+    }
+
+
+def test_every_readme_command_has_a_smoke_run():
+    commands = readme_commands()
+    assert len(commands) >= 12, commands  # the table was read
+    missing = sorted(commands - set(SMOKE))
+    assert not missing, f"README commands without a smoke run in {HERE}: {missing}"
+    for command, test in SMOKE.items():
+        # the test passes the command's words to the CLI
+        assert set(command.split()) <= string_constants(test), f"{test} does not run {command}"
+
+
+def test_excite_replay_calibrate(tmp_path):
+    siege_mj(
+        "excite", "--params", "wheel_friction", "--duration-s", "6", "--out", "cmds.csv",
+        cwd=tmp_path,
+    )  # fmt: skip
+    siege_mj("replay", "cmds.csv", "--backend", "mujoco", "--out", "traj.csv", cwd=tmp_path)
+    siege_mj(
+        "calibrate", "traj.csv", "--params", "wheel_friction", "--accept-poor-fit",
+        "--out", "fitted.toml", cwd=tmp_path,
+    )  # fmt: skip
+    assert "wheel_friction" in (tmp_path / "fitted.toml").read_text()
+
+
+def tiny_config(algo: str, folder: Path) -> Path:
+    """``algo``'s baseline config cut to a few hundred kinematic steps, written as TOML."""
+    train, task = load_train_config(algorithms.get(algo).baseline_config)
+    small = {
+        "backend": "kinematic",
+        "n_envs": 1,
+        "eval_episodes": 2,
+        "net_arch": tuple(32 for _ in train.net_arch),
+    }
+    if is_team_algorithm(algo):
+        small |= {"total_steps": 200, "team_sizes": (3,), "vf_warmup_steps": 0}
+        small |= {"n_steps": 32, "batch_size": 32} if algo == "team_ppo" else {}
+        small |= {"learning_starts": 50, "buffer_size": 1000} if algo != "team_ppo" else {}
+        small |= {"eval_every_steps": 100, "checkpoint_every_steps": 100}
+    else:
+        small |= {
+            "total_steps": 200, "learning_starts": 50, "batch_size": 32, "buffer_size": 1000,
+            "demo_transitions": 0, "bc_pretrain_steps": 0, "critic_warmup_steps": 0,
+            "bc_weight": 0.0, "eval_every_steps": 100, "checkpoint_every_steps": 100,
+        }  # fmt: skip
+    # an initial team actor fixes the width: keep the baseline's
+    if train.init_policy:
+        small.pop("net_arch")
+    path = folder / f"{algo}.toml"
+    path.write_text(config_to_toml(dataclasses.replace(train, **small), task))
+    return path
+
+
+@pytest.mark.parametrize("algo", algorithms.names())
+def test_train_then_eval_every_algorithm(tmp_path, algo):
+    config = tiny_config(algo, tmp_path)
+    siege_mj("train", algo, "--config", str(config), "--out", "run", cwd=tmp_path)
+    suffix = "agent.pt" if is_team_algorithm(algo) else "policy.pt"
+    policy = tmp_path / "run" / f"final.{suffix}"
+    assert policy.is_file()
+    out = siege_mj(
+        "eval", str(policy), "--episodes", "2", "--backend", "kinematic", "--json", "e.json",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert "success" in out.stdout
+    assert len(json.loads((tmp_path / "e.json").read_text())["per_episode"]) == 2
+
+
+def test_eval_takes_seeds_of_any_size_and_the_shipped_team_policy(tmp_path):
+    siege_mj("eval", "traditional", "--episodes", "2", "--seed", BIG_SEED, cwd=tmp_path)
+    siege_mj("eval", "team_ppo", "--episodes", "2", "--backend", "kinematic", cwd=tmp_path)
+
+
+def test_gap_and_render(tmp_path):
+    siege_mj(
+        "gap", "traditional", "--episodes", "2", "--frictions", "0.5", "--latencies", "0",
+        "--out", "gap", cwd=tmp_path,
+    )  # fmt: skip
+    siege_mj("render", "traditional,team_ppo", "--max-frames", "3", "--out", "v.mp4", cwd=tmp_path)
+    assert (tmp_path / "v.mp4").stat().st_size > 0
+
+
+def test_bench_and_demo(tmp_path):
+    siege_mj("bench", "--episodes", "2", "--out", "bench", cwd=tmp_path)
+    results = json.loads((tmp_path / "bench" / "results.json").read_text())
+    assert "team_ppo" in results["algorithms"]  # the shipped team actor is in the default list
+    # the demo shows the shipped team policy beside the others, and at n = 6 beside
+    # traditional_team; nothing shipped is reported missing
+    out = siege_mj("demo", "--out", "demo", "--episodes", "1", "--max-frames", "3", cwd=tmp_path)
+    metrics = json.loads((tmp_path / "demo" / "metrics.json").read_text())
+    assert {"traditional", "attn_sac", "team_ppo"} <= set(metrics["paper_scenario"])
+    team = metrics["team_scenario"]["episodes"]
+    assert list(team) == ["team_ppo", "traditional_team"]
+    assert team["team_ppo"]["outcome"] == "captured"
+    assert list(metrics["team_random_scenarios"]["algorithms"]) == list(team)
+    shipped = {*SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES}
+    assert not set(metrics["skipped"]) & shipped
+    notes = [line for line in out.stdout.splitlines() if line.startswith("note:")]
+    assert not any(re.search(rf"\b{name}\b", note) for note in notes for name in shipped), notes
+    assert (tmp_path / "demo" / "team_n6.mp4").stat().st_size > 0
+
+
+def test_perf_quick(tmp_path):
+    siege_mj(
+        "perf", "--quick", "--repeats", "1", "--no-progress", "--json", "perf.json", cwd=tmp_path
+    )
+    rows = {row["what"] for row in json.loads((tmp_path / "perf.json").read_text())["rows"]}
+    assert {f"training {name}" for name in algorithms.names()} <= rows
