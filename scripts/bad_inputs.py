@@ -1112,7 +1112,7 @@ def _round_three_inputs(d: Path) -> None:
         "[task]\nmax_steps = 5\n[task.vehicle]\nchassis_length_m = 2.0\nchassis_width_m = 2.0\n"
     )
     (d / "scen_close.json").write_text(
-        _scenario(pursuers=[[0.91, 1.0, 0.0], [0.3, 0.48, 0.0], [0.0, 0.0, 0.0]])
+        _scenario(pursuers=[[0.91, 1.0, 0.0], [0.1, 0.48, 0.0], [0.0, 0.0, 0.0]])
     )
     # inputs that commands are asked to write over
     (d / "own_log.csv").write_text(_log(LOG_ROWS))

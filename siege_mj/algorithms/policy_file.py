@@ -334,6 +334,12 @@ _KNOWN = (
 )
 
 
+def one_line(err: BaseException, limit: int = 300) -> str:
+    """An exception's message on one line (torch's span several), cut at ``limit`` characters."""
+    text = " ".join(str(err).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _short(value: object) -> str:
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
@@ -381,7 +387,9 @@ def load_policy_file(weights: Path) -> tuple[Any, dict[str, Any]]:
     try:
         state = torch.load(weights, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several kinds on a corrupt file
-        raise PolicyFileError(f"{weights}: cannot load the actor weights ({err})") from None
+        raise PolicyFileError(
+            f"{weights}: cannot load the actor weights ({one_line(err)})"
+        ) from None
     if not isinstance(state, dict) or not all(isinstance(t, torch.Tensor) for t in state.values()):
         raise PolicyFileError(f"{weights}: not a state dict of tensors")
     _check_widths(f"{path}: policy_options", metadata["policy_options"], state)
@@ -405,11 +413,13 @@ def load_policy_file(weights: Path) -> tuple[Any, dict[str, Any]]:
     except (KeyError, TypeError, ValueError, AttributeError, AssertionError, RuntimeError) as err:
         raise PolicyFileError(
             f"{path}: policy_options/policy_kwargs do not build a {metadata['algorithm']} policy "
-            f"({type(err).__name__}: {err})"
+            f"({type(err).__name__}: {one_line(err)})"
         ) from None
     try:
         policy.actor.load_state_dict(state)
     except Exception as err:  # missing, unexpected or mis-shaped tensors
-        raise PolicyFileError(f"{weights}: cannot load the actor weights ({err})") from None
+        raise PolicyFileError(
+            f"{weights}: cannot load the actor weights ({one_line(err)})"
+        ) from None
     policy.set_training_mode(False)
     return policy, metadata

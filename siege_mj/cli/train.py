@@ -108,6 +108,10 @@ def run(args: argparse.Namespace) -> None:
         task = dataclasses.replace(
             task, randomization=dataclasses.replace(task.randomization, enabled=True)
         )
+    from siege_mj.task.scenarios import ScenarioSource
+
+    for n in train.team_sizes or (task.n_pursuers,):  # starts that cannot hold the team (a
+        ScenarioSource(dataclasses.replace(task, n_pursuers=n))  # vehicle too large): before --out
     out = (
         Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
     )

@@ -215,7 +215,7 @@ def load_agent_actor(weights: str | Path) -> tuple[Any, dict[str, Any]]:
     """(the :class:`SharedActor`, its metadata) from ``NAME.agent.pt``, checked against its JSON."""
     import torch as th
 
-    from siege_mj.algorithms.policy_file import PolicyFileError, check_signed, read_json
+    from siege_mj.algorithms.policy_file import PolicyFileError, check_signed, one_line, read_json
     from siege_mj.policies.ego_set import SharedActor
 
     weights = Path(weights)
@@ -230,7 +230,7 @@ def load_agent_actor(weights: str | Path) -> tuple[Any, dict[str, Any]]:
         state = th.load(weights, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several kinds (EOFError on an empty file)
         raise AgentFileError(
-            f"{weights}: cannot load the actor weights ({type(err).__name__}: {err})"
+            f"{weights}: cannot load the actor weights ({type(err).__name__}: {one_line(err)})"
         ) from None
     if not isinstance(state, dict) or not all(isinstance(t, th.Tensor) for t in state.values()):
         raise AgentFileError(f"{weights}: not a state dict of tensors")
@@ -246,6 +246,8 @@ def load_agent_actor(weights: str | Path) -> tuple[Any, dict[str, Any]]:
         actor = SharedActor(**options)
         actor.load_state_dict(state)
     except (TypeError, ValueError, RuntimeError, KeyError) as err:
-        raise AgentFileError(f"{weights}: cannot rebuild the actor of {path.name}: {err}") from None
+        raise AgentFileError(
+            f"{weights}: cannot rebuild the actor of {path.name}: {one_line(err)}"
+        ) from None
     actor.eval()
     return actor, metadata
