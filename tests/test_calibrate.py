@@ -5,7 +5,10 @@ every kind of malformed log into a one-line error."""
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
+import subprocess
+import sys
 import tomllib
 
 import numpy as np
@@ -125,6 +128,37 @@ def test_the_shooting_residual_is_smooth_and_vanishes_at_the_truth():
     rms = np.sqrt(costs / problem.rows)
     assert rms[0] < 1e-3
     assert rms[1] < rms[3] < rms[5] and rms[2] < rms[4] < rms[6]
+
+
+def test_the_shooting_residual_is_the_same_bits_under_any_blas_kernel(tmp_path):
+    """OpenBLAS picks its kernel by CPU (SkylakeX here, Haswell on AVX2-only and AMD machines).
+    With BLAS in the residual its last bits differed between kernels, by 1e-6 relative once the
+    start-velocity directions were projected out, and the search turned that into another fit
+    on another machine (issue 25). Start velocities, alignment and projection: the same bits."""
+    path = tmp_path / "log.csv"
+    write_log(path, logged(aggressive(1, segments=8), with_friction(0.3)))
+    script = (
+        "import hashlib, sys\n"
+        "from siege_mj.config import PhysicsParams\n"
+        "from siege_mj.sim2real import shooting\n"
+        "from siege_mj.sim2real.logio import read_log\n"
+        "segments = shooting.cut_segments(read_log(sys.argv[1]))\n"
+        "problem = shooting.ShootingProblem(segments, nthread=1)\n"
+        "problem.set_velocity_basis(PhysicsParams(wheel_friction=0.3))\n"
+        "params = [PhysicsParams(wheel_friction=f) for f in (0.25, 0.3, 0.35)]\n"
+        "print(hashlib.sha256(problem.residuals(params).tobytes()).hexdigest())\n"
+    )
+    digests = set()
+    for kernel in ({}, {"OPENBLAS_CORETYPE": "Haswell"}, {"OPENBLAS_CORETYPE": "Prescott"}):
+        run = subprocess.run(
+            [sys.executable, "-c", script, str(path)],
+            env={**os.environ, **kernel},
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        digests.add(run.stdout)
+    assert len(digests) == 1, digests
 
 
 def test_noise_floor_is_estimated_from_the_log():
