@@ -185,6 +185,7 @@ def test_friction_of_a_log_that_never_slips_is_not_identifiable():
     assert result.physics.wheel_friction == PhysicsParams().wheel_friction  # kept, not written
 
 
+@pytest.mark.slow
 def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys):
     """The robot drives at 70 % of its logged commands, which no friction explains: the report
     says POOR FIT, the TOML is marked, and the CLI exits 3 unless --accept-poor-fit. (At 80 % this
@@ -210,6 +211,7 @@ def _exit_code(argv: list[str]) -> int:
         return int(exit_.code or 0)
 
 
+@pytest.mark.slow
 def test_cli_writes_params_that_replay_accepts(tmp_path, capsys):
     truth = dataclasses.replace(PhysicsParams(), wheel_torque_limit_nm=0.05)
     log_path = tmp_path / "robot.csv"
@@ -279,6 +281,7 @@ def slipping_log() -> TrajectoryLog:
     return logged(excite_commands(), with_friction(0.3), seed=2)
 
 
+@pytest.mark.slow
 def test_commands_logged_only_when_they_change_give_the_same_fit(slipping_log):
     def changed(i: int, cmd: np.ndarray) -> bool:
         return i == 0 or not np.array_equal(cmd[i], cmd[i - 1])
@@ -292,6 +295,7 @@ def test_commands_logged_only_when_they_change_give_the_same_fit(slipping_log):
     assert fit.std is not None and fit.value == pytest.approx(0.3, rel=0.05)
 
 
+@pytest.mark.slow
 def test_poses_and_commands_at_different_rates(slipping_log):
     """Poses at 5 Hz, commands at 10 Hz, interleaved: command-only and pose-only rows. Half the
     poses pin the friction less: its verdict is borderline (the profile 5.7 % of 5 %), so what is
@@ -302,6 +306,7 @@ def test_poses_and_commands_at_different_rates(slipping_log):
     assert not fit.identifiable or fit.value == pytest.approx(0.3, rel=0.05)
 
 
+@pytest.mark.slow
 def test_gaps_and_irregular_pose_times(tmp_path):
     """Poses at irregular times (70-130 ms apart) with a 2 s gap where the tracker lost the robot,
     commands every 100 ms, through the CSV file: pose-only, command-only and full rows. 40 s: of
@@ -331,6 +336,7 @@ def test_gaps_and_irregular_pose_times(tmp_path):
     assert _fit(read_log(path)) == pytest.approx(0.3, rel=0.05)
 
 
+@pytest.mark.slow
 def test_several_vehicles_jointly_and_per_vehicle(tmp_path, capsys):
     a = logged(excite_commands(1), with_friction(0.2), seed=5, name="pursuer0")
     b = logged(excite_commands(2), with_friction(0.45), seed=6, name="pursuer1", start=(4, 0, 0))

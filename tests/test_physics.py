@@ -95,6 +95,7 @@ def test_head_on_collision_pushes_without_interpenetration():
     assert poses[1, 0] > 0.7  # pursuer1 was pushed back from 0.40 m to 0.81 m
 
 
+@pytest.mark.slow
 def test_ten_minutes_of_random_driving_four_vehicles_is_clean():
     rng = np.random.default_rng(0)
     backend = MujocoBackend(["pursuer0", "pursuer1", "pursuer2", "target"])

@@ -96,6 +96,7 @@ def test_every_readme_command_has_a_smoke_run():
         assert set(command.split()) <= string_constants(test), f"{test} does not run {command}"
 
 
+@pytest.mark.slow
 def test_excite_replay_calibrate(tmp_path):
     siege_mj(
         "excite", "--params", "wheel_friction", "--duration-s", "6", "--out", "cmds.csv",
@@ -137,6 +138,7 @@ def tiny_config(algo: str, folder: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", algorithms.names())
 def test_train_then_eval_every_algorithm(tmp_path, algo):
     config = tiny_config(algo, tmp_path)
@@ -166,8 +168,9 @@ def test_gap_and_render(tmp_path):
     assert (tmp_path / "v.mp4").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_bench_and_demo(tmp_path):
-    siege_mj("bench", "--episodes", "2", "--out", "bench", cwd=tmp_path)
+    siege_mj("bench", "--episodes", "2", "--no-video", "--out", "bench", cwd=tmp_path)
     results = json.loads((tmp_path / "bench" / "results.json").read_text())
     assert "team_ppo" in results["algorithms"]  # the shipped team actor is in the default list
     # the demo shows the shipped team policy beside the others, and at n = 6 beside
@@ -186,6 +189,7 @@ def test_bench_and_demo(tmp_path):
     assert (tmp_path / "demo" / "team_n6.mp4").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_perf_quick(tmp_path):
     siege_mj(
         "perf", "--quick", "--repeats", "1", "--no-progress", "--json", "perf.json", cwd=tmp_path

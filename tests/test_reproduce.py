@@ -97,6 +97,7 @@ def zip_weights(path: Path) -> str:
     return digest.hexdigest()
 
 
+@pytest.mark.slow
 def test_fresh_processes_train_bit_identical_weights(tmp_path: Path) -> None:
     (tmp_path / "attn_sac.toml").write_text(ATTN_SAC)
     (tmp_path / "team_ppo.toml").write_text(TEAM_PPO)

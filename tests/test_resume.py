@@ -340,6 +340,7 @@ def test_resume_across_the_kinematic_to_mujoco_switch_is_bit_exact(tmp_path, mon
     assert_same_state(run(tmp_path / "r", train, resume=True), reference)
 
 
+@pytest.mark.slow
 def test_sigterm_to_a_training_process_checkpoints_and_resume_is_bit_exact(tmp_path):
     """The real thing: ``siege-mj train`` in its own process gets SIGTERM, exits 130 with a
     checkpoint, and ``--resume`` ends where an uninterrupted run of the same seed ends."""

@@ -120,6 +120,7 @@ def comparable(report: Path) -> dict:
     return payload
 
 
+@pytest.mark.waits
 @pytest.mark.slow
 def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) -> None:
     whole, killed = tmp_path / "whole", tmp_path / "killed"
@@ -191,6 +192,7 @@ def test_resume_needs_a_sweep_and_a_fresh_start_an_empty_folder(tmp_path: Path) 
     assert used.returncode == 2 and "already holds a sweep" in used.stderr
 
 
+@pytest.mark.waits
 @pytest.mark.slow
 def test_an_optuna_search_trains_each_sample_and_names_the_best(tmp_path: Path) -> None:
     tiny = load_sweep(TINY).rows[0]
@@ -216,6 +218,7 @@ def test_an_optuna_search_trains_each_sample_and_names_the_best(tmp_path: Path) 
     assert results["best"]["params"]["train.learning_rate"] in rates
 
 
+@pytest.mark.waits
 @pytest.mark.slow
 def test_a_crashing_trial_is_retried_then_reported(tmp_path: Path) -> None:
     (tmp_path / "bad.json").write_text("{not json")
@@ -255,6 +258,7 @@ def fake_result(folder: Path, row: str, seed: int, success: dict[str, float]) ->
     (run / "result.json").write_text(json.dumps(result))
 
 
+@pytest.mark.slow
 def test_the_aggregate_is_rliables_and_marks_a_single_run(tmp_path: Path) -> None:
     from siege_mj.reporting.runs import ONE_RUN, aggregate_runs, format_console
 

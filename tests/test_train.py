@@ -178,6 +178,7 @@ def test_committed_configs_load(path):
     assert not team or train.init_policy
 
 
+@pytest.mark.slow
 def test_kinematic_pretraining_then_mujoco(tmp_path):
     messages = []
     config = dataclasses.replace(
@@ -195,6 +196,7 @@ def test_kinematic_pretraining_then_mujoco(tmp_path):
     assert (tmp_path / "r" / "monitor_mujoco_0.monitor.csv").exists()
 
 
+@pytest.mark.slow
 def test_curriculum_shrinks_the_capture_tolerance_to_the_task(tmp_path):
     config = dataclasses.replace(
         TINY,

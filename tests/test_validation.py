@@ -373,6 +373,7 @@ QUICK_CASES = [
 ]
 
 
+@pytest.mark.slow
 def test_the_harness_on_a_quick_subset(tmp_path):
     harness = _harness()
     cases = {case.name: case for case in harness.cases()}
