@@ -23,4 +23,7 @@ fi
 "$VENV/bin/python" -m pip install -q --upgrade pip
 "$VENV/bin/python" -m pip install -q "$TORCH_SPEC"
 "$VENV/bin/python" -m pip install -q -e ".[rl,render,sweep,dev]"
+# Compile the task's numba kernels once (cached in siege_mj/task/__pycache__), so that the first
+# demo or test run does not pay the ~40 s for it.
+"$VENV/bin/python" -m siege_mj.cli eval traditional --episodes 1 --no-progress >/dev/null
 touch "$VENV/.installed"
