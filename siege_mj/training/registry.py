@@ -11,8 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from siege_mj import algorithms
-from siege_mj.config import ConfigError, TaskConfig, TrainConfig
+from siege_mj.config import TaskConfig, TrainConfig
 from siege_mj.training.run import TrainingRun
 from siege_mj.training.team import TeamSACRun, TeamTrainingRun
 
@@ -23,12 +22,7 @@ RUN_CLASSES: dict[str, type[TrainingRun]] = {
 
 
 def run_class(algo: str) -> type[TrainingRun]:
-    """The run class of the registered algorithm ``algo`` (a ConfigError naming ``train.algo``
-    for an unknown one)."""
-    try:
-        algorithms.get(algo)
-    except algorithms.UnknownAlgorithmError as err:
-        raise ConfigError(f"train.algo: {err}") from None
+    """The run class of ``algo`` (an unknown name gets TrainingRun, which refuses it by name)."""
     return RUN_CLASSES.get(algo, TrainingRun)
 
 
