@@ -15,7 +15,7 @@ demo: $(VENV)/.installed
 PYTEST_WORKERS ?= 2
 
 test: $(VENV)/.installed
-	$(VENV)/bin/python -m pytest -q -n $(PYTEST_WORKERS) --dist load
+	$(VENV)/bin/python -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff format --check . && $(VENV)/bin/ruff check .
