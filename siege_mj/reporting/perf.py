@@ -347,13 +347,10 @@ def training_rate(
 
 
 def training_unit(algo: str) -> str:
-    """What ``algo``'s training counts as a step: team_ppo counts each pursuer's step (agent
-    steps), team_sac world steps, the whole-team algorithms env steps."""
-    from siege_mj.training.registry import is_team_algorithm
+    """What ``algo``'s training counts as a step, per second (``training.registry.STEP_UNITS``)."""
+    from siege_mj.training.registry import STEP_UNITS
 
-    if not is_team_algorithm(algo):
-        return "env-steps/s"
-    return "agent-steps/s" if algo == "team_ppo" else "world-steps/s"
+    return f"{STEP_UNITS.get(algo, 'env-steps')}/s"
 
 
 def training_rows(

@@ -19,6 +19,9 @@ RUN_CLASSES: dict[str, type[TrainingRun]] = {
     "team_ppo": TeamTrainingRun,
     "team_sac": TeamSACRun,
 }
+# What each run counts as a step (SB3's num_timesteps): PPO on agent envs counts every pursuer's
+# step, team SAC one world step; the default run counts env steps.
+STEP_UNITS: dict[str, str] = {"team_ppo": "agent-steps", "team_sac": "world-steps"}
 
 
 def run_class(algo: str) -> type[TrainingRun]:
