@@ -16,6 +16,7 @@ import pytest
 
 from siege_mj.cli import main
 from siege_mj.config import PhysicsParams, load_params_file
+from siege_mj.sim2real import calibrate as calibrate_module
 from siege_mj.sim2real import shooting
 from siege_mj.sim2real.calibrate import (
     BORDERLINE,
@@ -186,13 +187,18 @@ def test_friction_of_a_log_that_never_slips_is_not_identifiable():
 
 
 @pytest.mark.slow
-def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys):
+def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys, monkeypatch):
     """The robot drives at 70 % of its logged commands, which no friction explains: the report
     says POOR FIT, the TOML is marked, and the CLI exits 3 unless --accept-poor-fit. (At 80 % this
     log fitted at 2.13x the noise floor, a borderline poor fit; at 70 % 2.8x.)"""
     log_path, out = tmp_path / "robot.csv", tmp_path / "fitted.toml"
     write_log(log_path, logged(aggressive(3), with_friction(0.5), command_gain=0.7))
     argv = ["calibrate", str(log_path), "--params", "wheel_friction", "--out", str(out)]
+    fitted = []
+    real = calibrate_module.calibrate
+    monkeypatch.setattr(
+        calibrate_module, "calibrate", lambda *a, **k: fitted.append(real(*a, **k)) or fitted[-1]
+    )
     assert _exit_code(argv) == 3
     captured = capsys.readouterr()
     assert "POOR FIT" in captured.out and "--accept-poor-fit" in captured.err
@@ -200,6 +206,8 @@ def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys):
     record = tomllib.loads(out.read_text())["calibration"]
     assert record["poor_fit"] is True and record["poor_fit_accepted"] is False
     assert record["fit_to_noise"] > POOR_FIT_RATIO / MARGIN  # poor, and not by a hair
+    # The same fit again (calibrate is deterministic, so not recomputed): the flag alone changes.
+    monkeypatch.setattr(calibrate_module, "calibrate", lambda *a, **k: fitted[0])
     assert _exit_code([*argv, "--accept-poor-fit"]) == 0
     assert load_params_file(out).calibration.poor_fit_accepted is True
 
@@ -293,6 +301,25 @@ def test_commands_logged_only_when_they_change_give_the_same_fit(slipping_log):
     (fit,) = calibrate(sparse, ["wheel_friction"]).fits
     assert fit == calibrate(slipping_log, ["wheel_friction"]).fits[0]
     assert fit.std is not None and fit.value == pytest.approx(0.3, rel=0.05)
+
+
+def test_a_local_search_held_at_a_bound_stops_at_its_first_design(slipping_log):
+    """A start at the friction's upper bound whose cost falls towards the bound: every further
+    design would be the same points again (the slipping log's second start ran 13 of them, 55 %
+    of its fit). One design, and the surface the 12 repeats ended on."""
+    problem = calibrate_module._Problem(
+        shooting.ShootingProblem(shooting.cut_segments(slipping_log)), ["wheel_friction"],
+        PhysicsParams(),
+    )  # fmt: skip
+    low, high = problem.z_bounds()
+    radius = (high - low) / (calibrate_module.GRID_POINTS[1] - 1)
+    once = calibrate_module._refine(problem, high, radius, low, high, 0)
+    one_design = problem.shooting.rollouts
+    held = calibrate_module._refine(problem, high, radius, low, high, 12)
+    assert problem.shooting.rollouts == 2 * one_design
+    assert np.array_equal(held.center, high) and np.array_equal(
+        held.segment_costs, once.segment_costs
+    )
 
 
 @pytest.mark.slow

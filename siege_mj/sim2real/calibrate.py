@@ -664,6 +664,9 @@ def _refine(
         if turn == iterations:
             break
         settled = np.max(np.abs(u)) < 0.5
+        if not settled and np.array_equal(surface.center, center):
+            # Held at a bound: the next design would be this one again, to the same surface.
+            break
         center = surface.center
         if settled:
             new_radius = np.clip(REFINE_BOX_SIGMAS * surface.sigma(), radius / 4, radius)
