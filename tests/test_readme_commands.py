@@ -1,10 +1,12 @@
 """Every command of the README's table runs, as a user types it, with its smallest flags.
 
 The table is read from README.md: a command added there without a smoke run here fails
-:func:`test_every_readme_command_has_a_smoke_run`. Each smoke run is the installed ``siege-mj``
-in a subprocess, over every registered algorithm where the command takes one (``train`` and
-``eval`` of each, ``perf --quick`` times each), so that a new algorithm, option or backend that
-breaks a command cannot land.
+:func:`test_every_readme_command_has_a_smoke_run`. Each smoke run is ``siege-mj`` as
+typed, over every registered algorithm where the command takes one (``train`` and ``eval`` of
+each, ``perf --quick`` times each), so that a new algorithm, option or backend that breaks a
+command cannot land. Most run the installed CLI in a subprocess; the per-algorithm runs, ``bench``
+and ``demo`` call its ``main`` in this process (``--debug``: an error raises with its traceback),
+which spares an interpreter and torch start-up each.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from siege_mj import algorithms
+from siege_mj.cli import main
 from siege_mj.config import config_to_toml, load_train_config
 from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES, SHIPPED_POLICIES
 from siege_mj.training.registry import is_team_algorithm
@@ -52,6 +55,15 @@ def siege_mj(*argv: str, cwd: Path, timeout_s: float = 600) -> subprocess.Comple
     assert done.returncode == 0, f"siege-mj {' '.join(argv)}: exit {done.returncode}\n{done.stderr}"
     assert "Traceback" not in done.stderr, done.stderr
     return done
+
+
+def siege_mj_here(*argv: str, cwd: Path, monkeypatch, capsys) -> str:
+    """Run ``siege-mj ARGV`` through the CLI's ``main`` in this process, in ``cwd``; assert exit 0
+    and return what it printed."""
+    monkeypatch.chdir(cwd)
+    capsys.readouterr()
+    assert main(["--debug", *argv]) == 0, f"siege-mj {' '.join(argv)}"
+    return capsys.readouterr().out
 
 
 # The smoke run of each README command: a test here, or one elsewhere that already runs the command
@@ -140,17 +152,17 @@ def tiny_config(algo: str, folder: Path) -> Path:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", algorithms.names())
-def test_train_then_eval_every_algorithm(tmp_path, algo):
+def test_train_then_eval_every_algorithm(tmp_path, algo, monkeypatch, capsys):
     config = tiny_config(algo, tmp_path)
-    siege_mj("train", algo, "--config", str(config), "--out", "run", cwd=tmp_path)
+    here = {"cwd": tmp_path, "monkeypatch": monkeypatch, "capsys": capsys}
+    siege_mj_here("train", algo, "--config", str(config), "--out", "run", **here)
     suffix = "agent.pt" if is_team_algorithm(algo) else "policy.pt"
     policy = tmp_path / "run" / f"final.{suffix}"
     assert policy.is_file()
-    out = siege_mj(
-        "eval", str(policy), "--episodes", "2", "--backend", "kinematic", "--json", "e.json",
-        cwd=tmp_path,
-    )  # fmt: skip
-    assert "success" in out.stdout
+    out = siege_mj_here(
+        "eval", str(policy), "--episodes", "2", "--backend", "kinematic", "--json", "e.json", **here
+    )
+    assert "success" in out
     assert len(json.loads((tmp_path / "e.json").read_text())["per_episode"]) == 2
 
 
@@ -169,13 +181,14 @@ def test_gap_and_render(tmp_path):
 
 
 @pytest.mark.slow
-def test_bench_and_demo(tmp_path):
-    siege_mj("bench", "--episodes", "2", "--no-video", "--out", "bench", cwd=tmp_path)
+def test_bench_and_demo(tmp_path, monkeypatch, capsys):
+    here = {"cwd": tmp_path, "monkeypatch": monkeypatch, "capsys": capsys}
+    siege_mj_here("bench", "--episodes", "2", "--no-video", "--out", "bench", **here)
     results = json.loads((tmp_path / "bench" / "results.json").read_text())
     assert "team_ppo" in results["algorithms"]  # the shipped team actor is in the default list
     # the demo shows the shipped team policy beside the others, and at n = 6 beside
     # traditional_team; nothing shipped is reported missing
-    out = siege_mj("demo", "--out", "demo", "--episodes", "1", "--max-frames", "3", cwd=tmp_path)
+    out = siege_mj_here("demo", "--out", "demo", "--episodes", "1", "--max-frames", "3", **here)
     metrics = json.loads((tmp_path / "demo" / "metrics.json").read_text())
     assert {"traditional", "attn_sac", "team_ppo"} <= set(metrics["paper_scenario"])
     team = metrics["team_scenario"]["episodes"]
@@ -184,7 +197,7 @@ def test_bench_and_demo(tmp_path):
     assert list(metrics["team_random_scenarios"]["algorithms"]) == list(team)
     shipped = {*SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES}
     assert not set(metrics["skipped"]) & shipped
-    notes = [line for line in out.stdout.splitlines() if line.startswith("note:")]
+    notes = [line for line in out.splitlines() if line.startswith("note:")]
     assert not any(re.search(rf"\b{name}\b", note) for note in notes for name in shipped), notes
     assert (tmp_path / "demo" / "team_n6.mp4").stat().st_size > 0
 
