@@ -35,6 +35,18 @@ for _name, _backend in (("Siege", "mujoco"), ("SiegeKinematic", "kinematic")):
         kwargs={"backend": _backend, "info_format": "flat"},
     )
 
+# The suite's named tasks (siege_mj/task/suite.py): siege_mj/<Name>-v1 on MuJoCo, flat infos;
+# backend="kinematic" where the task allows it.
+from siege_mj.task.suite import TASKS as _TASKS  # noqa: E402
+
+for _task in _TASKS.values():
+    register(
+        id=_task.gym_id,
+        entry_point="siege_mj.envs.gym_env:SiegeEnv",
+        vector_entry_point="siege_mj.envs.vector:make_vector_env",
+        kwargs={"backend": "mujoco", "info_format": "flat", "task": _task.name},
+    )
+
 
 def parallel_env(backend: str = "mujoco", task=None, **task_overrides):
     """The siege task as a PettingZoo ``ParallelEnv``, one agent per pursuer.

@@ -81,6 +81,7 @@ SMOKE = {
     "bench": f"{HERE}::test_bench_and_demo",
     "demo": f"{HERE}::test_bench_and_demo",
     "perf": f"{HERE}::test_perf_quick",
+    "tasks": "test_suite.py::test_tasks_lists_every_named_task_with_its_gym_id",
     "sweep": SWEEP_TEST,
     "bench --runs": SWEEP_TEST,
 }

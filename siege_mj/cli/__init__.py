@@ -25,6 +25,7 @@ from siege_mj.cli import (
     render,
     replay,
     sweep,
+    tasks,
     train,
 )
 from siege_mj.cli.args import UsageError
@@ -36,6 +37,7 @@ EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI th
 
 # In the order `siege-mj --help` lists them.
 COMMANDS: tuple[ModuleType, ...] = (
+    tasks,
     replay,
     evaluate,
     train,

@@ -221,12 +221,26 @@ def add_task_options(
     config_help: str = CONFIG_HELP,
 ) -> None:
     """``--scenarios`` (unless ``scenarios`` is false), ``--backend``, ``--params FILE.toml`` and
-    ``--config TASK.toml``, in that order: the options :func:`task_from_args` reads."""
+    ``--config TASK.toml``, in that order, then ``--task NAME``: the options :func:`task_from_args`
+    reads."""
     if scenarios:
         add_scenarios(parser, scenarios_help, scenarios_default)
     add_backend(parser, help=backend_help)
     add_params(parser, params_help)
     parser.add_argument("--config", metavar="TASK.toml", help=config_help)
+    add_task_name(parser)
+
+
+def add_task_name(parser: argparse.ArgumentParser) -> None:
+    """``--task NAME``: a named task of the suite (``siege-mj tasks``) instead of a config."""
+    from siege_mj.task.suite import TASKS
+
+    parser.add_argument(
+        "--task",
+        metavar="NAME",
+        help=f"a named task of the suite ({', '.join(TASKS)}; siege-mj tasks lists them): its "
+        "starts, team size and physics, instead of --config, --scenarios and --params",
+    )
 
 
 def add_scenarios(
@@ -289,6 +303,8 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
     ``--randomize`` applied, for the commands that have those options."""
     from siege_mj.config import TaskConfig, load_params_file, load_task_config
 
+    if getattr(args, "task", None) is not None:
+        return _named_task(args)
     task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
     if getattr(args, "params", None):  # [physics], and [vehicle] when the file has one
         task = load_params_file(args.params).apply(task)
@@ -298,3 +314,26 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
     if getattr(args, "randomize", False):
         changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
     return dataclasses.replace(task, **changes) if changes else task
+
+
+def _named_task(args: argparse.Namespace) -> TaskConfig:
+    """``--task NAME``'s TaskConfig, refused beside an option that would change it, or on a
+    backend the task does not run on."""
+    from siege_mj.task.suite import get
+
+    named = get(args.task)
+    changing = {
+        "--config": getattr(args, "config", None),
+        "--scenarios": getattr(args, "scenarios", None),
+        "--params": getattr(args, "params", None),
+        "--randomize": getattr(args, "randomize", False) or None,
+    }
+    for option, value in changing.items():
+        if value is not None:
+            raise UsageError(
+                f"--task {named.name} fixes the task; leave out {option} (for a variant of it, "
+                "write a --config TASK.toml)"
+            )
+    if getattr(args, "backend", None) is not None:
+        named.check_backend(args.backend)
+    return named.task

@@ -10,6 +10,7 @@ from siege_mj.cli.args import (
     add_no_progress,
     add_params,
     add_scenarios,
+    add_task_name,
     add_trust_checkpoint,
     comma_numbers,
     episodes,
@@ -39,8 +40,9 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--episodes", type=episodes, default=50)
     p.add_argument("--seed", type=seed, default=0)
-    add_scenarios(p, None, default="random", metavar=None)
+    add_scenarios(p, "start conditions (default: random)", metavar=None)
     add_params(p, "base physics (default: nominal)")
+    add_task_name(p)
     p.add_argument("--out", metavar="DIR", type=Path, default=Path("reports/gap"))
     add_no_progress(p, help=None)
     add_trust_checkpoint(p)

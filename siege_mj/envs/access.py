@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from siege_mj.config import TaskConfig, task_overrides
+from siege_mj.task.suite import task_config
 from siege_mj.task.task import SiegeTask
 
 
@@ -15,20 +16,15 @@ class TaskAccess:
     config: TaskConfig
 
     def _make_task(
-        self, backend: str, task: TaskConfig | None, overrides: dict[str, Any]
+        self, backend: str, task: TaskConfig | str | None, overrides: dict[str, Any]
     ) -> TaskConfig:
-        """Build ``self.task`` from a TaskConfig (default: the defaults) and keyword overrides."""
-        if task is not None and not isinstance(task, TaskConfig):
-            hint = f" (for the start layout: scenarios={task!r})" if isinstance(task, str) else ""
-            raise TypeError(
-                f"task must be a siege_mj.config.TaskConfig or None, got {task!r:.60}{hint}; "
-                "task options go in as keywords (n_pursuers=4, reward={'kind': 'shaped'}, ...)"
-            )
+        """Build ``self.task`` from a TaskConfig or a suite task's name (default: the defaults)
+        and keyword overrides."""
         if not isinstance(backend, str):
             raise TypeError(
                 f"backend must be a string ('mujoco' or 'kinematic'), got {backend!r:.60}"
             )
-        self.config = task_overrides(task or TaskConfig(), overrides)
+        self.config = task_overrides(task_config(task, backend), overrides)
         self.task = SiegeTask(self.config, backend)
         return self.config
 

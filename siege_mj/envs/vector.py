@@ -32,6 +32,7 @@ from siege_mj.envs.infos import INFO_FORMATS, NOT_YET
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.rules import REWARD_TERMS
+from siege_mj.task.suite import task_config
 from siege_mj.task.worlds import OUTCOMES, SiegeWorlds, check_reset_seed
 
 _EPISODE_SEED_BOUND = 2**31 - 1  # SiegeEnv.reset draws episode seeds below this
@@ -217,7 +218,7 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         self,
         num_envs: int = 1,
         backend: str = "mujoco",
-        task: TaskConfig | None = None,
+        task: TaskConfig | str | None = None,
         nthread: int | None = None,
         info_format: str = "rich",
         **overrides: Any,
@@ -225,7 +226,7 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         if info_format not in INFO_FORMATS:
             raise ValueError(f"info_format must be one of {INFO_FORMATS}, got {info_format!r}")
         self.flat_infos = info_format == "flat"
-        self.config = task_overrides(task or TaskConfig(), overrides)
+        self.config = task_overrides(task_config(task, backend), overrides)
         self.runner = WorldRunner(self.config, backend, num_envs, nthread)
         self.num_envs = self.runner.n_worlds
         self.single_observation_space, self.single_action_space = _spaces(self.config)

@@ -1,0 +1,132 @@
+"""The suite's named tasks: listed by ``siege-mj tasks``, registered as gym ids, and the same
+episodes through every way of building them (gym.make, make_vec, PettingZoo, the runner behind
+``siege-mj eval --task``)."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import siege_mj
+from siege_mj.cli import main
+from siege_mj.config import ConfigError, TaskConfig
+from siege_mj.envs import siege_v1
+from siege_mj.evaluation.policies import ActionPolicy
+from siege_mj.evaluation.runner import evaluate
+from siege_mj.task import suite
+from siege_mj.task.worlds import OUTCOMES
+
+SEEDS = range(2)
+
+
+def test_tasks_lists_every_named_task_with_its_gym_id(capsys):
+    assert main(["tasks", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [row["name"] for row in rows] == suite.names()
+    assert len(rows) >= 10 and {row["tier"] for row in rows} == set(suite.TIERS)
+    for row in rows:
+        assert set(row) >= {"name", "tier", "n_pursuers", "gym_id", "description"}
+        assert row["gym_id"] in gym.registry and row["gym_id"] == f"siege_mj/{row['name']}-v1"
+        assert row["n_pursuers"] == suite.get(row["name"]).task.n_pursuers
+    assert main(["tasks", "--tier", "physics"]) == 0
+    table = capsys.readouterr().out
+    assert "LowFriction" in table and "Random4" not in table
+
+
+def fixed_actions(n: int, size: int):
+    """A deterministic map of the observation to an action in [-1, 1]^(2n): the same episode
+    wherever it is played."""
+    weights = np.random.default_rng(n).normal(size=(2 * n, size)) / np.sqrt(size)
+    return lambda obs: np.tanh(weights @ np.asarray(obs, np.float64)).astype(np.float32)
+
+
+def through_gym(named: suite.NamedTask, backend: str, act) -> list[tuple[str, int]]:
+    env = gym.make(named.gym_id, backend=backend)
+    episodes = []
+    for seed in SEEDS:
+        obs, _ = env.reset(seed=seed)
+        while True:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            if terminated or truncated:
+                episodes.append((OUTCOMES[info["outcome"]], int(info["siege_steps"])))
+                break
+    return episodes
+
+
+def through_make_vec(named: suite.NamedTask, backend: str, act) -> list[tuple[str, int]]:
+    envs = gym.make_vec(named.gym_id, num_envs=len(SEEDS), backend=backend)
+    obs, _ = envs.reset(seed=list(SEEDS))
+    ended: dict[int, tuple[str, int]] = {}
+    while len(ended) < len(SEEDS):
+        obs, _, terminated, truncated, info = envs.step(np.stack([act(o) for o in obs]))
+        final = info.get("final_info", {})  # the worlds reset in the same step
+        for w in np.flatnonzero(terminated | truncated):
+            ended.setdefault(int(w), (OUTCOMES[final["outcome"][w]], int(final["siege_steps"][w])))
+    return [ended[w] for w in range(len(SEEDS))]
+
+
+def through_pettingzoo(named: suite.NamedTask, backend: str, act) -> list[tuple[str, int]]:
+    env = siege_v1.parallel_env(task=named.name, backend=backend)
+    episodes = []
+    for seed in SEEDS:
+        env.reset(seed=seed)
+        while env.agents:
+            action = act(env.state()).reshape(-1, 2)
+            _, _, terms, truncs, infos = env.step(
+                {agent: action[i] for i, agent in enumerate(env.agents)}
+            )
+            info = infos[env.possible_agents[0]]
+            if any(terms.values()) or any(truncs.values()):
+                episodes.append((OUTCOMES[info["outcome"]], int(info["siege_steps"])))
+    return episodes
+
+
+@pytest.mark.parametrize("name", suite.names())
+def test_every_task_plays_the_same_episodes_every_way_it_is_built(name):
+    named = suite.get(name)
+    backend = "kinematic" if "kinematic" in named.backends else "mujoco"
+    size = gym.make(named.gym_id, backend=backend).observation_space.shape[0]
+    act = fixed_actions(named.n_pursuers, size)
+    result = evaluate(ActionPolicy(act), named.task, backend, SEEDS, progress=False)
+    expected = [(e["outcome"], e["steps"]) for e in result.per_episode]
+    assert through_gym(named, backend, act) == expected
+    assert through_make_vec(named, backend, act) == expected
+    assert through_pettingzoo(named, backend, act) == expected
+
+
+def test_eval_task_is_the_named_tasks_episodes(tmp_path, capsys):
+    out = tmp_path / "e.json"
+    argv = ["eval", "traditional", "--task", "Random4", "--episodes", "2", "--backend", "kinematic"]
+    assert main([*argv, "--json", str(out), "--no-progress"]) == 0
+    episodes = json.loads(out.read_text())["per_episode"]
+    reference = evaluate("traditional", suite.get("Random4").task, "kinematic", SEEDS, False)
+    assert episodes == json.loads(json.dumps(reference.per_episode))
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--task", "Nope"], "unknown task 'Nope' (known: Paper, Random3"),
+        (["--task", "Random3", "--scenarios", "paper"], "leave out --scenarios"),
+        (["--task", "Random3", "--params", "p.toml"], "leave out --params"),
+        (["--task", "LowFriction", "--backend", "kinematic"], "runs on the mujoco backend only"),
+    ],
+)
+def test_task_option_errors_name_the_option(extra, message, capsys):
+    assert main(["eval", "traditional", "--episodes", "1", *extra]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_adapters_take_a_task_name_and_refuse_what_is_not_one():
+    assert siege_mj.dm_env(task="Latency").config.physics.actuation_latency_s == 0.1
+    assert gym.make("siege_mj/Siege-v1", task="Random5").unwrapped.config.n_pursuers == 5
+    with pytest.raises(ConfigError, match="for the start layout: scenarios='paper'"):
+        gym.make("siege_mj/Siege-v1", task="paper")
+    with pytest.raises(ConfigError, match="runs on the mujoco backend only"):
+        gym.make("siege_mj/HeavyPayload-v1", backend="kinematic")
+    with pytest.raises(TypeError, match="task options go in as keywords"):
+        gym.make("siege_mj/Siege-v1", task=3)
+    assert isinstance(suite.task_config(None, "mujoco"), TaskConfig)
