@@ -130,3 +130,13 @@ def test_adapters_take_a_task_name_and_refuse_what_is_not_one():
     with pytest.raises(TypeError, match="task options go in as keywords"):
         gym.make("siege_mj/Siege-v1", task=3)
     assert isinstance(suite.task_config(None, "mujoco"), TaskConfig)
+
+
+def test_bench_on_a_named_task_records_it_and_skips_what_cannot_play_it(tmp_path, capsys):
+    out = tmp_path / "bench"
+    argv = ["bench", "--task", "Random4", "--episodes", "1", "--backend", "kinematic"]
+    assert main([*argv, "--no-video", "--no-progress", "--out", str(out)]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert "--task Random4" in results["command"] and "--scenarios" not in results["command"]
+    assert {"traditional", "team_ppo"} <= set(results["algorithms"])
+    assert "trained with 3 pursuers; the task has 4" in results["skipped"]["attn_sac"]

@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> None:
             progress=not args.no_progress,
             gap_episodes=args.gap_episodes if args.gap else None,
             trust=args.trust,
+            task_name=args.task,
         ),
     )
 

@@ -256,6 +256,7 @@ def canonical_command(
     config: str | None = None,
     video: bool = True,
     trust: bool = False,
+    task_name: str | None = None,
 ) -> str:
     """The ``siege-mj bench`` command line that reproduces a run, every option spelled out."""
     parts = [
@@ -267,8 +268,7 @@ def canonical_command(
         str(episodes),
         "--seed",
         str(seed),
-        "--scenarios",
-        task.scenarios,
+        *(["--task", task_name] if task_name else ["--scenarios", task.scenarios]),
         "--backend",
         backend,
     ]
@@ -299,8 +299,13 @@ def run_bench(
     log: Any = print,
     gap_episodes: int | None = None,
     trust: bool = False,
+    task_name: str | None = None,
 ) -> dict[str, Any]:
     """Run the bench and write its report into ``out_dir``; returns the results.json payload.
+
+    ``task_name``: ``task_config`` is the suite's task of that name (recorded in the command).
+    Without ``algos``, a default policy that cannot play the task (another team size) is skipped
+    with the reason.
 
     ``video_tile`` is the size of each algorithm's tile in the video (default 480x360 for one
     algorithm, 320x240 each for several). ``gap_episodes``: also append each algorithm's
@@ -308,7 +313,7 @@ def run_bench(
     ``trust``: let SB3 zips among ``algos`` load (``--trust-checkpoint``).
     """
     from siege_mj.config import TaskConfig
-    from siege_mj.evaluation.policies import is_sb3_zip, resolve_policy
+    from siege_mj.evaluation.policies import PolicyError, is_sb3_zip, resolve_policy
     from siege_mj.evaluation.runner import evaluate, run_config
     from siege_mj.files import write_json_atomic
 
@@ -322,7 +327,16 @@ def run_bench(
         log(f"note: skipping {name}: {reason}")
     seeds = list(range(seed, seed + episodes))
     fingerprint = scenario_fingerprint(task, seeds)
-    policies = {a.name: resolve_policy(a.ref, task, trust=trust) for a in algorithms}  # fail early
+    policies = {}
+    for algorithm in list(algorithms):  # fail early
+        try:
+            policies[algorithm.name] = resolve_policy(algorithm.ref, task, trust=trust)
+        except PolicyError as err:
+            if algos is not None:
+                raise
+            skipped[algorithm.name] = str(err)
+            algorithms.remove(algorithm)
+            log(f"note: skipping {algorithm.name}: {err}")
     config = run_config("bench", task, backend, seeds)
     config.pop("policy")
     results: dict[str, Any] = {
@@ -339,6 +353,7 @@ def run_bench(
             video,
             # Reproducing the run needs the flag only where it loaded an SB3 zip.
             trust=any(is_sb3_zip(a.ref) for a in algorithms),
+            task_name=task_name,
         ),
         "invoked_as": shlex.join(["siege-mj", *sys.argv[1:]])
         if Path(sys.argv[0]).name == "siege-mj"
