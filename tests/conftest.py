@@ -1,9 +1,17 @@
-"""Test order for two pytest-xdist workers (``make test``): tests that mostly wait on their
-subprocesses first (a sweep's Ray trials), then the slow ones, then the rest. Each worker thus
-starts on long work and ends on short tests, instead of one of them running a long test alone at
-the end; the order changes no test's outcome (each builds its own state)."""
+"""Test order for pytest-xdist's work stealing (``make test``).
+
+Work stealing first hands each of the k workers a contiguous share of the collected tests, then
+lets an idle worker take half of the longest queue's tail. With the long tests in one place, one
+worker would start on all of them and the others on short ones. So the long tests go to the heads
+of the k shares: those marked ``waits`` (mostly waiting on their subprocesses, such as a sweep's
+Ray trials) all to the first, the ``slow`` and ``regression`` ones round-robin; the short ones
+fill each share up. Every worker starts on long work and ends on short tests. The order changes no test's outcome
+(each builds its own state).
+"""
 
 from __future__ import annotations
+
+import os
 
 import pytest
 
@@ -16,5 +24,34 @@ def _rank(item: pytest.Item) -> int:
     return 2
 
 
+def share_sizes(n_items: int, workers: int) -> list[int]:
+    """The sizes of the contiguous shares xdist's work stealing first sends to ``workers``."""
+    sizes, left = [], n_items
+    for remaining in range(workers, 0, -1):
+        sizes.append(left // remaining)
+        left -= sizes[-1]
+    return sizes
+
+
+def interleaved(items: list[pytest.Item], workers: int) -> list[pytest.Item]:
+    """``items`` with the long ones at the heads of ``workers`` contiguous shares."""
+    ranked = sorted(items, key=_rank)  # stable: file order within each rank
+    waits = [item for item in ranked if _rank(item) == 0]
+    slow = [item for item in ranked if _rank(item) == 1]
+    short = ranked[len(waits) + len(slow) :]
+    # The waiting tests one after another (two Ray clusters at once oversubscribe the cores),
+    # the slow ones round-robin from the next share on.
+    shares: list[list[pytest.Item]] = [list(waits)] + [[] for _ in range(workers - 1)]
+    for k, item in enumerate(slow):
+        shares[(k + 1) % workers].append(item)
+    for share, size in zip(shares, share_sizes(len(items), workers), strict=True):
+        take = max(size - len(share), 0)
+        share.extend(short[:take])
+        del short[:take]
+    shares[-1].extend(short)  # when the long tests outnumber a share
+    return [item for share in shares for item in share]
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    items.sort(key=_rank)  # stable: file order within each rank
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    items[:] = interleaved(items, max(workers, 1))
