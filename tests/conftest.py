@@ -15,6 +15,8 @@ import os
 
 import pytest
 
+from siege_mj.cores import THREADS_ENV, default_threads
+
 
 def _rank(item: pytest.Item) -> int:
     if item.get_closest_marker("waits") is not None:
@@ -50,6 +52,15 @@ def interleaved(items: list[pytest.Item], workers: int) -> list[pytest.Item]:
         del short[:take]
     shares[-1].extend(short)  # when the long tests outnumber a share
     return [item for share in shares for item in share]
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Under k workers on c cores, each worker's simulations (and their subprocesses') take c / k
+    threads: beside a busy core, two threads cost more CPU than one for the same work
+    (results/calibration/threads.txt)."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers > 1:
+        os.environ.setdefault(THREADS_ENV, str(max(default_threads() // workers, 1)))
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

@@ -12,7 +12,13 @@ PACKAGE = Path(__file__).resolve().parents[1] / "siege_mj"
 
 # Lowest first. A module may import its own layer and the layers below it.
 LAYERS = (
-    ("siege_mj.config", "siege_mj.geometry", "siege_mj.files", "siege_mj.resources"),
+    (
+        "siege_mj.config",
+        "siege_mj.cores",
+        "siege_mj.geometry",
+        "siege_mj.files",
+        "siege_mj.resources",
+    ),
     ("siege_mj.sim",),
     ("siege_mj.task",),
     ("siege_mj.envs",),

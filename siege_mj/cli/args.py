@@ -286,7 +286,8 @@ def add_worlds(parser: argparse.ArgumentParser) -> None:
         type=threads,
         default=None,
         metavar="N",
-        help="threads of the batched MuJoCo simulation (default: all cores)",
+        help="threads of the batched MuJoCo simulation (default: SIEGE_MJ_THREADS, else every "
+        "core this process may use)",
     )
 
 

@@ -197,7 +197,7 @@ def _spaces(config: TaskConfig) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 class SiegeVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` siege worlds as one ``gymnasium.vector.VectorEnv`` (same-step autoreset).
 
-    ``backend``: ``mujoco`` (one ``mujoco.batch.Batch`` on ``nthread`` threads, default all cores)
+    ``backend``: ``mujoco`` (one ``mujoco.batch.Batch`` on ``nthread`` threads, default :func:`siege_mj.cores.default_threads`)
     or ``kinematic`` (eq. 1 in numpy). Task options are keyword arguments, as for ``SiegeEnv``.
     Infos hold per-world arrays of the step just taken, each with its ``_key`` mask (``time_s``,
     ``reward_terms``, ``individual_rewards``, ``cooperative_reward``, ``target_evading``,

@@ -187,7 +187,7 @@ def evaluate(
     :class:`SiegeTask`, reset per episode).
 
     Either way the per-episode records are the same (:func:`run_episodes`). ``nthread``: the
-    batched MuJoCo backend's threads (default all cores). ``policy`` is a :class:`Policy` or a
+    batched MuJoCo backend's threads (default: :func:`siege_mj.cores.default_threads`). ``policy`` is a :class:`Policy` or a
     name/path for :func:`resolve_policy` (``trust``: let it load an SB3 zip). The progress bar is
     shown only when ``progress`` is true and stderr is a terminal.
     """

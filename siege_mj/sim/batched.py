@@ -12,7 +12,6 @@ commands ignored) until it is reset; the other worlds go on. Nothing is reset si
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 
 import mujoco
@@ -20,6 +19,7 @@ import mujoco.batch
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.cores import default_threads
 from siege_mj.sim.backends import (
     SETTLE_S,
     ActuationQueue,
@@ -58,7 +58,7 @@ class BatchedMujocoBackend:
         if n_worlds < 1:
             raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
         if nthread is None:
-            nthread = os.cpu_count() or 1
+            nthread = default_threads()
         if nthread < 1:
             raise ValueError(f"nthread must be >= 1, got {nthread}")
         for name in vehicles:

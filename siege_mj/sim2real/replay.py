@@ -10,12 +10,12 @@ pose at every row of each vehicle and the command file's commands (empty where i
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Sequence
 
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.cores import default_threads
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim.backends import Backend, make_backend
 from siege_mj.sim.batched import BatchedMujocoBackend
@@ -144,7 +144,7 @@ class BatchedReplay:
         self.commands = commands
         self.base = base or PhysicsParams()
         self.vehicle = vehicle or VehicleSpec()
-        self.nthread = (os.cpu_count() or 1) if nthread is None else nthread
+        self.nthread = default_threads() if nthread is None else nthread
         self.max_worlds = max_worlds
         self._tracks = [commands.track(name) for name in commands.vehicles]
         self._starts = start_poses(commands)
@@ -238,7 +238,7 @@ def replay_log_batched(
     nthread: int | None = None,
 ) -> list[TrajectoryLog]:
     """:func:`replay_log` of ``commands`` under each of ``physics`` at once, as worlds of one batch
-    (:class:`BatchedReplay` with ``physics[0]`` as its base; ``nthread`` default: all cores)."""
+    (:class:`BatchedReplay` with ``physics[0]`` as its base; ``nthread`` default: :func:`siege_mj.cores.default_threads`)."""
     if not physics:
         return []
     return BatchedReplay(commands, physics[0], vehicle, nthread).replay(physics)

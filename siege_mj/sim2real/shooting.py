@@ -41,12 +41,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from collections.abc import Sequence
 
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.cores import default_threads
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim.backends import WheelCommands
 from siege_mj.sim.batched import BatchedMujocoBackend
@@ -334,7 +334,7 @@ class ShootingProblem:
         self.segments = list(segments)
         self.base = base or PhysicsParams()
         self.vehicle = vehicle or VehicleSpec()
-        self.nthread = (os.cpu_count() or 1) if nthread is None else nthread
+        self.nthread = default_threads() if nthread is None else nthread
         self.max_worlds = max(max_worlds, 1)
         self.rollouts = 0  # (parameter set, segment) simulations run
         self._velocity_basis: list[np.ndarray] | None = None
