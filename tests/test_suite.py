@@ -5,6 +5,7 @@ episodes through every way of building them (gym.make, make_vec, PettingZoo, the
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -140,3 +141,58 @@ def test_bench_on_a_named_task_records_it_and_skips_what_cannot_play_it(tmp_path
     assert "--task Random4" in results["command"] and "--scenarios" not in results["command"]
     assert {"traditional", "team_ppo"} <= set(results["algorithms"])
     assert "trained with 3 pursuers; the task has 4" in results["skipped"]["attn_sac"]
+
+
+def test_train_on_a_named_task_keeps_the_learners_reward_and_observation(tmp_path, monkeypatch):
+    from test_readme_commands import tiny_config
+
+    from siege_mj.config import load_train_config
+
+    config = tiny_config("sac", tmp_path)
+    _, configured = load_train_config(config)
+    monkeypatch.chdir(tmp_path)
+    argv = ["train", "sac", "--config", str(config), "--task", "Random4", "--out", "run"]
+    assert main([*argv, "--no-progress"]) == 0
+    _, trained = load_train_config(tmp_path / "run" / "config.toml")
+    assert trained.n_pursuers == 4 and trained.scenarios == "random"
+    assert (trained.reward, trained.observation) == (configured.reward, configured.observation)
+    assert main(["train", "sac", "--task", "LowFriction", "--config", str(config)]) == 2
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "encircle_policy.py"
+
+
+def test_your_own_policy_as_module_function_through_eval_and_bench(tmp_path, capsys, monkeypatch):
+    """The README's worked example: a file's function, and a module's, called with the task."""
+    reference = f"{EXAMPLE}:make_policy"
+    argv = ["--task", "Random4", "--episodes", "2", "--backend", "kinematic", "--no-progress"]
+    assert main(["eval", reference, *argv, "--json", str(tmp_path / "e.json")]) == 0
+    episodes = json.loads((tmp_path / "e.json").read_text())["per_episode"]
+    assert len(episodes) == 2 and episodes[0]["steps"] > 1
+    bench = tmp_path / "bench"
+    assert main(["bench", "--algos", f"traditional,{reference}", *argv, "--no-video",
+                 "--out", str(bench)]) == 0  # fmt: skip
+    assert reference in json.loads((bench / "results.json").read_text())["algorithms"]
+    (tmp_path / "mine.py").write_text(
+        "import numpy as np\n"
+        "def centralized(task):\n"
+        "    return lambda obs: np.zeros(2 * task.n_pursuers, np.float32)\n"
+        "def agents(task):\n"
+        "    from siege_mj.evaluation.policies import AgentPolicy\n"
+        "    return AgentPolicy.from_function(lambda ego: np.zeros((len(ego), 2)))\n"
+        "def broken(task):\n"
+        "    return 3\n"
+    )
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    for name in ("mine:centralized", "mine:agents"):
+        assert main(["eval", name, *argv]) == 0
+        assert capsys.readouterr().out.startswith(f"{name}: 2 episode(s)")
+    for name, message in (
+        ("mine:broken", "mine:broken: broken(task) returned a int"),
+        ("mine:nothing", "mine has no function 'nothing'"),
+        ("nowhere:fn", "importing nowhere failed: ModuleNotFoundError"),
+        ("gone.py:fn", "gone.py:fn: no file gone.py"),
+    ):
+        assert main(["eval", name, *argv]) == 2
+        assert message in capsys.readouterr().err

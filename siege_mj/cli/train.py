@@ -78,6 +78,13 @@ def add_parser(subparsers: Any) -> None:
     )
     add_no_progress(p, "no progress bar")
     add_randomize(p)
+    p.add_argument(
+        "--task",
+        metavar="NAME",
+        help="train on a named task of the suite (siege-mj tasks): its starts, team size and "
+        "physics replace the config's [task]; the config's reward and observation, the "
+        "learner's choices, stay",
+    )
     p.set_defaults(handler=run)
 
 
@@ -102,6 +109,8 @@ def run(args: argparse.Namespace) -> None:
         train = dataclasses.replace(train, total_steps=args.steps)
     if args.checkpoint_every is not None:
         train = dataclasses.replace(train, checkpoint_every_steps=args.checkpoint_every)
+    if args.task is not None:
+        train, task = _on_named_task(args, train, task)
     if args.params:  # [physics], and [vehicle] when the file has one
         task = load_params_file(args.params).apply(task)
     if args.randomize:
@@ -119,3 +128,21 @@ def run(args: argparse.Namespace) -> None:
     training_run(train, task, out, seed=args.seed, progress=not args.no_progress).run(
         resume=args.resume
     )
+
+
+def _on_named_task(args: argparse.Namespace, train: Any, task: Any) -> tuple[Any, Any]:
+    """The config moved onto ``--task``'s task: its TaskConfig with the config's reward and
+    observation; a team algorithm trains at the task's team size."""
+    import dataclasses
+
+    from siege_mj.task.suite import get
+
+    named = get(args.task)
+    for option, value in (("--params", args.params), ("--randomize", args.randomize or None)):
+        if value is not None:
+            raise UsageError(f"--task {named.name} fixes the task; leave out {option}")
+    named.check_backend(train.backend)
+    task = dataclasses.replace(named.task, reward=task.reward, observation=task.observation)
+    if train.team_sizes:
+        train = dataclasses.replace(train, team_sizes=(named.n_pursuers,))
+    return train, task

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 import zipfile
 from collections.abc import Callable
@@ -216,6 +217,13 @@ class AgentPolicy:
         self.model = model
         self.vehicle_spec = vehicle_spec
 
+    @classmethod
+    def from_function(
+        cls, fn: Callable[[np.ndarray], np.ndarray], vehicle_spec: VehicleSpec = NOMINAL_VEHICLE
+    ) -> AgentPolicy:
+        """A decentralized policy from ``fn((n, size) ego observations) -> (n, 2) actions``."""
+        return cls(_PredictFunction(fn), vehicle_spec)
+
     def reset(self) -> None:
         pass
 
@@ -230,6 +238,16 @@ class AgentPolicy:
 
     def for_worlds(self, n_worlds: int) -> WorldPolicy:
         return _AgentWorlds(self)
+
+
+class _PredictFunction:
+    """A plain function behind SB3's ``predict(observation, deterministic)`` signature."""
+
+    def __init__(self, fn: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.fn = fn
+
+    def predict(self, observation: np.ndarray, deterministic: bool = True) -> tuple[Any, None]:
+        return self.fn(observation), None
 
 
 class _AgentWorlds:
@@ -569,7 +587,8 @@ def load_checkpoint(
 def resolve_policy(
     name_or_path: str | os.PathLike[str], task: TaskConfig, trust: bool = False
 ) -> Policy:
-    """``traditional`` (or another built-in name), a shipped name, or a checkpoint path.
+    """``traditional`` (or another built-in name), a shipped name, a checkpoint path, or your
+    own code as ``module:function`` / ``path/to/file.py:function`` (:func:`load_callable_policy`).
 
     An SB3 ``.zip`` path loads only with ``trust`` (:func:`require_trust`); names and
     ``.policy.pt`` files need none.
@@ -587,10 +606,74 @@ def resolve_policy(
         return load_agent_policy(found, task)
     if found is not None:
         return load_checkpoint(found, task, trust=trust)
+    if is_callable_reference(text):
+        return load_callable_policy(text, task)
     known = ", ".join(known_policy_names())
     if Path(text).suffix in (".zip", ".pt") or os.sep in text:
         raise PolicyError(f"policy checkpoint {text!r} not found (known policy names: {known})")
     raise PolicyError(
         f"unknown policy {text!r}: expected one of {known}, "
         f"or a checkpoint path (an SB3 .zip or a {WEIGHTS_SUFFIX} file)"
+    )
+
+
+CALLABLE_REFERENCE = re.compile(r"(?P<source>[^:\s]+):(?P<name>[A-Za-z_]\w*)")
+
+
+def is_callable_reference(text: str) -> bool:
+    """Whether ``text`` reads as ``module:function`` or ``file.py:function``."""
+    return CALLABLE_REFERENCE.fullmatch(text) is not None
+
+
+def load_callable_policy(reference: str, task: TaskConfig) -> Policy:
+    """Your own policy: ``module:function`` (imported as Python imports it, the current folder
+    included) or ``path/to/file.py:function``, called with the task's :class:`TaskConfig`.
+
+    ``function(task)`` returns a :class:`Policy` (``reset()`` and ``commands(state,
+    observation)`` in [v m/s, ω rad/s]; it sees the exact poses), an :class:`AgentPolicy`
+    (``AgentPolicy.from_function(fn)``: decentralized, ``fn`` maps the (n, size) ego observations
+    to (n, 2) actions), or a plain callable: centralized, the observation to the flat action in
+    [-1, 1]^(2n), as the Gymnasium env takes it.
+    """
+    import importlib
+    import importlib.util
+
+    match = CALLABLE_REFERENCE.fullmatch(reference)
+    if match is None:
+        raise PolicyError(f"{reference!r} is not module:function or file.py:function")
+    source, name = match["source"], match["name"]
+    try:
+        if source.endswith(".py"):
+            path = Path(source).expanduser()
+            if not path.is_file():
+                raise PolicyError(f"{reference}: no file {source}")
+            spec = importlib.util.spec_from_file_location(f"siege_mj_user.{path.stem}", path)
+            assert spec is not None and spec.loader is not None
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+        else:
+            sys.path.insert(0, os.getcwd())
+            try:
+                module = importlib.import_module(source)
+            finally:
+                sys.path.remove(os.getcwd())
+    except PolicyError:
+        raise
+    except Exception as err:  # the user's module: any error it raises on import is theirs
+        message = f"{reference}: importing {source} failed: {type(err).__name__}: {err}"
+        raise PolicyError(message) from err
+    factory = getattr(module, name, None)
+    if not callable(factory):
+        raise PolicyError(f"{reference}: {source} has no function {name!r}")
+    try:
+        made = factory(task)
+    except Exception as err:
+        raise PolicyError(f"{reference}: {name}(task) raised {type(err).__name__}: {err}") from err
+    if isinstance(made, Policy):
+        return made
+    if callable(made):
+        return ActionPolicy(made, task.vehicle)
+    raise PolicyError(
+        f"{reference}: {name}(task) returned a {type(made).__name__}; expected a policy "
+        "(reset() and commands(state, observation)) or a function of the observation"
     )

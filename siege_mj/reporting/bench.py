@@ -160,9 +160,9 @@ def select_algorithms(
     ``requested`` None: ``traditional``, the shipped learned algorithms in registry order
     (:func:`siege_mj.algorithms.names`; a team algorithm's shipped ``NAME.agent.pt`` counts), then
     any other shipped ``.policy.pt`` names; the registered algorithms without a shipped policy are
-    skipped, with the reason. Named algorithms must be built-in, shipped or a checkpoint
-    path (reported under its file stem); an SB3 zip only with ``trust``
-    (:func:`siege_mj.evaluation.policies.require_trust`).
+    skipped, with the reason. Named algorithms must be built-in, shipped, a checkpoint path
+    (reported under its file stem) or your own ``module:function``; an SB3 zip only with
+    ``trust`` (:func:`siege_mj.evaluation.policies.require_trust`).
     """
     from siege_mj import algorithms as registry
     from siege_mj.evaluation.policies import (
@@ -170,6 +170,7 @@ def select_algorithms(
         SHIPPED_AGENT_POLICIES,
         SHIPPED_POLICIES,
         find_checkpoint,
+        is_callable_reference,
         require_trust,
         shipped_path,
     )
@@ -200,6 +201,8 @@ def select_algorithms(
         elif text in SHIPPED_AGENT_POLICIES:  # a shared per-agent actor: not in the default list
             source = _checkpoint_source("shipped", SHIPPED_AGENT_POLICIES[text])
             algorithm = Algorithm(text, text, source)
+        elif is_callable_reference(text):  # your own policy: module:function
+            algorithm = Algorithm(text, text, {"kind": "callable", "reference": text})
         else:
             found = find_checkpoint(text)
             if found is not None:
@@ -221,8 +224,8 @@ def select_algorithms(
                     sorted({*POLICY_FACTORIES, *SHIPPED_POLICIES, *SHIPPED_AGENT_POLICIES})
                 )
                 raise BenchError(
-                    f"unknown algorithm {text!r}: expected one of {known}, or a checkpoint path "
-                    "(.zip or .policy.pt)"
+                    f"unknown algorithm {text!r}: expected one of {known}, a checkpoint path "
+                    "(.zip or .policy.pt), or your own module:function"
                 )
         if algorithm.name in seen:
             raise BenchError(f"algorithm {algorithm.name!r} is named twice")
