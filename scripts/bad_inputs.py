@@ -1156,7 +1156,10 @@ except (ValueError, TypeError) as err:
     sys.exit(2)
 """
 API_CASES: dict[str, tuple[str, tuple[str, ...] | None]] = {
-    "make task string": ("gym.make(K, task='paper')", ("task must be", "scenarios='paper'")),
+    "make task string": (
+        "gym.make(K, task='paper')",
+        ("unknown task 'paper'", "scenarios='paper'"),
+    ),
     "make task dict": ("gym.make(K, task={'n_pursuers': 4})", ("task must be",)),
     "make task int": ("gym.make(K, task=3)", ("task must be",)),
     "make backend int": ("gym.make('siege_mj/Siege-v1', backend=3)", ("backend",)),

@@ -431,7 +431,7 @@ def test_ent_coef_has_a_finite_range(algo, value):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"task": "paper"}, r"task must be a siege_mj\.config\.TaskConfig.*scenarios='paper'"),
+        ({"task": "paper"}, r"unknown task 'paper' \(known: Paper, .*scenarios='paper'"),
         ({"task": {"n_pursuers": 4}}, r"task must be a siege_mj\.config\.TaskConfig"),
         ({"backend": 3}, r"backend must be a string"),
     ],
@@ -441,7 +441,8 @@ def test_gym_make_names_the_bad_argument(kwargs, message):
 
     import siege_mj.envs  # noqa: F401  (registers the environments)
 
-    with pytest.raises(TypeError, match=message):
+    # a string is a task's name: an unknown one is a ConfigError (a ValueError), not a TypeError
+    with pytest.raises((TypeError, ValueError), match=message):
         gym.make("siege_mj/SiegeKinematic-v0", **kwargs)
 
 
