@@ -51,7 +51,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="tiny sizes (8 batched worlds, short windows): checks that everything runs",
+        help="tiny sizes (8 batched worlds, 2 training envs, short windows): checks that "
+        "everything runs",
     )
     add_no_progress(p)
     p.set_defaults(handler=run)

@@ -354,15 +354,19 @@ def training_unit(algo: str) -> str:
 
 
 def training_rows(
-    steps: int, algorithms_: Sequence[str], repeats: int, warmup_steps: int = 1000
+    steps: int,
+    algorithms_: Sequence[str],
+    repeats: int,
+    warmup_steps: int = 1000,
+    n_envs: int = 8,
 ) -> list[Row]:
-    """Training steps/s of each algorithm at ``n_envs`` 8 against 1."""
+    """Training steps/s of each algorithm at ``n_envs`` (8) against 1."""
     rows = []
     for name in algorithms_:
         one = max(training_rate(name, 1, steps, 1, warmup_steps) for _ in range(repeats))
-        eight = max(training_rate(name, 8, steps, 1, warmup_steps) for _ in range(repeats))
+        many = max(training_rate(name, n_envs, steps, 1, warmup_steps) for _ in range(repeats))
         rows.append(
-            Row(f"training {name}", "n_envs 8", eight, "n_envs 1", one, training_unit(name))
+            Row(f"training {name}", f"n_envs {n_envs}", many, "n_envs 1", one, training_unit(name))
         )
     return rows
 
@@ -395,7 +399,11 @@ def run_perf(
         (
             "train",
             lambda: training_rows(
-                64 if quick else 1024, algorithms.names(), 1, 100 if quick else 1000
+                16 if quick else 1024,
+                algorithms.names(),
+                1,
+                16 if quick else 1000,
+                2 if quick else 8,
             ),
         ),
     ]
