@@ -196,3 +196,14 @@ def test_your_own_policy_as_module_function_through_eval_and_bench(tmp_path, cap
     ):
         assert main(["eval", name, *argv]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_render_and_gap_take_a_task(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    video = ["render", "traditional", "--task", "Random5", "--backend", "kinematic"]
+    assert main([*video, "--max-frames", "3", "--out", "v.mp4"]) == 0
+    assert (tmp_path / "v.mp4").stat().st_size > 0
+    gap = ["gap", "traditional", "--task", "Random4", "--episodes", "1", "--no-progress"]
+    assert main([*gap, "--frictions", "0.5", "--latencies", "0", "--out", "gap"]) == 0
+    assert (tmp_path / "gap" / "gap.json").is_file()
+    assert main([*gap, "--scenarios", "paper", "--out", "gap2"]) == 2  # the task fixes its starts

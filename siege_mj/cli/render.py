@@ -44,7 +44,7 @@ def add_parser(subparsers: Any) -> None:
         help="'traditional', a shipped policy name or an SB3 checkpoint path; "
         "several, comma-separated, for a grid",
     )
-    add_scenarios(p, "start conditions (default: paper, the Fig. 8 start)", default="paper")
+    add_scenarios(p, "start conditions (default: paper, the Fig. 8 start)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="episode seed (default 0)")
     add_task_options(p, scenarios=False)
     p.add_argument(
@@ -92,6 +92,8 @@ def run(args: argparse.Namespace) -> None:
     names = comma_list(args.policy)
     size = parse_size(args.size, "--size")
     tile_size = parse_size(args.tile_size, "--tile-size") if args.tile_size else None
+    if args.task is None and args.scenarios is None:
+        args.scenarios = "paper"  # a named task brings its own starts
     task = task_from_args(args)
     run_rendering_command(
         "render",
