@@ -53,11 +53,13 @@ class Encircle:
             error = math.atan2(gy - y, gx - x) - yaw
             error = (error + math.pi) % (2 * math.pi) - math.pi
             distance = math.hypot(gx - x, gy - y)
-            speed = min(MAX_SPEED_MPS, 1.5 * distance) * max(math.cos(error), 0.0)
-            commands[i] = (
-                speed,
-                float(np.clip(3.0 * error, -MAX_YAW_RATE_RADPS, MAX_YAW_RATE_RADPS)),
-            )
+            direction = 1.0
+            if abs(error) > math.pi / 2:  # the goal is behind: back up to it
+                error -= math.copysign(math.pi, error)
+                direction = -1.0
+            speed = direction * min(MAX_SPEED_MPS, 1.5 * distance) * math.cos(error)
+            turn = float(np.clip(3.0 * error, -MAX_YAW_RATE_RADPS, MAX_YAW_RATE_RADPS))
+            commands[i] = speed, turn
         return commands
 
 
