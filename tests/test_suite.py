@@ -182,6 +182,8 @@ def test_your_own_policy_as_module_function_through_eval_and_bench(tmp_path, cap
         "    return AgentPolicy.from_function(lambda ego: np.zeros((len(ego), 2)))\n"
         "def broken(task):\n"
         "    return 3\n"
+        "def buggy(task):\n"
+        "    return lambda obs: 1 / 0\n"
     )
     monkeypatch.chdir(tmp_path)
     capsys.readouterr()
@@ -190,6 +192,7 @@ def test_your_own_policy_as_module_function_through_eval_and_bench(tmp_path, cap
         assert capsys.readouterr().out.startswith(f"{name}: 2 episode(s)")
     for name, message in (
         ("mine:broken", "mine:broken: broken(task) returned a int"),
+        ("mine:buggy", "mine:buggy: the policy raised ZeroDivisionError: division by zero"),
         ("mine:nothing", "mine has no function 'nothing'"),
         ("nowhere:fn", "importing nowhere failed: ModuleNotFoundError"),
         ("gone.py:fn", "gone.py:fn: no file gone.py"),

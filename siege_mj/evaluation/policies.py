@@ -669,11 +669,38 @@ def load_callable_policy(reference: str, task: TaskConfig) -> Policy:
         made = factory(task)
     except Exception as err:
         raise PolicyError(f"{reference}: {name}(task) raised {type(err).__name__}: {err}") from err
-    if isinstance(made, Policy):
+    if isinstance(made, AgentPolicy) and isinstance(made.model, _PredictFunction):
+        made.model.fn = _guarded(made.model.fn, reference)
         return made
+    if isinstance(made, Policy):
+        return _GuardedPolicy(made, reference)
     if callable(made):
-        return ActionPolicy(made, task.vehicle)
+        return ActionPolicy(_guarded(made, reference), task.vehicle)
     raise PolicyError(
         f"{reference}: {name}(task) returned a {type(made).__name__}; expected a policy "
         "(reset() and commands(state, observation)) or a function of the observation"
     )
+
+
+def _guarded(fn: Callable[..., Any], reference: str) -> Callable[..., Any]:
+    """``fn`` with an error it raises turned into a :class:`PolicyError` naming ``reference``
+    (the CLI prints it as one line; ``siege-mj --debug`` shows the traceback, chained)."""
+
+    def call(*args: Any) -> Any:
+        try:
+            return fn(*args)
+        except Exception as err:
+            raise PolicyError(
+                f"{reference}: the policy raised {type(err).__name__}: {err} "
+                "(siege-mj --debug shows where)"
+            ) from err
+
+    return call
+
+
+class _GuardedPolicy:
+    """A user's :class:`Policy` object whose errors name it (:func:`_guarded`)."""
+
+    def __init__(self, policy: Policy, reference: str) -> None:
+        self.reset = _guarded(policy.reset, reference)
+        self.commands = _guarded(policy.commands, reference)
