@@ -650,6 +650,7 @@ def load_callable_policy(reference: str, task: TaskConfig) -> Policy:
             spec = importlib.util.spec_from_file_location(f"siege_mj_user.{path.stem}", path)
             assert spec is not None and spec.loader is not None
             module = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = module  # as an import would: dataclasses look it up there
             spec.loader.exec_module(module)
         else:
             sys.path.insert(0, os.getcwd())

@@ -25,12 +25,13 @@ import dataclasses
 from pathlib import Path
 
 from siege_mj.config import BACKENDS, ConfigError, PhysicsParams, TaskConfig
+from siege_mj.task.scenarios import BUILTIN_SCENARIOS
 
 TIERS = ("classic", "physics")
 TEST_SEEDS = range(0, 100)
 HELDOUT_SEEDS = range(5_000_000, 5_000_100)
-# The held-out start sets live in the repository's results/ (docs/decisions.md lists how they were
-# drawn); they are not in the wheel.
+# The held-out start sets live in the repository's results/ (examples/make_heldout_scenarios.py drew
+# them); they are not in the wheel.
 REPOSITORY = Path(__file__).resolve().parents[2]
 
 
@@ -92,7 +93,6 @@ def _heldout(file: str) -> TaskConfig:
 
 
 _PHYSICS_ONLY = ("mujoco",)
-BUILTIN_STARTS = ("paper", "random", "wide")  # a name here meant as a task is a start layout
 
 TASKS: dict[str, NamedTask] = {
     task.name: task
@@ -179,9 +179,11 @@ def task_config(task: TaskConfig | str | None, backend: str) -> TaskConfig:
             f"got {task!r:.60}; task options go in as keywords (n_pursuers=4, "
             "reward={'kind': 'shaped'}, ...)"
         )
-    if task not in TASKS:
-        hint = f"; for the start layout: scenarios={task!r}" if task in BUILTIN_STARTS else ""
-        raise ConfigError(f"unknown task {task!r} (known: {', '.join(TASKS)}){hint}")
-    named = TASKS[task]
+    try:
+        named = get(task)
+    except ConfigError as err:
+        if task in BUILTIN_SCENARIOS:  # meant as the start layout
+            raise ConfigError(f"{err}; for the start layout: scenarios={task!r}") from None
+        raise
     named.check_backend(backend)
     return named.task
