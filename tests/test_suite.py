@@ -185,9 +185,15 @@ def test_your_own_policy_as_module_function_through_eval_and_bench(tmp_path, cap
         "def buggy(task):\n"
         "    return lambda obs: 1 / 0\n"
     )
+    (tmp_path / "still.py").write_text(  # a dataclass: the file is imported as a module
+        "import dataclasses\nimport numpy as np\n@dataclasses.dataclass\nclass Still:\n"
+        "    n: int\n    def reset(self): pass\n"
+        "    def commands(self, state, obs): return np.zeros((self.n, 2))\n"
+        "def make(task): return Still(task.n_pursuers)\n"
+    )
     monkeypatch.chdir(tmp_path)
     capsys.readouterr()
-    for name in ("mine:centralized", "mine:agents"):
+    for name in ("mine:centralized", "mine:agents", "still.py:make"):
         assert main(["eval", name, *argv]) == 0
         assert capsys.readouterr().out.startswith(f"{name}: 2 episode(s)")
     for name, message in (
