@@ -942,6 +942,7 @@ def cases() -> list[Case]:
     add("ok eval seed large", (*EVAL_K, "--seed", "123456789012"), None)
     add("ok gap", (*GAP, "--out", "{d}/gap_ok"), None)
     _round_three(add)
+    _round_four(add)
     return out
 
 
@@ -1356,6 +1357,113 @@ def _round_three(add: Any) -> None:
         add(f"r3 api {name}", ("api", code), expect)
 
 
+# -- round four (issue 27): named tasks (--task, task=NAME) and your own policy (module:function)
+
+USER_POLICIES = """import numpy as np
+raise_on_import = False
+def ok(task):
+    return lambda obs: np.zeros(2 * task.n_pursuers, np.float32)
+def short(task):
+    return lambda obs: np.zeros(3, np.float32)
+def nan(task):
+    return lambda obs: np.full(2 * task.n_pursuers, np.nan, np.float32)
+def words(task):
+    return lambda obs: "go"
+def buggy(task):
+    return lambda obs: 1 / 0
+def needs_two(task, other):
+    return None
+def returns_int(task):
+    return 3
+def fails(task):
+    raise RuntimeError("no policy for you")
+not_callable = 3
+"""
+
+
+def _round_four_inputs(d: Path) -> None:
+    (d / "user_policies.py").write_text(USER_POLICIES)
+    (d / "user_broken.py").write_text("import numpy as np\ndef broken(:\n")
+    (d / "user_raises.py").write_text("raise ImportError('a missing dependency')\n")
+
+
+def _round_four(add: Any) -> None:
+    """The cases of the suite's surfaces (inputs: :func:`_round_four_inputs`)."""
+    user = "{d}/user_policies.py"
+    tasks = ("tasks", "--json")
+    add("r4 ok tasks json", tasks, None)
+    add("r4 tasks tier hard", ("tasks", "--tier", "hard"), ("--tier", "hard"))
+    add("r4 tasks tier empty", ("tasks", "--tier", ""), ("--tier",))
+    for option, value, expect in (
+        ("--task", "Nope", ("unknown task 'Nope'", "Random3")),
+        ("--task", "random3", ("unknown task 'random3'",)),
+        ("--task", "", ("unknown task ''",)),
+    ):
+        add(f"r4 eval task {value or 'empty'}", (*EVAL_K, option, value), expect)
+    for extra, expect in (
+        (("--scenarios", "paper"), ("--task Random3", "--scenarios")),
+        (("--config", "{d}/short.toml"), ("--task Random3", "--config")),
+        (("--params", "{d}/veh_ok_0_2m.toml"), ("--task Random3", "--params")),
+        (("--randomize",), ("--task Random3", "--randomize")),
+    ):
+        add(f"r4 eval task with {extra[0]}", (*EVAL_K, "--task", "Random3", *extra), expect)
+    mujoco_only = ("LowFriction", "mujoco backend only")
+    add("r4 eval physics task kinematic", (*EVAL_K, "--task", "LowFriction"), mujoco_only)
+    add("r4 bench physics task kinematic", (*BENCH, "--task", "Latency", "--out", "{d}/b_r4"),
+        ("Latency", "mujoco backend only"), untouched="{d}/b_r4")  # fmt: skip
+    add("r4 render task scenarios", (*RENDER, "--task", "Random4", "--scenarios", "paper",
+        "--out", "{d}/v_r4.mp4"), ("--scenarios",))  # fmt: skip
+    add("r4 gap task scenarios", (*GAP, "--task", "Random4", "--out", "{d}/g_r4"),
+        ("--task Random4", "--scenarios"))  # fmt: skip
+    add("r4 train task unknown", ("train", "sac", "--steps", "1", "--task", "Nope", "--out",
+        "{d}/run_r4"), ("unknown task 'Nope'",), untouched="{d}/run_r4")  # fmt: skip
+    add("r4 train physics task kinematic", ("train", "team_ppo", "--steps", "1", "--task",
+        "HeavyPayload", "--out", "{d}/run_r4b"), ("HeavyPayload", "mujoco backend only"),
+        untouched="{d}/run_r4b")  # fmt: skip
+    add("r4 train task params", ("train", "sac", "--steps", "1", "--task", "Random3",
+        "--params", "{d}/veh_ok_0_2m.toml", "--out", "{d}/run_r4c"), ("--params",),
+        untouched="{d}/run_r4c")  # fmt: skip
+    add("r4 ok eval task kinematic", (*EVAL_K, "--task", "Random5"), None)
+    add("r4 ok eval user policy", ("eval", f"{user}:ok", *EVAL_A, "--task", "Random4"), None)
+    for name, expect in (
+        ("short", ("action must have shape (6,)",)),
+        ("nan", ("is nan",)),
+        ("words", ("action must be numbers",)),
+        ("buggy", ("user_policies.py:buggy", "ZeroDivisionError")),
+        ("needs_two", ("needs_two(task) raised TypeError",)),
+        ("returns_int", ("returned a int",)),
+        ("fails", ("fails(task) raised RuntimeError", "no policy for you")),
+        ("not_callable", ("has no function 'not_callable'",)),
+        ("missing", ("has no function 'missing'",)),
+    ):
+        add(f"r4 user policy {name}", ("eval", f"{user}:{name}", *EVAL_A), expect)
+    add("r4 user file missing", ("eval", "{d}/nowhere.py:ok", *EVAL_A), ("no file",))
+    add("r4 user file syntax", ("eval", "{d}/user_broken.py:ok", *EVAL_A),
+        ("user_broken.py", "SyntaxError"))  # fmt: skip
+    add("r4 user file import error", ("eval", "{d}/user_raises.py:ok", *EVAL_A),
+        ("user_raises.py", "a missing dependency"))  # fmt: skip
+    add("r4 user module missing", ("eval", "no_such_module_r4:ok", *EVAL_A),
+        ("no_such_module_r4", "ModuleNotFoundError"))  # fmt: skip
+    add("r4 user policy bench", (*BENCH[:2], f"traditional,{user}:short", *BENCH[3:], "--out",
+        "{d}/b_r4u"), ("action must have shape",), untouched="{d}/b_r4u")  # fmt: skip
+    for name, (code, expect) in API_SUITE_CASES.items():
+        add(f"r4 api {name}", ("api", code), expect)
+
+
+API_SUITE_CASES: dict[str, tuple[str, tuple[str, ...] | None]] = {
+    "make physics task kinematic": (
+        "gym.make('siege_mj/LowFriction-v1', backend='kinematic')",
+        ("LowFriction", "mujoco backend only"),
+    ),
+    "make task unknown": ("gym.make(K, task='Nope')", ("unknown task 'Nope'",)),
+    "parallel task unknown": ("SiegeParallelEnv(task='Nope')", ("unknown task 'Nope'",)),
+    "ok make named task": (
+        "gym.make('siege_mj/Random4-v1', backend='kinematic').reset(seed=0)",
+        None,
+    ),
+}
+
+
 def _extra_inputs(d: Path) -> None:
     (d / "task_n10.toml").write_text("[task]\nn_pursuers = 10\nmax_steps = 5\n")
     row = f'[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "{ROOT}/baselines/sac.toml"\n'
@@ -1450,6 +1558,7 @@ def prepare(d: Path) -> None:
     write_inputs(d)
     _extra_inputs(d)
     _round_three_inputs(d)
+    _round_four_inputs(d)
 
 
 def main() -> int:
