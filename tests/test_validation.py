@@ -370,6 +370,8 @@ QUICK_CASES = [
     "task n10 random",
     "flag eval --seed -5",
     "flag render --out a.txt",
+    "r4 eval task with --scenarios",
+    "r4 user policy buggy",
 ]
 
 
