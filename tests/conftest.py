@@ -5,8 +5,8 @@ lets an idle worker take half of the longest queue's tail. With the long tests i
 worker would start on all of them and the others on short ones. So the long tests go to the heads
 of the k shares: those marked ``waits`` (mostly waiting on their subprocesses, such as a sweep's
 Ray trials) all to the first, the ``slow`` and ``regression`` ones round-robin; the short ones
-fill each share up. Every worker starts on long work and ends on short tests. The order changes no test's outcome
-(each builds its own state).
+fill each share up. Every worker starts on long work and ends on short tests. The order changes
+no test's outcome (each builds its own state).
 """
 
 from __future__ import annotations
@@ -54,15 +54,18 @@ def interleaved(items: list[pytest.Item], workers: int) -> list[pytest.Item]:
     return [item for share in shares for item in share]
 
 
+def _workers() -> int:
+    """How many xdist workers run the tests (1 without xdist)."""
+    return max(int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")), 1)
+
+
 def pytest_configure(config: pytest.Config) -> None:
     """Under k workers on c cores, each worker's simulations (and their subprocesses') take c / k
     threads: beside a busy core, two threads cost more CPU than one for the same work
     (results/calibration/threads.txt)."""
-    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
-    if workers > 1:
-        os.environ.setdefault(THREADS_ENV, str(max(default_threads() // workers, 1)))
+    if _workers() > 1:
+        os.environ.setdefault(THREADS_ENV, str(max(default_threads() // _workers(), 1)))
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
-    items[:] = interleaved(items, max(workers, 1))
+    items[:] = interleaved(items, _workers())
