@@ -12,6 +12,7 @@ no test's outcome (each builds its own state).
 from __future__ import annotations
 
 import os
+import sys
 
 import pytest
 
@@ -60,11 +61,17 @@ def _workers() -> int:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Under k workers on c cores, each worker's simulations (and their subprocesses') take c / k
-    threads: beside a busy core, two threads cost more CPU than one for the same work
-    (results/calibration/threads.txt)."""
+    """Under k workers on c cores, each worker's simulations and torch (and their subprocesses')
+    take c / k threads: beside a busy core, two threads cost more CPU than one for the same work
+    (results/calibration/threads.txt), and torch's OpenMP threads spin: beside a busy core, 100
+    episodes of team_ppo at n = 6 took 40.5 s on 2 torch threads, 19.3 s on one
+    (results/perf/torch_threads.txt)."""
     if _workers() > 1:
-        os.environ.setdefault(THREADS_ENV, str(max(default_threads() // _workers(), 1)))
+        threads = str(max(default_threads() // _workers(), 1))
+        os.environ.setdefault(THREADS_ENV, threads)
+        os.environ.setdefault("OMP_NUM_THREADS", threads)  # read when torch loads
+        if "torch" in sys.modules:  # a plugin loaded it first
+            sys.modules["torch"].set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

@@ -4,9 +4,9 @@ The table is read from README.md: a command added there without a smoke run here
 :func:`test_every_readme_command_has_a_smoke_run`. Each smoke run is ``siege-mj`` as
 typed, over every registered algorithm where the command takes one (``train`` and ``eval`` of
 each, ``perf --quick`` times each), so that a new algorithm, option or backend that breaks a
-command cannot land. Most run the installed CLI in a subprocess; the per-algorithm runs, ``bench``
-and ``demo`` call its ``main`` in this process (``--debug``: an error raises with its traceback),
-which spares an interpreter and torch start-up each.
+command cannot land. ``eval`` and ``perf`` run the installed CLI in a subprocess, as typed (``perf``
+sets torch's threads); the others call its ``main`` in this process (``--debug``: an error raises
+with its traceback), which spares an interpreter and torch start-up each.
 """
 
 from __future__ import annotations
@@ -110,15 +110,15 @@ def test_every_readme_command_has_a_smoke_run():
 
 
 @pytest.mark.slow
-def test_excite_replay_calibrate(tmp_path):
-    siege_mj(
-        "excite", "--params", "wheel_friction", "--duration-s", "6", "--out", "cmds.csv",
-        cwd=tmp_path,
-    )  # fmt: skip
-    siege_mj("replay", "cmds.csv", "--backend", "mujoco", "--out", "traj.csv", cwd=tmp_path)
-    siege_mj(
+def test_excite_replay_calibrate(tmp_path, monkeypatch, capsys):
+    here = {"cwd": tmp_path, "monkeypatch": monkeypatch, "capsys": capsys}
+    siege_mj_here(
+        "excite", "--params", "wheel_friction", "--duration-s", "6", "--out", "cmds.csv", **here
+    )
+    siege_mj_here("replay", "cmds.csv", "--backend", "mujoco", "--out", "traj.csv", **here)
+    siege_mj_here(
         "calibrate", "traj.csv", "--params", "wheel_friction", "--accept-poor-fit",
-        "--out", "fitted.toml", cwd=tmp_path,
+        "--out", "fitted.toml", **here,
     )  # fmt: skip
     assert "wheel_friction" in (tmp_path / "fitted.toml").read_text()
 
@@ -172,12 +172,13 @@ def test_eval_takes_seeds_of_any_size_and_the_shipped_team_policy(tmp_path):
     siege_mj("eval", "team_ppo", "--episodes", "2", "--backend", "kinematic", cwd=tmp_path)
 
 
-def test_gap_and_render(tmp_path):
-    siege_mj(
+def test_gap_and_render(tmp_path, monkeypatch, capsys):
+    here = {"cwd": tmp_path, "monkeypatch": monkeypatch, "capsys": capsys}
+    siege_mj_here(
         "gap", "traditional", "--episodes", "2", "--frictions", "0.5", "--latencies", "0",
-        "--out", "gap", cwd=tmp_path,
+        "--out", "gap", **here,
     )  # fmt: skip
-    siege_mj("render", "traditional,team_ppo", "--max-frames", "3", "--out", "v.mp4", cwd=tmp_path)
+    siege_mj_here("render", "traditional,team_ppo", "--max-frames", "3", "--out", "v.mp4", **here)
     assert (tmp_path / "v.mp4").stat().st_size > 0
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from siege_mj.cli import main
 from siege_mj.config import ConfigError
 from siege_mj.sweep.spec import load_sweep
 
@@ -183,13 +184,12 @@ def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) 
     assert (whole / "report" / "profiles.png").stat().st_size > 1000
 
 
-def test_resume_needs_a_sweep_and_a_fresh_start_an_empty_folder(tmp_path: Path) -> None:
-    missing = run_cli("sweep", str(TINY), "--out", str(tmp_path / "none"), "--resume")
-    assert missing.returncode == 2
-    assert "holds no Tune experiment to restore" in missing.stderr
+def test_resume_needs_a_sweep_and_a_fresh_start_an_empty_folder(tmp_path: Path, capsys) -> None:
+    assert main(["sweep", str(TINY), "--out", str(tmp_path / "none"), "--resume"]) == 2
+    assert "holds no Tune experiment to restore" in capsys.readouterr().err
     (tmp_path / "used" / "runs").mkdir(parents=True)
-    used = run_cli("sweep", str(TINY), "--out", str(tmp_path / "used"))
-    assert used.returncode == 2 and "already holds a sweep" in used.stderr
+    assert main(["sweep", str(TINY), "--out", str(tmp_path / "used")]) == 2
+    assert "already holds a sweep" in capsys.readouterr().err
 
 
 @pytest.mark.waits
@@ -283,9 +283,10 @@ def test_the_aggregate_is_rliables_and_marks_a_single_run(tmp_path: Path) -> Non
     assert ONE_RUN not in text.splitlines()[2]  # a's row (4 runs) has intervals
 
 
-def test_an_address_where_nothing_listens_fails_at_once(tmp_path: Path) -> None:
-    refused = run_cli("sweep", str(TINY), "--address", "127.0.0.1:1", "--out", str(tmp_path / "o"))
-    assert refused.returncode == 2 and "nothing answers there" in refused.stderr
-    malformed = run_cli("sweep", str(TINY), "--address", "nonsense", "--out", str(tmp_path / "o"))
-    assert malformed.returncode == 2 and "expected HOST:PORT" in malformed.stderr
+def test_an_address_where_nothing_listens_fails_at_once(tmp_path: Path, capsys) -> None:
+    out = ["--out", str(tmp_path / "o")]
+    assert main(["sweep", str(TINY), "--address", "127.0.0.1:1", *out]) == 2
+    assert "nothing answers there" in capsys.readouterr().err
+    assert main(["sweep", str(TINY), "--address", "nonsense", *out]) == 2
+    assert "expected HOST:PORT" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()  # nothing written before the check

@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch as th
 
+from siege_mj.cli import main
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, load_train_config
 from siege_mj.envs.agents import MixedTeamVecEnv
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
@@ -152,30 +151,21 @@ def test_a_resumed_run_continues_from_its_checkpoint(tmp_path: Path) -> None:
     assert state["replay_buffer"] is False and "replay_buffer.pkl" not in state["sha256"]
 
 
-def test_train_cli_then_eval_at_another_team_size(tmp_path: Path) -> None:
+def test_train_cli_then_eval_at_another_team_size(tmp_path: Path, capsys) -> None:
     config = tmp_path / "tiny.toml"
     body = "\n".join(
         f"{k} = {json.dumps(list(v) if isinstance(v, tuple) else v)}" for k, v in TINY_TRAIN.items()
     )
     config.write_text(f"[train]\n{body}\n")
     out = tmp_path / "run"
-    cli = [sys.executable, "-m", "siege_mj.cli"]
-    trained = subprocess.run(
-        [*cli, "train", "team_ppo", "--config", str(config), "--out", str(out), "--no-progress"],
-        capture_output=True,
-        text=True,
-    )
-    assert trained.returncode == 0, trained.stderr[-2000:]
+    train = ["train", "team_ppo", "--config", str(config), "--out", str(out), "--no-progress"]
+    assert main(["--debug", *train]) == 0
     eval_config = tmp_path / "n4.toml"
     eval_config.write_text("[task]\nn_pursuers = 4\n")
-    evaluated = subprocess.run(
-        [*cli, "eval", str(out / "best.agent.pt"), "--episodes", "2", "--backend", "kinematic",
-         "--config", str(eval_config), "--no-progress"],
-        capture_output=True,
-        text=True,
-    )  # fmt: skip
-    assert evaluated.returncode == 0, evaluated.stderr[-2000:]
-    assert "success" in evaluated.stdout
+    capsys.readouterr()
+    assert main(["--debug", "eval", str(out / "best.agent.pt"), "--episodes", "2", "--backend",
+                 "kinematic", "--config", str(eval_config), "--no-progress"]) == 0  # fmt: skip
+    assert "success" in capsys.readouterr().out
 
 
 def test_a_sweep_trial_evaluates_the_shared_actor(tmp_path: Path) -> None:

@@ -40,6 +40,17 @@ def _check(scores: np.ndarray, name: str) -> np.ndarray:
     return scores
 
 
+def interquartile_mean(scores: np.ndarray) -> float:
+    """rliable's ``aggregate_iqm`` (scipy's ``trim_mean`` of a quarter at each end, over every
+    entry), in the same numpy operations, so the same bits (``tests/test_aggregate.py``). scipy's
+    array-API and NaN-policy wrapper costs about 0.4 ms a call, most of a report's bootstrap: the
+    scores here are checked finite, which is all the wrapper handles."""
+    flat = np.ravel(scores)
+    cut = int(0.25 * flat.size)
+    trimmed = np.partition(flat, (cut, flat.size - cut - 1))[cut : flat.size - cut]
+    return float(np.mean(trimmed))
+
+
 def iqm_and_mean(
     scores: Mapping[str, np.ndarray], reps: int = BOOTSTRAP_REPS
 ) -> dict[str, dict[str, Any]]:
@@ -50,7 +61,7 @@ def iqm_and_mean(
     checked = {name: _check(s, name) for name, s in scores.items()}
     points, intervals = rly.get_interval_estimates(
         checked,
-        lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)]),
+        lambda x: np.array([interquartile_mean(x), metrics.aggregate_mean(x)]),
         reps=reps,
         random_state=_rng(),
     )
