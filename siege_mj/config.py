@@ -455,9 +455,6 @@ class CaptureConfig:
             )
 
 
-EVADER_STRATEGIES = ("paper", "straight", "static")
-
-
 EVADER_BOUNDS = {
     "cruise_speed_mps": Bound(0.0, 0.5, "below the pursuers' 0.5 m/s", "m/s"),
     "evade_speed_mps": Bound(0.0, 0.5, "below the pursuers' 0.5 m/s", "m/s"),
@@ -480,7 +477,9 @@ class EvaderConfig:
     pursuers' 0.5 m/s (V_T < V_i); a slower evader makes the task trivial.
     """
 
-    strategy: str = "paper"
+    strategy: str = (
+        "paper"  # a registered evader (siege_mj/task/evaders), checked as a task is built
+    )
     cruise_speed_mps: float = 0.15
     evade_speed_mps: float = 0.3
     detection_radius_m: float = 0.5  # the paper's 0.5 m
@@ -493,7 +492,10 @@ class EvaderConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "evader", EVADER_BOUNDS)
-        check_choice("evader", "strategy", self.strategy, EVADER_STRATEGIES)
+        if not isinstance(self.strategy, str) or not self.strategy.isidentifier():
+            raise ConfigError(
+                f"evader.strategy must be the name of a registered evader, got {self.strategy!r}"
+            )
         if not self.endpoint_reached_m < self.endpoint_distance_m:
             # otherwise the target starts within reach of its endpoint: "escaped" at step 1
             raise ConfigError(

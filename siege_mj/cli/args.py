@@ -307,6 +307,8 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
     if getattr(args, "task", None) is not None:
         return _named_task(args)
     task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
+    if getattr(args, "config", None):
+        check_components(task, args.config)
     if getattr(args, "params", None):  # [physics], and [vehicle] when the file has one
         task = load_params_file(args.params).apply(task)
     changes: dict[str, Any] = {}
@@ -315,6 +317,18 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
     if getattr(args, "randomize", False):
         changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
     return dataclasses.replace(task, **changes) if changes else task
+
+
+def check_components(task: TaskConfig, path: object) -> None:
+    """Raise ConfigError, naming ``path``, unless ``task`` names registered components (the evader
+    is checked when a task is built, which for ``train`` is after its run folder exists)."""
+    from siege_mj.config import ConfigError
+    from siege_mj.task import evaders
+
+    try:
+        evaders.check(task.evader)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: [task] {err}") from None
 
 
 def _named_task(args: argparse.Namespace) -> TaskConfig:

@@ -13,6 +13,7 @@ from siege_mj.cli.args import (
     add_no_progress,
     add_params,
     add_randomize,
+    check_components,
     positive_int,
     train_seed,
 )
@@ -103,6 +104,7 @@ def run(args: argparse.Namespace) -> None:
         raise UsageError(str(err)) from None
     config_path = Path(args.config) if args.config else baseline_config_path(args.algo)
     train, task = load_train_config(config_path)
+    check_components(task, config_path)
     if train.algo != args.algo:
         raise UsageError(f"{config_path} configures algo {train.algo!r}, not {args.algo!r}")
     if args.steps is not None:

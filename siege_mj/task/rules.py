@@ -1,6 +1,6 @@
 """The siege task's rules over W worlds at once: the one copy of them.
 
-The evader, the capture geometry, the capture test, the terminations, the reward terms, the episode
+The capture geometry, the capture test, the terminations, the reward terms, the episode
 bookkeeping and the observation are numba kernels over arrays with a leading world axis. The single
 task (:class:`siege_mj.task.task.SiegeTask`) runs them with W = 1 and the batched task
 (:class:`siege_mj.task.worlds.SiegeWorlds`) with W worlds, so there is no second copy to drift.
@@ -8,8 +8,9 @@ task (:class:`siege_mj.task.task.SiegeTask`) runs them with W = 1 and the batche
 Each kernel loops over the worlds and computes a world from that world's rows alone, in the same
 scalar operations whatever W is, so world w of a batch is bit for bit the single task given the
 same state (``tests/test_worlds.py``). The scalar formulas are the ones docs/design.md section 1
-defines; :mod:`siege_mj.task.capture`, :mod:`siege_mj.task.reward` and :mod:`siege_mj.task.evader`
-document them and keep their public, validated one-configuration functions.
+defines; :mod:`siege_mj.task.capture` documents them and keeps the public, validated
+one-configuration functions. The evader is a component of its own (:mod:`siege_mj.task.evaders`),
+with its own kernel and parameter vector.
 
 A configuration is passed as :class:`RuleParams`, a float64 vector with named slots, so that a
 kernel takes one array instead of twenty scalars (a numba call costs per argument).
@@ -20,11 +21,11 @@ from __future__ import annotations
 import functools
 import math
 
-import numba
 import numpy as np
 
-from siege_mj.config import TaskConfig
+from siege_mj.config import OBSERVATIONS, REWARD_KINDS, TaskConfig
 from siege_mj.geometry import TWO_PI
+from siege_mj.task.kernels import jit, wrap
 
 # Inclusive angle bounds of the capture test are widened by this much (degrees) so that a
 # configuration built to sit exactly on a bound is accepted despite float rounding.
@@ -35,9 +36,13 @@ INSIDE_TOL_RAD = 1e-12
 _RAD_TO_DEG = 180.0 / math.pi
 _DEG_TO_RAD = math.pi / 180.0
 
-REWARD_KINDS = ("traditional", "paper", "shaped")
-OBSERVATION_KINDS = ("paper", "paper_bearing", "relative")
-EVADER_STRATEGIES = ("paper", "straight", "static")
+# The kernels' codes of the reward and observation kinds (config.py lists the choices): fixed
+# here, because a cached kernel compares with the literal codes, which a change of another
+# module's order would not recompile.
+REWARD_CODES = {"traditional": 0, "paper": 1, "shaped": 2}
+OBSERVATION_CODES = {"paper": 0, "paper_bearing": 1, "relative": 2}
+if set(REWARD_CODES) != set(REWARD_KINDS) or set(OBSERVATION_CODES) != set(OBSERVATIONS):
+    raise ImportError("rules.py's kernel codes and config.py's choice lists name other kinds")
 # Outcome codes of the kernels; 0 is "running". "diverged" is set by the batched task, not here.
 OUTCOME_CODES = ("", "collision", "too_far", "captured", "escaped", "timeout", "diverged")
 RUNNING, COLLISION, TOO_FAR, CAPTURED, ESCAPED, TIMEOUT, DIVERGED = range(7)
@@ -68,18 +73,10 @@ MAX_TERMS = 6
     COLLISION_PENALTY,
     TOO_FAR_PENALTY,
     SHAPING_GAMMA,
-    STRATEGY,
-    CRUISE_MPS,
-    EVADE_MPS,
-    DETECTION_M,
-    GOAL_WEIGHT,
-    FLEE_WEIGHT,
-    HEADING_GAIN,
-    MAX_YAW_RATE,
     OBSERVATION_KIND,
     INVOLVED_CREDIT,
     N_PARAMS,
-) = range(28)
+) = range(20)
 
 
 def rule_params(task: TaskConfig) -> np.ndarray:
@@ -90,18 +87,13 @@ def rule_params(task: TaskConfig) -> np.ndarray:
     p[HOLD_STEPS] = cap.hold_steps
     p[COLLISION_M], p[TOO_FAR_M] = task.collision_distance_m, task.too_far_distance_m
     p[ENDPOINT_REACHED_M], p[MAX_STEPS] = evader.endpoint_reached_m, task.max_steps
-    p[REWARD_KIND] = REWARD_KINDS.index(reward.kind)
+    p[REWARD_KIND] = REWARD_CODES[reward.kind]
     p[ANGLE_IN_DEGREES] = reward.angle_unit == "degrees"
     p[DISTANCE_WEIGHT], p[ANGLE_WEIGHT] = reward.distance_weight, reward.angle_weight
     p[TIME_PENALTY], p[CAPTURE_REWARD] = reward.time_penalty, reward.capture_reward
     p[COLLISION_PENALTY], p[TOO_FAR_PENALTY] = reward.collision_penalty, reward.too_far_penalty
     p[SHAPING_GAMMA] = reward.shaping_gamma
-    p[STRATEGY] = EVADER_STRATEGIES.index(evader.strategy)
-    p[CRUISE_MPS], p[EVADE_MPS] = evader.cruise_speed_mps, evader.evade_speed_mps
-    p[DETECTION_M], p[GOAL_WEIGHT] = evader.detection_radius_m, evader.goal_weight
-    p[FLEE_WEIGHT], p[HEADING_GAIN] = evader.flee_weight, evader.heading_gain
-    p[MAX_YAW_RATE] = evader.max_yaw_rate_radps
-    p[OBSERVATION_KIND] = OBSERVATION_KINDS.index(task.observation)
+    p[OBSERVATION_KIND] = OBSERVATION_CODES[task.observation]
     p[INVOLVED_CREDIT] = reward.collision_credit == "involved"
     p.setflags(write=False)
     return p
@@ -111,18 +103,12 @@ def rule_params(task: TaskConfig) -> np.ndarray:
 def observation_params(kind: str) -> np.ndarray:
     """A parameter vector that sets only the observation kind (what :func:`observe` reads)."""
     p = np.zeros(N_PARAMS)
-    p[OBSERVATION_KIND] = OBSERVATION_KINDS.index(kind)
+    p[OBSERVATION_KIND] = OBSERVATION_CODES[kind]
     p.setflags(write=False)
     return p
 
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-
-
-@_jit
-def _wrap(angle: float) -> float:
-    """wrap_angle of one float: Python's floor modulo, as ``siege_mj.geometry.wrap_angle``."""
-    return (angle + math.pi) % TWO_PI - math.pi
+_jit, _wrap = jit, wrap
 
 
 # -- capture geometry ------------------------------------------------------------------------
@@ -337,47 +323,6 @@ def _involved_in_collision(dist, pair_d, w, collision_m, involved) -> None:
 
 
 # -- kernels ---------------------------------------------------------------------------------
-
-
-@_jit
-def evade(params, target, pursuers, endpoint, active, command, evading) -> None:
-    """The scripted target's [v m/s, ω rad/s] of each active world into ``command`` (W, 2).
-
-    ``paper``: cruise toward the endpoint; when pursuers are within the detection radius, flee at
-    the evade speed along a blend of the goal direction (``goal_weight``) and away from each close
-    pursuer (``flee_weight`` × how far inside the radius it is), with a proportional heading law,
-    slowing while turning sharply. ``straight``: the initial heading at cruise speed. ``static``:
-    stand still. ``evading[w]``: whether world w's command fled from a pursuer.
-    """
-    strategy = int(params[STRATEGY])
-    radius = params[DETECTION_M]
-    for w in range(target.shape[0]):
-        if not active[w]:
-            continue
-        evading[w] = False
-        if strategy == 2:
-            command[w, 0], command[w, 1] = 0.0, 0.0
-            continue
-        if strategy == 1:
-            command[w, 0], command[w, 1] = params[CRUISE_MPS], 0.0
-            continue
-        tx, ty, yaw = target[w, 0], target[w, 1], target[w, 2]
-        gx, gy = endpoint[w, 0] - tx, endpoint[w, 1] - ty
-        norm = max(math.hypot(gx, gy), 1e-9)
-        dx, dy = params[GOAL_WEIGHT] * gx / norm, params[GOAL_WEIGHT] * gy / norm
-        speed = params[CRUISE_MPS]
-        for i in range(pursuers.shape[1]):
-            ox, oy = tx - pursuers[w, i, 0], ty - pursuers[w, i, 1]
-            distance = math.hypot(ox, oy)
-            if distance <= radius:
-                push = params[FLEE_WEIGHT] * (radius - distance) / radius / max(distance, 1e-9)
-                dx, dy = dx + push * ox, dy + push * oy
-                speed = params[EVADE_MPS]
-                evading[w] = True
-        error = _wrap(math.atan2(dy, dx) - yaw)
-        limit = params[MAX_YAW_RATE]
-        command[w, 1] = min(max(params[HEADING_GAIN] * error, -limit), limit)
-        command[w, 0] = speed * max(0.0, math.cos(error))
 
 
 @_jit

@@ -23,7 +23,7 @@ import numpy as np
 from siege_mj.config import TaskConfig
 from siege_mj.sim.randomization import episode_rng, noisy_poses, sample_physics
 from siege_mj.sim.scene import vehicle_names
-from siege_mj.task import rules
+from siege_mj.task import evaders, rules
 from siege_mj.task.observation import observation_bounds, observation_size
 from siege_mj.task.scenarios import Scenario, ScenarioSource
 
@@ -157,6 +157,8 @@ class SiegeWorlds:
         self.n_worlds = w = backend.n_worlds
         self.scenarios = ScenarioSource(task)
         self.params = rules.rule_params(task)
+        self.evader = evaders.check(task.evader)
+        self.evader_params = self.evader.params(task.evader)
         self._low, self._high = observation_bounds(task.observation, n)
         self._noisy = task.randomization.enabled and (
             task.randomization.position_noise_m != 0 or task.randomization.yaw_noise_rad != 0
@@ -194,6 +196,8 @@ class SiegeWorlds:
         """Change the rules' parameters (capture band, reward, ...) from the next step on."""
         self.config = task
         self.params = rules.rule_params(task)
+        self.evader = evaders.check(task.evader)
+        self.evader_params = self.evader.params(task.evader)
 
     # -- results ---------------------------------------------------------------------------------
     @property
@@ -373,8 +377,8 @@ class SiegeWorlds:
             ended = np.flatnonzero(act & (self.ended | ~self.started)).tolist()
             raise RuntimeError(f"the episode of world(s) {ended} has ended; call reset()")
         p, params, j = self.poses, self.params, self.judgement
-        rules.evade(
-            params, p[:, -1], p[:, :-1], self.endpoints, act, self.target_commands,
+        self.evader.kernel(
+            self.evader_params, p[:, -1], p[:, :-1], self.endpoints, act, self.target_commands,
             self.target_evading,
         )  # fmt: skip
         commands = self._commands
