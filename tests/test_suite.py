@@ -4,6 +4,7 @@ episodes through every way of building them (gym.make, make_vec, PettingZoo, the
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -15,7 +16,7 @@ import siege_mj
 from siege_mj.cli import main
 from siege_mj.config import ConfigError, TaskConfig
 from siege_mj.envs import siege_v1
-from siege_mj.evaluation.policies import ActionPolicy
+from siege_mj.evaluation.policies import POLICY_FACTORIES, ActionPolicy
 from siege_mj.evaluation.runner import evaluate
 from siege_mj.task import suite
 from siege_mj.task.worlds import OUTCOMES
@@ -216,3 +217,34 @@ def test_render_and_gap_take_a_task(tmp_path, monkeypatch):
     assert main([*gap, "--frictions", "0.5", "--latencies", "0", "--out", "gap"]) == 0
     assert (tmp_path / "gap" / "gap.json").is_file()
     assert main([*gap, "--scenarios", "paper", "--out", "gap2"]) == 2  # the task fixes its starts
+
+
+def test_every_hard_task_has_a_witness_that_shows_it_feasible_and_headroom():
+    """benchmarks/hard_tier.py (results/suite/) measures the witness at 95-98 % and
+    traditional_team at 0-2 % on the 100 test seeds; on the first 50, kinematic, each with room."""
+    hard = suite.names("hard")
+    assert len(hard) >= 4
+    for name in hard:
+        named = suite.get(name)
+        assert named.witness in POLICY_FACTORIES, name  # scripted: not a learned checkpoint
+        seeds = named.test_seeds[:50]
+        witness = evaluate(named.witness, named.task, "kinematic", seeds, progress=False)
+        assert witness.summary["success_rate"] >= 0.85, name
+        scripted = evaluate("traditional_team", named.task, "kinematic", seeds, progress=False)
+        assert scripted.summary["success_rate"] <= 0.3, name
+
+
+def test_a_hard_task_and_only_a_hard_one_names_a_witness():
+    with pytest.raises(ValueError, match="only a hard one, has a witness"):
+        suite.NamedTask("X", "hard", "no witness", suite.TaskConfig())
+    with pytest.raises(ValueError, match="only a hard one, has a witness"):
+        suite.NamedTask("X", "classic", "a witness", suite.TaskConfig(), witness="planner")
+
+
+def test_the_planner_reads_the_true_poses_the_others_the_measured_ones():
+    named = suite.get("NoisySensing")
+    true = evaluate("planner", named.task, "kinematic", range(3), progress=False)
+    clean = dataclasses.replace(named.task, randomization=suite.TaskConfig().randomization)
+    same = evaluate("traditional_team", clean, "kinematic", range(3), progress=False)
+    # the noise changes nothing the planner reads: traditional_team's episodes without noise
+    assert true.per_episode == same.per_episode

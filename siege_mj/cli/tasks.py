@@ -17,8 +17,10 @@ def add_parser(subparsers: Any) -> None:
         description=(
             "List the named tasks of the suite: each a fixed task configuration with its test "
             "seeds (the episodes reports score) and held-out seeds, a tier (classic: the task as "
-            "the paper sets it; physics: where contact physics matters, MuJoCo only), its team "
-            "size and its Gymnasium id. Commands that take --task NAME run on one; "
+            "the paper sets it; physics: where contact physics matters, MuJoCo only; hard: tasks "
+            "with headroom, each with a feasibility witness, a policy that is not learned and "
+            "captures in at least 90 % of the test episodes), its team size and its Gymnasium "
+            "id. Commands that take --task NAME run on one; "
             "gymnasium.make(GYM_ID) and siege_mj.parallel_env(task=NAME) build it."
         ),
     )
@@ -27,7 +29,7 @@ def add_parser(subparsers: Any) -> None:
         "--json",
         action="store_true",
         help="print a JSON list of {name, tier, n_pursuers, gym_id, backends, test_seeds, "
-        "heldout_seeds, description} instead of the table",
+        "heldout_seeds, witness, description} instead of the table",
     )
     p.set_defaults(handler=run)
 
@@ -38,9 +40,15 @@ def run(args: argparse.Namespace) -> None:
     if args.json:
         print(json.dumps(rows, indent=1))
         return
-    print(f"{'name':<13} {'tier':<8} {'n':>2}  {'gym id':<26} {'backends':<17} description")
+    name_width = max(len("name"), *(len(row["name"]) for row in rows))
+    id_width = max(len("gym id"), *(len(row["gym_id"]) for row in rows))
+    print(
+        f"{'name':<{name_width}} {'tier':<8} {'n':>2}  {'gym id':<{id_width}} {'backends':<17} "
+        f"{'witness':<8} description"
+    )
     for row in rows:
         print(
-            f"{row['name']:<13} {row['tier']:<8} {row['n_pursuers']:>2}  {row['gym_id']:<26} "
-            f"{','.join(row['backends']):<17} {row['description']}"
+            f"{row['name']:<{name_width}} {row['tier']:<8} {row['n_pursuers']:>2}  "
+            f"{row['gym_id']:<{id_width}} {','.join(row['backends']):<17} "
+            f"{row['witness'] or '-':<8} {row['description']}"
         )

@@ -2,7 +2,7 @@
 
 - :class:`Policy`: the protocol (reset, then (n, 2) [v, ω] commands per control step), with
   adapters for scripted controllers and ``fn(observation) -> action`` callables;
-- built-in names (:data:`POLICY_FACTORIES`: ``traditional``, ``traditional_team``);
+- built-in names (:data:`POLICY_FACTORIES`: ``traditional``, ``traditional_team``, ``planner``);
 - shipped names (:data:`SHIPPED_POLICIES`): policy-only files ``NAME.policy.pt`` + ``.policy.json``
   in :func:`siege_mj.resources.checkpoint_dir`, rebuilt through the algorithm registry
   (:mod:`siege_mj.algorithms.policy_file`);
@@ -80,10 +80,15 @@ class Policy(Protocol):
 
 
 class ScriptedPolicy:
-    """Adapter for a scripted controller (``.reset()``, ``.commands(state)``); no observation."""
+    """Adapter for a scripted controller (``.reset()``, ``.commands(state)``); no observation.
 
-    def __init__(self, controller: Any) -> None:
+    It reads the state as measured (pose noise included), unless ``full_information``: then the
+    true state, as a feasibility witness does (the ``planner`` policy).
+    """
+
+    def __init__(self, controller: Any, full_information: bool = False) -> None:
         self.controller = controller
+        self.full_information = full_information
 
     def reset(self) -> None:
         self.controller.reset()
@@ -164,14 +169,16 @@ class WorldPolicy(Protocol):
 class _ControllerWorlds:
     """A scripted controller that drives W worlds itself (``world_commands``)."""
 
-    def __init__(self, controller: Any) -> None:
+    def __init__(self, controller: Any, full_information: bool = False) -> None:
         self.controller = controller
+        self.full_information = full_information
 
     def reset(self, worlds: np.ndarray) -> None:
         self.controller.reset(worlds)
 
     def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
-        poses, velocities = task.measured_poses[worlds], task.velocities[worlds]
+        poses = (task.poses if self.full_information else task.measured_poses)[worlds]
+        velocities = task.velocities[worlds]
         return self.controller.world_commands(
             worlds, poses[:, -1], velocities[:, -1], poses[:, :-1], velocities[:, :-1]
         )
@@ -274,7 +281,7 @@ def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy | None:
     or record what it sees, which copies per world would hide from its caller: it gets None.
     """
     if isinstance(policy, ScriptedPolicy) and hasattr(policy.controller, "for_worlds"):
-        return _ControllerWorlds(policy.controller.for_worlds(n_worlds))
+        return _ControllerWorlds(policy.controller.for_worlds(n_worlds), policy.full_information)
     if isinstance(policy, ActionPolicy) and policy.reset_fn is None:
         return _ActionWorlds(policy)
     if hasattr(policy, "for_worlds"):
@@ -282,12 +289,15 @@ def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy | None:
     return None
 
 
-def _traditional(task: TaskConfig, team_gains: bool = False) -> Policy:
+def _traditional(
+    task: TaskConfig, team_gains: bool = False, full_information: bool = False
+) -> Policy:
     try:
         from siege_mj.control.traditional import TEAM_GAINS, TraditionalController
     except ImportError as err:
         raise PolicyError(f"the traditional controller is unavailable ({err})") from None
-    return ScriptedPolicy(TraditionalController(task, gains=TEAM_GAINS if team_gains else None))
+    controller = TraditionalController(task, gains=TEAM_GAINS if team_gains else None)
+    return ScriptedPolicy(controller, full_information)
 
 
 # Built-in policies: name -> factory(task). Tests and plugins may add entries. ``traditional`` is
@@ -296,6 +306,8 @@ def _traditional(task: TaskConfig, team_gains: bool = False) -> Policy:
 POLICY_FACTORIES: dict[str, Callable[[TaskConfig], Policy]] = {
     "traditional": _traditional,
     "traditional_team": lambda task: _traditional(task, team_gains=True),
+    # The hard tier's feasibility witness: traditional_team on the true state (no sensing noise).
+    "planner": lambda task: _traditional(task, team_gains=True, full_information=True),
 }
 
 

@@ -44,7 +44,8 @@ def run_episode(
     if on_step is not None:
         on_step()
     while True:
-        commands = np.asarray(policy.commands(task.state(), observation), dtype=float)
+        state = task.true_state() if getattr(policy, "full_information", False) else task.state()
+        commands = np.asarray(policy.commands(state, observation), dtype=float)
         if commands.shape != shape:
             raise ValueError(
                 f"the policy returned commands of shape {commands.shape}, expected {shape}"

@@ -10,7 +10,12 @@ Tiers:
 - ``classic``: the task as the paper sets it and as this project has measured it (the paper's
   start, random starts at n = 3..6, the two held-out start sets);
 - ``physics``: the same capture where contact physics matters (slippery floor, actuation latency,
-  a heavy payload); MuJoCo only, since the kinematic twin has no friction, latency or mass.
+  a heavy payload); MuJoCo only, since the kinematic twin has no friction, latency or mass;
+- ``hard``: tasks with headroom, each with a feasibility ``witness``: a registered policy that is
+  not learned and captures in at least 90 % of the test episodes
+  (``benchmarks/hard_tier.py``, results/suite/). Today's hard tasks limit sensing: the pursuers
+  see every pose with Gaussian noise (the capture, collisions and reward use the true poses); the
+  witness, ``planner``, is ``traditional_team`` reading the true poses.
 
 Seeds: an episode's seed fixes its start (``siege_mj.task.scenarios``). ``test_seeds`` are the
 ones reports and regression tests use (0..99); ``heldout_seeds`` are never used by the project's
@@ -24,10 +29,10 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from siege_mj.config import BACKENDS, ConfigError, PhysicsParams, TaskConfig
+from siege_mj.config import BACKENDS, ConfigError, PhysicsParams, RandomizationConfig, TaskConfig
 from siege_mj.task.scenarios import BUILTIN_SCENARIOS
 
-TIERS = ("classic", "physics")
+TIERS = ("classic", "physics", "hard")
 TEST_SEEDS = range(0, 100)
 HELDOUT_SEEDS = range(5_000_000, 5_000_100)
 # The held-out start sets live in the repository's results/ (examples/make_heldout_scenarios.py drew
@@ -46,10 +51,13 @@ class NamedTask:
     backends: tuple[str, ...] = BACKENDS
     test_seeds: range = TEST_SEEDS
     heldout_seeds: range = HELDOUT_SEEDS
+    witness: str | None = None  # a hard task's feasibility witness (a registered policy name)
 
     def __post_init__(self) -> None:
         if self.tier not in TIERS:
             raise ValueError(f"task {self.name}: tier must be one of {TIERS}, got {self.tier!r}")
+        if (self.tier == "hard") != (self.witness is not None):
+            raise ValueError(f"task {self.name}: a hard task, and only a hard one, has a witness")
         unknown = sorted(set(self.backends) - set(BACKENDS))
         if unknown or not self.backends:
             raise ValueError(f"task {self.name}: backends must be some of {BACKENDS}")
@@ -80,6 +88,7 @@ class NamedTask:
             "backends": list(self.backends),
             "test_seeds": [self.test_seeds.start, self.test_seeds.stop],
             "heldout_seeds": [self.heldout_seeds.start, self.heldout_seeds.stop],
+            "witness": self.witness,
             "description": self.description,
         }
 
@@ -90,6 +99,44 @@ def _physics(**changes: float) -> TaskConfig:
 
 def _heldout(file: str) -> TaskConfig:
     return TaskConfig(scenarios=str(REPOSITORY / "results" / file))
+
+
+def _sensing(n_pursuers: int, position_noise_m: float, yaw_noise_rad: float) -> TaskConfig:
+    """Random starts whose poses the pursuers see with noise; the physics as the defaults'.
+
+    The noise comes through :class:`~siege_mj.config.RandomizationConfig`, whose physical ranges
+    are pinned to the default values (no physics is drawn) and whose latency is 0.
+    """
+    p = PhysicsParams()
+    pinned = {
+        name: (float(getattr(p, name)),) * 2
+        for name in (
+            "wheel_friction",
+            "wheel_rolling_friction",
+            "actuator_kv",
+            "wheel_torque_limit_nm",
+            "vehicle_mass_kg",
+        )
+    }
+    randomization = RandomizationConfig(
+        enabled=True,
+        actuation_latency_s=(0.0, 0.0),
+        position_noise_m=position_noise_m,
+        yaw_noise_rad=yaw_noise_rad,
+        **pinned,
+    )
+    return TaskConfig(scenarios="random", n_pursuers=n_pursuers, randomization=randomization)
+
+
+def _noisy(name: str, n: int, position_noise_m: float, yaw_noise_rad: float) -> NamedTask:
+    return NamedTask(
+        name,
+        "hard",
+        f"random starts, {n} pursuers seeing every pose with {position_noise_m * 1000:g} mm and "
+        f"{yaw_noise_rad:g} rad of Gaussian noise",
+        _sensing(n, position_noise_m, yaw_noise_rad),
+        witness="planner",
+    )
 
 
 _PHYSICS_ONLY = ("mujoco",)
@@ -149,6 +196,10 @@ TASKS: dict[str, NamedTask] = {
             _physics(vehicle_mass_kg=1.0),
             _PHYSICS_ONLY,
         ),
+        _noisy("NoisySensing", 3, 0.06, 0.1),
+        _noisy("NoisySensing4", 4, 0.05, 0.08),
+        _noisy("NoisySensing6", 6, 0.03, 0.05),
+        _noisy("VeryNoisySensing", 3, 0.1, 0.2),
     )
 }
 

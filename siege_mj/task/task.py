@@ -107,6 +107,10 @@ class SiegeTask:
         """The true state (capture, collisions and the reward use it)."""
         return self._states()[0]
 
+    def true_state(self) -> SiegeState:
+        """The true state (what a full-information controller reads; cached as :meth:`state`)."""
+        return self._states()[0]
+
     def state(self) -> SiegeState:
         """The state as measured (with pose noise when randomization is on; cached between steps,
         so the arrays must not be modified). Capture, collisions and the reward use the true state.
