@@ -26,6 +26,7 @@ from siege_mj import algorithms
 from siege_mj.cli import main
 from siege_mj.config import config_to_toml, load_train_config
 from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES, SHIPPED_POLICIES
+from siege_mj.task import suite
 from siege_mj.training.registry import is_team_algorithm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,13 +36,14 @@ BIG_SEED = "1180591620717411303424"  # 2**70: seeds of any size are reduced, not
 
 
 def readme_commands() -> set[str]:
-    """The commands of the README's table: ``NAME`` or ``NAME --flag`` where one command has two
-    rows (``bench`` and ``bench --runs``)."""
+    """The commands of the README's table: ``NAME`` or ``NAME --flag`` where one command has
+    several rows (``bench``, ``bench --runs`` and ``bench --suite``)."""
     found = set()
     for line in README.read_text().splitlines():
         match = re.match(r"\| `siege-mj (\w+)((?: --\w[\w-]*)?)", line)
         if match:
-            found.add(match.group(1) + (match.group(2) if match.group(2) == " --runs" else ""))
+            flag = match.group(2) if match.group(2) in (" --runs", " --suite") else ""
+            found.add(match.group(1) + flag)
     return found
 
 
@@ -84,6 +86,7 @@ SMOKE = {
     "tasks": "test_suite.py::test_tasks_lists_every_named_task_with_its_gym_id",
     "sweep": SWEEP_TEST,
     "bench --runs": SWEEP_TEST,
+    "bench --suite": f"{HERE}::test_bench_suite",
 }
 
 
@@ -211,3 +214,15 @@ def test_perf_quick(tmp_path):
     )
     rows = {row["what"] for row in json.loads((tmp_path / "perf.json").read_text())["rows"]}
     assert {f"training {name}" for name in algorithms.names()} <= rows
+
+
+def test_bench_suite(tmp_path, monkeypatch, capsys):
+    here = {"cwd": tmp_path, "monkeypatch": monkeypatch, "capsys": capsys}
+    siege_mj_here(
+        "bench", "--suite", "hard", "--episodes", "2", "--backend", "kinematic", "--out", "sc",
+        "--no-progress", **here,
+    )  # fmt: skip
+    card = json.loads((tmp_path / "sc" / "scorecard.json").read_text())
+    assert list(card["tasks"]) == suite.names("hard")
+    assert "planner" in card["policies"] and card["leaderboard"][0]["tasks"] >= 1
+    assert (tmp_path / "sc" / "index.html").stat().st_size > 0

@@ -248,3 +248,33 @@ def test_the_planner_reads_the_true_poses_the_others_the_measured_ones():
     same = evaluate("traditional_team", clean, "kinematic", range(3), progress=False)
     # the noise changes nothing the planner reads: traditional_team's episodes without noise
     assert true.per_episode == same.per_episode
+
+
+def test_the_scorecards_statistics():
+    from siege_mj.evaluation.aggregate import interquartile_mean
+    from siege_mj.reporting.scorecard import aggregate, probability_of_improvement
+
+    perfect = aggregate([[True] * 5, [True] * 3])
+    assert perfect["mean"] == perfect["iqm"] == 1.0 and perfect["mean_ci95"] == [1.0, 1.0]
+    episodes = [[True, False, False, False], [True, True, False, False], [True] * 4, [False] * 4]
+    rates = [0.25, 0.5, 1.0, 0.0]
+    summary = aggregate(episodes)
+    assert summary["tasks"] == 4 and summary["mean"] == pytest.approx(np.mean(rates))
+    assert summary["iqm"] == interquartile_mean(np.array(rates))
+    assert summary["mean_ci95"][0] < summary["mean"] < summary["mean_ci95"][1]
+    assert aggregate(episodes) == summary  # seeded
+    # per task 1/2 + (x - y)/2: a sure capture against a sure failure is 1, equal rates 1/2
+    assert probability_of_improvement([1.0, 0.5], [0.0, 0.5]) == 0.75
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--task", "Random3"], "leave out --task"),
+        (["--seed", "3"], "leave out --seed"),
+        (["--randomize"], "leave out --randomize"),
+    ],
+)
+def test_bench_suite_refuses_what_would_change_its_tasks(extra, message, capsys):
+    assert main(["bench", "--suite", "hard", "--out", "/nonexistent/x", *extra]) == 2
+    assert message in capsys.readouterr().err

@@ -42,16 +42,27 @@ def add_parser(subparsers: Any) -> None:
         "(default: traditional plus every shipped policy)",
     )
     p.add_argument(
-        "--episodes", type=episodes, default=100, metavar="N", help="episodes (default 100)"
+        "--episodes",
+        type=episodes,
+        metavar="N",
+        help="episodes (default 100; with --suite, every test seed of each task)",
     )
-    p.add_argument(
-        "--seed", type=seed, default=0, metavar="S", help="first episode seed (default 0)"
-    )
+    p.add_argument("--seed", type=seed, metavar="S", help="first episode seed (default 0)")
     add_task_options(p, scenarios_help="start conditions (default: the --config's, else random)")
     p.add_argument(
         "--runs",
         metavar="SWEEP_DIR",
         help="aggregate the finished trials of a sweep (the --out folder of siege-mj sweep)",
+    )
+    p.add_argument(
+        "--suite",
+        choices=("classic", "physics", "hard", "all"),
+        help="play every task of this tier of the suite (siege-mj tasks), each on its own test "
+        "seeds (--episodes: at most that many of them), and write one scorecard: per task the "
+        "bench's metrics, across tasks each policy's IQM and mean success with intervals, "
+        "performance profiles and probabilities of improvement (DIR/scorecard.json, "
+        "scorecard.md, index.html; default DIR reports/scorecard); the hard tasks' witnesses join "
+        "the default policies",
     )
     p.add_argument(
         "--out",
@@ -83,6 +94,9 @@ def run(args: argparse.Namespace) -> None:
     if args.runs is not None:
         run_aggregate(args)
         return
+    if args.suite is not None:
+        run_suite(args)
+        return
     from siege_mj.reporting.bench import run_bench
     from siege_mj.reporting.video import run_rendering_command
 
@@ -92,8 +106,8 @@ def run(args: argparse.Namespace) -> None:
         lambda: run_bench(
             args.out or "reports/bench",
             algos=None if args.algos is None else comma_list(args.algos),
-            episodes=args.episodes,
-            seed=args.seed,
+            episodes=100 if args.episodes is None else args.episodes,
+            seed=0 if args.seed is None else args.seed,
             task_config=task,
             backend=args.backend,
             params_file=args.params,
@@ -128,3 +142,34 @@ def run_aggregate(args: argparse.Namespace) -> None:
         write_runs_report(args.runs, out, command)
     except RunsError as err:
         raise UsageError(str(err)) from None
+
+
+def run_suite(args: argparse.Namespace) -> None:
+    """``--suite``: every task of a tier, one scorecard (siege_mj/reporting/scorecard.py)."""
+    from siege_mj.cli.args import UsageError
+    from siege_mj.reporting.scorecard import run_scorecard
+
+    given = {
+        "--task": args.task,
+        "--config": args.config,
+        "--scenarios": args.scenarios,
+        "--params": args.params,
+        "--randomize": args.randomize or None,
+        "--gap": args.gap or None,
+        "--seed": args.seed,
+    }
+    for option, value in given.items():
+        if value is not None:
+            raise UsageError(
+                f"--suite plays each task as the suite defines it, on its own test seeds: "
+                f"leave out {option}"
+            )
+    run_scorecard(
+        args.out or "reports/scorecard",
+        args.suite,
+        algos=None if args.algos is None else comma_list(args.algos),
+        episodes=args.episodes,
+        backend=args.backend,
+        progress=not args.no_progress,
+        trust=args.trust,
+    )
