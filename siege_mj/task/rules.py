@@ -108,13 +108,10 @@ def observation_params(kind: str) -> np.ndarray:
     return p
 
 
-_jit, _wrap = jit, wrap
-
-
 # -- capture geometry ------------------------------------------------------------------------
 
 
-@_jit
+@jit
 def _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order) -> bool:
     """World w's distances, bearings, neighbour angles, pair distances and pair angles into the
     output rows; returns whether the target is strictly inside the pursuers' polygon."""
@@ -145,7 +142,7 @@ def _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order) ->
             pair_d[w, k] = math.hypot(
                 pursuers[w, i, 0] - pursuers[w, j, 0], pursuers[w, i, 1] - pursuers[w, j, 1]
             )
-            pair_a[w, k] = abs(_wrap(bear[w, j] - bear[w, i]))
+            pair_a[w, k] = abs(wrap(bear[w, j] - bear[w, i]))
             k += 1
     inside = n >= 3
     for i in range(n):
@@ -154,7 +151,7 @@ def _geometry(target, pursuers, w, dist, bear, angles, pair_d, pair_a, order) ->
     return inside
 
 
-@_jit
+@jit
 def encircled_row(angles, inside, angle_tol_deg) -> bool:
     """Every neighbour angle of (n,) ``angles`` within 360°/n ± ``angle_tol_deg`` (inclusive), and
     the target inside the polygon: the capture formation."""
@@ -168,7 +165,7 @@ def encircled_row(angles, inside, angle_tol_deg) -> bool:
     return True
 
 
-@_jit
+@jit
 def in_band_row(distances, d_min, d_max) -> bool:
     """Every distance of (n,) ``distances`` strictly inside (d_min, d_max): eq. (2)'s band."""
     for d in distances:  # noqa: SIM110
@@ -177,7 +174,7 @@ def in_band_row(distances, d_min, d_max) -> bool:
     return True
 
 
-@_jit
+@jit
 def _capture_flags(params, geometry, w) -> None:
     """World w's encircled and captured-now flags from its geometry."""
     dist, _, angles, _, _, inside, encircled, captured_now = geometry
@@ -188,7 +185,7 @@ def _capture_flags(params, geometry, w) -> None:
 # -- reward ----------------------------------------------------------------------------------
 
 
-@_jit
+@jit
 def _distance_reward(d: float, d_min: float, d_max: float) -> float:
     """R_Pi of eq. (13), typos fixed (docs/design.md): ≤ 0 outside the band, a small bump inside."""
     if d <= d_min:
@@ -198,7 +195,7 @@ def _distance_reward(d: float, d_min: float, d_max: float) -> float:
     return -(math.exp(d - d_max) - 1.0)
 
 
-@_jit
+@jit
 def _angle_reward(theta: float, low: float, high: float) -> float:
     """R_angle_i of eq. (14): 1 inside [low, high], minus the squared excess outside."""
     if theta < low:
@@ -208,7 +205,7 @@ def _angle_reward(theta: float, low: float, high: float) -> float:
     return 1.0
 
 
-@_jit
+@jit
 def _paper_parts(params, dist, angles, w, r_distance, r_angle) -> None:
     """(R_Pi, R_angle_i) per pursuer; the ideal neighbour angle is 360°/n ± the tolerance."""
     n = dist.shape[1]
@@ -222,7 +219,7 @@ def _paper_parts(params, dist, angles, w, r_distance, r_angle) -> None:
         r_angle[i] = _angle_reward(a, low, high)
 
 
-@_jit
+@jit
 def _dense(params, dist, angles, w, out, r_distance, r_angle) -> None:
     """The paper's dense individual reward per pursuer, 0.6 R_Pi + 0.4 R_angle_i (Φ of shaped)."""
     _paper_parts(params, dist, angles, w, r_distance, r_angle)
@@ -230,7 +227,7 @@ def _dense(params, dist, angles, w, out, r_distance, r_angle) -> None:
         out[w, i] = params[DISTANCE_WEIGHT] * r_distance[i] + params[ANGLE_WEIGHT] * r_angle[i]
 
 
-@_jit
+@jit
 def _reward(
     params,
     dist,
@@ -307,7 +304,7 @@ def _reward(
     return reward
 
 
-@_jit
+@jit
 def _involved_in_collision(dist, pair_d, w, collision_m, involved) -> None:
     """Flag into ``involved`` (n,) the pursuers of world w within ``collision_m`` of the target or
     of a teammate (pairs in :func:`_geometry`'s order)."""
@@ -325,7 +322,7 @@ def _involved_in_collision(dist, pair_d, w, collision_m, involved) -> None:
 # -- kernels ---------------------------------------------------------------------------------
 
 
-@_jit
+@jit
 def begin(params, target, pursuers, worlds, previous_dense, out) -> None:
     """At the start of the episodes of ``worlds``: their geometry into ``out`` (a
     :class:`Judgement`'s arrays) and the shaped reward's first potential into ``previous_dense``."""
@@ -339,7 +336,7 @@ def begin(params, target, pursuers, worlds, previous_dense, out) -> None:
         _dense(params, dist, angles, w, previous_dense, r_distance, r_angle)
 
 
-@_jit
+@jit
 def judge(
     params,
     target,
@@ -453,7 +450,7 @@ def judge(
             )
 
 
-@_jit
+@jit
 def observe(
     params, target, pursuers, target_speed, pursuer_speeds, geometry, worlds, low, high, out
 ) -> None:
@@ -470,7 +467,7 @@ def observe(
         )
 
 
-@_jit
+@jit
 def _observe_world(
     params, target, pursuers, target_speed, pursuer_speeds, geometry, w, low, high, out
 ) -> None:
@@ -493,9 +490,9 @@ def _observe_world(
         k += 1
     if kind != 2:
         for i in range(n):
-            out[w, k] = _wrap(pursuers[w, i, 2])
+            out[w, k] = wrap(pursuers[w, i, 2])
             k += 1
-        out[w, k] = _wrap(target[w, 2])
+        out[w, k] = wrap(target[w, 2])
         k += 1
     if kind != 0:
         for i in range(n):
@@ -515,7 +512,7 @@ def _observe_world(
             out[w, k] = high[k]
 
 
-@_jit
+@jit
 def measure_geometry(target, pursuers, worlds, out) -> None:
     """The geometry of ``worlds`` into ``out`` (a :class:`Judgement`'s arrays; capture flags
     untouched): what :func:`observe` needs of measured poses."""

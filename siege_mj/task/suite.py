@@ -105,25 +105,16 @@ def _sensing(n_pursuers: int, position_noise_m: float, yaw_noise_rad: float) -> 
     """Random starts whose poses the pursuers see with noise; the physics as the defaults'.
 
     The noise comes through :class:`~siege_mj.config.RandomizationConfig`, whose physical ranges
-    are pinned to the default values (no physics is drawn) and whose latency is 0.
+    (latency included) are pinned to the default values: no physics is drawn.
     """
     p = PhysicsParams()
-    pinned = {
-        name: (float(getattr(p, name)),) * 2
-        for name in (
-            "wheel_friction",
-            "wheel_rolling_friction",
-            "actuator_kv",
-            "wheel_torque_limit_nm",
-            "vehicle_mass_kg",
-        )
+    pinned = {  # every drawn range, the latency's included, at the default value
+        f.name: (float(getattr(p, f.name)),) * 2
+        for f in dataclasses.fields(RandomizationConfig)
+        if isinstance(f.default, tuple)
     }
     randomization = RandomizationConfig(
-        enabled=True,
-        actuation_latency_s=(0.0, 0.0),
-        position_noise_m=position_noise_m,
-        yaw_noise_rad=yaw_noise_rad,
-        **pinned,
+        enabled=True, position_noise_m=position_noise_m, yaw_noise_rad=yaw_noise_rad, **pinned
     )
     return TaskConfig(scenarios="random", n_pursuers=n_pursuers, randomization=randomization)
 
