@@ -101,3 +101,19 @@ def _config(**fields):
     from siege_mj.config import EvaderConfig
 
     return EvaderConfig(strategy="gap", **fields)
+
+
+def test_a_config_file_naming_an_unknown_evader_is_refused_by_name(tmp_path, capsys):
+    from siege_mj.cli import main
+
+    config = tmp_path / "task.toml"
+    config.write_text('[task.evader]\nstrategy = "run"\n')
+    assert main(["eval", "traditional", "--config", str(config), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"{config}: [task] evader.strategy must be one of" in err and "'gap'" in err
+    train = tmp_path / "train.toml"
+    train.write_text('[train]\nalgo = "sac"\n[task.evader]\nstrategy = "run"\n')
+    out = tmp_path / "run"
+    assert main(["train", "sac", "--config", str(train), "--out", str(out)]) == 2
+    assert "evader.strategy must be one of" in capsys.readouterr().err
+    assert not out.exists()  # refused before the run folder is made
