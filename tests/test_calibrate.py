@@ -322,6 +322,38 @@ def test_a_local_search_held_at_a_bound_stops_at_its_first_design(slipping_log):
     )
 
 
+def test_a_local_search_swinging_between_two_designs_lays_each_once():
+    """A start at a torque limit of 0.41 N·m, which the wheels of the torque log (8 holds) never
+    reach: the cost is flat there, and the search swung between two designs for all its turns. In
+    the full torque log such repeats were 4,617 of the fit's 8,398 rollouts (results/calibration/
+    fits.txt: 3,781 without them, the same fits bit for bit). Each design once, and the search
+    ends on the one of the two that its turn count lands on."""
+    truth = dataclasses.replace(PhysicsParams(), wheel_torque_limit_nm=0.05)
+    problem = calibrate_module._Problem(
+        shooting.ShootingProblem(shooting.cut_segments(logged(aggressive(4, 8), truth))),
+        ["wheel_torque_limit_nm"], PhysicsParams(),
+    )  # fmt: skip
+    laid: list[bytes] = []
+    costs_at = problem.segment_costs_at
+    problem.segment_costs_at = lambda points: laid.append(points.tobytes()) or costs_at(points)
+    low, high = problem.z_bounds()
+    radius = (high - low) / (calibrate_module.GRID_POINTS[1] - 1)
+    start = np.linspace(low, high, calibrate_module.GRID_POINTS[1])[20]  # 0.41 N·m
+
+    def search(turns: int) -> tuple[bytes, bytes]:
+        laid.clear()
+        surface = calibrate_module._refine(problem, start, radius, low, high, turns)
+        return surface.center.tobytes(), surface.segment_costs.tobytes()
+
+    even, odd = search(12), search(11)
+    designs = len(laid)
+    assert len(set(laid)) == designs < 12  # each design once, then the cycle is known
+    # Without the shortcut, turn 11 and 12 lie on the two designs of the cycle, which the first
+    # `designs` turns laid last: one ending each.
+    assert even != odd
+    assert {even, odd} == {search(designs - 1), search(designs - 2)}
+
+
 @pytest.mark.slow
 def test_poses_and_commands_at_different_rates(slipping_log):
     """Poses at 5 Hz, commands at 10 Hz, interleaved: command-only and pose-only rows. Half the

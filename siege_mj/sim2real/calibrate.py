@@ -650,7 +650,20 @@ def _refine(
     n = len(z0)
     unit = _design(n)
     center, radius = z0.copy(), radius.copy()
+    # Each design is a pure function of its centre and box, and so is the next one: a search that
+    # comes back to a (centre, box) it has laid before goes round that cycle until its last turn
+    # (a start held at a bound, a period of 1; one swinging between two ends of a flat cost, 2).
+    visited: list[bytes] = []
+    surfaces: list[_Surface] = []
     for turn in range(iterations + 1):
+        state = center.tobytes() + radius.tobytes()
+        if state in visited:
+            first = visited.index(state)
+            surface = surfaces[first + (iterations - first) % (turn - first)]
+            if surface is not surfaces[-1]:  # leave the basis as that last design would have
+                problem.shooting.set_velocity_basis(problem.to_params(surface.previous))
+            return surface
+        visited.append(state)
         # Start velocities free near the centre (the residual's slip-sensitive directions).
         problem.shooting.set_velocity_basis(problem.to_params(center))
         dof = max(problem.shooting.rows - n - problem.shooting.nuisance_dof, 1)
@@ -661,12 +674,10 @@ def _refine(
         u, hessian = _polynomial_minimum(units, total)
         best = np.clip(center + u * radius, low, high)
         surface = _Surface(best, radius, units, costs, center, hessian, dof)
+        surfaces.append(surface)
         if turn == iterations:
             break
         settled = np.max(np.abs(u)) < 0.5
-        if not settled and np.array_equal(surface.center, center):
-            # Held at a bound: the next design would be this one again, to the same surface.
-            break
         center = surface.center
         if settled:
             new_radius = np.clip(REFINE_BOX_SIGMAS * surface.sigma(), radius / 4, radius)
