@@ -1,8 +1,14 @@
 """Success-rate regression tests (``pytest -m regression``): every shipped policy, loaded on the CPU
-with no network, evaluated on 100 seeded random-scenario episodes, must reach its floor in
-``baselines/regression_floors.toml``, and play each episode exactly as recorded: the n = 3 policies as
-the code did before the package layout changed (``results/layout/``), the team policies at every n
-as ``benchmarks/team_bench.py --json`` recorded them (``results/teams/episodes_mujoco.json``)."""
+with no network, evaluated on 100 seeded random-scenario episodes at n = 3 (50 at n = 4..6), must
+reach its floor in ``baselines/regression_floors.toml``, and play each episode exactly as recorded:
+the n = 3 policies as the code did before the package layout changed (``results/layout/``), the team
+policies at every n as ``benchmarks/team_bench.py --json`` recorded them
+(``results/teams/episodes_mujoco.json``, seeds 0..99).
+
+Seeds 0..49 at n = 4..6, where an episode costs up to twice as much (issue 25: `make test` within
+10 minutes): every episode is pinned exactly, so a change that moves the success rate moves some
+episode long before it crosses a floor. The first 50 recorded episodes of each team size are at
+least 0.09 above its floor (traditional_team at n = 5, team_ppo at n = 6)."""
 
 from __future__ import annotations
 
@@ -30,6 +36,7 @@ BEFORE_MOVE = json.loads((ROOT / "results" / "layout" / "bench_before_move.json"
 # Every episode of the team policies at n = 3..6 (results/teams/README.md has the command).
 TEAM_EPISODES = json.loads((ROOT / "results" / "teams" / "episodes_mujoco.json").read_text())
 EPISODES = 100
+TEAM_SIZE_EPISODES = 50  # at n = 4..6: seeds 0..49 of the recorded 100
 
 
 def recorded_episodes(name: str, n: int) -> list[dict] | None:
@@ -109,7 +116,9 @@ def test_team_size_floor(name, n, floor):
     # A shared per-agent actor is one checkpoint for every team size: each has a floor, and each
     # episode must end as recorded.
     task = TaskConfig(scenarios="random", n_pursuers=n)
-    result = evaluate(name, task, "mujoco", range(EPISODES), progress=False)
+    result = evaluate(name, task, "mujoco", range(TEAM_SIZE_EPISODES), progress=False)
     success = result.summary["success_rate"]
     assert success >= floor, f"{name} at n = {n}: success {success:.0%} < floor {floor:.0%}"
-    assert_same_episodes(f"{name} at n = {n}", result.per_episode, recorded_episodes(name, n))
+    reference = recorded_episodes(name, n)
+    assert reference is not None
+    assert_same_episodes(f"{name} at n = {n}", result.per_episode, reference[:TEAM_SIZE_EPISODES])
