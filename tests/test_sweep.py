@@ -12,11 +12,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from siege_mj.cli import main
-from siege_mj.config import ConfigError
+from siege_mj.config import ConfigError, TaskConfig
 from siege_mj.sweep.spec import load_sweep
+from siege_mj.sweep.tune import SweepError
+from siege_mj.task.scenarios import random_scenario, save_scenarios
 
 ray = pytest.importorskip("ray", reason="the [sweep] extra is not installed")
 pytest.importorskip("rliable")
@@ -51,6 +54,13 @@ ROW = '[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "BASELINES/sac.toml"\n'
         (ROW + '[grid]\n"gamma" = [0.9]\n', "must start with 'train.' or 'task.'"),
         (ROW + '[grid]\n"task.n_pursuers" = [3, 99]\n', "n_pursuers"),
         (ROW + '[eval]\nsets = { test = "missing.json" }\n', "missing.json not found"),
+        # What trains is what is recorded: the row's algorithm, which nothing may change.
+        (ROW + '[grid]\n"train.algo" = ["td3"]\n', "'train.algo' cannot be a grid or search"),
+        (ROW + 'train = { algo = "td3" }\n', "train.algo = 'td3' differs from the row's algo"),
+        # Checked when the sweep starts, not inside Ray: the team's starts, an eval set's team.
+        (ROW + '[grid]\n"task.n_pursuers" = [10]\n', "n_pursuers = 10 does not fit the built-in"),
+        (ROW + '[eval]\nsets = { test = "four.json" }\n', "[eval].sets.test on trial sac_seed0"),
+        (ROW + 'task = { scenarios = "four.json" }\n', "expected 3 pursuers, got 4"),
         ('[sweep]\nmetric = "test/reward"\n' + ROW, "expected one of test/success_rate"),
         (
             ROW + '[search]\nspace = { "train.learning_rate" = { log_uniform = [0.0, 1e-3] } }\n',
@@ -68,6 +78,10 @@ ROW = '[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "BASELINES/sac.toml"\n'
     ],
 )
 def test_bad_sweep_files_name_the_key(tmp_path: Path, text: str, message: str) -> None:
+    # Starts for 4 pursuers, beside the sweep file (a relative path is relative to the file that
+    # names it)
+    four = TaskConfig(n_pursuers=4)
+    save_scenarios(tmp_path / "four.json", [random_scenario(four, np.random.default_rng(0))])
     with pytest.raises(ConfigError, match=re_escape(message)):
         load_sweep(sweep_file(tmp_path, text))
 
@@ -136,6 +150,8 @@ def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) 
     ]
     assert all(t["status"] == "done" for t in results["trials"])
     assert all(starts(whole / "runs" / t["trial_id"]) == ["nothing"] for t in results["trials"])
+    planned = json.loads((whole / "planned_trials.json").read_text())["trials"]
+    assert sorted(planned) == sorted(t["trial_id"] for t in results["trials"])
 
     # Kill the driver once a trial has finished and another is between two checkpoints.
     driver = subprocess.Popen(
@@ -178,6 +194,7 @@ def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) 
         assert report.returncode == 0, report.stderr[-3000:]
     assert comparable(whole / "report") == comparable(killed / "report")
     aggregate = comparable(whole / "report")
+    assert aggregate["unfinished"] == []
     assert set(aggregate["groups"]) == {"sac", "td3"}
     assert len(aggregate["groups"]["sac"]["runs"]) == 2
     assert "sac vs td3" in aggregate["pairs"]["all"]
@@ -186,10 +203,30 @@ def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) 
 
 def test_resume_needs_a_sweep_and_a_fresh_start_an_empty_folder(tmp_path: Path, capsys) -> None:
     assert main(["sweep", str(TINY), "--out", str(tmp_path / "none"), "--resume"]) == 2
-    assert "holds no Tune experiment to restore" in capsys.readouterr().err
-    (tmp_path / "used" / "runs").mkdir(parents=True)
+    assert "holds no sweep to resume" in capsys.readouterr().err
+    begun = tmp_path / "used" / "runs" / "sac_seed0"
+    begun.mkdir(parents=True)
+    (begun / "config.toml").write_text("")
     assert main(["sweep", str(TINY), "--out", str(tmp_path / "used")]) == 2
     assert "already holds a sweep" in capsys.readouterr().err
+
+
+def test_a_sweep_stopped_before_tune_saved_its_state_can_resume_or_restart(tmp_path: Path) -> None:
+    """Ctrl-C between the sweep's set-up and Tune's first save: a fresh start takes the folder
+    where no trial began, and --resume starts Tune again over the run folders where some did."""
+    from siege_mj.sweep.tune import _prepare_out
+
+    spec, out, said = load_sweep(TINY), tmp_path / "out", []
+    _prepare_out(spec, out, resume=False)  # the set-up files of a start that went no further
+    (out / "tune" / spec.name).mkdir(parents=True)  # Tune's folder, no state in it
+    assert _prepare_out(spec, out, resume=False, log=said.append)[1] is False
+    (out / "runs" / "sac_seed0").mkdir(parents=True)
+    (out / "runs" / "sac_seed0" / "config.toml").write_text("")  # a trial began
+    with pytest.raises(SweepError, match="pass --resume"):
+        _prepare_out(spec, out, resume=False)
+    experiment, restore = _prepare_out(spec, out, resume=True, log=said.append)
+    assert not restore and not experiment.exists() and "starting Tune again" in said[-1]
+    assert (out / "runs" / "sac_seed0" / "config.toml").exists()  # the trial's run is kept
 
 
 @pytest.mark.waits
@@ -221,21 +258,36 @@ def test_an_optuna_search_trains_each_sample_and_names_the_best(tmp_path: Path) 
 @pytest.mark.waits
 @pytest.mark.slow
 def test_a_crashing_trial_is_retried_then_reported(tmp_path: Path) -> None:
-    (tmp_path / "bad.json").write_text("{not json")
+    """The sweep's evaluation file, valid when the sweep starts, is broken before the trial
+    evaluates: the trial fails at its evaluation, is retried from its trained run and fails again;
+    the sweep exits 2 and sweep_results.json keeps the trial's own error."""
+    starts_file = tmp_path / "starts.json"
+    save_scenarios(starts_file, [random_scenario(TaskConfig(), np.random.default_rng(0))])
     text = (
         '[sweep]\nname = "crash"\nmax_failures = 1\n[eval]\nepisodes = 2\nbackend = "kinematic"\n'
+        + f'sets = {{ test = "{starts_file}" }}\n'
         + ROW
         + 'train = { total_steps = 200, backend = "kinematic", demo_transitions = 0, '
         + "bc_pretrain_steps = 0, critic_warmup_steps = 0, bc_weight = 0.0 }\n"
-        + f'task = {{ scenarios = "{tmp_path / "bad.json"}" }}\n'
     )
     out = tmp_path / "out"
-    crashed = run_cli("sweep", str(sweep_file(tmp_path, text)), "--out", str(out))
-    assert crashed.returncode == 2
-    assert "1 of 1 trials did not finish (after 1 retries each)" in crashed.stderr
+    env = {**os.environ, "RAY_DEDUP_LOGS": "0"}
+    driver = subprocess.Popen(
+        [*CLI, "sweep", str(sweep_file(tmp_path, text)), "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (out / "planned_trials.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)  # written once the sweep's checks passed, before Ray starts
+    starts_file.write_text("{not json")
+    _, stderr = driver.communicate(timeout=600)
+    assert driver.returncode == 2, stderr[-3000:]
+    assert "1 of 1 trials did not finish (after 1 retries each)" in stderr
     results = json.loads((out / "sweep_results.json").read_text())
-    assert results["trials"][0]["status"] == "error" and results["trials"][0]["error"]
-    assert starts(out / "runs" / "sac_seed0") == ["nothing", "checkpoint"]  # the retry
+    (trial,) = results["trials"]
+    assert trial["status"] == "error"
+    assert trial["error"].startswith("ScenarioError: ") and "invalid JSON" in trial["error"]
+    assert starts(out / "runs" / "sac_seed0") == ["nothing", "trained"]  # the retry
 
 
 def fake_result(folder: Path, row: str, seed: int, success: dict[str, float]) -> None:
@@ -243,11 +295,13 @@ def fake_result(folder: Path, row: str, seed: int, success: dict[str, float]) ->
     run.mkdir(parents=True)
     sets = {
         name: {
-            "summary": {"success_rate": rate, "collision_rate": 1 - rate, "capture_time_s": 8.0},
+            "scenarios": "random",
+            "summary": {"episodes": 100, "success_rate": rate, "collision_rate": 1 - rate,
+                        "capture_time_s": 8.0},
             "per_episode": [],
         }
         for name, rate in success.items()
-    }
+    }  # fmt: skip
     result = {
         "trial": {"trial_id": run.name, "row": row, "algo": "sac", "seed": seed, "overrides": {}},
         "model": "best",

@@ -27,61 +27,62 @@ from typing import Any
 import numpy as np
 
 from siege_mj.files import make_folder, save_figure, write_json_atomic
+from siege_mj.reporting.run_checks import (
+    RunsError,
+    check_result,
+    evaluated_on,
+    first_difference,
+    group_key,
+    group_names,
+    unfinished_trials,
+)
 
 RESULT_GLOB = "runs/*/result.json"
 
 
-class RunsError(ValueError):
-    """The folder holds no sweep results, or results that cannot be compared."""
-
-
-def group_name(trial: dict[str, Any]) -> str:
-    """``attn_sac``, or ``attn_sac[n_pursuers=4]`` for a grid point."""
-    overrides = trial.get("overrides") or {}
-    if not overrides:
-        return trial["row"]
-    values = ",".join(
-        f"{key.split('.')[-1]}={value:.3g}"
-        if isinstance(value, float)
-        else f"{key.split('.')[-1]}={value}"
-        for key, value in overrides.items()
-    )
-    return f"{trial['row']}[{values}]"
-
-
-def load_runs(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
-    """``{group: [result, ...]}`` (seed order) from ``SWEEP_DIR/runs/*/result.json``."""
+def load_runs(sweep_dir: str | Path) -> tuple[dict[str, list[dict[str, Any]]], list[str]]:
+    """``{group: [result, ...]}`` (seed order) from ``SWEEP_DIR/runs/*/result.json``, every file
+    checked (:mod:`siege_mj.reporting.run_checks`), and the trials that did not finish."""
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise RunsError(f"{sweep_dir}: not a folder (expected the --out folder of siege-mj sweep)")
     files = sorted(sweep_dir.glob(RESULT_GLOB))
     if not files:
         raise RunsError(f"{sweep_dir}: no finished trial ({RESULT_GLOB} matches nothing)")
-    groups: dict[str, list[dict[str, Any]]] = {}
+    results = []
     for file in files:
         try:
-            result = json.loads(file.read_text())
-            trial, sets = result["trial"], result["sets"]
-            if not sets or not all("summary" in block for block in sets.values()):
-                raise KeyError("sets")
-        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            data = json.loads(file.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise RunsError(f"{file}: not a readable JSON file ({err})") from None
+        results.append({**check_result(file, data), "file": str(file)})
+    trials: dict[tuple, str] = {}
+    for result in results:
+        trial = result["trial"]
+        key = (group_key(trial), trial["seed"])
+        if key in trials:
             raise RunsError(
-                f"{file}: not a sweep trial result ({type(err).__name__}: {err})"
-            ) from None
-        groups.setdefault(group_name(trial), []).append({**result, "file": str(file)})
-    set_names = None
-    for results in groups.values():
-        results.sort(key=lambda r: r["trial"]["seed"])
-        for result in results:
-            names = list(result["sets"])
-            if set_names is None:
-                set_names = names
-            elif names != set_names:
-                raise RunsError(
-                    f"{result['file']}: episode sets {names} differ from {set_names}: "
-                    "results of different sweeps cannot be aggregated"
-                )
-    return groups
+                f"{result['file']} and {trials[key]} hold the same trial (row {trial['row']!r}, "
+                f"grid point {dict(key[0][1]) or 'none'}, seed {trial['seed']}): one seed is one "
+                "run; remove the copy"
+            )
+        trials[key] = result["file"]
+    first = results[0]
+    for result in results[1:]:
+        if evaluated_on(result) != evaluated_on(first):
+            raise RunsError(
+                f"{result['file']} was evaluated on other episodes than {first['file']} "
+                f"({first_difference(evaluated_on(result), evaluated_on(first))}): runs evaluated "
+                "on different episodes cannot be pooled"
+            )
+    names = group_names(list(dict.fromkeys(group_key(r["trial"]) for r in results)))
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for result in results:
+        groups.setdefault(names[group_key(result["trial"])], []).append(result)
+    for members in groups.values():
+        members.sort(key=lambda r: r["trial"]["seed"])
+    finished = {Path(r["file"]).parent.name for r in results}
+    return groups, unfinished_trials(sweep_dir, finished)
 
 
 def score_matrix(results: list[dict[str, Any]], metric: str, sets: list[str]) -> np.ndarray:
@@ -117,7 +118,7 @@ def aggregate_runs(
         pairwise = functools.partial(pairwise, reps=reps)
         performance_profiles = functools.partial(performance_profiles, reps=reps)
 
-    groups = load_runs(sweep_dir)
+    groups, unfinished = load_runs(sweep_dir)
     sets = list(next(iter(groups.values()))[0]["sets"])
     names = list(groups)
     success = {g: score_matrix(groups[g], "success_rate", sets) for g in names}
@@ -126,6 +127,7 @@ def aggregate_runs(
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "sets": sets,
         "episodes_per_set": next(iter(groups.values()))[0]["eval"]["episodes"],
+        "unfinished": unfinished,
         "groups": {},
         "pairs": {},
     }
@@ -278,12 +280,26 @@ def runs_table(payload: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     return headers, rows
 
 
+def unfinished_note(payload: dict[str, Any]) -> str | None:
+    """The sentence naming the trials the aggregate leaves out, if any."""
+    missing = payload.get("unfinished") or []
+    if not missing:
+        return None
+    runs = sum(len(group["runs"]) for group in payload["groups"].values())
+    return (
+        f"Unfinished: {len(missing)} trial(s) wrote no result ({', '.join(missing)}); this "
+        f"aggregate covers the {runs} finished run(s) only (siege-mj sweep --resume finishes them)."
+    )
+
+
 def format_console(payload: dict[str, Any]) -> str:
-    """The summary and pair tables as plain text."""
+    """The summary and pair tables as plain text, after the unfinished trials if any."""
     from siege_mj.reporting.report import markdown_table
 
+    note = unfinished_note(payload)
     return "\n\n".join(
-        [markdown_table(*summary_table(payload)), markdown_table(*pairs_table(payload))]
+        ([note] if note else [])
+        + [markdown_table(*summary_table(payload)), markdown_table(*pairs_table(payload))]
     )
 
 
@@ -335,6 +351,7 @@ def runs_markdown(payload: dict[str, Any], command: str) -> str:
             [
                 "# siege-mj bench --runs",
                 INTRO.format(episodes=payload["episodes_per_set"], sets=", ".join(payload["sets"])),
+                *([f"**{unfinished_note(payload)}**"] if unfinished_note(payload) else []),
                 "## Per algorithm",
                 markdown_table(*summary_table(payload)),
                 "## Pairs",
@@ -356,6 +373,11 @@ def runs_html(payload: dict[str, Any], command: str) -> str:
     body = [
         "<h1>siege-mj bench --runs</h1>",
         f"<p>{html.escape(INTRO.format(episodes=payload['episodes_per_set'], sets=', '.join(payload['sets'])))}</p>",
+        *(
+            [f"<p><strong>{html.escape(note)}</strong></p>"]
+            if (note := unfinished_note(payload))
+            else []
+        ),
         "<h2>Per algorithm</h2>",
         html_table(*summary_table(payload)),
         "<h2>Pairs</h2>",

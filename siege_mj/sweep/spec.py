@@ -53,7 +53,7 @@ from siege_mj.config import (
     from_mapping,
     read_toml,
 )
-from siege_mj.task.scenarios import BUILTIN_SCENARIOS
+from siege_mj.task.scenarios import BUILTIN_SCENARIOS, ScenarioError, ScenarioSource
 
 SEARCH_ALGORITHMS = ("optuna",)
 # Optuna's distributions, as the sweep file spells them -> (tune function name, value count)
@@ -182,6 +182,14 @@ def _resolve(base: Path, text: str) -> str:
     return str((base / text).resolve())
 
 
+def _with_scenarios_resolved(task: dict[str, Any], base: Path) -> dict[str, Any]:
+    """``task`` with a relative scenario file made absolute against ``base``."""
+    scenarios = task.get("scenarios")
+    if isinstance(scenarios, str) and scenarios not in BUILTIN_SCENARIOS:
+        return {**task, "scenarios": _resolve(base, scenarios)}
+    return task
+
+
 def set_dotted(tables: dict[str, dict[str, Any]], key: str, value: Any, where: str) -> None:
     """``tables["train"]["lr"] = value`` for ``train.lr`` (``task.reward.kind``: nested)."""
     parts = key.split(".")
@@ -229,16 +237,31 @@ def make_trial(row: Row, seed: int, overrides: dict[str, Any], sweep_path: str) 
         raise ConfigError(
             f"{row.config}: unknown table {unknown[0]!r} (expected [train] and [task])"
         )
+    where = f"{sweep_path}: [[row]] {row.name!r}"
+    # What trains is what the results record: the row's algo, which nothing else may change.
+    if row.train.get("algo", row.algo) != row.algo:
+        raise ConfigError(
+            f"{where}: train.algo = {row.train['algo']!r} differs from the row's algo "
+            f"{row.algo!r}; set the row's algo (a row per algorithm)"
+        )
+    if "train.algo" in overrides:
+        raise ConfigError(
+            f"{sweep_path}: 'train.algo' cannot be a grid or search key (its trials would record "
+            f"the row's algo {row.algo!r}): add a [[row]] per algorithm"
+        )
+    # A relative scenario file is relative to the file that names it: the row's config file, or
+    # the sweep file for the row's task table and the grid.
+    config_task = _with_scenarios_resolved(data.get("task", {}), Path(row.config).parent)
+    sweep_dir = Path(sweep_path).parent
     tables = {
         "train": _merge(data.get("train", {}), row.train),
-        "task": _merge(data.get("task", {}), row.task),
+        "task": _merge(config_task, _with_scenarios_resolved(row.task, sweep_dir)),
     }
     tables["train"]["algo"] = row.algo
     for key, value in overrides.items():
+        if key == "task.scenarios" and isinstance(value, str):
+            value = _with_scenarios_resolved({"scenarios": value}, sweep_dir)["scenarios"]
         set_dotted(tables, key, value, sweep_path)
-    scenarios = tables["task"].get("scenarios")
-    if isinstance(scenarios, str) and scenarios not in BUILTIN_SCENARIOS:
-        tables["task"]["scenarios"] = _resolve(Path(row.config).parent, scenarios)
     trial = Trial(
         trial_id(row.name, seed, overrides),
         row.name,
@@ -249,9 +272,10 @@ def make_trial(row: Row, seed: int, overrides: dict[str, Any], sweep_path: str) 
         tables["task"],
     )
     try:
-        trial.configs()  # every value checked before Ray starts
-    except ConfigError as err:
-        raise ConfigError(f"{sweep_path}: [[row]] {row.name!r} on {row.config}: {err}") from None
+        _, task = trial.configs()  # every value checked before Ray starts
+        ScenarioSource(task)  # its starts fit its team and vehicle; a file fits its team size
+    except (ConfigError, ScenarioError) as err:
+        raise ConfigError(f"{where} on {row.config}: {err}") from None
     json.dumps(dataclasses.asdict(trial))  # Tune ships it to a worker as plain data
     return trial
 
@@ -419,17 +443,50 @@ def load_sweep(path: str | Path) -> SweepSpec:
         search,
     )
     if search is None:
-        ids = [t.trial_id for t in spec.trials()]  # resolves and checks every trial
+        trials = spec.trials()  # resolves and checks every trial
+        ids = [t.trial_id for t in trials]
         duplicate = next((i for i in ids if ids.count(i) > 1), None)
         if duplicate is not None:
             raise ConfigError(f"{where}: two trials would share the run folder {duplicate!r}")
     else:
         row = rows[0]
         # Check the space's keys and both ends of each range on a real trial configuration.
-        for key, (kind, values) in search.space.items():
-            for value in values if kind == "choice" else values[:2]:
-                make_trial(row, seeds[0], {key: value}, where)
+        trials = [
+            make_trial(row, seeds[0], {key: value}, spec.path)
+            for key, (kind, values) in search.space.items()
+            for value in (values if kind == "choice" else values[:2])
+        ]
+    _check_eval_sets(spec, trials, where)
     return spec
+
+
+def eval_task(task: TaskConfig, scenarios: str) -> TaskConfig:
+    """The trial's task on an evaluation set: its scenarios, no domain randomization (the rest,
+    n_pursuers, physics and evader included, as trained)."""
+    return dataclasses.replace(
+        task,
+        scenarios=scenarios,
+        randomization=dataclasses.replace(task.randomization, enabled=False),
+    )
+
+
+def _check_eval_sets(spec: SweepSpec, trials: list[Trial], where: str) -> None:
+    """Every evaluation set fits every trial's task (team size, vehicle), as the trial will
+    evaluate it (:func:`eval_task`)."""
+    checked: set[str] = set()
+    for trial in trials:
+        _, task = trial.configs()
+        for name, scenarios in spec.eval.sets:
+            key = json.dumps([dataclasses.asdict(task), scenarios], sort_keys=True, default=str)
+            if key in checked:
+                continue
+            checked.add(key)
+            try:
+                ScenarioSource(eval_task(task, scenarios))
+            except ScenarioError as err:
+                raise ConfigError(
+                    f"{where}: [eval].sets.{name} on trial {trial.trial_id}: {err}"
+                ) from None
 
 
 METRIC_NAMES = ("success_rate", "capture_time_s", "collision_rate")

@@ -25,23 +25,12 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from siege_mj.config import TaskConfig
 from siege_mj.files import make_folder, write_json_atomic
-from siege_mj.sweep.spec import METRIC_NAMES, EvalSpec, Trial
+from siege_mj.sweep.spec import METRIC_NAMES, EvalSpec, Trial, eval_task
 
 RESULT_FILE = "result.json"
 STARTS_FILE = "trial_starts.jsonl"
 RESULT_FORMAT = 1
-
-
-def eval_task(task: TaskConfig, scenarios: str) -> TaskConfig:
-    """The trial's task on an evaluation set: its scenarios, no domain randomization (the rest,
-    n_pursuers, physics and evader included, as trained)."""
-    return dataclasses.replace(
-        task,
-        scenarios=scenarios,
-        randomization=dataclasses.replace(task.randomization, enabled=False),
-    )
 
 
 def flat_metrics(sets: dict[str, Any]) -> dict[str, float | None]:

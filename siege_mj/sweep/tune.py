@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -38,6 +39,8 @@ from siege_mj.sweep.trial import run_trial
 
 SWEEP_FILE = "sweep.toml"
 RESULTS_FILE = "sweep_results.json"
+# The trials a sweep is to run, written when it starts: what `bench --runs` names as unfinished.
+PLANNED_FILE = "planned_trials.json"
 
 
 class SweepError(RuntimeError):
@@ -143,6 +146,13 @@ def check_reachable(address: str, timeout_s: float = 5.0) -> None:
         ) from None
 
 
+def _too_many_cpus(spec: SweepSpec, cpus: float, where: str) -> str:
+    return (
+        f"{spec.path}: [sweep].cpus_per_trial = {spec.cpus_per_trial:g}, but {where} has "
+        f"{cpus:g} CPUs: no trial could ever start; ask for at most {cpus:g}"
+    )
+
+
 def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
     import ray
 
@@ -170,45 +180,75 @@ def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
         log(f"local Ray: {ray.cluster_resources().get('CPU', 0):g} CPUs")
 
 
-def _prepare_out(spec: SweepSpec, out: Path, resume: bool) -> Path:
-    """``OUT/sweep.toml``: written on a fresh start, compared on --resume."""
+def _prepare_out(
+    spec: SweepSpec, out: Path, resume: bool, log: Callable[[str], None] = print
+) -> tuple[Path, bool]:
+    """``OUT/sweep.toml`` (written on a fresh start, compared on --resume), and whether Tune's
+    experiment is restored.
+
+    A sweep stopped at any moment can go on: with its Tune state restored, or, where Tune had not
+    saved one yet, as a new Tune experiment over the same run folders (a trial reads back its
+    result or continues from its checkpoint, siege_mj/sweep/trial.py). A folder where no trial began
+    takes a fresh start too.
+    """
     from ray import tune
 
     experiment = out / "tune" / spec.name
     copy = out / SWEEP_FILE
     text = Path(spec.path).read_text()
+    restorable = tune.Tuner.can_restore(str(experiment))
+    began = any(p.is_dir() and any(p.iterdir()) for p in (out / "runs").glob("*"))
     if resume:
-        if not tune.Tuner.can_restore(str(experiment)):
+        if not (restorable or began or copy.exists()):
             raise SweepError(
-                f"--resume: {experiment} holds no Tune experiment to restore "
-                "(start the sweep without --resume)"
+                f"--resume: {out} holds no sweep to resume (start the sweep without --resume)"
             )
         if copy.exists() and copy.read_text() != text:
             raise SweepError(
                 f"--resume: {spec.path} differs from the file the sweep in {out} ran ({copy}); "
                 "resume with that file, or start the changed sweep with a new --out"
             )
-    elif experiment.exists() or (out / "runs").exists():
+        if not restorable:
+            log(
+                f"{experiment} holds no Tune state (the sweep stopped before Tune saved one): "
+                "starting Tune again over the same run folders"
+            )
+    elif restorable or began:
         raise SweepError(
             f"{out} already holds a sweep: pass --resume to finish it, or choose a new --out"
         )
+    if not restorable and experiment.exists():
+        shutil.rmtree(experiment)  # Tune's partial files of a start it never saved
     make_folder(out)
     copy.write_text(text)
-    return experiment
+    planned: dict[str, Any] = (
+        {"trials": [trial.trial_id for trial in spec.trials()]}
+        if spec.search is None
+        else {"samples": spec.search.num_samples}
+    )
+    write_json_atomic(out / PLANNED_FILE, planned)
+    return experiment, restorable
+
+
+def _trial_error(error: BaseException) -> str:
+    """The trial's own error, not the Ray task banner around it (a RayTaskError's cause)."""
+    cause = getattr(error, "cause", None) or error
+    lines = str(cause).strip().splitlines() or [""]
+    return f"{type(cause).__name__}: {lines[0]}"[:500]
 
 
 def _trial_rows(results: Any) -> list[dict[str, Any]]:
     rows = []
     for result in results:
         config = result.config or {}
-        error = None if result.error is None else f"{type(result.error).__name__}: {result.error}"
+        error = None if result.error is None else _trial_error(result.error)
         metrics = result.metrics or {}
         rows.append(
             {
                 # Tune's own "trial_id" key would shadow ours: the trainables report "run".
                 "trial_id": metrics.get("run") or config.get("trial", {}).get("trial_id"),
                 "status": "error" if error else "done" if metrics else "unfinished",
-                "error": error.splitlines()[0][:500] if error else None,
+                "error": error,
                 "metrics": {
                     k: None if isinstance(v, float) and math.isnan(v) else v
                     for k, v in metrics.items()
@@ -237,8 +277,10 @@ def run_sweep(
 
     if address:
         check_reachable(address)
+    elif spec.cpus_per_trial > (os.cpu_count() or 1):
+        raise SweepError(_too_many_cpus(spec, os.cpu_count() or 1, "this machine"))
     out = Path(out_dir).resolve()
-    experiment = _prepare_out(spec, out, resume)
+    experiment, restore = _prepare_out(spec, out, resume, log)
     runs_dir = str(make_folder(out / "runs"))
     function = grid_trainable if spec.search is None else search_trainable
     trainable = tune.with_resources(
@@ -250,7 +292,10 @@ def run_sweep(
     started = time.perf_counter()
     _init_ray(address, log)
     try:
-        if resume:
+        cluster_cpus = ray.cluster_resources().get("CPU", 0)
+        if spec.cpus_per_trial > cluster_cpus:
+            raise SweepError(_too_many_cpus(spec, cluster_cpus, f"the cluster at {address}"))
+        if restore:
             tuner = tune.Tuner.restore(str(experiment), trainable=trainable, resume_errored=True)
         else:
             search_alg = None
