@@ -245,8 +245,14 @@ def test_cli_writes_params_that_replay_accepts(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_friction_and_torque_are_fitted_jointly_with_their_correlation():
+    """The joint fit's grid, starts, local searches and correlation, with local searches of at most
+    5 designs (12 by default): 11,628 rollouts instead of 17,892, both values within 1.4 % (a
+    one-off run; the default search's joint fits are benchmarks/calibration_fits.py's and
+    calibration_recovery.py's)."""
     truth = with_friction(0.3, wheel_torque_limit_nm=0.05)
-    result = calibrate(logged(aggressive(1), truth), ["wheel_friction", "wheel_torque_limit_nm"])
+    result = calibrate(
+        logged(aggressive(1), truth), ["wheel_friction", "wheel_torque_limit_nm"], max_iter=4
+    )
     values = {f.name: f.value for f in result.fits}
     assert values["wheel_friction"] == pytest.approx(0.3, rel=0.1)
     assert values["wheel_torque_limit_nm"] == pytest.approx(0.05, rel=0.1)

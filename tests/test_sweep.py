@@ -189,9 +189,8 @@ def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) 
     # by the seconds it needed) found its training or its result done.
     assert set(starts(runs / midway[0])[1:]) & {"checkpoint", "trained", "result"}
 
-    for folder in (whole, killed):
-        report = run_cli("bench", "--runs", str(folder))
-        assert report.returncode == 0, report.stderr[-3000:]
+    for folder in (whole, killed):  # the CLI's own entry point, in this process
+        assert main(["bench", "--runs", str(folder)]) == 0
     assert comparable(whole / "report") == comparable(killed / "report")
     aggregate = comparable(whole / "report")
     assert aggregate["unfinished"] == []
