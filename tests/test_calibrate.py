@@ -184,6 +184,16 @@ def test_friction_of_a_log_that_never_slips_is_not_identifiable():
     (fit,) = result.fits
     assert_clearly_not_identifiable(fit)
     assert result.physics.wheel_friction == PhysicsParams().wheel_friction  # kept, not written
+    assert "WARNING" not in result.summary()
+
+
+def test_a_fit_at_a_step_coarser_than_validated_is_flagged():
+    """At a 10 ms step an excite log with friction 0.45 fitted 0.39, 13 % off, and reported it
+    identified (docs/decisions.md): the report says the step was never validated."""
+    coarse = dataclasses.replace(PhysicsParams(), timestep_s=0.01)
+    truth = dataclasses.replace(coarse, wheel_friction=0.6)
+    result = calibrate(logged(gentle(6.0), truth), ["wheel_friction"], initial=coarse)
+    assert "physics.timestep_s = 0.01 s is coarser than the 0.005 s" in result.summary()
 
 
 @pytest.mark.slow

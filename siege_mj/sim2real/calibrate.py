@@ -102,6 +102,8 @@ BORDERLINE_NOTE = "borderline: within 20 % of a threshold"
 MIN_ROWS_PER_VEHICLE = 10
 GRID_POINTS = {1: 25, 2: 9}  # log-spaced grid points per parameter; coordinate scans beyond 2
 SCAN_POINTS = 9
+# The step of the recovery sweep (results/calibration/recovery.txt) and of the tests: the default.
+VALIDATED_TIMESTEP_S = PhysicsParams().timestep_s
 MULTI_STARTS = 3  # local searches from the best grid point and the grid's next local minima
 BOOTSTRAP_RESAMPLES = 400
 REFINE_BOX_SIGMAS = 6.0  # the local search's box shrinks to ±6 sigma of the cost's curvature
@@ -255,6 +257,13 @@ class CalibrationResult:
             )
         if self.poor_fit_borderline:
             out.write(f"the poor-fit verdict is {BORDERLINE_NOTE} ({POOR_FIT_RATIO:g}x)\n")
+        if self.physics.timestep_s > VALIDATED_TIMESTEP_S:
+            out.write(
+                f"WARNING: physics.timestep_s = {self.physics.timestep_s:g} s is coarser than the "
+                f"{VALIDATED_TIMESTEP_S:g} s this calibrator was validated at: at 0.01 s a 20 s "
+                "excite log with friction 0.45 fitted 0.39 and reported it identified "
+                "(docs/decisions.md). Check the fit at the finer step.\n"
+            )
         return out.getvalue()
 
 
