@@ -336,6 +336,16 @@ def test_the_aggregate_is_rliables_and_marks_a_single_run(tmp_path: Path) -> Non
     assert ONE_RUN not in text.splitlines()[2]  # a's row (4 runs) has intervals
 
 
+def test_more_cpus_per_trial_than_the_machine_has_is_refused_before_ray(tmp_path, capsys):
+    text = TINY.read_text().replace("cpus_per_trial = 1", "cpus_per_trial = 1024")
+    path = tmp_path / "tiny.toml"
+    path.write_text(text.replace('config = "../', f'config = "{ROOT / "baselines"}/'))
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "cpus_per_trial = 1024" in err and "no trial could ever start" in err
+    assert not (tmp_path / "o").exists()
+
+
 def test_an_address_where_nothing_listens_fails_at_once(tmp_path: Path, capsys) -> None:
     out = ["--out", str(tmp_path / "o")]
     assert main(["sweep", str(TINY), "--address", "127.0.0.1:1", *out]) == 2
