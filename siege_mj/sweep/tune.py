@@ -4,6 +4,7 @@ function trainable with its CPU share as resources.
 The output folder::
 
     OUT/sweep.toml          the sweep file as run (a resume must run the same text)
+    OUT/planned_trials.json the trials it is to run (``bench --runs`` names those without a result)
     OUT/tune/NAME/          Tune's experiment state: what ``--resume`` restores
     OUT/runs/TRIAL_ID/      each trial's run folder and result.json (siege_mj/sweep/trial.py)
     OUT/sweep_results.json  every trial's status, error and metrics, written when the sweep ends
@@ -12,7 +13,8 @@ Resuming is two-level: Tune's experiment checkpoint says which trials finished (
 again) and which were pending, running or crashed (they are started again); a restarted trial's
 function continues its training run from that run's newest checkpoint, so no finished step is lost
 and the result equals an uninterrupted trial's bit for bit (training is deterministic per seed on
-one CPU thread).
+one CPU thread). Stopped before Tune saved its state, a sweep resumes as a new Tune experiment
+over the same run folders, which the trial functions continue in the same way.
 """
 
 from __future__ import annotations
