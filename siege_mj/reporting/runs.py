@@ -56,29 +56,29 @@ def load_runs(sweep_dir: str | Path) -> tuple[dict[str, list[dict[str, Any]]], l
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
             raise RunsError(f"{file}: not a readable JSON file ({err})") from None
         results.append({**check_result(file, data), "file": str(file)})
+    keys = [group_key(r["trial"]) for r in results]
     trials: dict[tuple, str] = {}
-    for result in results:
+    for key, result in zip(keys, results, strict=True):
         trial = result["trial"]
-        key = (group_key(trial), trial["seed"])
-        if key in trials:
+        if (key, trial["seed"]) in trials:
             raise RunsError(
-                f"{result['file']} and {trials[key]} hold the same trial (row {trial['row']!r}, "
-                f"grid point {dict(key[0][1]) or 'none'}, seed {trial['seed']}): one seed is one "
-                "run; remove the copy"
+                f"{result['file']} and {trials[key, trial['seed']]} hold the same trial (row "
+                f"{trial['row']!r}, grid point {dict(key[1]) or 'none'}, seed {trial['seed']}): "
+                "one seed is one run; remove the copy"
             )
-        trials[key] = result["file"]
-    first = results[0]
+        trials[key, trial["seed"]] = result["file"]
+    reference = evaluated_on(results[0])
     for result in results[1:]:
-        if evaluated_on(result) != evaluated_on(first):
+        if evaluated_on(result) != reference:
             raise RunsError(
-                f"{result['file']} was evaluated on other episodes than {first['file']} "
-                f"({first_difference(evaluated_on(result), evaluated_on(first))}): runs evaluated "
+                f"{result['file']} was evaluated on other episodes than {results[0]['file']} "
+                f"({first_difference(evaluated_on(result), reference)}): runs evaluated "
                 "on different episodes cannot be pooled"
             )
-    names = group_names(list(dict.fromkeys(group_key(r["trial"]) for r in results)))
+    names = group_names(list(dict.fromkeys(keys)))
     groups: dict[str, list[dict[str, Any]]] = {}
-    for result in results:
-        groups.setdefault(names[group_key(result["trial"])], []).append(result)
+    for key, result in zip(keys, results, strict=True):
+        groups.setdefault(names[key], []).append(result)
     for members in groups.values():
         members.sort(key=lambda r: r["trial"]["seed"])
     finished = {Path(r["file"]).parent.name for r in results}

@@ -182,12 +182,20 @@ def _resolve(base: Path, text: str) -> str:
     return str((base / text).resolve())
 
 
-def _with_scenarios_resolved(task: dict[str, Any], base: Path) -> dict[str, Any]:
-    """``task`` with a relative scenario file made absolute against ``base``."""
-    scenarios = task.get("scenarios")
+def _scenario_path(scenarios: Any, base: Path) -> Any:
+    """A relative scenario file made absolute against ``base``; anything else as it is."""
     if isinstance(scenarios, str) and scenarios not in BUILTIN_SCENARIOS:
-        return {**task, "scenarios": _resolve(base, scenarios)}
-    return task
+        return _resolve(base, scenarios)
+    return scenarios
+
+
+def _with_scenarios_resolved(task: dict[str, Any], base: Path) -> dict[str, Any]:
+    """``task`` with its scenario file (if relative) made absolute against ``base``."""
+    return (
+        {**task, "scenarios": _scenario_path(task["scenarios"], base)}
+        if "scenarios" in task
+        else task
+    )
 
 
 def set_dotted(tables: dict[str, dict[str, Any]], key: str, value: Any, where: str) -> None:
@@ -259,8 +267,8 @@ def make_trial(row: Row, seed: int, overrides: dict[str, Any], sweep_path: str) 
     }
     tables["train"]["algo"] = row.algo
     for key, value in overrides.items():
-        if key == "task.scenarios" and isinstance(value, str):
-            value = _with_scenarios_resolved({"scenarios": value}, sweep_dir)["scenarios"]
+        if key == "task.scenarios":
+            value = _scenario_path(value, sweep_dir)
         set_dotted(tables, key, value, sweep_path)
     trial = Trial(
         trial_id(row.name, seed, overrides),
