@@ -97,6 +97,16 @@ def check_choice(table: str, name: str, value: object, choices: tuple[str, ...])
         raise ConfigError(f"{table}.{name} must be one of {choices}, got {value!r}")
 
 
+def check_component_name(table: str, name: str, value: object, component: str) -> None:
+    """Raise :class:`ConfigError` unless ``value`` can name a registered component (an
+    identifier); whether one is registered under it is checked as a task is built
+    (``siege_mj.task.components``), since the registries live above this module."""
+    if not (isinstance(value, str) and value.isidentifier()):
+        raise ConfigError(
+            f"{table}.{name} must be the name of a registered {component}, got {value!r}"
+        )
+
+
 def _length(high: float, why: str) -> Bound:
     """A length in (0, high] m."""
     return Bound(0.0, high, why, "m", low_open=True)
@@ -492,10 +502,7 @@ class EvaderConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "evader", EVADER_BOUNDS)
-        if not isinstance(self.strategy, str) or not self.strategy.isidentifier():
-            raise ConfigError(
-                f"evader.strategy must be the name of a registered evader, got {self.strategy!r}"
-            )
+        check_component_name("evader", "strategy", self.strategy, "evader")
         if not self.endpoint_reached_m < self.endpoint_distance_m:
             # otherwise the target starts within reach of its endpoint: "escaped" at step 1
             raise ConfigError(
@@ -509,7 +516,6 @@ class EvaderConfig:
             )
 
 
-REWARD_KINDS = ("paper", "shaped", "traditional")
 ANGLE_UNITS = ("radians", "degrees")
 # Who of a team bears the collision penalty in the per-agent rewards (docs/decisions.md).
 COLLISION_CREDITS = ("team", "involved")
@@ -549,7 +555,7 @@ class RewardConfig:
     way.
     """
 
-    kind: str = "paper"
+    kind: str = "paper"  # a registered reward (siege_mj/task/rewards), checked as a task is built
     angle_unit: str = "radians"
     distance_weight: float = 0.6
     angle_weight: float = 0.4
@@ -562,12 +568,9 @@ class RewardConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "reward", REWARD_BOUNDS)
-        check_choice("reward", "kind", self.kind, REWARD_KINDS)
+        check_component_name("reward", "kind", self.kind, "reward")
         check_choice("reward", "angle_unit", self.angle_unit, ANGLE_UNITS)
         check_choice("reward", "collision_credit", self.collision_credit, COLLISION_CREDITS)
-
-
-OBSERVATIONS = ("paper", "paper_bearing", "relative")
 
 
 RANDOMIZATION_BOUNDS = {
@@ -640,7 +643,7 @@ class TaskConfig:
     collision_distance_m: float = 0.232
     too_far_distance_m: float = 2.0
     scenarios: str = "random"  # "paper", "random", "wide" or a path to a JSON scenario file
-    observation: str = "paper"
+    observation: str = "paper"  # a registered observation (siege_mj/task/observations)
     capture: CaptureConfig = CaptureConfig()
     evader: EvaderConfig = EvaderConfig()
     reward: RewardConfig = RewardConfig()
@@ -650,7 +653,7 @@ class TaskConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "task", TASK_BOUNDS)
-        check_choice("task", "observation", self.observation, OBSERVATIONS)
+        check_component_name("task", "observation", self.observation, "observation")
         check_vehicle_mass([self.physics.vehicle_mass_kg], self.vehicle)
         if self.randomization.enabled:
             check_vehicle_mass(

@@ -1,5 +1,6 @@
-"""Task components: an evader is one module and one registry entry (siege_mj/task/evaders), picked
-by name from a task config, with its own kernel and parameters."""
+"""Task components: an evader, a reward, an observation or a start distribution is one module and
+one registry entry (siege_mj/task/evaders, rewards, observations, scenarios), picked by name from a
+task config, with its own kernel and parameters."""
 
 from __future__ import annotations
 
@@ -117,3 +118,183 @@ def test_a_config_file_naming_an_unknown_evader_is_refused_by_name(tmp_path, cap
     assert main(["train", "sac", "--config", str(train), "--out", str(out)]) == 2
     assert "evader.strategy must be one of" in capsys.readouterr().err
     assert not out.exists()  # refused before the run folder is made
+
+
+CLOSING = '''
+"""A reward for closing in: minus the closest pursuer's distance, shared by the team."""
+import numba
+
+from siege_mj.task.rewards import Reward, register
+from siege_mj.task.rewards.events import cooperative_events, event_params, finish
+
+
+@numba.njit
+def step(params, geometry, events, involved, terminal, active, potential, reward, terms, weights,
+         individual, cooperative):
+    dist = geometry[0]
+    for w in range(dist.shape[0]):
+        if active[w]:
+            coop = cooperative_events(params, events, w)
+            closest = dist[w].min()
+            individual[w, :] = 0.0
+            terms[w, 0], weights[w, 0] = closest, params[4]
+            finish(params, events, involved, w, 1, coop + params[4] * closest, reward, terms,
+                   weights, individual, cooperative)
+
+
+register(Reward("closing", "the closest distance", ("closest",),
+                lambda task: [*event_params(task), -2.0], step))
+'''
+
+DISTANCES = '''
+"""An observation of the pursuers' distances to the target only."""
+import numba
+
+from siege_mj.task.observations import Observation, register
+
+
+@numba.njit
+def kernel(params, target, pursuers, target_speed, pursuer_speeds, geometry, worlds, low, high, out):
+    for w in worlds:
+        for i in range(pursuers.shape[1]):
+            out[w, i] = min(geometry[0][w, i] * params[0], high[i])
+
+
+register(Observation("distances_cm", "distances in cm", lambda n: {"distances_cm": (n,)},
+                     lambda n: ([0.0] * n, [1000.0] * n), kernel, lambda task: [100.0]))
+'''
+
+LINE = '''
+"""Starts with the pursuers on a line south of the target."""
+import numpy as np
+
+from siege_mj.task.scenarios import Scenario, StartDistribution, default_endpoint, register
+
+
+def draw(task, rng):
+    x = rng.uniform(-0.2, 0.2)
+    pursuers = np.array([[x + 0.5 * i, -0.8, np.pi / 2] for i in range(task.n_pursuers)])
+    target = np.array([x, 0.0, np.pi / 2])
+    endpoint = default_endpoint(target[:2], pursuers[:, :2], task.evader.endpoint_distance_m)
+    return Scenario(target=target, pursuers=pursuers, endpoint=endpoint)
+
+
+register(StartDistribution("line", "pursuers on a line", draw))
+'''
+
+
+def _plugin(tmp_path, monkeypatch, name, source, registry):
+    (tmp_path / f"{name}_plugin.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module(f"{name}_plugin")
+    yield name
+    registry.unregister(name)
+    sys.modules.pop(f"{name}_plugin")
+
+
+@pytest.fixture
+def closing(tmp_path, monkeypatch):
+    from siege_mj.task import rewards
+
+    yield from _plugin(tmp_path, monkeypatch, "closing", CLOSING, rewards)
+
+
+@pytest.fixture
+def distances_cm(tmp_path, monkeypatch):
+    from siege_mj.task import observations
+
+    yield from _plugin(tmp_path, monkeypatch, "distances_cm", DISTANCES, observations)
+
+
+@pytest.fixture
+def line(tmp_path, monkeypatch):
+    from siege_mj.task import scenarios
+
+    yield from _plugin(tmp_path, monkeypatch, "line", LINE, scenarios)
+
+
+def test_a_reward_is_one_module_and_a_registry_entry(closing):
+    from pettingzoo.test import parallel_api_test
+
+    from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
+
+    env = gym.make("siege_mj/SiegeKinematic-v1", reward={"kind": closing, "capture_reward": 7.0})
+    env.reset(seed=3)
+    _, reward, *_, info = env.step(np.zeros(6))
+    closest = min(info["distances_m"])
+    assert info["reward_terms"].tolist() == [closest, 0.0, 0.0, 0.0]
+    named = env.unwrapped.task.worlds.info(0)
+    assert named["reward_terms"] == {"closest": closest, "capture": 0.0, "collision": 0.0,
+                                     "too_far": 0.0}  # fmt: skip
+    assert named["reward_weights"] == {"closest": -2.0, "capture": 7.0, "collision": -10.0,
+                                       "too_far": -10.0}  # fmt: skip
+    assert reward == pytest.approx(-2.0 * closest)
+    # the multi-agent split: nothing individual, the reward as every pursuer's cooperative term
+    parallel = SiegeParallelEnv(backend="kinematic", reward={"kind": closing})
+    parallel_api_test(parallel, num_cycles=20)
+    parallel.reset(seed=3)
+    _, rewards, *_ = parallel.step({agent: np.zeros(2) for agent in parallel.agents})
+    assert list(rewards.values()) == [pytest.approx(-2.0 * closest)] * 3
+    # and the trained-on check of a policy file knows it
+    from siege_mj.algorithms.policy_file import TrainedOn
+
+    TrainedOn(observation="paper", n_pursuers=3, reward=closing)
+
+
+def test_an_observation_is_one_module_and_a_registry_entry(distances_cm):
+    env = gym.make("siege_mj/SiegeKinematic-v1", observation=distances_cm)
+    assert env.observation_space.shape == (3,)
+    obs, info = env.reset(seed=1)
+    np.testing.assert_allclose(obs, np.asarray(info["distances_m"]) * 100.0, rtol=1e-6)
+    obs, *_, info = env.step(np.zeros(6))
+    np.testing.assert_allclose(obs, np.asarray(info["distances_m"]) * 100.0, rtol=1e-6)
+    # batched worlds use the same kernel
+    vec = gym.make_vec("siege_mj/SiegeKinematic-v1", num_envs=2, observation=distances_cm)
+    batch, _ = vec.reset(seed=[1, 2])
+    np.testing.assert_array_equal(batch[0], env.reset(seed=1)[0])
+    assert batch.shape == (2, 3)
+
+
+def test_a_start_distribution_is_one_module_and_a_registry_entry(line):
+    env = gym.make("siege_mj/SiegeKinematic-v1", scenarios=line)
+    env.reset(seed=4)
+    start = env.unwrapped.task.scenario.to_json()
+    assert [p[1] for p in start["pursuers"]] == [-0.8] * 3 and start["target"][1] == 0.0
+    again = gym.make("siege_mj/SiegeKinematic-v1", scenarios=line)
+    again.reset(seed=4)
+    assert again.unwrapped.task.scenario.to_json() == start  # seeded: the same start for all
+
+
+@pytest.mark.parametrize(
+    ("option", "key"),
+    [({"reward": {"kind": "dense"}}, r"reward\.kind must be one of .*'shaped'.*got 'dense'"),
+     ({"observation": "full"}, r"task\.observation must be one of .*'relative'.*got 'full'"),
+     ({"scenarios": "grid"}, r"task\.scenarios must be one of .*'wide'.* or a JSON scenario file, "
+      r"got 'grid'")],
+)  # fmt: skip
+def test_an_unknown_component_names_the_key_and_the_registered_ones(option, key):
+    with pytest.raises((ConfigError, ValueError), match=key):
+        gym.make("siege_mj/SiegeKinematic-v1", **option)
+
+
+def test_a_config_file_naming_an_unknown_reward_is_refused_by_name(tmp_path, capsys):
+    from siege_mj.cli import main
+
+    config = tmp_path / "task.toml"
+    config.write_text('[task.reward]\nkind = "dense"\n')
+    assert main(["eval", "traditional", "--config", str(config), "--episodes", "1"]) == 2
+    assert f"{config}: [task] reward.kind must be one of" in capsys.readouterr().err
+
+
+def test_the_choice_lists_live_in_the_registries_only():
+    import siege_mj.config as config
+    from siege_mj.task import observations, rewards, rules, scenarios
+
+    for name in ("REWARD_KINDS", "OBSERVATIONS", "EVADER_STRATEGIES"):
+        assert not hasattr(config, name)
+    for name in ("REWARD_CODES", "OBSERVATION_CODES", "REWARD_TERMS"):
+        assert not hasattr(rules, name)
+    assert not hasattr(scenarios, "BUILTIN_SCENARIOS")
+    assert rewards.names() == ("paper", "shaped", "traditional")
+    assert observations.names() == ("paper", "paper_bearing", "relative")
+    assert scenarios.names() == ("paper", "random", "wide")

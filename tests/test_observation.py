@@ -18,6 +18,7 @@ from siege_mj.task.observation import (
     observation_size,
     observe,
 )
+from siege_mj.task.worlds import SiegeWorlds
 
 TARGET = np.array([0.5, 0.4, 0.3])
 PURSUERS = np.array([[1.2, 0.9, -2.0], [-0.3, 0.6, 1.0], [0.2, -0.5, 2.9]])
@@ -114,8 +115,11 @@ def test_relative_observation_env_passes_the_checker():
 
 
 def test_unknown_observation_is_named():
-    with pytest.raises(ConfigError, match="'egocentric'"):
-        TaskConfig(observation="egocentric")
+    # a config checks the name's form; the registry, which lives above it, checks the name
+    with pytest.raises(ConfigError, match=r"task\.observation must be the name of a registered"):
+        TaskConfig(observation="ego-centric")
+    with pytest.raises(ConfigError, match=r"task\.observation must be one of .*got 'egocentric'"):
+        SiegeWorlds(TaskConfig(observation="egocentric"), "kinematic")
 
 
 def test_multiagent_env_refuses_observations_it_cannot_ego_order():

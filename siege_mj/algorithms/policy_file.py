@@ -33,8 +33,6 @@ import numpy as np
 
 from siege_mj import algorithms
 from siege_mj.config import (
-    OBSERVATIONS,
-    REWARD_KINDS,
     TASK_BOUNDS,
     Bound,
     ConfigError,
@@ -43,6 +41,7 @@ from siege_mj.config import (
     from_mapping,
 )
 from siege_mj.files import SIGNATURE_KEY, file_signature, sha256_file, sign, write_json_atomic
+from siege_mj.task import observations, rewards
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
@@ -263,8 +262,8 @@ class TrainedOn:
 
     def __post_init__(self) -> None:
         check_fields(self, "trained_on", {"n_pursuers": TASK_BOUNDS["n_pursuers"]})
-        check_choice("trained_on", "observation", self.observation, OBSERVATIONS)
-        check_choice("trained_on", "reward", self.reward, REWARD_KINDS)
+        check_choice("trained_on", "observation", self.observation, observations.names())
+        check_choice("trained_on", "reward", self.reward, rewards.names())
 
 
 def check_hex_digest(path: Path, key: str, value: object) -> None:

@@ -12,11 +12,12 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from siege_mj.config import BACKENDS, Bound
+from siege_mj.task import scenarios
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig
 
-SCENARIOS_METAVAR = "paper|random|wide|FILE.json"
+SCENARIOS_METAVAR = "|".join((*scenarios.names(), "FILE.json"))
 PARAMS_HELP = "physics parameters, table [physics]"
 CONFIG_HELP = "task configuration, table [task]"
 TRUST_CHECKPOINT_HELP = (
@@ -320,13 +321,13 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
 
 
 def check_components(task: TaskConfig, path: object) -> None:
-    """Raise ConfigError, naming ``path``, unless ``task`` names registered components (the evader
-    is checked when a task is built, which for ``train`` is after its run folder exists)."""
+    """Raise ConfigError, naming ``path``, unless ``task`` names registered components (they are
+    checked when a task is built, which for ``train`` is after its run folder exists)."""
     from siege_mj.config import ConfigError
-    from siege_mj.task import evaders
+    from siege_mj.task import components
 
     try:
-        evaders.check(task.evader)
+        components.check(task)
     except ConfigError as err:
         raise ConfigError(f"{path}: [task] {err}") from None
 

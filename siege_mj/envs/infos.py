@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from siege_mj.task import rules
 from siege_mj.task.worlds import OUTCOMES, SiegeWorlds
 
 INFO_FORMATS = ("rich", "flat")
@@ -49,7 +48,7 @@ def flat_info(worlds: SiegeWorlds, world: int, at_reset: bool) -> dict[str, Any]
     j = worlds.judgement
     n = worlds.n
     outcome = None if at_reset else worlds.outcome(world)
-    n_terms = len(rules.REWARD_TERMS[worlds.config.reward.kind])
+    n_terms = len(worlds.reward.term_names)
     capture, formation = worlds.capture_time_s[world], worlds.formation_time_s[world]
     return {
         "time_s": float(worlds.time_s[world]),

@@ -40,7 +40,6 @@ from siege_mj.task.observation import (
     observation_bounds,
     observation_size,
 )
-from siege_mj.task.rules import REWARD_TERMS
 from siege_mj.task.task import SiegeState
 
 AGENT_OBSERVATIONS = ("rolled", "ego")
@@ -78,7 +77,7 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
         self._window: Any = None
         if render_mode == "human" and _has_display():
             self._renderer = TaskFrameRenderer(self.task)
-        self.reward_term_names = REWARD_TERMS[self.config.reward.kind]
+        self.reward_term_names = self.task.worlds.reward.term_names
 
     @staticmethod
     def agent_name(index: int) -> str:

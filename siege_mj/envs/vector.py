@@ -31,7 +31,6 @@ from siege_mj.config import TaskConfig, task_overrides
 from siege_mj.envs.infos import INFO_FORMATS, NOT_YET
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
-from siege_mj.task.rules import REWARD_TERMS
 from siege_mj.task.suite import task_config
 from siege_mj.task.worlds import OUTCOMES, SiegeWorlds, check_reset_seed
 
@@ -62,7 +61,7 @@ class WorldRunner:
         # The infos' fixed parts: every key's mask (all worlds; read-only, shared) and term names.
         self._every_world = np.ones(self.n_worlds, dtype=bool)
         self._every_world.setflags(write=False)
-        self._term_names = REWARD_TERMS[config.reward.kind]
+        self._term_names = self.worlds.reward.term_names
         self._term_masks = {f"_{name}": self._every_world for name in self._term_names}
 
     def reset(self, seed: int | Sequence[int | None] | None = None) -> np.ndarray:

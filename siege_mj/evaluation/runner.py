@@ -21,7 +21,7 @@ from siege_mj.config import TaskConfig
 from siege_mj.evaluation.policies import Policy, resolve_policy, world_policy
 from siege_mj.evaluation.statistics import episode_record, summarize
 from siege_mj.files import sha256_file, write_json_atomic
-from siege_mj.task.scenarios import BUILTIN_SCENARIOS
+from siege_mj.task.scenarios import is_distribution
 from siege_mj.task.task import SiegeTask
 from siege_mj.task.worlds import SiegeWorlds
 
@@ -139,7 +139,7 @@ def run_config(
         "physics": dataclasses.asdict(task_config.physics),
         "siege_mj_version": __version__,
     }
-    if task_config.scenarios not in BUILTIN_SCENARIOS:
+    if not is_distribution(task_config.scenarios):
         scenario_file = Path(task_config.scenarios)
         if scenario_file.is_file():
             config["scenarios_sha256"] = sha256_file(scenario_file)

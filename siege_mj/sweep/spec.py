@@ -53,7 +53,7 @@ from siege_mj.config import (
     from_mapping,
     read_toml,
 )
-from siege_mj.task.scenarios import BUILTIN_SCENARIOS, ScenarioError, ScenarioSource
+from siege_mj.task.scenarios import ScenarioError, ScenarioSource, is_distribution
 
 SEARCH_ALGORITHMS = ("optuna",)
 # Optuna's distributions, as the sweep file spells them -> (tune function name, value count)
@@ -184,7 +184,7 @@ def _resolve(base: Path, text: str) -> str:
 
 def _scenario_path(scenarios: Any, base: Path) -> Any:
     """A relative scenario file made absolute against ``base``; anything else as it is."""
-    if isinstance(scenarios, str) and scenarios not in BUILTIN_SCENARIOS:
+    if isinstance(scenarios, str) and not is_distribution(scenarios):
         return _resolve(base, scenarios)
     return scenarios
 
@@ -340,7 +340,7 @@ def _eval_spec(data: dict[str, Any], base: Path, where: str) -> EvalSpec:
             raise ConfigError(
                 f"{where}.sets.{name}: expected a scenario name or file, got {scenarios!r}"
             )
-        if scenarios not in BUILTIN_SCENARIOS:
+        if not is_distribution(scenarios):
             scenarios = _resolve(base, scenarios)
             if not Path(scenarios).is_file():
                 raise ConfigError(f"{where}.sets.{name}: scenario file {scenarios} not found")

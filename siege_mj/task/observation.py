@@ -26,30 +26,19 @@ from typing import Any
 
 import numpy as np
 
+from siege_mj.config import TaskConfig
 from siege_mj.geometry import wrap_angle
-from siege_mj.task import capture, rules
+from siege_mj.task import capture, observations, rules
 
 
 def observation_parts(kind: str, n_pursuers: int) -> dict[str, tuple[int, ...]]:
-    """The named blocks of the observation vector, in order, with their shapes.
+    """The named blocks of observation ``kind``'s vector, in order, with their shapes.
 
-    The one home of the layout: :func:`observation_size`, the dm_env adapter's named observations and
-    the entity-attention critic's tokens (:func:`observation_layout`) all follow from it.
+    The one home of a layout is its registered :class:`~siege_mj.task.observations.Observation`:
+    :func:`observation_size`, the dm_env adapter's named observations and the entity-attention
+    critic's tokens (:func:`observation_layout`) all follow from it.
     """
-    n, pairs = n_pursuers, n_pursuers * (n_pursuers - 1) // 2
-    parts: dict[str, tuple[int, ...]] = {
-        "distances": (n,),
-        "pair_distances": (pairs,),
-        "pair_angles": (pairs,),
-        "speed_differences": (n,),
-    }
-    if kind != "relative":
-        parts["yaws"] = (n + 1,)  # the pursuers', then the target's
-    if kind != "paper":
-        parts["target_bearing"] = (n, 2)
-    if kind == "relative":
-        parts["side_of_target"] = (n, 2)
-    return parts
+    return observations.get(kind).parts(n_pursuers)
 
 
 def observation_layout(kind: str, n_pursuers: int) -> dict[str, list[int]]:
@@ -64,29 +53,12 @@ def observation_layout(kind: str, n_pursuers: int) -> dict[str, list[int]]:
 
 def observation_size(kind: str, n_pursuers: int) -> int:
     """Length of the observation vector."""
-    return sum(math.prod(shape) for shape in observation_parts(kind, n_pursuers).values())
+    return observations.get(kind).size(n_pursuers)
 
 
-@functools.cache
 def observation_bounds(kind: str, n_pursuers: int) -> tuple[np.ndarray, np.ndarray]:
     """Box bounds; observations are clipped to them (they only bind beyond any episode's range)."""
-    pairs = n_pursuers * (n_pursuers - 1) // 2
-    n = n_pursuers
-    low = [0.0] * (n + pairs) + [0.0] * pairs + [-2.0] * n
-    high = [10.0] * (n + pairs) + [np.pi] * pairs + [2.0] * n
-    if kind == "relative":
-        low += [-1.0] * (4 * n)
-        high += [1.0] * (4 * n)
-    else:
-        low += [-np.pi] * (n + 1)
-        high += [np.pi] * (n + 1)
-    if kind == "paper_bearing":
-        low += [-1.0] * (2 * n)
-        high += [1.0] * (2 * n)
-    bounds = np.array(low, np.float32), np.array(high, np.float32)
-    for array in bounds:
-        array.setflags(write=False)  # cached: shared by every caller
-    return bounds
+    return observations.get(kind).bounds(n_pursuers)
 
 
 def pair_angles_at_target(target_xy: np.ndarray, pursuers_xy: np.ndarray) -> np.ndarray:
@@ -107,7 +79,8 @@ def observe(
     target_speed_mps: float,
     pursuer_speeds_mps: np.ndarray,
 ) -> np.ndarray:
-    """The observation vector (float32) of ``kind`` (``paper``, ``paper_bearing`` or ``relative``)."""
+    """The observation vector (float32) of ``kind`` (a registered observation: ``paper``,
+    ``paper_bearing``, ``relative``, ...) of one scene."""
     pursuers = np.asarray(pursuer_poses, dtype=float)
     return observe_worlds(
         kind,
@@ -126,17 +99,19 @@ def observe_worlds(
     pursuer_speeds_mps: np.ndarray,
 ) -> np.ndarray:
     """(W, obs) observations of ``kind`` for W worlds: (W, 3) target poses, (W, n, 3) pursuer
-    poses, (W,) and (W, n) forward speeds; the task's own kernel (:func:`siege_mj.task.rules.observe`)."""
+    poses, (W,) and (W, n) forward speeds; the observation's own kernel. An observation with
+    parameters reads them off the default task; the worlds pass their task's."""
     target = np.ascontiguousarray(target_poses, dtype=float)
     pursuers = np.ascontiguousarray(pursuer_poses, dtype=float)
     w, n = pursuers.shape[:2]
     judgement = rules.Judgement(w, n)
     worlds = np.arange(w)
     rules.measure_geometry(target, pursuers, worlds, judgement.geometry)
-    low, high = observation_bounds(kind, n)
-    out = np.empty((w, observation_size(kind, n)), np.float32)
-    rules.observe(
-        rules.observation_params(kind),
+    observation = observations.get(kind)
+    low, high = observation.bounds(n)
+    out = np.empty((w, observation.size(n)), np.float32)
+    observation.kernel(
+        _default_params(kind, n),
         target,
         pursuers,
         np.ascontiguousarray(target_speeds_mps, dtype=float),
@@ -148,6 +123,11 @@ def observe_worlds(
         out,
     )
     return out
+
+
+@functools.cache
+def _default_params(kind: str, n_pursuers: int) -> np.ndarray:
+    return observations.get(kind).params(TaskConfig(n_pursuers=n_pursuers, observation=kind))
 
 
 # -- ego-centric, per agent (the multi-agent envs) --------------------------------------------------

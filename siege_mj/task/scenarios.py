@@ -1,6 +1,8 @@
-"""Start conditions: the paper's Fig. 8 poses, a seeded random distribution around them, JSON files.
+"""Start conditions: the paper's Fig. 8 poses, seeded distributions around them, JSON files.
 
-The same seed always gives the same scenario, whatever algorithm is evaluated on it.
+The same seed always gives the same scenario, whatever algorithm is evaluated on it. A start
+distribution is a registered component (:class:`StartDistribution`, :func:`register`):
+``[task] scenarios = NAME`` picks one, anything else names a JSON scenario file.
 """
 
 from __future__ import annotations
@@ -8,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +30,6 @@ START_CLEARANCE_M = 0.05  # random starts keep every pair this much beyond the c
 # "wide" (issue 7, for training beyond the paper's layout): half the draws are "random", half put
 # the pursuers at uniform bearings all around the target at these ranges, every heading uniform.
 WIDE_PURSUER_RANGE_M = (0.35, 0.9)
-BUILTIN_SCENARIOS = ("paper", "random", "wide")
 
 
 class ScenarioError(ValueError):
@@ -332,20 +334,87 @@ def save_scenarios(path: str | Path, scenarios: list[Scenario]) -> None:
     )
 
 
-class ScenarioSource:
-    """Scenario for an episode seed: ``paper`` (always the same), ``random``, ``wide`` or a JSON file.
+@dataclasses.dataclass(frozen=True)
+class StartDistribution:
+    """A registered start distribution: ``draw(task, rng)`` returns episode s's start from
+    ``np.random.default_rng(s)``; ``distinct`` is its number of different starts (0: unbounded).
 
-    ``random`` and ``wide`` draw from ``np.random.default_rng(seed)``, so episode seed s is the same
-    start for every algorithm; a file is indexed by seed modulo its length.
+    A draw around the paper's layout (:func:`nominal_pursuer_xy`) is checked once against the
+    vehicle and the team size (:class:`ScenarioSource`)."""
+
+    name: str
+    description: str
+    draw: Callable[[TaskConfig, np.random.Generator], Scenario]
+    distinct: int = 0
+
+
+_DISTRIBUTIONS: dict[str, StartDistribution] = {}
+
+
+def register(distribution: StartDistribution) -> StartDistribution:
+    """Add ``distribution`` under its name (an identifier not yet registered); returns it."""
+    if not distribution.name.isidentifier():
+        raise ValueError(
+            f"a start distribution's name must be an identifier, got {distribution.name!r}"
+        )
+    if distribution.name in _DISTRIBUTIONS:
+        raise ValueError(f"a start distribution named {distribution.name!r} is already registered")
+    _DISTRIBUTIONS[distribution.name] = distribution
+    return distribution
+
+
+def unregister(name: str) -> None:
+    """Remove a registered start distribution (for tests and plugins that replace their own)."""
+    del _DISTRIBUTIONS[name]
+
+
+def names() -> tuple[str, ...]:
+    """The registered start distributions' names, in registration order."""
+    return tuple(_DISTRIBUTIONS)
+
+
+def is_distribution(scenarios: object) -> bool:
+    """Whether ``task.scenarios`` names a registered distribution (else it is a file path)."""
+    return isinstance(scenarios, str) and scenarios in _DISTRIBUTIONS
+
+
+def check_name(scenarios: str) -> None:
+    """A ScenarioError for a bare name that is neither registered nor a file."""
+    if is_distribution(scenarios) or not scenarios.isidentifier() or Path(scenarios).exists():
+        return
+    raise ScenarioError(
+        f"task.scenarios must be one of {names()} or a JSON scenario file, got {scenarios!r}"
+    )
+
+
+register(
+    StartDistribution(
+        "paper", "the paper's Fig. 8 start", lambda task, rng: paper_scenario(task), 1
+    )
+)
+register(StartDistribution("random", "drawn around the paper's layout", random_scenario))
+register(
+    StartDistribution("wide", "half random, half the pursuers all around the target", wide_scenario)
+)
+
+
+class ScenarioSource:
+    """Scenario for an episode seed: a registered distribution's draw or a JSON file's entry.
+
+    A distribution draws from ``np.random.default_rng(seed)``, so episode seed s is the same start
+    for every algorithm (``paper`` always gives the same one); a file is indexed by seed modulo its
+    length.
     """
 
     def __init__(self, task: TaskConfig) -> None:
         self.task = task
         self.kind = task.scenarios
         self._file: list[Scenario] | None = None
-        if self.kind not in BUILTIN_SCENARIOS:
+        if not is_distribution(self.kind):
+            check_name(self.kind)
             self._file = load_scenarios(self.kind, task)
             return
+        self._distribution = _DISTRIBUTIONS[self.kind]
         # The built-in starts are the paper's layout and draws around it: a vehicle too large for
         # the layout itself starts inside another in (nearly) every episode.
         overlap = overlap_problem(paper_scenario(task), task)
@@ -370,13 +439,10 @@ class ScenarioSource:
 
     def __len__(self) -> int:
         """Number of distinct scenarios (0 for the unbounded random distributions)."""
-        return len(self._file) if self._file is not None else (1 if self.kind == "paper" else 0)
+        return len(self._file) if self._file is not None else self._distribution.distinct
 
     def get(self, seed: int) -> Scenario:
         """The scenario of episode ``seed``."""
         if self._file is not None:
             return self._file[seed % len(self._file)]
-        if self.kind == "paper":
-            return paper_scenario(self.task)
-        draw = wide_scenario if self.kind == "wide" else random_scenario
-        return draw(self.task, np.random.default_rng(seed))
+        return self._distribution.draw(self.task, np.random.default_rng(seed))

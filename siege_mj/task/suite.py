@@ -30,7 +30,7 @@ import dataclasses
 from pathlib import Path
 
 from siege_mj.config import BACKENDS, ConfigError, PhysicsParams, RandomizationConfig, TaskConfig
-from siege_mj.task.scenarios import BUILTIN_SCENARIOS
+from siege_mj.task.scenarios import is_distribution
 
 TIERS = ("classic", "physics", "hard")
 TEST_SEEDS = range(0, 100)
@@ -224,7 +224,7 @@ def task_config(task: TaskConfig | str | None, backend: str) -> TaskConfig:
     try:
         named = get(task)
     except ConfigError as err:
-        if task in BUILTIN_SCENARIOS:  # meant as the start layout
+        if is_distribution(task):  # meant as the start layout
             raise ConfigError(f"{err}; for the start layout: scenarios={task!r}") from None
         raise
     named.check_backend(backend)

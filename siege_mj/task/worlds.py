@@ -1,6 +1,8 @@
 """The siege task in W worlds at once: episodes, domain randomization and results per world.
 
-:class:`SiegeWorlds` runs the rules of :mod:`siege_mj.task.rules` over a backend of W worlds
+:class:`SiegeWorlds` runs the rules of :mod:`siege_mj.task.rules` and the task's components (its
+evader, reward and observation: :mod:`siege_mj.task.evaders`, :mod:`~siege_mj.task.rewards`,
+:mod:`~siege_mj.task.observations`) over a backend of W worlds
 (:class:`~siege_mj.sim.batched.BatchedMujocoBackend`, :class:`~siege_mj.sim.vector_kinematic.
 VectorKinematicBackend`, or :class:`SingleWorld` around one single backend). The single task
 (:class:`siege_mj.task.task.SiegeTask`) is its W = 1 case, so world w seeded s plays exactly the
@@ -23,8 +25,7 @@ import numpy as np
 from siege_mj.config import TaskConfig
 from siege_mj.sim.randomization import episode_rng, noisy_poses, sample_physics
 from siege_mj.sim.scene import vehicle_names
-from siege_mj.task import evaders, rules
-from siege_mj.task.observation import observation_bounds, observation_size
+from siege_mj.task import evaders, observations, rewards, rules
 from siege_mj.task.scenarios import Scenario, ScenarioSource
 
 
@@ -114,6 +115,12 @@ class SingleWorld:
         return poses[None], velocities[None]
 
 
+def _dotted(config: Any, key: str) -> Any:
+    for part in key.split("."):
+        config = getattr(config, part)
+    return config
+
+
 def make_world_backend(
     name: str, task: TaskConfig, n_worlds: int, nthread: int | None = None
 ) -> Any:
@@ -159,7 +166,11 @@ class SiegeWorlds:
         self.params = rules.rule_params(task)
         self.evader = evaders.check(task.evader)
         self.evader_params = self.evader.params(task.evader)
-        self._low, self._high = observation_bounds(task.observation, n)
+        self.reward = rewards.check(task.reward)
+        self.reward_params = self.reward.params(task)
+        self.observation = observations.get(task.observation)
+        self.observation_params = self.observation.params(task)
+        self._low, self._high = self.observation.bounds(n)
         self._noisy = task.randomization.enabled and (
             task.randomization.position_noise_m != 0 or task.randomization.yaw_noise_rad != 0
         )
@@ -175,12 +186,12 @@ class SiegeWorlds:
         self.path_length_m = np.zeros((w, n))
         self.formation_time_s = np.full(w, np.nan)
         self.capture_time_s = np.full(w, np.nan)
-        self.previous_dense = np.zeros((w, n))
+        self.reward_state = np.zeros((w, n))  # the reward's own state (the shaped reward's Φ)
         self.started = np.zeros(w, dtype=bool)
         # Per-step results.
-        self.judgement = rules.Judgement(w, n)
+        self.judgement = rules.Judgement(w, n, len(self.reward.term_names))
         self._measured_geometry = rules.Judgement(w, n) if self._noisy else self.judgement
-        self.observations = np.zeros((w, observation_size(task.observation, n)), np.float32)
+        self.observations = np.zeros((w, self.observation.size(n)), np.float32)
         self.target_commands = np.zeros((w, 2))
         self.target_evading = np.zeros(w, dtype=bool)
         self.poses = np.zeros((w, n + 1, 3))  # true poses, the target last
@@ -193,11 +204,23 @@ class SiegeWorlds:
 
     # -- configuration ---------------------------------------------------------------------------
     def set_config(self, task: TaskConfig) -> None:
-        """Change the rules' parameters (capture band, reward, ...) from the next step on."""
+        """Change the parameters (capture band, reward weights, evader, ...) from the next step on.
+
+        The reward and the observation stay the ones the worlds were built with: a reward's state
+        and an observation's length belong to them (ValueError for another kind).
+        """
+        for key in ("reward.kind", "observation"):
+            old, new = (_dotted(config, key) for config in (self.config, task))
+            if old != new:
+                raise ValueError(
+                    f"set_config cannot change {key} ({old!r} to {new!r}); build new worlds"
+                )
         self.config = task
         self.params = rules.rule_params(task)
         self.evader = evaders.check(task.evader)
         self.evader_params = self.evader.params(task.evader)
+        self.reward_params = self.reward.params(task)
+        self.observation_params = self.observation.params(task)
 
     # -- results ---------------------------------------------------------------------------------
     @property
@@ -273,7 +296,7 @@ class SiegeWorlds:
     def info(self, world: int) -> dict[str, Any]:
         """The info dict of world ``world``'s last step (``outcome`` and ``episode`` at its end)."""
         j = self.judgement
-        names = rules.REWARD_TERMS[self.config.reward.kind]
+        names = self.reward.term_names
         terms, weights = j.terms[world].tolist(), j.weights[world].tolist()
         info: dict[str, Any] = {
             "time_s": float(self.time_s[world]),
@@ -354,9 +377,10 @@ class SiegeWorlds:
         self.started[worlds] = True
         self._read(worlds)
         p = self.poses
-        rules.begin(
-            self.params, p[:, -1], p[:, :-1], worlds, self.previous_dense, self.judgement.geometry
-        )
+        geometry = self.judgement.geometry
+        rules.begin(self.params, p[:, -1], p[:, :-1], worlds, geometry)
+        if self.reward.begin is not None:
+            self.reward.begin(self.reward_params, geometry, worlds, self.reward_state)
         self._observe(worlds)
 
     def step(self, pursuer_commands: np.ndarray, active: np.ndarray | None = None) -> None:
@@ -395,21 +419,19 @@ class SiegeWorlds:
         if diverged is not None and diverged.any():
             lost = act & diverged
             live = act & ~diverged
-        p, v = self.poses, self.velocities
-        # Without pose noise the observation is of the true poses: judge writes it as well.
-        observation = () if self._noisy else (
-            v[:, -1, 0], v[:, :-1, 0], self._low, self._high, self.observations
-        )  # fmt: skip
+        p = self.poses
         rules.judge(
             params, p[:, -1], p[:, :-1], before, self.endpoints, self.time_s, live,
             self.steps, self.streak, self.path_length_m, self.formation_time_s,
-            self.capture_time_s, self.previous_dense, j.geometry, j.outcome, j.reward, j.terms,
-            j.weights, j.individual, j.cooperative, observation,
+            self.capture_time_s, j.geometry, j.outcome, j.events, j.involved, j.terminal,
+        )  # fmt: skip
+        self.reward.step(
+            self.reward_params, j.geometry, j.events, j.involved, j.terminal, live,
+            self.reward_state, j.reward, j.terms, j.weights, j.individual, j.cooperative,
         )  # fmt: skip
         if live is not act:
             self._lose(np.flatnonzero(lost))
-        if self._noisy:
-            self._observe(self._all_ids if live is self._all else np.flatnonzero(live))
+        self._observe(self._all_ids if live is self._all else np.flatnonzero(live))
 
     def _lose(self, worlds: np.ndarray) -> None:
         """Worlds whose simulation failed this step: outcome diverged, nothing else counts."""
@@ -441,7 +463,7 @@ class SiegeWorlds:
         geometry = self._measured_geometry.geometry
         if self._noisy:
             rules.measure_geometry(m[:, -1], m[:, :-1], worlds, geometry)
-        rules.observe(
-            self.params, m[:, -1], m[:, :-1], v[:, -1, 0], v[:, :-1, 0], geometry, worlds,
-            self._low, self._high, self.observations,
+        self.observation.kernel(
+            self.observation_params, m[:, -1], m[:, :-1], v[:, -1, 0], v[:, :-1, 0], geometry,
+            worlds, self._low, self._high, self.observations,
         )  # fmt: skip
