@@ -766,7 +766,12 @@ _NO_DEMONSTRATIONS = (
     "pretrain_kinematic_steps",
     "curriculum_steps",
 )
-TEAM_UNSUPPORTED = {"team_ppo": (*_NO_DEMONSTRATIONS, "bc_weight"), "team_sac": _NO_DEMONSTRATIONS}
+PPO_ALGORITHMS = ("team_ppo", "mappo")  # their ent_coef is PPO's fixed entropy weight
+TEAM_UNSUPPORTED = {
+    "team_ppo": (*_NO_DEMONSTRATIONS, "bc_weight"),
+    "team_sac": _NO_DEMONSTRATIONS,
+    "mappo": (*_NO_DEMONSTRATIONS, "bc_weight"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -841,11 +846,11 @@ class TrainConfig:
         check_choice("train", "backend", self.backend, BACKENDS)
         check_choice("train", "critic", self.critic, ("paper", "entity"))
         check_choice("train", "actor_std_head", self.actor_std_head, ("sb3", "paper"))
-        if self.algo == "team_ppo":  # PPO's entropy bonus: a fixed weight, 0 allowed
+        if self.algo in PPO_ALGORITHMS:  # PPO's entropy bonus: a fixed weight, 0 allowed
             ok = isinstance(self.ent_coef, float | int) and not isinstance(self.ent_coef, bool)
             if not (ok and ENT_COEF_BOUND.contains(self.ent_coef)):  # type: ignore[arg-type]
                 raise ConfigError(
-                    f"train.ent_coef: team_ppo takes a fixed number in {ENT_COEF_BOUND.describe()} "
+                    f"train.ent_coef: {self.algo} takes a fixed number in {ENT_COEF_BOUND.describe()} "
                     f"(PPO's entropy bonus, {ENT_COEF_BOUND.why}; "
                     f'"auto" is SAC\'s tuned one, the default), got {self.ent_coef!r}'
                 )

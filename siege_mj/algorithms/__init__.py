@@ -1,7 +1,7 @@
 """The algorithm registry: every learned algorithm, by name, and how to build, load and rebuild it.
 
 Each algorithm is one module here that calls :func:`register` on import (``attn_sac``, ``sac``,
-``td3``, ``team_ppo``, ``team_sac``); this package imports them once, below. Adding an algorithm is one module plus its
+``td3``, ``team_ppo``, ``team_sac``, ``mappo``); this package imports them once, below. Adding an algorithm is one module plus its
 ``baselines/NAME.toml``. Training (:mod:`siege_mj.training.run`), checkpoint loading
 (:mod:`siege_mj.evaluation.policies`), the bench's default list and the ``train`` command's
 choices all read the registry instead of spelling out names.
@@ -148,7 +148,8 @@ def baseline_path(name: str) -> Path | None:
 
 
 # The built-in algorithms, imported after the names they use are defined; order = report order.
-from siege_mj.algorithms import attn_sac, sac, td3, team_ppo, team_sac  # noqa: E402
+from siege_mj.algorithms import attn_sac, sac, td3, team_ppo, team_sac  # noqa: E402, I001
+from siege_mj.algorithms import mappo  # noqa: E402  (after team_ppo, whose network it shares)
 
 __all__ = [
     "Algorithm",
@@ -156,6 +157,7 @@ __all__ = [
     "attn_sac",
     "baseline_path",
     "get",
+    "mappo",
     "mlp_options",
     "names",
     "off_policy_kwargs",

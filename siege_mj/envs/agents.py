@@ -10,6 +10,10 @@ info carrying ``terminal_observation`` and ``TimeLimit.truncated``. Any SB3 algo
 one shared policy for all pursuers (IPPO-style for PPO); SuperSuit does the same for any
 PettingZoo env, one world at a time.
 
+With ``privileged=True`` each observation is the ego observation of the measured state followed by
+that of the true state (the same under no pose noise): the actor reads the first half, a critic
+with privileged information (``mappo``'s) the second.
+
 ``MixedTeamVecEnv(team_sizes, n_worlds, ...)`` puts agent envs of several team sizes into one
 ``VecEnv``: every observation is padded with all-zero teammate blocks to the largest team's size,
 which :class:`~siege_mj.policies.ego_set.EgoSetEncoder` ignores, so one policy trains on all of
@@ -28,8 +32,14 @@ from siege_mj.envs.vector import _flat_vec_env, _sb3_vec_env_class
 from siege_mj.task.observation import ego_observation_bounds, ego_observations_of
 
 
-def _ego_rows(worlds: Any, world_ids: Any) -> np.ndarray:
-    return np.concatenate([ego_observations_of(worlds.state(int(w))) for w in world_ids])
+def _ego_rows(worlds: Any, world_ids: Any, privileged: bool = False) -> np.ndarray:
+    rows = [ego_observations_of(worlds.state(int(w))) for w in world_ids]
+    if privileged:
+        rows = [
+            np.concatenate([row, ego_observations_of(worlds.state(int(w), measured=False))], 1)
+            for row, w in zip(rows, world_ids, strict=True)
+        ]
+    return np.concatenate(rows)
 
 
 def SiegeAgentVecEnv(
@@ -38,6 +48,7 @@ def SiegeAgentVecEnv(
     task: TaskConfig | None = None,
     nthread: int | None = None,
     seed: int = 0,
+    privileged: bool = False,
 ) -> Any:
     """An SB3 ``VecEnv`` of ``n_worlds`` batched worlds x n pursuers (see the module docstring)."""
     from stable_baselines3.common.vec_env import VecEnv
@@ -49,6 +60,8 @@ def SiegeAgentVecEnv(
             super().__init__(n_worlds, backend, task, nthread, seed)
             self.n = self.config.n_pursuers
             low, high = ego_observation_bounds(self.n)
+            if privileged:
+                low, high = np.tile(low, 2), np.tile(high, 2)
             # SB3's bookkeeping (reset infos, seeds, options) is per env: W * n of them.
             VecEnv.__init__(
                 self,
@@ -59,7 +72,7 @@ def SiegeAgentVecEnv(
             self._seeds = seed  # the worlds' first seed, as in SiegeVecEnv
 
         def _all_ego(self) -> np.ndarray:
-            return _ego_rows(self.worlds, range(self.runner.n_worlds))
+            return _ego_rows(self.worlds, range(self.runner.n_worlds), privileged)
 
         def reset(self) -> np.ndarray:
             super().reset()
@@ -76,7 +89,9 @@ def SiegeAgentVecEnv(
             rewards = (j.individual + j.cooperative[:, None]).reshape(-1).astype(np.float32)
             infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
             if ended.size:
-                final = _ego_rows(self.worlds, ended)  # before the restart replaces the states
+                final = _ego_rows(
+                    self.worlds, ended, privileged
+                )  # before the restart replaces the states
                 for k, world in enumerate(ended.tolist()):
                     cut = bool(truncated[world] and not terminated[world])
                     outcome = self.worlds.outcome(world)
@@ -95,10 +110,13 @@ def SiegeAgentVecEnv(
     return _AgentVecEnv()
 
 
-def pad_ego(observations: np.ndarray, size: int) -> np.ndarray:
-    """Ego observations (rows) padded with zeros (empty teammate blocks) to ``size`` values."""
-    out = np.zeros((len(observations), size), dtype=np.float32)
-    out[:, : observations.shape[1]] = observations
+def pad_ego(observations: np.ndarray, size: int, halves: int = 1) -> np.ndarray:
+    """Ego observations (rows) padded with zeros (empty teammate blocks) to ``size`` values; with
+    ``halves=2`` (privileged rows) each half is padded to ``size``."""
+    out = np.zeros((len(observations), halves * size), dtype=np.float32)
+    width = observations.shape[1] // halves
+    for h in range(halves):
+        out[:, h * size : h * size + width] = observations[:, h * width : (h + 1) * width]
     return out
 
 
@@ -109,6 +127,7 @@ def MixedTeamVecEnv(
     task: TaskConfig | None = None,
     nthread: int | None = None,
     seed: int = 0,
+    privileged: bool = False,
 ) -> Any:
     """One SB3 ``VecEnv`` of :func:`SiegeAgentVecEnv` envs, ``n_worlds`` worlds of each team size
     (the k-th size's worlds seeded from ``seed + 100_000 k``), observations padded to the largest.
@@ -118,12 +137,18 @@ def MixedTeamVecEnv(
     task = task or TaskConfig()
     parts = [
         SiegeAgentVecEnv(
-            n_worlds, backend, dataclasses.replace(task, n_pursuers=n), nthread, seed + 100_000 * k
+            n_worlds,
+            backend,
+            dataclasses.replace(task, n_pursuers=n),
+            nthread,
+            seed + 100_000 * k,
+            privileged,
         )
         for k, n in enumerate(team_sizes)
     ]
-    size = max(p.observation_space.shape[0] for p in parts)
-    bounds = ego_observation_bounds(max(team_sizes))
+    halves = 2 if privileged else 1
+    size = max(p.observation_space.shape[0] for p in parts) // halves
+    bounds = tuple(np.tile(b, halves) for b in ego_observation_bounds(max(team_sizes)))
     starts = np.cumsum([0] + [p.num_envs for p in parts])
 
     class _MixedTeamVecEnv(_flat_vec_env()):  # type: ignore[misc]
@@ -137,7 +162,7 @@ def MixedTeamVecEnv(
             )
 
         def reset(self) -> np.ndarray:
-            return np.concatenate([pad_ego(p.reset(), size) for p in parts])
+            return np.concatenate([pad_ego(p.reset(), size, halves) for p in parts])
 
         def seed(self, seed: int | None = None) -> list[int | None]:
             return [
@@ -154,13 +179,13 @@ def MixedTeamVecEnv(
             observations, rewards, dones, infos = [], [], [], []
             for p in parts:
                 o, r, d, i = p.step_wait()
-                observations.append(pad_ego(o, size))
+                observations.append(pad_ego(o, size, halves))
                 rewards.append(r)
                 dones.append(d)
                 for info in i:
                     if "terminal_observation" in info:
                         info["terminal_observation"] = pad_ego(
-                            info["terminal_observation"][None], size
+                            info["terminal_observation"][None], size, halves
                         )[0]
                 infos += i
             return (

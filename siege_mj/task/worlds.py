@@ -255,9 +255,11 @@ class SiegeWorlds:
         code = int(self.judgement.outcome[world])
         return rules.OUTCOME_CODES[code] if code else None
 
-    def state(self, world: int) -> SiegeState:
-        """World ``world``'s state as measured (pose noise under randomization)."""
-        poses, velocities = self.measured_poses[world], self.velocities[world]
+    def state(self, world: int, measured: bool = True) -> SiegeState:
+        """World ``world``'s state as measured (pose noise under randomization), or its true state
+        (``measured=False``: what capture, collisions and the reward use)."""
+        poses = (self.measured_poses if measured else self.poses)[world]
+        velocities = self.velocities[world]
         scenario = self.scenario[world]
         assert scenario is not None, "call reset() first"
         return SiegeState(

@@ -13,15 +13,20 @@ from typing import Any
 
 from siege_mj.config import TaskConfig, TrainConfig
 from siege_mj.training.run import TrainingRun
-from siege_mj.training.team import TeamSACRun, TeamTrainingRun
+from siege_mj.training.team import MAPPORun, TeamSACRun, TeamTrainingRun
 
 RUN_CLASSES: dict[str, type[TrainingRun]] = {
     "team_ppo": TeamTrainingRun,
     "team_sac": TeamSACRun,
+    "mappo": MAPPORun,
 }
 # What each run counts as a step (SB3's num_timesteps): PPO on agent envs counts every pursuer's
 # step, team SAC one world step; the default run counts env steps.
-STEP_UNITS: dict[str, str] = {"team_ppo": "agent-steps", "team_sac": "world-steps"}
+STEP_UNITS: dict[str, str] = {
+    "team_ppo": "agent-steps",
+    "team_sac": "world-steps",
+    "mappo": "agent-steps",
+}
 
 
 def run_class(algo: str) -> type[TrainingRun]:

@@ -15,6 +15,9 @@ exported actors.
   ``init_policy`` starts it from a clone of that shape (``benchmarks/team_bc.py --squash clip``)
   and ``vf_warmup_steps`` first fit the value function with the actor frozen (team_sac's critic
   likewise).
+- ``mappo`` (:class:`MAPPORun`): team_ppo's run with a centralized critic, its value function
+  reading the ego observation of the true state (``MixedTeamVecEnv(privileged=True)``,
+  :mod:`siege_mj.policies.privileged`); the actor, its exports and ``init_policy`` are team_ppo's.
 - ``team_sac`` (:class:`TeamSACRun`): SAC with a shared per-agent actor and a centralized
   attention critic (:mod:`siege_mj.policies.team_sac`) on
   :func:`~siege_mj.envs.agents.TeamWorldVecEnv`, one env per world; steps count world steps.
@@ -353,6 +356,31 @@ class TeamTrainingRun(TeamRun):
 
     def freeze_actor(self, model: Any, frozen: bool) -> None:
         _freeze_actor(model.policy, frozen)
+
+
+class MAPPORun(TeamTrainingRun):
+    """A ``mappo`` run: team_ppo's, its critic on the true state (module docstring)."""
+
+    def make_env(self, env_seed: int) -> Any:
+        from siege_mj.envs.agents import MixedTeamVecEnv
+
+        return MixedTeamVecEnv(
+            self.sizes, self.train.n_envs, self.train.backend, self.task,
+            nthread=self.train.torch_threads, seed=env_seed, privileged=True,
+        )  # fmt: skip
+
+    def build(self, vec_env: Any) -> Any:
+        from stable_baselines3 import PPO
+
+        from siege_mj.algorithms.mappo import policy_spec
+        from siege_mj.algorithms.team_ppo import policy_options
+
+        policy_class, policy_kwargs = policy_spec(policy_options(self.train, self.task))
+        kwargs = model_kwargs(self.train, self.seed, self.run_dir / "tb")
+        model = PPO(policy_class, vec_env, **{**kwargs, "policy_kwargs": policy_kwargs})
+        if self.init_actor is not None:
+            actor_into_ppo(self.init_actor, model.policy)
+        return model
 
 
 class TeamSACRun(TeamRun):
