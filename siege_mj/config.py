@@ -757,23 +757,6 @@ TRAIN_BOUNDS = {
 }
 
 
-# The off-policy runs' aids that the team runs (siege_mj/training/team.py) do not have; team_sac's
-# bc_weight keeps its actor near its init_policy instead of demonstrations.
-_NO_DEMONSTRATIONS = (
-    "demo_transitions",
-    "bc_pretrain_steps",
-    "critic_warmup_steps",
-    "pretrain_kinematic_steps",
-    "curriculum_steps",
-)
-PPO_ALGORITHMS = ("team_ppo", "mappo")  # their ent_coef is PPO's fixed entropy weight
-TEAM_UNSUPPORTED = {
-    "team_ppo": (*_NO_DEMONSTRATIONS, "bc_weight"),
-    "team_sac": _NO_DEMONSTRATIONS,
-    "mappo": (*_NO_DEMONSTRATIONS, "bc_weight"),
-}
-
-
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
     """Learner hyperparameters (the ``[train]`` table); the task is the ``[task]`` table."""
@@ -846,27 +829,11 @@ class TrainConfig:
         check_choice("train", "backend", self.backend, BACKENDS)
         check_choice("train", "critic", self.critic, ("paper", "entity"))
         check_choice("train", "actor_std_head", self.actor_std_head, ("sb3", "paper"))
-        if self.algo in PPO_ALGORITHMS:  # PPO's entropy bonus: a fixed weight, 0 allowed
-            ok = isinstance(self.ent_coef, float | int) and not isinstance(self.ent_coef, bool)
-            if not (ok and ENT_COEF_BOUND.contains(self.ent_coef)):  # type: ignore[arg-type]
-                raise ConfigError(
-                    f"train.ent_coef: {self.algo} takes a fixed number in {ENT_COEF_BOUND.describe()} "
-                    f"(PPO's entropy bonus, {ENT_COEF_BOUND.why}; "
-                    f'"auto" is SAC\'s tuned one, the default), got {self.ent_coef!r}'
-                )
-        else:
+        # SAC's "auto" or a weight in [0, 100] here; the algorithm narrows it (PPO's a fixed
+        # number, SAC's above 0: siege_mj.algorithms.Algorithm.check, with its other settings)
+        weight = isinstance(self.ent_coef, int | float) and not isinstance(self.ent_coef, bool)
+        if not (weight and ENT_COEF_BOUND.contains(self.ent_coef)):  # type: ignore[arg-type]
             check_ent_coef(self.ent_coef)
-        if self.algo in TEAM_UNSUPPORTED:
-            for name in TEAM_UNSUPPORTED[self.algo]:
-                if getattr(self, name):
-                    raise ConfigError(
-                        f"train.{name}: {self.algo} does not support it (set it to 0)"
-                    )
-        if self.safety_keep_distance_m and self.algo != "team_ppo":
-            raise ConfigError(
-                f"train.safety_keep_distance_m: only team_ppo has a safety layer, not {self.algo} "
-                "(set it to 0)"
-            )
         if not self.net_arch:
             raise ConfigError("train.net_arch must list at least one layer width, got []")
 

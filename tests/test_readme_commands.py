@@ -24,7 +24,7 @@ import pytest
 
 from siege_mj import algorithms
 from siege_mj.cli import main
-from siege_mj.config import PPO_ALGORITHMS, config_to_toml, load_train_config
+from siege_mj.config import config_to_toml, load_train_config
 from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES, SHIPPED_POLICIES
 from siege_mj.task import suite
 from siege_mj.training.registry import is_team_algorithm
@@ -137,7 +137,7 @@ def tiny_config(algo: str, folder: Path) -> Path:
     }
     if is_team_algorithm(algo):
         small |= {"total_steps": 200, "team_sizes": (3,), "vf_warmup_steps": 0}
-        ppo = algo in PPO_ALGORITHMS
+        ppo = algorithms.get(algo).fixed_ent_coef  # PPO
         small |= {"n_steps": 32, "batch_size": 32} if ppo else {}
         small |= {"learning_starts": 50, "buffer_size": 1000} if not ppo else {}
         small |= {"eval_every_steps": 100, "checkpoint_every_steps": 100}

@@ -189,13 +189,17 @@ def test_a_sweep_trial_evaluates_the_shared_actor(tmp_path: Path) -> None:
     assert result["sets"]["test"]["summary"]["episodes"] == 2
 
 
-def test_team_ppo_configs_are_checked() -> None:
-    with pytest.raises(Exception, match="ent_coef"):
-        tiny(ent_coef="auto")
+def test_team_ppo_configs_are_checked(tmp_path: Path) -> None:
+    from siege_mj.algorithms import check_train
+
+    # what the algorithm takes is its own declaration, checked before a run folder is made
+    with pytest.raises(ConfigError, match=r"train\.ent_coef: team_ppo takes a fixed number"):
+        TeamTrainingRun(tiny(ent_coef="auto"), TaskConfig(), tmp_path / "r", 0)
+    with pytest.raises(ConfigError, match=r"train\.demo_transitions: team_ppo does not support"):
+        check_train(tiny(demo_transitions=10))
+    assert not (tmp_path / "r").exists()
     with pytest.raises(Exception, match="team_sizes"):
         tiny(team_sizes=(2,))
-    with pytest.raises(ConfigError, match="demo_transitions"):
-        tiny(demo_transitions=10)
     fixed = dataclasses.replace(TaskConfig(), scenarios="paper")
     with pytest.raises(Exception, match="team_sizes"):
         TeamTrainingRun(tiny(), fixed, Path("/tmp/x"), 0)

@@ -73,7 +73,6 @@ BAD_FIELDS = [
     (TrainConfig, {"learning_rate": -1.0}, "train.learning_rate"),
     (TrainConfig, {"ent_coef": "banana"}, "train.ent_coef"),
     (TrainConfig, {"ent_coef": "auto_-1"}, "train.ent_coef"),
-    (TrainConfig, {"ent_coef": 0.0}, "train.ent_coef"),
     (TrainConfig, {"net_arch": ("a", "b")}, "train.net_arch: expected"),
     (TrainConfig, {"net_arch": (0, 64)}, "train.net_arch"),
     (TrainConfig, {"net_arch": ()}, "train.net_arch"),
@@ -428,6 +427,18 @@ def test_ent_coef_has_a_finite_range(algo, value):
     with pytest.raises(ConfigError, match=r"train\.ent_coef.*100"):
         TrainConfig(algo=algo, ent_coef=value)
     TrainConfig(algo=algo, ent_coef=0.01 if algo == "sac" else 0.0)
+
+
+def test_the_algorithm_narrows_ent_coef():
+    from siege_mj.algorithms import check_train
+
+    # SAC's is "auto" or above 0, PPO's a fixed number that may be 0
+    with pytest.raises(ConfigError, match=r"train\.ent_coef must be \"auto\".*got 0\.0"):
+        check_train(TrainConfig(algo="sac", ent_coef=0.0))
+    with pytest.raises(ConfigError, match=r"train\.ent_coef: team_ppo takes a fixed number"):
+        check_train(TrainConfig(algo="team_ppo", ent_coef="auto"))
+    check_train(TrainConfig(algo="team_ppo", ent_coef=0.0))
+    check_train(TrainConfig(algo="sac", ent_coef="auto_0.1"))
 
 
 @pytest.mark.parametrize(

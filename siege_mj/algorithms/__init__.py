@@ -1,10 +1,12 @@
 """The algorithm registry: every learned algorithm, by name, and how to build, load and rebuild it.
 
 Each algorithm is one module here that calls :func:`register` on import (``attn_sac``, ``sac``,
-``td3``, ``team_ppo``, ``team_sac``, ``mappo``); this package imports them once, below. Adding an algorithm is one module plus its
-``baselines/NAME.toml``. Training (:mod:`siege_mj.training.run`), checkpoint loading
-(:mod:`siege_mj.evaluation.policies`), the bench's default list and the ``train`` command's
-choices all read the registry instead of spelling out names.
+``td3``, ``team_ppo``, ``team_sac``, ``mappo``); this package imports them once, below. Adding an
+algorithm is one module, its import line below and its ``baselines/NAME.toml``; it declares its
+training loop, the ``[train]`` settings it takes and what its runs count as a step. Training
+(:mod:`siege_mj.training.run`), checkpoint loading (:mod:`siege_mj.evaluation.policies`), the
+bench's default list and the ``train`` command's choices all read the registry instead of
+spelling out names.
 
 SB3 and torch are imported inside the functions an :class:`Algorithm` holds, so importing the
 registry (e.g. for ``siege-mj --help``) stays cheap.
@@ -45,11 +47,16 @@ class Algorithm:
     - ``model_kwargs(train, vec_env)``: the algorithm's own constructor arguments (entropy
       coefficient, exploration noise, ...), beside the ones every off-policy algorithm takes
       (:func:`off_policy_kwargs`);
-    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config.
-
-    An algorithm that the default run (off-policy SB3 on whole-team envs, SB3 policy files) does
-    not fit has a run class of its own, listed in :mod:`siege_mj.training.registry` (training sits
-    above this registry); ``build`` and ``model_kwargs`` are then that class's business.
+    - ``baseline_config``: ``baselines/NAME.toml``, the default ``siege-mj train NAME`` config;
+    - ``loop``: the name of the training loop that trains it, a run class of
+      :mod:`siege_mj.training` registered under that name (training sits above this registry and
+      registers its loops itself); the default, ``off_policy``, is the SB3 run on whole-team envs
+      that writes SB3 policy files. Another loop makes ``build`` and ``model_kwargs`` its business;
+    - ``step_unit``: what its runs count as a step; ``team``: whether it trains one shared
+      per-agent actor (its runs export ``.agent.pt`` files);
+    - ``unsupported``: the ``[train]`` fields its run does not have (refused when set);
+      ``fixed_ent_coef``: its ``ent_coef`` is a fixed weight (PPO's), not SAC's ``"auto"``;
+      ``safety_layer``: its run can train with ``safety_keep_distance_m``.
     """
 
     name: str
@@ -59,6 +66,36 @@ class Algorithm:
     policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
     model_kwargs: Callable[[TrainConfig, Any], dict[str, Any]] = lambda train, vec_env: {}
     baseline_config: Path | None = None
+    loop: str = "off_policy"
+    step_unit: str = "env-steps"
+    team: bool = False
+    unsupported: tuple[str, ...] = ()
+    fixed_ent_coef: bool = False
+    safety_layer: bool = False
+
+    def check(self, train: TrainConfig) -> None:
+        """Raise :class:`ConfigError`, naming the key, for a ``[train]`` setting this algorithm
+        does not take (the fields every algorithm shares are checked by ``TrainConfig``)."""
+        from siege_mj.config import ENT_COEF_BOUND, check_ent_coef
+
+        if not self.fixed_ent_coef:
+            check_ent_coef(train.ent_coef)  # SAC's: "auto" or a weight above 0
+        else:
+            value = train.ent_coef
+            ok = isinstance(value, float | int) and not isinstance(value, bool)
+            if not (ok and ENT_COEF_BOUND.contains(value)):  # type: ignore[arg-type]
+                raise ConfigError(
+                    f"train.ent_coef: {self.name} takes a fixed number in "
+                    f"{ENT_COEF_BOUND.describe()} (PPO's entropy bonus, {ENT_COEF_BOUND.why}; "
+                    f'"auto" is SAC\'s tuned one, the default), got {value!r}'
+                )
+        for name in self.unsupported:
+            if getattr(train, name):
+                raise ConfigError(f"train.{name}: {self.name} does not support it (set it to 0)")
+        if train.safety_keep_distance_m and not self.safety_layer:
+            raise ConfigError(
+                f"train.safety_keep_distance_m: {self.name} trains no safety layer (set it to 0)"
+            )
 
     def build(
         self,
@@ -103,6 +140,26 @@ def get(name: str) -> Algorithm:
 def names() -> tuple[str, ...]:
     """Registered algorithm names, in registration order (the bench's report order)."""
     return tuple(_REGISTRY)
+
+
+def check_train(train: TrainConfig) -> None:
+    """``train.algo`` is registered and takes ``train``'s settings (:meth:`Algorithm.check`);
+    errors name the key."""
+    try:
+        algorithm = get(train.algo)
+    except UnknownAlgorithmError as err:
+        raise ConfigError(f"train.algo: {err}") from None
+    algorithm.check(train)
+
+
+# The off-policy runs' aids that the team runs do not have (siege_mj/training/team.py).
+NO_DEMONSTRATIONS = (
+    "demo_transitions",
+    "bc_pretrain_steps",
+    "critic_warmup_steps",
+    "pretrain_kinematic_steps",
+    "curriculum_steps",
+)
 
 
 def off_policy_kwargs(
@@ -156,6 +213,7 @@ __all__ = [
     "UnknownAlgorithmError",
     "attn_sac",
     "baseline_path",
+    "check_train",
     "get",
     "mappo",
     "mlp_options",

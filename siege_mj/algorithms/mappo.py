@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from siege_mj.algorithms import Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms import NO_DEMONSTRATIONS, Algorithm, baseline_path, register, sb3_class
 from siege_mj.algorithms.team_ppo import policy_options
 
 
@@ -35,5 +35,11 @@ ALGORITHM = register(
         policy_options=policy_options,
         policy_spec=policy_spec,
         baseline_config=baseline_path("mappo"),
+        loop="mappo",
+        step_unit="agent-steps",
+        team=True,
+        # the safety layer would read the true half of the critic's observation too
+        unsupported=(*NO_DEMONSTRATIONS, "bc_weight"),
+        fixed_ent_coef=True,
     )
 )

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from siege_mj.algorithms import Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms import NO_DEMONSTRATIONS, Algorithm, baseline_path, register, sb3_class
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
@@ -79,5 +79,11 @@ ALGORITHM = register(
         policy_options=policy_options,
         policy_spec=policy_spec,
         baseline_config=baseline_path("team_ppo"),
+        loop="team_ppo",
+        step_unit="agent-steps",  # every pursuer's step: a world step of n pursuers is n
+        team=True,
+        unsupported=(*NO_DEMONSTRATIONS, "bc_weight"),
+        fixed_ent_coef=True,
+        safety_layer=True,
     )
 )

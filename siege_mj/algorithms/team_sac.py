@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from siege_mj.algorithms import Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms import NO_DEMONSTRATIONS, Algorithm, baseline_path, register, sb3_class
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
@@ -35,5 +35,9 @@ ALGORITHM = register(
         policy_options=policy_options,
         policy_spec=policy_spec,
         baseline_config=baseline_path("team_sac"),
+        loop="team_sac",
+        step_unit="world-steps",
+        team=True,
+        unsupported=NO_DEMONSTRATIONS,  # bc_weight keeps the actor near its init_policy instead
     )
 )

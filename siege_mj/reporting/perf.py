@@ -347,10 +347,10 @@ def training_rate(
 
 
 def training_unit(algo: str) -> str:
-    """What ``algo``'s training counts as a step, per second (``training.registry.STEP_UNITS``)."""
-    from siege_mj.training.registry import STEP_UNITS
+    """What ``algo``'s training counts as a step, per second (its ``Algorithm.step_unit``)."""
+    from siege_mj import algorithms
 
-    return f"{STEP_UNITS.get(algo, 'env-steps')}/s"
+    return f"{algorithms.get(algo).step_unit}/s"
 
 
 def training_rows(

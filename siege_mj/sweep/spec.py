@@ -45,6 +45,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from siege_mj import algorithms
 from siege_mj.config import (
     BACKENDS,
     ConfigError,
@@ -103,10 +104,12 @@ class Trial:
     def configs(self) -> tuple[TrainConfig, TaskConfig]:
         """The frozen configs (checked again, as any config file is)."""
         where = f"trial {self.trial_id}"
-        return (
-            from_mapping(TrainConfig, self.train, f"{where}: [train]"),
-            from_mapping(TaskConfig, self.task, f"{where}: [task]"),
-        )
+        train = from_mapping(TrainConfig, self.train, f"{where}: [train]")
+        try:
+            algorithms.check_train(train)  # what the algorithm itself takes
+        except ConfigError as err:
+            raise ConfigError(f"{where}: [train] {err}") from None
+        return train, from_mapping(TaskConfig, self.task, f"{where}: [task]")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,6 +38,7 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -243,6 +244,23 @@ def _callback_class() -> Any:
     return RunCallback
 
 
+LOOPS: dict[str, type[TrainingRun]] = {}  # an Algorithm's ``loop`` name -> its run class
+
+
+def training_loop(name: str) -> Callable[[type[TrainingRun]], type[TrainingRun]]:
+    """Register the decorated run class as the training loop ``name`` (what an algorithm's
+    ``loop`` names; :func:`siege_mj.training.registry.run_class` looks it up)."""
+
+    def register(cls: type[TrainingRun]) -> type[TrainingRun]:
+        if name in LOOPS:
+            raise ValueError(f"a training loop named {name!r} is already registered")
+        LOOPS[name] = cls
+        return cls
+
+    return register
+
+
+@training_loop("off_policy")
 class TrainingRun:
     """One run folder: fresh start or resume, learning, evaluation and checkpoints."""
 
@@ -255,10 +273,7 @@ class TrainingRun:
         progress: bool = True,
         log: Any = print,
     ) -> None:
-        try:
-            algorithms.get(train.algo)
-        except algorithms.UnknownAlgorithmError as err:
-            raise ConfigError(f"train.algo: {err}") from None
+        algorithms.check_train(train)  # before the run folder is touched
         self.train, self.task, self.run_dir, self.seed = train, task, Path(run_dir), seed
         self.progress, self.log = progress, log
         self.eval_history: list[dict[str, Any]] = []

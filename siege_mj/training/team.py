@@ -45,7 +45,7 @@ from siege_mj.config import ConfigError, TaskConfig, TrainConfig, check_train_ta
 from siege_mj.files import sha256_file
 from siege_mj.training.checkpoints import write_checkpoint
 from siege_mj.training.resume_state import restore_rngs, snapshot_rngs
-from siege_mj.training.run import OUTPUT_FILES, TrainingRun
+from siege_mj.training.run import OUTPUT_FILES, TrainingRun, training_loop
 
 TEAM_OUTPUT_FILES = ("best.agent.pt", "best.agent.json", "final.agent.pt", "final.agent.json")
 EVAL_ACTORS = "eval_actors"  # the run folder's copy of every evaluated actor
@@ -326,6 +326,7 @@ class TeamRun(TrainingRun):
         return model
 
 
+@training_loop("team_ppo")
 class TeamTrainingRun(TeamRun):
     """A ``team_ppo`` run: PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv` (agent steps)."""
 
@@ -358,6 +359,7 @@ class TeamTrainingRun(TeamRun):
         _freeze_actor(model.policy, frozen)
 
 
+@training_loop("mappo")
 class MAPPORun(TeamTrainingRun):
     """A ``mappo`` run: team_ppo's, its critic on the true state (module docstring)."""
 
@@ -383,6 +385,7 @@ class MAPPORun(TeamTrainingRun):
         return model
 
 
+@training_loop("team_sac")
 class TeamSACRun(TeamRun):
     """A ``team_sac`` run: SAC with :class:`~siege_mj.policies.team_sac.TeamSACPolicy` on
     :func:`~siege_mj.envs.agents.TeamWorldVecEnv` (world steps). With ``init_policy`` (a tanh
