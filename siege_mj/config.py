@@ -876,14 +876,9 @@ def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
 
 
 def check_train_task(train: TrainConfig, task: TaskConfig) -> None:
-    """What ``[train]`` needs of ``[task]``: team sizes that its starts can hold, a safety layer
-    that keeps more than the collision distance."""
-    fixed = task.scenarios not in ("random", "wide")
-    if fixed and any(n != task.n_pursuers for n in train.team_sizes):
-        raise ConfigError(
-            f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
-            f"[{task.n_pursuers}] or empty"
-        )
+    """What ``[train]`` needs of ``[task]``: a safety layer that keeps more than the collision
+    distance (whether the starts hold ``team_sizes`` is the start distribution's to say:
+    ``siege_mj.task.scenarios.check_team_sizes``)."""
     keep = train.safety_keep_distance_m
     if keep and keep <= task.collision_distance_m:
         raise ConfigError(

@@ -54,7 +54,12 @@ from siege_mj.config import (
     from_mapping,
     read_toml,
 )
-from siege_mj.task.scenarios import ScenarioError, ScenarioSource, is_distribution
+from siege_mj.task.scenarios import (
+    ScenarioError,
+    ScenarioSource,
+    check_team_sizes,
+    is_distribution,
+)
 
 SEARCH_ALGORITHMS = ("optuna",)
 # Optuna's distributions, as the sweep file spells them -> (tune function name, value count)
@@ -105,11 +110,13 @@ class Trial:
         """The frozen configs (checked again, as any config file is)."""
         where = f"trial {self.trial_id}"
         train = from_mapping(TrainConfig, self.train, f"{where}: [train]")
+        task = from_mapping(TaskConfig, self.task, f"{where}: [task]")
         try:
             algorithms.check_train(train)  # what the algorithm itself takes
+            check_team_sizes(task, train.team_sizes)
         except ConfigError as err:
             raise ConfigError(f"{where}: [train] {err}") from None
-        return train, from_mapping(TaskConfig, self.task, f"{where}: [task]")
+        return train, task
 
 
 @dataclasses.dataclass(frozen=True)

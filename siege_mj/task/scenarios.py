@@ -378,6 +378,17 @@ def is_distribution(scenarios: object) -> bool:
     return isinstance(scenarios, str) and scenarios in _DISTRIBUTIONS
 
 
+def check_team_sizes(task: TaskConfig, team_sizes: tuple[int, ...]) -> None:
+    """A ConfigError unless ``task``'s starts come in every size of ``team_sizes``: a scenario file
+    or a distribution of one start (``paper``) fixes the team size; a drawing one does not."""
+    fixed = not is_distribution(task.scenarios) or _DISTRIBUTIONS[task.scenarios].distinct == 1
+    if fixed and any(n != task.n_pursuers for n in team_sizes):
+        raise ConfigError(
+            f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
+            f"[{task.n_pursuers}] or empty"
+        )
+
+
 def check_name(scenarios: str) -> None:
     """A ScenarioError for a bare name that is neither registered nor a file."""
     if is_distribution(scenarios) or not scenarios.isidentifier() or Path(scenarios).exists():

@@ -189,7 +189,7 @@ TASKS: dict[str, NamedTask] = {
         ),
         _noisy("NoisySensing", 3, 0.06, 0.1),
         _noisy("NoisySensing4", 4, 0.05, 0.08),
-        _noisy("NoisySensing6", 6, 0.03, 0.05),
+        _noisy("NoisySensing6", 6, 0.04, 0.065),
         _noisy("VeryNoisySensing", 3, 0.1, 0.2),
     )
 }

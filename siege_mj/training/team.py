@@ -43,6 +43,7 @@ from siege_mj.algorithms import BASELINES_DIR
 from siege_mj.algorithms.team_ppo import model_kwargs
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, check_train_task
 from siege_mj.files import sha256_file
+from siege_mj.task.scenarios import check_team_sizes
 from siege_mj.training.checkpoints import write_checkpoint
 from siege_mj.training.resume_state import restore_rngs, snapshot_rngs
 from siege_mj.training.run import OUTPUT_FILES, TrainingRun, training_loop
@@ -192,6 +193,7 @@ class TeamRun(TrainingRun):
         self, train: TrainConfig, task: TaskConfig, run_dir: Path, *args: Any, **kwargs: Any
     ):
         check_train_task(train, task)
+        check_team_sizes(task, train.team_sizes)
         super().__init__(train, task, run_dir, *args, **kwargs)
         self.sizes = team_sizes(train, task)
         # checked before the run folder is touched
