@@ -298,3 +298,16 @@ def test_the_choice_lists_live_in_the_registries_only():
     assert rewards.names() == ("paper", "shaped", "traditional")
     assert observations.names() == ("paper", "paper_bearing", "relative")
     assert scenarios.names() == ("paper", "random", "wide")
+
+
+def test_set_config_changes_parameters_but_not_the_reward_or_observation_kind():
+    from siege_mj.config import RewardConfig, TaskConfig
+    from siege_mj.task.worlds import SiegeWorlds
+
+    worlds = SiegeWorlds(TaskConfig(), "kinematic", 2)
+    worlds.set_config(TaskConfig(reward=RewardConfig(capture_reward=3.0)))
+    assert worlds.reward_params[0] == 3.0  # the capture weight, the first event slot
+    with pytest.raises(ValueError, match=r"cannot change reward\.kind \('paper' to 'shaped'\)"):
+        worlds.set_config(TaskConfig(reward=RewardConfig(kind="shaped")))
+    with pytest.raises(ValueError, match=r"cannot change observation \('paper' to 'relative'\)"):
+        worlds.set_config(TaskConfig(observation="relative"))

@@ -115,12 +115,6 @@ class SingleWorld:
         return poses[None], velocities[None]
 
 
-def _dotted(config: Any, key: str) -> Any:
-    for part in key.split("."):
-        config = getattr(config, part)
-    return config
-
-
 def make_world_backend(
     name: str, task: TaskConfig, n_worlds: int, nthread: int | None = None
 ) -> Any:
@@ -209,8 +203,10 @@ class SiegeWorlds:
         The reward and the observation stay the ones the worlds were built with: a reward's state
         and an observation's length belong to them (ValueError for another kind).
         """
-        for key in ("reward.kind", "observation"):
-            old, new = (_dotted(config, key) for config in (self.config, task))
+        for key, old, new in (
+            ("reward.kind", self.config.reward.kind, task.reward.kind),
+            ("observation", self.config.observation, task.observation),
+        ):
             if old != new:
                 raise ValueError(
                     f"set_config cannot change {key} ({old!r} to {new!r}); build new worlds"
