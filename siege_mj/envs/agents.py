@@ -89,9 +89,8 @@ def SiegeAgentVecEnv(
             rewards = (j.individual + j.cooperative[:, None]).reshape(-1).astype(np.float32)
             infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
             if ended.size:
-                final = _ego_rows(
-                    self.worlds, ended, privileged
-                )  # before the restart replaces the states
+                # before the restart replaces the states
+                final = _ego_rows(self.worlds, ended, privileged)
                 for k, world in enumerate(ended.tolist()):
                     cut = bool(truncated[world] and not terminated[world])
                     outcome = self.worlds.outcome(world)
