@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from siege_mj.config import COORDINATE_LIMIT_M, ConfigError, TaskConfig, read_utf8
+from siege_mj.task.registry import Registry
 
 PAPER_TARGET_XY = (0.51, 0.48)
 PAPER_PURSUERS_XY = ((0.91, 1.0), (-0.12, 0.52), (0.0, 0.0))
@@ -348,40 +349,23 @@ class StartDistribution:
     distinct: int = 0
 
 
-_DISTRIBUTIONS: dict[str, StartDistribution] = {}
-
-
-def register(distribution: StartDistribution) -> StartDistribution:
-    """Add ``distribution`` under its name (an identifier not yet registered); returns it."""
-    if not distribution.name.isidentifier():
-        raise ValueError(
-            f"a start distribution's name must be an identifier, got {distribution.name!r}"
-        )
-    if distribution.name in _DISTRIBUTIONS:
-        raise ValueError(f"a start distribution named {distribution.name!r} is already registered")
-    _DISTRIBUTIONS[distribution.name] = distribution
-    return distribution
-
-
-def unregister(name: str) -> None:
-    """Remove a registered start distribution (for tests and plugins that replace their own)."""
-    del _DISTRIBUTIONS[name]
-
-
-def names() -> tuple[str, ...]:
-    """The registered start distributions' names, in registration order."""
-    return tuple(_DISTRIBUTIONS)
+_DISTRIBUTIONS: Registry[StartDistribution] = Registry("start distribution", "task.scenarios")
+register, unregister, names = (
+    _DISTRIBUTIONS.register,
+    _DISTRIBUTIONS.unregister,
+    _DISTRIBUTIONS.names,
+)
 
 
 def is_distribution(scenarios: object) -> bool:
     """Whether ``task.scenarios`` names a registered distribution (else it is a file path)."""
-    return isinstance(scenarios, str) and scenarios in _DISTRIBUTIONS
+    return scenarios in _DISTRIBUTIONS
 
 
 def check_team_sizes(task: TaskConfig, team_sizes: tuple[int, ...]) -> None:
     """A ConfigError unless ``task``'s starts come in every size of ``team_sizes``: a scenario file
     or a distribution of one start (``paper``) fixes the team size; a drawing one does not."""
-    fixed = not is_distribution(task.scenarios) or _DISTRIBUTIONS[task.scenarios].distinct == 1
+    fixed = not is_distribution(task.scenarios) or _DISTRIBUTIONS.get(task.scenarios).distinct == 1
     if fixed and any(n != task.n_pursuers for n in team_sizes):
         raise ConfigError(
             f"task.scenarios {task.scenarios!r} fixes the team size: train.team_sizes must be "
@@ -425,7 +409,7 @@ class ScenarioSource:
             check_name(self.kind)
             self._file = load_scenarios(self.kind, task)
             return
-        self._distribution = _DISTRIBUTIONS[self.kind]
+        self._distribution = _DISTRIBUTIONS.get(self.kind)
         # The built-in starts are the paper's layout and draws around it: a vehicle too large for
         # the layout itself starts inside another in (nearly) every episode.
         overlap = overlap_problem(paper_scenario(task), task)

@@ -22,7 +22,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from siege_mj.config import ConfigError, EvaderConfig
+from siege_mj.config import EvaderConfig
+from siege_mj.task.registry import Registry
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,36 +51,13 @@ class Evader:
         return vector
 
 
-_EVADERS: dict[str, Evader] = {}
-
-
-def register(evader: Evader) -> Evader:
-    """Add ``evader`` under its name (a Python identifier not yet registered); returns it."""
-    if not evader.name.isidentifier():
-        raise ValueError(f"an evader's name must be an identifier, got {evader.name!r}")
-    if evader.name in _EVADERS:
-        raise ValueError(f"an evader named {evader.name!r} is already registered")
-    _EVADERS[evader.name] = evader
-    return evader
-
-
-def unregister(name: str) -> None:
-    """Remove a registered evader (for tests and plugins that replace their own)."""
-    del _EVADERS[name]
-
-
-def names() -> tuple[str, ...]:
-    """The registered evaders' names, in registration order."""
-    return tuple(_EVADERS)
-
-
-def get(name: str) -> Evader:
-    """The evader registered as ``name``; a :class:`ConfigError` naming ``evader.strategy``
-    otherwise."""
-    try:
-        return _EVADERS[name]
-    except (KeyError, TypeError):
-        raise ConfigError(f"evader.strategy must be one of {names()}, got {name!r}") from None
+_EVADERS: Registry[Evader] = Registry("evader", "evader.strategy")
+register, unregister, names, get = (
+    _EVADERS.register,
+    _EVADERS.unregister,
+    _EVADERS.names,
+    _EVADERS.get,
+)
 
 
 def check(config: EvaderConfig) -> Evader:

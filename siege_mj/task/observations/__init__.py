@@ -25,7 +25,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from siege_mj.config import ConfigError, TaskConfig
+from siege_mj.config import TaskConfig
+from siege_mj.task.registry import Registry
 
 
 def _no_params(task: TaskConfig) -> list[float]:
@@ -73,36 +74,13 @@ def _bounds(observation: Observation, n_pursuers: int) -> tuple[np.ndarray, np.n
     return bounds
 
 
-_OBSERVATIONS: dict[str, Observation] = {}
-
-
-def register(observation: Observation) -> Observation:
-    """Add ``observation`` under its name (an identifier not yet registered); returns it."""
-    if not observation.name.isidentifier():
-        raise ValueError(f"an observation's name must be an identifier, got {observation.name!r}")
-    if observation.name in _OBSERVATIONS:
-        raise ValueError(f"an observation named {observation.name!r} is already registered")
-    _OBSERVATIONS[observation.name] = observation
-    return observation
-
-
-def unregister(name: str) -> None:
-    """Remove a registered observation (for tests and plugins that replace their own)."""
-    del _OBSERVATIONS[name]
-
-
-def names() -> tuple[str, ...]:
-    """The registered observations' names, in registration order."""
-    return tuple(_OBSERVATIONS)
-
-
-def get(name: str) -> Observation:
-    """The observation registered as ``name``; a :class:`ConfigError` naming ``task.observation``
-    otherwise."""
-    try:
-        return _OBSERVATIONS[name]
-    except (KeyError, TypeError):
-        raise ConfigError(f"task.observation must be one of {names()}, got {name!r}") from None
+_OBSERVATIONS: Registry[Observation] = Registry("observation", "task.observation")
+register, unregister, names, get = (
+    _OBSERVATIONS.register,
+    _OBSERVATIONS.unregister,
+    _OBSERVATIONS.names,
+    _OBSERVATIONS.get,
+)
 
 
 # The built-in observations register themselves on import.

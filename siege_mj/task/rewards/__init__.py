@@ -29,7 +29,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from siege_mj.config import ConfigError, RewardConfig, TaskConfig
+from siege_mj.config import RewardConfig, TaskConfig
+from siege_mj.task.registry import Registry
 from siege_mj.task.rewards.events import EVENT_TERMS
 
 
@@ -56,35 +57,13 @@ class Reward:
         return vector
 
 
-_REWARDS: dict[str, Reward] = {}
-
-
-def register(reward: Reward) -> Reward:
-    """Add ``reward`` under its name (a Python identifier not yet registered); returns it."""
-    if not reward.name.isidentifier():
-        raise ValueError(f"a reward's name must be an identifier, got {reward.name!r}")
-    if reward.name in _REWARDS:
-        raise ValueError(f"a reward named {reward.name!r} is already registered")
-    _REWARDS[reward.name] = reward
-    return reward
-
-
-def unregister(name: str) -> None:
-    """Remove a registered reward (for tests and plugins that replace their own)."""
-    del _REWARDS[name]
-
-
-def names() -> tuple[str, ...]:
-    """The registered rewards' names, in registration order."""
-    return tuple(_REWARDS)
-
-
-def get(name: str) -> Reward:
-    """The reward registered as ``name``; a :class:`ConfigError` naming ``reward.kind`` otherwise."""
-    try:
-        return _REWARDS[name]
-    except (KeyError, TypeError):
-        raise ConfigError(f"reward.kind must be one of {names()}, got {name!r}") from None
+_REWARDS: Registry[Reward] = Registry("reward", "reward.kind")
+register, unregister, names, get = (
+    _REWARDS.register,
+    _REWARDS.unregister,
+    _REWARDS.names,
+    _REWARDS.get,
+)
 
 
 def check(config: RewardConfig) -> Reward:
