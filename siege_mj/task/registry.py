@@ -48,5 +48,9 @@ class Registry(Generic[T]):
         except (KeyError, TypeError):
             raise ConfigError(f"{self.key} must be one of {self.names()}, got {name!r}") from None
 
+    def functions(self) -> tuple:
+        """(register, unregister, names, get): what a component package exports."""
+        return self.register, self.unregister, self.names, self.get
+
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and name in self._entries

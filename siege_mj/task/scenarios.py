@@ -350,11 +350,7 @@ class StartDistribution:
 
 
 _DISTRIBUTIONS: Registry[StartDistribution] = Registry("start distribution", "task.scenarios")
-register, unregister, names = (
-    _DISTRIBUTIONS.register,
-    _DISTRIBUTIONS.unregister,
-    _DISTRIBUTIONS.names,
-)
+register, unregister, names, _ = _DISTRIBUTIONS.functions()
 
 
 def is_distribution(scenarios: object) -> bool:

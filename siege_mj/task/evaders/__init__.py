@@ -52,12 +52,7 @@ class Evader:
 
 
 _EVADERS: Registry[Evader] = Registry("evader", "evader.strategy")
-register, unregister, names, get = (
-    _EVADERS.register,
-    _EVADERS.unregister,
-    _EVADERS.names,
-    _EVADERS.get,
-)
+register, unregister, names, get = _EVADERS.functions()
 
 
 def check(config: EvaderConfig) -> Evader:

@@ -75,12 +75,7 @@ def _bounds(observation: Observation, n_pursuers: int) -> tuple[np.ndarray, np.n
 
 
 _OBSERVATIONS: Registry[Observation] = Registry("observation", "task.observation")
-register, unregister, names, get = (
-    _OBSERVATIONS.register,
-    _OBSERVATIONS.unregister,
-    _OBSERVATIONS.names,
-    _OBSERVATIONS.get,
-)
+register, unregister, names, get = _OBSERVATIONS.functions()
 
 
 # The built-in observations register themselves on import.

@@ -58,12 +58,7 @@ class Reward:
 
 
 _REWARDS: Registry[Reward] = Registry("reward", "reward.kind")
-register, unregister, names, get = (
-    _REWARDS.register,
-    _REWARDS.unregister,
-    _REWARDS.names,
-    _REWARDS.get,
-)
+register, unregister, names, get = _REWARDS.functions()
 
 
 def check(config: RewardConfig) -> Reward:
