@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from siege_mj.config import ConfigError
+from siege_mj.config import ENT_COEF_BOUND, ConfigError, check_ent_coef
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
@@ -76,8 +76,6 @@ class Algorithm:
     def check(self, train: TrainConfig) -> None:
         """Raise :class:`ConfigError`, naming the key, for a ``[train]`` setting this algorithm
         does not take (the fields every algorithm shares are checked by ``TrainConfig``)."""
-        from siege_mj.config import ENT_COEF_BOUND, check_ent_coef
-
         if not self.fixed_ent_coef:
             check_ent_coef(train.ent_coef)  # SAC's: "auto" or a weight above 0
         else:

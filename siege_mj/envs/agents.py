@@ -35,8 +35,12 @@ from siege_mj.task.observation import ego_observation_bounds, ego_observations_o
 def _ego_rows(worlds: Any, world_ids: Any, privileged: bool = False) -> np.ndarray:
     rows = [ego_observations_of(worlds.state(int(w))) for w in world_ids]
     if privileged:
+        noisy = worlds.measured_poses is not worlds.poses  # else both halves are the same
         rows = [
-            np.concatenate([row, ego_observations_of(worlds.state(int(w), measured=False))], 1)
+            np.concatenate(
+                [row, ego_observations_of(worlds.state(int(w), measured=False)) if noisy else row],
+                1,
+            )
             for row, w in zip(rows, world_ids, strict=True)
         ]
     return np.concatenate(rows)

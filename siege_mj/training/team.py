@@ -330,16 +330,18 @@ class TeamRun(TrainingRun):
 
 @training_loop("team_ppo")
 class TeamTrainingRun(TeamRun):
-    """A ``team_ppo`` run: PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv` (agent steps)."""
+    """A ``team_ppo`` run: PPO on :func:`~siege_mj.envs.agents.MixedTeamVecEnv` (agent steps),
+    with the policy its algorithm's ``policy_spec`` builds."""
 
     squash = "clip"
+    privileged = False  # the agent envs' rows carry the true state's ego observation too
 
     def make_env(self, env_seed: int) -> Any:
         from siege_mj.envs.agents import MixedTeamVecEnv
 
         env = MixedTeamVecEnv(
             self.sizes, self.train.n_envs, self.train.backend, self.task,
-            nthread=self.train.torch_threads, seed=env_seed,
+            nthread=self.train.torch_threads, seed=env_seed, privileged=self.privileged,
         )  # fmt: skip
         layer = safety_layer(self.train, self.task)
         return env if layer is None else SafetyVecEnv(env, layer)
@@ -347,9 +349,12 @@ class TeamTrainingRun(TeamRun):
     def build(self, vec_env: Any) -> Any:
         from stable_baselines3 import PPO
 
-        model = PPO(
-            "MlpPolicy", vec_env, **model_kwargs(self.train, self.seed, self.run_dir / "tb")
+        algorithm = algorithms.get(self.train.algo)
+        policy_class, policy_kwargs = algorithm.policy_spec(
+            algorithm.policy_options(self.train, self.task)
         )
+        kwargs = model_kwargs(self.train, self.seed, self.run_dir / "tb")
+        model = PPO(policy_class, vec_env, **{**kwargs, "policy_kwargs": policy_kwargs})
         if self.init_actor is not None:
             actor_into_ppo(self.init_actor, model.policy)
         return model
@@ -363,28 +368,10 @@ class TeamTrainingRun(TeamRun):
 
 @training_loop("mappo")
 class MAPPORun(TeamTrainingRun):
-    """A ``mappo`` run: team_ppo's, its critic on the true state (module docstring)."""
+    """A ``mappo`` run: team_ppo's on privileged agent envs, the policy mappo's (its critic on the
+    true state; module docstring). mappo takes no safety layer (``Algorithm.safety_layer``)."""
 
-    def make_env(self, env_seed: int) -> Any:
-        from siege_mj.envs.agents import MixedTeamVecEnv
-
-        return MixedTeamVecEnv(
-            self.sizes, self.train.n_envs, self.train.backend, self.task,
-            nthread=self.train.torch_threads, seed=env_seed, privileged=True,
-        )  # fmt: skip
-
-    def build(self, vec_env: Any) -> Any:
-        from stable_baselines3 import PPO
-
-        from siege_mj.algorithms.mappo import policy_spec
-        from siege_mj.algorithms.team_ppo import policy_options
-
-        policy_class, policy_kwargs = policy_spec(policy_options(self.train, self.task))
-        kwargs = model_kwargs(self.train, self.seed, self.run_dir / "tb")
-        model = PPO(policy_class, vec_env, **{**kwargs, "policy_kwargs": policy_kwargs})
-        if self.init_actor is not None:
-            actor_into_ppo(self.init_actor, model.policy)
-        return model
+    privileged = True
 
 
 @training_loop("team_sac")

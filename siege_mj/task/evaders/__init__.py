@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from siege_mj.config import EvaderConfig
+from siege_mj.task.kernels import param_vector
 from siege_mj.task.registry import Registry
 
 
@@ -46,9 +47,7 @@ class Evader:
 
     def params(self, config: EvaderConfig) -> np.ndarray:
         """The kernel's parameter vector of ``config`` (read-only)."""
-        vector = np.array([float(getattr(config, f)) for f in self.fields], dtype=np.float64)
-        vector.setflags(write=False)
-        return vector
+        return param_vector([float(getattr(config, f)) for f in self.fields])
 
 
 _EVADERS: Registry[Evader] = Registry("evader", "evader.strategy")

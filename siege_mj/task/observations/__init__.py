@@ -26,6 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from siege_mj.config import TaskConfig
+from siege_mj.task.kernels import param_vector
 from siege_mj.task.registry import Registry
 
 
@@ -54,9 +55,7 @@ class Observation:
 
     def params(self, task: TaskConfig) -> np.ndarray:
         """The kernel's parameter vector of ``task`` (read-only)."""
-        vector = np.array(self.params_of(task), dtype=np.float64)
-        vector.setflags(write=False)
-        return vector
+        return param_vector(self.params_of(task))
 
 
 @functools.cache

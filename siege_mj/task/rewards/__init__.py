@@ -30,6 +30,7 @@ from collections.abc import Callable
 import numpy as np
 
 from siege_mj.config import RewardConfig, TaskConfig
+from siege_mj.task.kernels import param_vector
 from siege_mj.task.registry import Registry
 from siege_mj.task.rewards.events import EVENT_TERMS
 
@@ -52,9 +53,7 @@ class Reward:
 
     def params(self, task: TaskConfig) -> np.ndarray:
         """The kernels' parameter vector of ``task`` (read-only)."""
-        vector = np.array(self.params_of(task), dtype=np.float64)
-        vector.setflags(write=False)
-        return vector
+        return param_vector(self.params_of(task))
 
 
 _REWARDS: Registry[Reward] = Registry("reward", "reward.kind")
