@@ -87,6 +87,7 @@ SMOKE = {
     "sweep": SWEEP_TEST,
     "bench --runs": SWEEP_TEST,
     "bench --suite": f"{HERE}::test_bench_suite",
+    "view": "test_view.py::test_cli_view_stops_cleanly_on_sigint",
 }
 
 

@@ -27,6 +27,7 @@ from siege_mj.cli import (
     sweep,
     tasks,
     train,
+    view,
 )
 from siege_mj.cli.args import UsageError
 from siege_mj.config import ConfigError
@@ -42,6 +43,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     evaluate,
     train,
     render,
+    view,
     excite,
     calibrate,
     gap,

@@ -23,7 +23,6 @@ kept as it was):
 
 from __future__ import annotations
 
-import os
 import warnings
 from typing import Any, ClassVar
 
@@ -33,7 +32,7 @@ from pettingzoo.utils import conversions, wrappers
 from siege_mj.config import TaskConfig
 from siege_mj.envs.infos import flat_info
 from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
-from siege_mj.sim.rendering import TaskFrameRenderer
+from siege_mj.sim.rendering import TaskFrameRenderer, has_display
 from siege_mj.task.observation import (
     ego_observation_bounds,
     ego_observations_of,
@@ -75,7 +74,7 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
             overrides = {**overrides, "max_steps": max_cycles}
         super().__init__(backend, task, render_mode, **overrides)  # checks render_mode
         self._window: Any = None
-        if render_mode == "human" and _has_display():
+        if render_mode == "human" and has_display():
             self._renderer = TaskFrameRenderer(self.task)
         self.reward_term_names = self.task.worlds.reward.term_names
 
@@ -141,10 +140,6 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
             self._window.set_data(frame)
         plt.pause(1.0 / self.metadata["render_fps"])
         return None
-
-
-def _has_display() -> bool:
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def parallel_env(**kwargs: Any) -> SiegeParallelEnvV1:

@@ -31,6 +31,18 @@ DEFAULT_WORLDS = 100
 # -- running ---------------------------------------------------------------------------------
 
 
+def policy_commands(task: SiegeTask, policy: Policy, observation: np.ndarray) -> np.ndarray:
+    """``policy``'s (n, 2) [v, ω] commands for ``task``'s current step: from the true state for
+    a full-information policy, else from the measured one; a wrong shape is a ValueError."""
+    state = task.true_state() if getattr(policy, "full_information", False) else task.state()
+    commands = np.asarray(policy.commands(state, observation), dtype=float)
+    if commands.shape != (task.n, 2):
+        raise ValueError(
+            f"the policy returned commands of shape {commands.shape}, expected {(task.n, 2)}"
+        )
+    return commands
+
+
 def run_episode(
     task: SiegeTask, policy: Policy, seed: int, on_step: Callable[[], None] | None = None
 ) -> dict[str, Any]:
@@ -40,17 +52,10 @@ def run_episode(
     """
     policy.reset()
     observation, _ = task.reset(seed)
-    shape = (task.n, 2)
     if on_step is not None:
         on_step()
     while True:
-        state = task.true_state() if getattr(policy, "full_information", False) else task.state()
-        commands = np.asarray(policy.commands(state, observation), dtype=float)
-        if commands.shape != shape:
-            raise ValueError(
-                f"the policy returned commands of shape {commands.shape}, expected {shape}"
-            )
-        result = task.step(commands)
+        result = task.step(policy_commands(task, policy, observation))
         observation = result.observation
         if on_step is not None:
             on_step()

@@ -113,11 +113,63 @@ class EpisodeRecording:
 
     def status(self, k: int) -> str:
         """What is happening at frame ``k``: the outcome on the last frame, else the formation."""
-        if k >= self.n_frames - 1:
-            return self.outcome
+        return self.outcome if k >= self.n_frames - 1 else self.formation(k)
+
+    def formation(self, k: int) -> str:
+        """The pursuers' formation at frame ``k``."""
         if self.captured_now[k]:
             return "in capture region"
         return "encircled" if self.encircled[k] else "forming"
+
+
+class EpisodeRecorder:
+    """Collects an :class:`EpisodeRecording` of ``task``'s current episode, one :meth:`snapshot`
+    per control step (after the reset and after every step)."""
+
+    def __init__(self, task: SiegeTask, policy_name: str = "policy", seed: int = 0) -> None:
+        self.task, self.policy_name, self.seed = task, policy_name, int(seed)
+        self._data = getattr(task.backend, "data", None)
+        self.times: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self.qpos: list[np.ndarray] = []
+        self.geometries: list[Any] = []
+
+    def snapshot(self) -> None:
+        from siege_mj.task import capture
+
+        s = self.task.state()
+        self.times.append(s.time_s)
+        self.poses.append(np.vstack([s.pursuer_poses, s.target_pose[None]]))
+        if self._data is not None:
+            self.qpos.append(self._data.qpos.copy())
+        self.geometries.append(capture.geometry(s.target_pose[:2], s.pursuer_poses[:, :2]))
+
+    def recording(self, record: dict[str, Any]) -> EpisodeRecording:
+        """The steps snapshotted so far; ``record`` is the Eval JSON's per-episode record (at
+        least its ``outcome``)."""
+        task, geometries = self.task, self.geometries
+        cap = task.config.capture
+        assert task.scenario is not None
+        return EpisodeRecording(
+            policy=self.policy_name,
+            backend=task.backend_name,
+            seed=self.seed,
+            vehicles=tuple(task.vehicles),
+            times_s=np.array(self.times),
+            poses=np.array(self.poses),
+            qpos=np.array(self.qpos) if self.qpos else None,
+            distances_m=np.array([g.distances for g in geometries]),
+            neighbour_angles_deg=np.degrees([g.neighbour_angles for g in geometries]),
+            order=np.array([np.argsort(g.bearings, kind="stable") for g in geometries]),
+            encircled=np.array([g.encircled(cap.angle_tol_deg) for g in geometries]),
+            captured_now=np.array(
+                [g.captured(cap.d_min_m, cap.d_max_m, cap.angle_tol_deg) for g in geometries]
+            ),
+            endpoint=np.array(task.scenario.endpoint, dtype=float),
+            capture=cap,
+            record=record,
+            vehicle=task.vehicle_spec,
+        )
 
 
 def record_episode(
@@ -126,42 +178,10 @@ def record_episode(
     """Play episode ``seed`` like :func:`siege_mj.evaluation.runner.run_episode`, recording every step."""
     from siege_mj.evaluation.runner import run_episode
     from siege_mj.evaluation.statistics import episode_record
-    from siege_mj.task import capture
 
-    backend_data = getattr(task.backend, "data", None)
-    times, poses, qpos, geometries = [], [], [], []
-
-    def snapshot() -> None:
-        s = task.state()
-        times.append(s.time_s)
-        poses.append(np.vstack([s.pursuer_poses, s.target_pose[None]]))
-        if backend_data is not None:
-            qpos.append(backend_data.qpos.copy())
-        geometries.append(capture.geometry(s.target_pose[:2], s.pursuer_poses[:, :2]))
-
-    metrics = run_episode(task, policy, seed, on_step=snapshot)
-    cap = task.config.capture
-    assert task.scenario is not None
-    return EpisodeRecording(
-        policy=policy_name,
-        backend=task.backend_name,
-        seed=int(seed),
-        vehicles=tuple(task.vehicles),
-        times_s=np.array(times),
-        poses=np.array(poses),
-        qpos=np.array(qpos) if qpos else None,
-        distances_m=np.array([g.distances for g in geometries]),
-        neighbour_angles_deg=np.degrees([g.neighbour_angles for g in geometries]),
-        order=np.array([np.argsort(g.bearings, kind="stable") for g in geometries]),
-        encircled=np.array([g.encircled(cap.angle_tol_deg) for g in geometries]),
-        captured_now=np.array(
-            [g.captured(cap.d_min_m, cap.d_max_m, cap.angle_tol_deg) for g in geometries]
-        ),
-        endpoint=np.array(task.scenario.endpoint, dtype=float),
-        capture=cap,
-        record=episode_record(metrics),
-        vehicle=task.vehicle_spec,
-    )
+    recorder = EpisodeRecorder(task, policy_name, seed)
+    metrics = run_episode(task, policy, seed, on_step=recorder.snapshot)
+    return recorder.recording(episode_record(metrics))
 
 
 PolicySpec = str | tuple[str, Any]  # a name for resolve_policy, or (name, Policy)
@@ -193,6 +213,58 @@ def record_policies(
         resolved.append((name, policy))
     task = SiegeTask(task_config, backend)
     return [record_episode(task, policy, seed, name) for name, policy in resolved]
+
+
+# -- decorations -----------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Stroke:
+    """A polyline drawn over the scene: (k, 3) points at one height, a colour and a width in
+    pixels of a 360-pixel-high frame (the video scales it; the live viewer turns it to metres)."""
+
+    points: np.ndarray
+    rgba: tuple[float, ...]
+    width_px: float
+    closed: bool = False
+
+
+def decorations(
+    recording: EpisodeRecording, k: int, colours: Sequence[Sequence[float]], trail_step: int = 1
+) -> list[Stroke]:
+    """What frame ``k`` draws over the vehicles: every vehicle's trail so far (every
+    ``trail_step``-th pose, and the current one), the capture band around the target, the target's
+    endpoint, and the capture polygon (pursuers in bearing order around T) coloured by state."""
+
+    def at(z: float, points: np.ndarray) -> np.ndarray:
+        return np.c_[points, np.full(len(points), z)]
+
+    strokes = []
+    for i, colour in enumerate(colours):
+        path = recording.poses[: k + 1 : trail_step, i, :2]
+        if k % trail_step:
+            path = np.vstack([path, recording.poses[k, i, :2]])
+        if len(path) >= 2:
+            strokes.append(Stroke(at(0.003, path), (*colour, 0.9), 2.0))
+    target = recording.poses[k, -1, :2]
+    phi = np.linspace(0.0, 2 * np.pi, 49)[:-1]
+    ring = np.c_[np.cos(phi), np.sin(phi)]
+    for radius in (recording.capture.d_min_m, recording.capture.d_max_m):
+        strokes.append(Stroke(at(0.004, target + radius * ring), BAND_RGBA, 1.0, closed=True))
+    end = recording.endpoint
+    strokes.append(Stroke(at(0.004, end + 0.1 * ring), ENDPOINT_RGBA, 2.0, closed=True))
+    for dx, dy in ((1, 1), (1, -1)):
+        d = 0.06 * np.array([dx, dy])
+        strokes.append(Stroke(at(0.004, np.array([end - d, end + d])), ENDPOINT_RGBA, 2.0))
+    if recording.captured_now[k]:
+        rgba = POLYGON_CAPTURED
+    elif recording.encircled[k]:
+        rgba = POLYGON_ENCIRCLED
+    else:
+        rgba = POLYGON_FORMING
+    corners = recording.poses[k, recording.order[k], :2]
+    strokes.append(Stroke(at(0.006, corners), rgba, 3.0, closed=True))
+    return strokes
 
 
 # -- camera ----------------------------------------------------------------------------------
@@ -421,41 +493,16 @@ class SceneRenderer:
         for a, b in itertools.pairwise(pts):
             self._line(a, b, rgba, width)
 
-    def _circle(
-        self, centre: np.ndarray, radius: float, z: float, rgba: Sequence[float], width: float
-    ) -> None:
-        phi = np.linspace(0.0, 2 * np.pi, 49)[:-1]
-        self._polyline(
-            centre + radius * np.c_[np.cos(phi), np.sin(phi)], z, rgba, width, closed=True
-        )
-
     def _decorate(self, recording: EpisodeRecording, k: int, trail_step: int) -> None:
         scale = self.height / 360.0
-        # Trails: every vehicle's path so far, in its colour.
-        for i, colour in enumerate(self.colours):
-            path = recording.poses[: k + 1 : trail_step, i, :2]
-            if k % trail_step:
-                path = np.vstack([path, recording.poses[k, i, :2]])
-            if len(path) >= 2:
-                self._polyline(path, 0.003, (*colour, 0.9), 2.0 * scale)
-        target = recording.poses[k, -1, :2]
-        # The capture band around the target, and the endpoint it runs to.
-        for radius in (recording.capture.d_min_m, recording.capture.d_max_m):
-            self._circle(target, radius, 0.004, BAND_RGBA, 1.0 * scale)
-        end = recording.endpoint
-        self._circle(end, 0.1, 0.004, ENDPOINT_RGBA, 2.0 * scale)
-        for dx, dy in ((1, 1), (1, -1)):
-            d = 0.06 * np.array([dx, dy])
-            self._line([*(end - d), 0.004], [*(end + d), 0.004], ENDPOINT_RGBA, 2.0 * scale)
-        # The capture polygon: pursuers in bearing order around T.
-        if recording.captured_now[k]:
-            rgba = POLYGON_CAPTURED
-        elif recording.encircled[k]:
-            rgba = POLYGON_ENCIRCLED
-        else:
-            rgba = POLYGON_FORMING
-        corners = recording.poses[k, recording.order[k], :2]
-        self._polyline(corners, 0.006, rgba, 3.0 * scale, closed=True)
+        for stroke in decorations(recording, k, self.colours, trail_step):
+            self._polyline(
+                stroke.points[:, :2],
+                stroke.points[0, 2],
+                stroke.rgba,
+                stroke.width_px * scale,
+                stroke.closed,
+            )
 
     # -- overlay --
     def _overlay(

@@ -7,6 +7,7 @@ OSMesa is tried as a fallback when EGL cannot make a context.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Sequence
 
 import mujoco
@@ -14,6 +15,13 @@ import numpy as np
 
 from siege_mj.config import VehicleSpec
 from siege_mj.sim.scene import VehicleIndex, build_model, fit_offscreen_buffer
+
+
+def has_display() -> bool:
+    """Whether a window can open: on Linux, an X11 or Wayland display is set (elsewhere, yes)."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class RenderingUnavailableError(RuntimeError):
