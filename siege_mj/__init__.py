@@ -27,11 +27,15 @@ register(
 )
 # -v1: flat infos, the same keys at reset and every step (siege_mj/envs/infos.py); the episode
 # metrics as siege_* keys, leaving info["episode"] to SB3's Monitor and RecordEpisodeStatistics.
+# max_episode_steps is the task's own limit, so that spec and TimeLimit agree with the task (the
+# task ends the episode at the same step; -v0 keeps None: a registered id never changes).
+_MAX_STEPS = 300  # TaskConfig().max_steps; siege_mj.config is not imported for it (tests check)
 for _name, _backend in (("Siege", "mujoco"), ("SiegeKinematic", "kinematic")):
     register(
         id=f"siege_mj/{_name}-v1",
         entry_point="siege_mj.envs.gym_env:SiegeEnv",
         vector_entry_point="siege_mj.envs.vector:make_vector_env",
+        max_episode_steps=_MAX_STEPS,
         kwargs={"backend": _backend, "info_format": "flat"},
     )
 
@@ -44,6 +48,7 @@ for _task in _TASKS.values():
         id=_task.gym_id,
         entry_point="siege_mj.envs.gym_env:SiegeEnv",
         vector_entry_point="siege_mj.envs.vector:make_vector_env",
+        max_episode_steps=_task.task.max_steps,
         kwargs={"backend": "mujoco", "info_format": "flat", "task": _task.name},
     )
 

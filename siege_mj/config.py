@@ -29,6 +29,12 @@ class ConfigError(ValueError):
     """A configuration file or mapping is invalid; the message names the file, table and key."""
 
 
+class UnknownOptionError(ConfigError, TypeError):
+    """A keyword argument that names no task option. A TypeError as well, whose message says
+    "unexpected keyword argument" as Python's own does: libraries that pass optional keywords to
+    an env (TorchRL's ``GymEnv`` passes ``frameskip``) retry without them on that error."""
+
+
 @dataclasses.dataclass(frozen=True)
 class Bound:
     """The allowed range of one numeric field, with its unit and the reason for the range.
@@ -692,7 +698,10 @@ def task_overrides(task: TaskConfig, overrides: dict[str, Any]) -> TaskConfig:
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
         if key not in fields:
-            raise ConfigError(f"unknown task option {key!r} (known: {', '.join(sorted(fields))})")
+            raise UnknownOptionError(
+                f"unknown task option {key!r} (unexpected keyword argument; known: "
+                f"{', '.join(sorted(fields))})"
+            )
         current = getattr(task, key)
         if dataclasses.is_dataclass(current) and not isinstance(value, type(current)):
             if not isinstance(value, dict):

@@ -179,11 +179,14 @@ def test_a_diverged_world_ends_as_diverged_and_the_others_finish():
     assert worlds.outcome(1) is None and worlds.steps[1] == 1
 
 
-def test_sb3_vec_env_matches_the_single_env_and_carries_terminal_observations():
+@pytest.mark.parametrize("info_format", ["flat", "rich"])
+def test_sb3_vec_env_matches_the_single_env_and_carries_terminal_observations(info_format):
     from stable_baselines3.common.vec_env import VecEnv
 
+    from siege_mj.task.worlds import OUTCOMES
+
     task = TaskConfig(**SHORT)
-    vec = SiegeVecEnv(2, "kinematic", task=task, seed=20)
+    vec = SiegeVecEnv(2, "kinematic", task=task, seed=20, info_format=info_format)
     assert isinstance(vec, VecEnv) and vec.num_envs == 2
     obs = vec.reset()
     actions = np.random.default_rng(1).uniform(-1, 1, (60, 2, 6)).astype(np.float32)
@@ -194,13 +197,23 @@ def test_sb3_vec_env_matches_the_single_env_and_carries_terminal_observations():
         for world, (_, rows) in enumerate(singles):
             s_obs, s_reward, s_term, s_trunc, s_info, s_next = rows[t]
             assert reward[world] == np.float32(s_reward) and done[world] == (s_term or s_trunc)
+            info = infos[world]
             if done[world]:
-                assert infos[world]["terminal_observation"].tobytes() == s_obs.tobytes()
-                assert infos[world]["TimeLimit.truncated"] == s_trunc
-                assert infos[world]["outcome"] == s_info["outcome"]
+                assert info["terminal_observation"].tobytes() == s_obs.tobytes()
+                assert info["TimeLimit.truncated"] == s_trunc
+                if info_format == "rich":
+                    assert info["outcome"] == s_info["outcome"]
+                else:  # the -v1 keys, SB3's success flag, and no "episode" (VecMonitor's)
+                    assert info["outcome"] == OUTCOMES.index(s_info["outcome"])
+                    assert info["is_success"] == (s_info["outcome"] == "captured")
+                    assert "episode" not in info
                 assert obs[world].tobytes() == s_next.tobytes()
             else:
-                assert obs[world].tobytes() == s_obs.tobytes() and infos[world] == {}
+                assert obs[world].tobytes() == s_obs.tobytes()
+                if info_format == "rich":
+                    assert info == {}
+                else:
+                    assert info["outcome"] == -1 and info["time_s"] == s_info["time_s"]
 
 
 def test_bad_actions_name_the_world():

@@ -13,7 +13,7 @@ from siege_mj.config import CaptureConfig, TaskConfig
 from siege_mj.envs.access import TaskAccess
 from siege_mj.envs.infos import INFO_FORMATS, flat_info
 from siege_mj.sim.drive import action_to_commands
-from siege_mj.sim.rendering import TaskFrameRenderer
+from siege_mj.sim.rendering import HumanWindow, TaskFrameRenderer
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.worlds import check_reset_seed
 
@@ -33,10 +33,13 @@ class SiegeEnv(TaskAccess, gym.Env):
     ``reset(seed=s)`` plays scenario ``s`` (the same start for every algorithm; any whole number
     >= 0, beyond 64 bits too: numpy's ``SeedSequence`` takes it whole); without a seed the episode
     seed is drawn from the env's generator. Task options are keyword arguments
-    (``n_pursuers=4``, ``scenarios="paper"``, ``reward={"kind": "shaped"}``, ...) or a ``task``.
+    (``n_pursuers=4``, ``scenarios="paper"``, ``reward={"kind": "shaped"}``, ...) or a ``task``;
+    an unknown one is a TypeError (:class:`siege_mj.config.UnknownOptionError`). The ``-v1`` ids
+    register ``max_episode_steps`` = the task's ``max_steps`` (300); with ``max_steps=N`` pass
+    ``max_episode_steps=N`` to ``gym.make`` as well, or its TimeLimit cuts at 300.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(
         self,
@@ -61,6 +64,8 @@ class SiegeEnv(TaskAccess, gym.Env):
         self.render_mode = render_mode
         # Frames are drawn lazily: no OpenGL context is made until the first render().
         self._renderer = TaskFrameRenderer(self.task) if render_mode == "rgb_array" else None
+        fps = self.metadata["render_fps"]
+        self._window = HumanWindow(self.task, fps) if render_mode == "human" else None
 
     def set_capture(self, capture: CaptureConfig) -> None:
         """Change the capture condition from the next step on (a training curriculum uses this)."""
@@ -88,9 +93,13 @@ class SiegeEnv(TaskAccess, gym.Env):
         return result.observation, result.reward, result.terminated, result.truncated, info
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame from the top-down camera (``render_mode="rgb_array"``)."""
+        """``rgb_array``: an RGB frame from the top-down camera; ``human``: the frame shown in a
+        window (None returned)."""
+        if self._window is not None:
+            self._window.show()
         return self._renderer.render() if self._renderer is not None else None
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
+        for renderer in (self._renderer, self._window):
+            if renderer is not None:
+                renderer.close()

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from siege_mj.task import rules
 from siege_mj.task.worlds import OUTCOMES, SiegeWorlds
 
 INFO_FORMATS = ("rich", "flat")
@@ -70,3 +71,49 @@ def flat_info(worlds: SiegeWorlds, world: int, at_reset: bool) -> dict[str, Any]
         "siege_formation_time_s": NOT_YET if np.isnan(formation) else float(formation),
         "siege_path_length_m": worlds.path_length_m[world].astype(float),
     }
+
+
+_FLAT_CODE = np.array(
+    [-1] + [OUTCOMES.index(name) for name in rules.OUTCOME_CODES[1:]], dtype=np.int64
+)  # rules' outcome code -> index into OUTCOMES (-1: running)
+
+
+def flat_infos(worlds: SiegeWorlds, at_reset: np.ndarray) -> dict[str, Any]:
+    """:func:`flat_info` of every world as Gymnasium's vector envs stack single-env infos: one
+    (W, ...) array per key, of the key's type, beside its ``_key`` mask (every world). Rows where
+    ``at_reset`` hold the info of a reset, the others that of the step just taken."""
+    j = worlds.judgement
+    stepped = ~np.asarray(at_reset, dtype=bool)
+    codes = np.where(stepped, _FLAT_CODE[worlds.outcome_codes], -1)
+    try:
+        seeds = worlds.seeds.astype(np.int64)
+    except OverflowError:  # seeds beyond 64 bits stay Python ints
+        seeds = worlds.seeds.copy()
+    column = stepped[:, None]
+    values = {
+        "time_s": worlds.time_s.astype(float),
+        "episode_seed": seeds,
+        "individual_rewards": np.where(column, j.individual, 0.0).astype(float),
+        "cooperative_reward": np.where(stepped, j.cooperative, 0.0).astype(float),
+        "reward_terms": np.where(column, j.terms, 0.0).astype(float),
+        "target_evading": worlds.target_evading.astype(bool),
+        "distances_m": j.distances.astype(float),
+        "neighbour_angles_deg": np.degrees(j.neighbour_angles),
+        "target_inside_polygon": j.inside.astype(bool),
+        "encircled": j.encircled.astype(bool),
+        "captured_now": j.captured_now.astype(bool),
+        "outcome": codes,
+        "is_success": codes == OUTCOMES.index("captured"),
+        "TimeLimit.truncated": np.isin(
+            codes, [OUTCOMES.index("timeout"), OUTCOMES.index("diverged")]
+        ),
+        "siege_steps": worlds.steps.astype(np.int64),
+        "siege_capture_time_s": np.nan_to_num(worlds.capture_time_s, nan=NOT_YET),
+        "siege_formation_time_s": np.nan_to_num(worlds.formation_time_s, nan=NOT_YET),
+        "siege_path_length_m": worlds.path_length_m.astype(float),
+    }
+    every = np.ones(worlds.n_worlds, dtype=bool)
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        out[key], out[f"_{key}"] = value, every
+    return out

@@ -23,7 +23,6 @@ kept as it was):
 
 from __future__ import annotations
 
-import warnings
 from typing import Any, ClassVar
 
 import numpy as np
@@ -32,7 +31,7 @@ from pettingzoo.utils import conversions, wrappers
 from siege_mj.config import TaskConfig
 from siege_mj.envs.infos import flat_info
 from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
-from siege_mj.sim.rendering import TaskFrameRenderer, has_display
+from siege_mj.sim.rendering import HumanWindow
 from siege_mj.task.observation import (
     ego_observation_bounds,
     ego_observations_of,
@@ -73,9 +72,9 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
                 raise ValueError(f"max_cycles must be an integer >= 1, got {max_cycles!r}")
             overrides = {**overrides, "max_steps": max_cycles}
         super().__init__(backend, task, render_mode, **overrides)  # checks render_mode
-        self._window: Any = None
-        if render_mode == "human" and has_display():
-            self._renderer = TaskFrameRenderer(self.task)
+        self._window = (
+            HumanWindow(self.task, self.metadata["render_fps"]) if render_mode == "human" else None
+        )
         self.reward_term_names = self.task.worlds.reward.term_names
 
     @staticmethod
@@ -116,29 +115,17 @@ class SiegeParallelEnvV1(SiegeParallelEnv):
             "team_reward": float(result.reward),
         }
 
+    def close(self) -> None:
+        super().close()
+        if self._window is not None:
+            self._window.close()
+
     def render(self) -> np.ndarray | None:
         """``rgb_array``: the frame; ``human``: the frame shown in a window (None returned)."""
         if self.render_mode == "rgb_array":
             return self._renderer.render()
-        if self.render_mode != "human":
-            return None
-        if self._renderer is None:
-            warnings.warn(
-                "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset): "
-                "nothing is shown; use render_mode='rgb_array' to get frames",
-                stacklevel=2,
-            )
-            self.render_mode = None  # warn once
-            return None
-        import matplotlib.pyplot as plt
-
-        frame = self._renderer.render()
-        if self._window is None:
-            self._window = plt.imshow(frame)
-            plt.axis("off")
-        else:
-            self._window.set_data(frame)
-        plt.pause(1.0 / self.metadata["render_fps"])
+        if self._window is not None:
+            self._window.show()
         return None
 
 

@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from siege_mj.config import TaskConfig, task_overrides
-from siege_mj.envs.infos import INFO_FORMATS, NOT_YET
+from siege_mj.envs.infos import INFO_FORMATS, NOT_YET, flat_infos
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.suite import task_config
@@ -55,6 +55,7 @@ class WorldRunner:
             raise ValueError(f"num_envs must be an integer >= 1, got {n_worlds!r}")
         self.config = config
         self.backend = backend
+        self.max_episode_steps: int | None = None  # a TimeLimit over the task's own end
         self.worlds = SiegeWorlds(config, backend, int(n_worlds), nthread)
         self.n_worlds = self.worlds.n_worlds
         self.rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(n_worlds)]
@@ -88,12 +89,13 @@ class WorldRunner:
         return int(self.rngs[world].integers(_EPISODE_SEED_BOUND))
 
     def step(
-        self, actions: np.ndarray
+        self, actions: np.ndarray, active: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One control step of every world with (W, 2n) actions in [-1, 1].
+        """One control step of every world (or of the ``active`` ones; the others keep their
+        state and get reward 0) with (W, 2n) actions in [-1, 1].
 
-        Returns observations (next episodes' first ones where an episode ended), rewards,
-        terminated, truncated, the ended worlds' indices and their last observations.
+        Returns observations, rewards, terminated, truncated, the indices of the worlds whose
+        episode ended this step and their last observations.
         """
         worlds = self.worlds
         commands = actions_to_commands(actions, self.config.vehicle, self.config.n_pursuers)
@@ -101,9 +103,18 @@ class WorldRunner:
             raise ValueError(
                 f"actions must have one row per world ({self.n_worlds}), got {commands.shape[0]}"
             )
-        worlds.step(commands)
-        rewards = worlds.rewards.copy()
-        terminated, truncated = worlds.terminated, worlds.truncated
+        if active is None:
+            worlds.step(commands)
+            rewards = worlds.rewards.copy()
+            terminated, truncated = worlds.terminated, worlds.truncated
+        else:
+            if active.any():
+                worlds.step(commands, active=active)
+            rewards = np.where(active, worlds.rewards, 0.0)
+            terminated, truncated = worlds.terminated & active, worlds.truncated & active
+        if self.max_episode_steps is not None:  # as Gymnasium's TimeLimit: cut, and mark it
+            cut = worlds.steps >= self.max_episode_steps
+            truncated = truncated | (cut if active is None else cut & active)
         ended = np.flatnonzero(terminated | truncated)
         final_observations = worlds.observations[ended].copy()
         return worlds.observations, rewards, terminated, truncated, ended, final_observations
@@ -177,6 +188,26 @@ class WorldRunner:
         return _masked({"outcome": outcome, "episode": episode}, mask)
 
 
+def _autoreset_mode(mode: AutoresetMode | str, info_format: str) -> AutoresetMode:
+    """``mode`` as an ``AutoresetMode`` (its value, e.g. ``"next-step"``, is accepted too)."""
+    allowed = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
+    try:
+        mode = AutoresetMode(mode)
+    except ValueError:
+        raise ValueError(
+            f"autoreset_mode must be one of {[m.value for m in allowed]}, got {mode!r}"
+        ) from None
+    if mode not in allowed:
+        raise ValueError(
+            f"autoreset_mode must be one of {[m.value for m in allowed]}, got {mode!r}"
+        )
+    if mode == AutoresetMode.NEXT_STEP and info_format != "flat":
+        raise ValueError(
+            "autoreset_mode=NEXT_STEP needs the flat infos of the -v1 ids (info_format='flat')"
+        )
+    return mode
+
+
 def _masked(values: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """``values`` with Gymnasium's ``_key`` mask beside every key, nested dicts included."""
     out: dict[str, Any] = {}
@@ -210,7 +241,8 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
 
     metadata: ClassVar[dict[str, Any]] = {
         "autoreset_mode": AutoresetMode.SAME_STEP,
-        "render_modes": [],
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
     }
 
     def __init__(
@@ -220,13 +252,29 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         task: TaskConfig | str | None = None,
         nthread: int | None = None,
         info_format: str = "rich",
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        max_episode_steps: int | None = None,
         **overrides: Any,
     ) -> None:
         if info_format not in INFO_FORMATS:
             raise ValueError(f"info_format must be one of {INFO_FORMATS}, got {info_format!r}")
+        self.autoreset_mode = _autoreset_mode(autoreset_mode, info_format)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got "
+                f"{render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self._renderer: Any = None
         self.flat_infos = info_format == "flat"
         self.config = task_overrides(task_config(task, backend), overrides)
         self.runner = WorldRunner(self.config, backend, num_envs, nthread)
+        if max_episode_steps is not None:
+            if not self.flat_infos:
+                raise ValueError("max_episode_steps needs the flat infos (info_format='flat')")
+            self.runner.max_episode_steps = int(max_episode_steps)
         self.num_envs = self.runner.n_worlds
         self.single_observation_space, self.single_action_space = _spaces(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -250,11 +298,18 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
                 seed if isinstance(seed, int) else None
             )
         observations = self.runner.reset(seed)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        if self.flat_infos:
+            return observations, flat_infos(self.worlds, at_reset=~self._autoreset)
         return observations, {"episode_seed": self.worlds.seeds.copy()}
 
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            return self._step_next(actions)
+        if self.flat_infos:
+            return self._step_same_flat(actions)
         runner = self.runner
         _, rewards, terminated, truncated, ended, final = runner.step(actions)
         infos = runner.step_infos()
@@ -267,10 +322,75 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         runner.restart(ended)
         return self.worlds.observations.copy(), rewards, terminated, truncated, infos
 
+    def _step_same_flat(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Same-step autoreset with the single env's flat infos, stacked as Gymnasium's
+        ``SyncVectorEnv`` stacks them: an ended world's info is its next episode's reset info,
+        its last step's info is in ``final_info`` and its last observation in ``final_obs`` (an
+        object array), both masked to the ended worlds."""
+        runner = self.runner
+        _, rewards, terminated, truncated, ended, final = runner.step(actions)
+        if ended.size:
+            mask = np.zeros(self.num_envs, dtype=bool)
+            mask[ended] = True
+            last = flat_infos(self.worlds, at_reset=np.zeros(self.num_envs, dtype=bool))
+            final_info = {
+                key: np.where(mask.reshape(-1, *[1] * (value.ndim - 1)), value, 0).astype(
+                    value.dtype
+                )
+                for key, value in last.items()
+                if not key.startswith("_")
+            }
+            final_info.update({f"_{key}": mask for key in list(final_info)})
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for k, world in enumerate(ended.tolist()):
+                final_obs[world] = final[k]
+        runner.restart(ended)
+        reset_rows = np.zeros(self.num_envs, dtype=bool)
+        reset_rows[ended] = True
+        infos = flat_infos(self.worlds, at_reset=reset_rows)
+        if ended.size:
+            infos.update(
+                final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask
+            )
+        return self.worlds.observations.copy(), rewards, terminated, truncated, infos
+
+    def _step_next(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Next-step autoreset (Gymnasium's default): a world whose episode ended at the last
+        step ignores this step's action and starts its next episode (reward 0, not done, its
+        reset info); the others step."""
+        runner, pending = self.runner, self._autoreset
+        runner.restart(np.flatnonzero(pending))
+        _, rewards, terminated, truncated, _, _ = runner.step(actions, active=~pending)
+        infos = flat_infos(self.worlds, at_reset=pending)
+        self._autoreset = terminated | truncated
+        return self.worlds.observations.copy(), rewards, terminated.copy(), truncated.copy(), infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """``rgb_array``: one top-down RGB frame per world (a tuple, as Gymnasium's
+        ``SyncVectorEnv`` returns), the vehicles drawn at each world's true poses."""
+        if self.render_mode is None:
+            return None
+        from siege_mj.sim.rendering import PoseRenderer
+
+        if self._renderer is None:
+            self._renderer = PoseRenderer(self.worlds.vehicles, vehicle_spec=self.config.vehicle)
+        return tuple(self._renderer.render(poses) for poses in self.worlds.poses)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
 
 def make_vector_env(num_envs: int = 1, backend: str = "mujoco", **kwargs: Any) -> SiegeVectorEnv:
-    """The ids' ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=W, **task_options)``."""
-    kwargs.pop("max_episode_steps", None)  # the task's own max_steps bounds an episode
+    """The ids' ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=W, **task_options)``.
+
+    ``max_episode_steps`` (the ``-v1`` ids register the task's 300) cuts episodes as ``gym.make``'s
+    TimeLimit does, so that each world is ``gym.make(id)`` exactly."""
     return SiegeVectorEnv(num_envs, backend, **kwargs)
 
 
@@ -309,9 +429,13 @@ def _sb3_vec_env_class() -> type:
     class _SiegeVecEnv(_flat_vec_env()):  # type: ignore[misc]
         """``n_envs`` siege worlds as one stable-baselines3 ``VecEnv`` (batched simulation).
 
-        Infos are SB3's list of dicts: ``terminal_observation`` and ``TimeLimit.truncated`` where
-        an episode ended, with the single env's last info (``outcome``, ``episode`` metrics) merged
-        in; running worlds get empty dicts, since SB3 reads only those keys.
+        Infos are SB3's list of dicts. ``info_format="flat"`` (default): every world's info is
+        the single ``-v1`` env's flat info (:mod:`siege_mj.envs.infos`: ``is_success``,
+        ``TimeLimit.truncated``, ``outcome`` as an index, the ``siege_*`` metrics), plus
+        ``terminal_observation`` where an episode ended; ``episode`` is left to ``VecMonitor``.
+        ``"rich"``: where an episode ended, the ``-v0`` env's last info (``outcome`` as a name,
+        ``episode`` metrics) with ``terminal_observation`` and ``TimeLimit.truncated``; running
+        worlds get empty dicts (what the training runs log).
         """
 
         def __init__(
@@ -321,7 +445,11 @@ def _sb3_vec_env_class() -> type:
             task: TaskConfig | None = None,
             nthread: int | None = None,
             seed: int = 0,
+            info_format: str = "flat",
         ) -> None:
+            if info_format not in INFO_FORMATS:
+                raise ValueError(f"info_format must be one of {INFO_FORMATS}, got {info_format!r}")
+            self.flat_infos = info_format == "flat"
             self.config = task or TaskConfig()
             self.runner = WorldRunner(self.config, backend, n_envs, nthread)
             observation_space, action_space = _spaces(self.config)
@@ -352,12 +480,17 @@ def _sb3_vec_env_class() -> type:
             assert self._actions is not None, "step_async first"
             runner = self.runner
             _, rewards, terminated, truncated, ended, final = runner.step(self._actions)
-            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            if self.flat_infos:
+                infos = _rows(flat_infos(self.worlds, np.zeros(self.num_envs, dtype=bool)))
+            else:
+                infos = [{} for _ in range(self.num_envs)]
             for k, world in enumerate(ended.tolist()):
-                info = self.worlds.info(world)
-                info["terminal_observation"] = final[k]
-                info["TimeLimit.truncated"] = bool(truncated[world] and not terminated[world])
-                infos[world] = info
+                if not self.flat_infos:
+                    infos[world] = self.worlds.info(world)
+                    infos[world]["TimeLimit.truncated"] = bool(
+                        truncated[world] and not terminated[world]
+                    )
+                infos[world]["terminal_observation"] = final[k]
             runner.restart(ended)
             dones = terminated | truncated
             return self.worlds.observations.copy(), rewards.astype(np.float32), dones, infos
@@ -375,6 +508,20 @@ def SiegeVecEnv(
     task: TaskConfig | None = None,
     nthread: int | None = None,
     seed: int = 0,
+    info_format: str = "flat",
 ) -> Any:
-    """A stable-baselines3 ``VecEnv`` of ``n_envs`` batched siege worlds (world w seeded seed + w)."""
-    return _sb3_vec_env_class()(n_envs, backend, task, nthread, seed)
+    """A stable-baselines3 ``VecEnv`` of ``n_envs`` batched siege worlds (world w seeded seed + w);
+    ``info_format``: ``flat`` (the ``-v1`` infos) or ``rich`` (what the training runs log)."""
+    return _sb3_vec_env_class()(n_envs, backend, task, nthread, seed, info_format)
+
+
+def _rows(infos: dict[str, Any]) -> list[dict[str, Any]]:
+    """Vector infos (arrays with ``_key`` masks) as one dict per world, values as the single
+    env gives them (Python numbers, arrays)."""
+    keys = [key for key in infos if not key.startswith("_")]
+    n = len(infos[keys[0]])
+    return [{key: _item(infos[key][w]) for key in keys} for w in range(n)]
+
+
+def _item(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value

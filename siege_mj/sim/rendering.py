@@ -102,3 +102,41 @@ class TaskFrameRenderer:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class HumanWindow:
+    """``render_mode="human"``: each frame of a task's top-down camera shown in a matplotlib
+    window, paced at ``fps``. Without a display it warns once and shows nothing."""
+
+    def __init__(self, task: object, fps: float) -> None:
+        self.fps = float(fps)
+        self._renderer = TaskFrameRenderer(task) if has_display() else None
+        self._image: object = None
+        self._warned = False
+
+    def show(self) -> None:
+        """Draw the current frame (the caller's ``render()`` returns None)."""
+        if self._renderer is None:
+            if not self._warned:
+                import warnings
+
+                warnings.warn(
+                    "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset): "
+                    "nothing is shown; use render_mode='rgb_array' to get frames",
+                    stacklevel=3,
+                )
+                self._warned = True
+            return
+        import matplotlib.pyplot as plt
+
+        frame = self._renderer.render()
+        if self._image is None:
+            self._image = plt.imshow(frame)
+            plt.axis("off")
+        else:
+            self._image.set_data(frame)  # type: ignore[attr-defined]
+        plt.pause(1.0 / self.fps)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()

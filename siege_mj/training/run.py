@@ -148,7 +148,14 @@ def make_batched_vec_env(
     # MuJoCo threads = the learner's torch threads: SB3 alternates simulating and learning, so the
     # run never uses more cores than torch_threads (1 on the shared 2-core machine), and 2 threads
     # gave only ~13 % more env steps/s at 8 worlds (docs/decisions.md).
-    worlds = SiegeVecEnv(train.n_envs, train.backend, task, nthread=train.torch_threads, seed=seed)
+    worlds = SiegeVecEnv(
+        train.n_envs,
+        train.backend,
+        task,
+        nthread=train.torch_threads,
+        seed=seed,
+        info_format="rich",  # the monitor's outcome column holds names
+    )
     vec_env = VecMonitor(WorldLog(worlds), None, info_keywords=("outcome",))
     if run_dir is not None:
         # VecMonitor always truncates its file; appending on --resume needs our own writer.
