@@ -649,6 +649,9 @@ class TaskConfig:
     collision_distance_m: float = 0.232
     too_far_distance_m: float = 2.0
     scenarios: str = "random"  # "paper", "random", "wide" or a path to a JSON scenario file
+    # Give the pursuers the start slots in a random order per episode (seeded by the episode), so
+    # that pursuer i is not always near slot i and shared-parameter agents are interchangeable.
+    shuffle_pursuers: bool = False
     observation: str = "paper"  # a registered observation (siege_mj/task/observations)
     capture: CaptureConfig = CaptureConfig()
     evader: EvaderConfig = EvaderConfig()
@@ -699,7 +702,7 @@ def task_overrides(task: TaskConfig, overrides: dict[str, Any]) -> TaskConfig:
     for key, value in overrides.items():
         if key not in fields:
             raise UnknownOptionError(
-                f"unknown task option {key!r} (unexpected keyword argument; known: "
+                f"unknown task option {key!r} (unexpected keyword argument {key!r}; known: "
                 f"{', '.join(sorted(fields))})"
             )
         current = getattr(task, key)

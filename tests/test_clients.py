@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-import siege_mj  # noqa: F401  (registers the ids)
+import siege_mj
 
 ID = "siege_mj/SiegeKinematic-v1"
 SHORT = {"max_steps": 12, "max_episode_steps": 12}  # episodes end often: autoresets get tested
@@ -58,7 +58,9 @@ def test_make_vec_is_gymnasiums_sync_vector_env_over_the_single_env(mode: Autore
     for t in range(40):
         actions = rng.uniform(-1, 1, size=(worlds, 6)).astype(np.float32)
         got, want = ours.step(actions), theirs.step(actions)
-        for name, a, b in zip(("obs", "reward", "terminated", "truncated"), got, want, strict=False):
+        for name, a, b in zip(
+            ("obs", "reward", "terminated", "truncated"), got, want, strict=False
+        ):
             np.testing.assert_array_equal(a, b, err_msg=f"step {t}: {name}")
         assert_same(got[4], want[4], f"step {t} infos")
         ended += int(np.sum(got[2] | got[3]))
@@ -152,3 +154,59 @@ def test_sb3_learns_on_siege_vec_env_with_vec_monitor_and_a_success_rate() -> No
         _, _, dones, infos = env.step(np.zeros((2, 6), dtype=np.float32))
     assert dones.all() and all("is_success" in i and "episode" in i for i in infos)
     assert all(set(i["episode"]) >= {"r", "l", "t", "is_success"} for i in infos)
+
+
+def test_dm_control_wrappers_find_what_they_read() -> None:
+    from dm_control.suite.wrappers import action_noise, pixels
+
+    rewards = []
+    for _ in range(2):  # the noise comes from env.task.random, seeded with the env
+        env = action_noise.Wrapper(siege_mj.dm_env(backend="kinematic", seed=3), scale=0.2)
+        env.reset()
+        rewards.append([env.step(np.zeros(6)).reward for _ in range(5)])
+    assert rewards[0] == rewards[1]
+    quiet = siege_mj.dm_env(backend="kinematic", seed=3)
+    quiet.reset()
+    assert [quiet.step(np.zeros(6)).reward for _ in range(5)] != rewards[0]
+    env = pixels.Wrapper(
+        siege_mj.dm_env(backend="mujoco", seed=0),
+        render_kwargs={"height": 48, "width": 64, "camera_id": "top"},
+    )
+    assert env.reset().observation["pixels"].shape == (48, 64, 3)
+
+
+def test_shuffled_pursuers_take_every_start_slot_seeded_by_the_episode() -> None:
+    from siege_mj.config import TaskConfig
+    from siege_mj.task.scenarios import ScenarioSource
+
+    plain = ScenarioSource(TaskConfig(scenarios="random"))
+    shuffled = ScenarioSource(TaskConfig(scenarios="random", shuffle_pursuers=True))
+    slots = []
+    for seed in range(90):
+        a, b = plain.get(seed), shuffled.get(seed)
+        # the same slots and target, in another order; the same order again for the same seed
+        np.testing.assert_array_equal(np.sort(a.pursuers, axis=0), np.sort(b.pursuers, axis=0))
+        np.testing.assert_array_equal(a.target, b.target)
+        np.testing.assert_array_equal(b.pursuers, shuffled.get(seed).pursuers)
+        slots.append(int(np.flatnonzero((a.pursuers == b.pursuers[0]).all(axis=1))[0]))
+    assert min(np.bincount(slots, minlength=3)) >= 15  # pursuer 0 starts in each slot
+    env = gym.make(ID, shuffle_pursuers=True)
+    _, info = env.reset(seed=4)
+    assert info["episode_seed"] == 4
+
+
+def test_torchrl_builds_the_env_by_id_and_wraps_make_vec() -> None:
+    import warnings
+
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymEnv, GymWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # TorchRL's notes on versions and info specs
+        env = GymEnv(ID)  # passes frameskip first, then retries without it on the TypeError
+        check_env_specs(env)
+        assert env.rollout(5)["next", "reward"].shape == (5, 1)
+        vec = GymWrapper(gym.make_vec(ID, num_envs=3))  # TorchRL takes the same-step mode
+        check_env_specs(vec)
+        assert vec.rollout(4, break_when_any_done=False)["next", "done"].shape == (3, 4, 1)

@@ -105,6 +105,9 @@ class SiegeDmEnv(TaskAccess, dm_env.Environment):
         self._action_spec = specs.BoundedArray(
             (2 * self.n,), np.float32, -1.0, 1.0, name="pursuer_v_omega"
         )
+        # dm_control's wrappers draw from env.task.random (action_noise.Wrapper), as its tasks
+        # carry a RandomState seeded with the environment.
+        self.task.random = np.random.RandomState(self.seed % 2**32)  # type: ignore[attr-defined]
         self._physics: Any = None
         if hasattr(self.task.backend, "model"):
             from dm_control import mujoco as dm_mujoco

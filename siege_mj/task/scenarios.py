@@ -389,6 +389,9 @@ register(
 )
 
 
+SHUFFLE_STREAM = 0x5F1E  # the slot order's generator stream, apart from the start's draw
+
+
 class ScenarioSource:
     """Scenario for an episode seed: a registered distribution's draw or a JSON file's entry.
 
@@ -433,7 +436,14 @@ class ScenarioSource:
         return len(self._file) if self._file is not None else self._distribution.distinct
 
     def get(self, seed: int) -> Scenario:
-        """The scenario of episode ``seed``."""
+        """The scenario of episode ``seed`` (its pursuers in a seeded random order of the start
+        slots with ``task.shuffle_pursuers``)."""
         if self._file is not None:
-            return self._file[seed % len(self._file)]
-        return self._distribution.draw(self.task, np.random.default_rng(seed))
+            scenario = self._file[seed % len(self._file)]
+        else:
+            scenario = self._distribution.draw(self.task, np.random.default_rng(seed))
+        if self.task.shuffle_pursuers:
+            rng = np.random.default_rng([int(seed), SHUFFLE_STREAM])
+            order = rng.permutation(len(scenario.pursuers))
+            scenario = dataclasses.replace(scenario, pursuers=scenario.pursuers[order])
+        return scenario
