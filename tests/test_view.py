@@ -313,3 +313,18 @@ def test_cli_help_states_the_defaults(capsys: pytest.CaptureFixture[str]) -> Non
     text = " ".join(capsys.readouterr().out.split())
     assert f"(default {live_module.HOLD_S:g};" in text
     assert "Ctrl-C stops it" in text and "--web" in text
+
+
+def test_cli_names_an_address_it_cannot_listen_on(capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    from siege_mj.cli import main
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = str(taken.getsockname()[1])
+        assert main(["view", "traditional", "--backend", "kinematic", "--port", port]) == 2
+        assert f"Port {port} is already in use" in capsys.readouterr().err
+    assert main(["view", "traditional", "--host", "10.255.255.1", "--backend", "kinematic"]) == 2
+    assert "--host 10.255.255.1: this machine cannot listen there" in capsys.readouterr().err

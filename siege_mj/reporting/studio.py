@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import socket
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -211,6 +212,16 @@ def _bound_to(host: str) -> Iterator[None]:
         web_server.bind_public_socket, web_viewer._print_url_banner = bind, banner
 
 
+def _check_host(host: str) -> None:
+    """A ValueError unless this machine can listen on ``host``."""
+    try:
+        family = socket.getaddrinfo(host, None)[0][0]
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.bind((host, 0))
+    except OSError as err:
+        raise ValueError(f"--host {host}: this machine cannot listen there ({err})") from None
+
+
 def serve_web(
     playback: Playback,
     *,
@@ -230,9 +241,17 @@ def serve_web(
     panel = SiegePanel()
     control = SiegeControl(playback)
     app = studio_app.App(studio_app.Config(show_inspector=False))
-    with _bound_to(host):
-        handle = launch_passive.launch(config, plugins=[app, panel, control])
-        panel.ready.wait(READY_TIMEOUT_S)  # the viewer thread binds the port
+    _check_host(host)
+    try:
+        with _bound_to(host):
+            handle = launch_passive.launch(config, plugins=[app, panel, control])
+            # The viewer thread binds the port; is_running() re-raises what stopped it.
+            deadline = time.monotonic() + READY_TIMEOUT_S
+            while not panel.ready.wait(0.05) and time.monotonic() < deadline:
+                if not handle.is_running():
+                    break
+    except RuntimeError as err:  # Studio's bind errors ("Port 8080 is in use")
+        raise ValueError(f"the web viewer cannot listen on {host}: {err}") from None
     with handle:
         if panel.port is None:
             raise RuntimeError("MuJoCo Studio's web viewer did not start")
