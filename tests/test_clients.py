@@ -210,3 +210,19 @@ def test_torchrl_builds_the_env_by_id_and_wraps_make_vec() -> None:
         vec = GymWrapper(gym.make_vec(ID, num_envs=3))  # TorchRL takes the same-step mode
         check_env_specs(vec)
         assert vec.rollout(4, break_when_any_done=False)["next", "done"].shape == (3, 4, 1)
+
+
+def test_torchrl_registers_the_infos_through_numpy_infos() -> None:
+    import warnings
+
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymWrapper
+
+    from siege_mj.envs.infos import NumpyInfos
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = GymWrapper(NumpyInfos(gym.make(ID))).auto_register_info_dict()
+        data = env.rollout(4)
+    assert data["next", "distances_m"].shape == (4, 3)
+    assert data["next", "time_s"].flatten().tolist() == pytest.approx([0.1, 0.2, 0.3, 0.4])

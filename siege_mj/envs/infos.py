@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from siege_mj.task import rules
@@ -117,3 +118,22 @@ def flat_infos(worlds: SiegeWorlds, at_reset: np.ndarray) -> dict[str, Any]:
     for key, value in values.items():
         out[key], out[f"_{key}"] = value, every
     return out
+
+
+def numpy_info(info: dict[str, Any]) -> dict[str, Any]:
+    """``info`` with every number a 0-d numpy array of its type (arrays stay as they are)."""
+    return {key: np.asarray(value) for key, value in info.items()}
+
+
+class NumpyInfos(gym.Wrapper):
+    """The flat infos with numpy values (0-d arrays for numbers), for readers that ask every value
+    for its ``dtype``: TorchRL's ``auto_register_info_dict()``. The plain ``-v1`` infos keep
+    Python numbers, which Gymnasium's vector envs stack into typed arrays and JSON can write."""
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        observation, info = self.env.reset(**kwargs)
+        return observation, numpy_info(info)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return observation, reward, terminated, truncated, numpy_info(info)
