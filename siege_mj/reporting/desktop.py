@@ -11,7 +11,6 @@ Backspace restarts the episode, N starts the next seed, P switches policy.
 from __future__ import annotations
 
 import queue
-import signal
 import threading
 import time
 from collections.abc import Callable
@@ -19,7 +18,7 @@ from collections.abc import Callable
 import mujoco
 import mujoco.viewer
 
-from siege_mj.reporting.live import LiveFrame, Playback, aim_camera, stroke_geoms
+from siege_mj.reporting.live import LiveFrame, Playback, aim_camera, ctrl_c_as_flag, stroke_geoms
 
 # GLFW key codes (the classic viewer hands them to key_callback).
 KEY_SPACE, KEY_MINUS, KEY_EQUAL, KEY_N, KEY_P = 32, 45, 61, 78, 80
@@ -79,32 +78,24 @@ def serve_desktop(
     ``should_stop()``."""
     session = playback.session
     keys: queue.Queue[int] = queue.Queue()
-    # Ctrl-C sets a flag rather than raising inside the viewer's calls: a KeyboardInterrupt in
-    # the middle of sync() left GLFW's window half torn down (GLXBadDrawable at exit).
-    interrupted = threading.Event()
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set()) if main else None
     before = set(threading.enumerate())
-    try:
-        with mujoco.viewer.launch_passive(
-            session.model, session.data, key_callback=keys.put, show_right_ui=False
-        ) as viewer:
-            if on_ready is not None:
-                on_ready()
-            while viewer.is_running() and not interrupted.is_set():
-                if should_stop is not None and should_stop():
-                    break
-                _show_step(viewer, playback, keys)
-                time.sleep(period_s)
-    finally:
-        # close() only asks the viewer's (daemon) thread to exit; wait for it, or the
-        # interpreter's exit tears GLFW down under its feet (a segfault in simulate.destroy).
-        for thread in set(threading.enumerate()) - before:
-            thread.join(timeout=VIEWER_EXIT_TIMEOUT_S)
-        if main:
-            signal.signal(signal.SIGINT, previous)
-    if interrupted.is_set():
-        raise KeyboardInterrupt
+    with ctrl_c_as_flag() as interrupted:
+        try:
+            with mujoco.viewer.launch_passive(
+                session.model, session.data, key_callback=keys.put, show_right_ui=False
+            ) as viewer:
+                if on_ready is not None:
+                    on_ready()
+                while viewer.is_running() and not interrupted.is_set():
+                    if should_stop is not None and should_stop():
+                        break
+                    _show_step(viewer, playback, keys)
+                    time.sleep(period_s)
+        finally:
+            # close() only asks the viewer's (daemon) thread to exit; wait for it, or the
+            # interpreter's exit tears GLFW down under its feet (a segfault in simulate.destroy).
+            for thread in set(threading.enumerate()) - before:
+                thread.join(timeout=VIEWER_EXIT_TIMEOUT_S)
 
 
 def _show_step(viewer: mujoco.viewer.Handle, playback: Playback, keys: queue.Queue[int]) -> None:

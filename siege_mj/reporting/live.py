@@ -19,11 +19,14 @@ draw. Nothing here imports a viewer: both are tested without one.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import itertools
 import math
+import signal
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -379,3 +382,22 @@ def aim_camera(
     camera.lookat[:] = (x, y, 0.0)
     camera.distance = half / math.tan(math.radians(0.5 * float(model.vis.global_.fovy)))
     camera.azimuth, camera.elevation = 90.0, CAMERA_ELEVATION_DEG
+
+
+@contextlib.contextmanager
+def ctrl_c_as_flag() -> Iterator[threading.Event]:
+    """Within the block, Ctrl-C (SIGINT) sets the event it yields instead of raising: a
+    KeyboardInterrupt in the middle of a viewer's own calls left it half torn down (MuJoCo's
+    viewer: GLXBadDrawable; Studio's web viewer: a shutdown that never finished). The block's loop
+    watches the event; KeyboardInterrupt is raised once the block has closed its viewer. Outside
+    the main thread (where signals cannot be caught) the event is only set by the caller."""
+    interrupted = threading.Event()
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set()) if main else None
+    try:
+        yield interrupted
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+    if interrupted.is_set():
+        raise KeyboardInterrupt

@@ -15,8 +15,8 @@ and a state stream on one port, and talks to the simulation loop through message
 
 Studio's desktop window needs Python 3.12 (its Filament renderer imports
 ``collections.abc.Buffer``); the desktop view is MuJoCo's classic viewer instead
-(:mod:`siege_mj.reporting.desktop`). Ctrl-C (SIGINT) ends the loop; leaving the ``with`` block
-stops the viewer thread and its server.
+(:mod:`siege_mj.reporting.desktop`). Ctrl-C (SIGINT) ends the loop (:func:`ctrl_c_as_flag`);
+leaving the ``with`` block stops the viewer thread and its server.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from siege_mj.reporting.live import (
     Panel,
     Playback,
     aim_camera,
+    ctrl_c_as_flag,
     stroke_geoms,
 )
 
@@ -242,28 +243,31 @@ def serve_web(
     control = SiegeControl(playback)
     app = studio_app.App(studio_app.Config(show_inspector=False))
     _check_host(host)
-    try:
-        with _bound_to(host):
-            handle = launch_passive.launch(config, plugins=[app, panel, control])
-            # The viewer thread binds the port; is_running() re-raises what stopped it.
-            deadline = time.monotonic() + READY_TIMEOUT_S
-            while not panel.ready.wait(0.05) and time.monotonic() < deadline:
-                if not handle.is_running():
+    with ctrl_c_as_flag() as interrupted:
+        try:
+            with _bound_to(host):
+                handle = launch_passive.launch(config, plugins=[app, panel, control])
+                # The viewer thread binds the port; is_running() re-raises what stopped it.
+                deadline = time.monotonic() + READY_TIMEOUT_S
+                while not panel.ready.wait(0.05) and time.monotonic() < deadline:
+                    if not handle.is_running():
+                        break
+        except RuntimeError as err:  # Studio's bind errors ("Port 8080 is in use")
+            raise ValueError(f"the web viewer cannot listen on {host}: {err}") from None
+        with handle:
+            if panel.port is None:
+                raise RuntimeError("MuJoCo Studio's web viewer did not start")
+            handle.set_model(session.model, data=session.data)
+            handle.send_to_viewer(control.step_control())
+            if on_ready is not None:
+                on_ready(panel.port)
+            while handle.is_running() and not interrupted.is_set():
+                if should_stop is not None and should_stop():
                     break
-    except RuntimeError as err:  # Studio's bind errors ("Port 8080 is in use")
-        raise ValueError(f"the web viewer cannot listen on {host}: {err}") from None
-    with handle:
-        if panel.port is None:
-            raise RuntimeError("MuJoCo Studio's web viewer did not start")
-        handle.set_model(session.model, data=session.data)
-        handle.send_to_viewer(control.step_control())
-        if on_ready is not None:
-            on_ready(panel.port)
-        while handle.is_running() and not (should_stop is not None and should_stop()):
-            handle.sync()  # Studio's controls and the panel's commands reach SiegeControl here
-            if playback.changed:
-                handle.send_to_viewer(control.step_control())
-            playback.advance(time.monotonic())
-            if playback.changed:
-                handle.send_to_viewer(SiegeFrameEvent(playback.frame()))
-            time.sleep(period_s)
+                handle.sync()  # Studio's controls and the panel's commands reach SiegeControl
+                if playback.changed:
+                    handle.send_to_viewer(control.step_control())
+                playback.advance(time.monotonic())
+                if playback.changed:
+                    handle.send_to_viewer(SiegeFrameEvent(playback.frame()))
+                time.sleep(period_s)
