@@ -153,23 +153,41 @@ async def _first_binary(url: str) -> bytes:
                 return message
 
 
+def free_port() -> int:
+    """A port the OS has free now (from the ephemeral range, away from Studio's 8080..)."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def serving(
+    live: LiveSession, port: int, stop: threading.Event, wait: bool = True
+) -> tuple[threading.Thread, list]:
+    """``serve_web`` of ``live`` (paused) on a thread; the list receives its port when ready
+    (``wait``: return once it is, or after 30 s)."""
+    ports: list[int] = []
+    thread = threading.Thread(
+        target=studio.serve_web,
+        args=(Playback(live, paused=True),),
+        kwargs={"port": port, "on_ready": ports.append, "should_stop": stop.is_set},
+        daemon=True,
+    )
+    thread.start()
+    deadline = time.monotonic() + 30
+    while wait and not ports and thread.is_alive() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return thread, ports
+
+
 def test_web_server_serves_the_client_and_streams_the_task_state() -> None:
     live = session()
     for _ in range(7):
         live.step()
-    ports: list[int | None] = []
     stop = threading.Event()
-    thread = threading.Thread(
-        target=studio.serve_web,
-        args=(Playback(live, paused=True),),
-        kwargs={"on_ready": ports.append, "should_stop": stop.is_set},
-        daemon=True,
-    )
-    thread.start()
+    thread, ports = serving(live, free_port(), stop)
     try:
-        deadline = time.monotonic() + 30
-        while not ports and time.monotonic() < deadline:
-            time.sleep(0.05)
         assert ports and isinstance(ports[0], int)
         base = f"http://localhost:{ports[0]}"
         status, page = _get(base + "/")
@@ -215,17 +233,27 @@ def _children(pid: int) -> list[int]:
     return found
 
 
+def start_view(env: dict[str, str]) -> subprocess.Popen[str]:
+    """``siege-mj view traditional --backend kinematic`` in a subprocess, its output piped."""
+    command = [
+        sys.executable,
+        "-m",
+        "siege_mj.cli",
+        "view",
+        "traditional",
+        "--backend",
+        "kinematic",
+    ]
+    return subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
+    )
+
+
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
 def test_cli_view_stops_cleanly_on_sigint() -> None:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     env.pop("DISPLAY", None)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "siege_mj.cli", "view", "traditional", "--backend", "kinematic"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        env=env,
-    )
+    proc = start_view(env)
     try:
         lines = []
         assert proc.stdout is not None
@@ -285,13 +313,7 @@ def test_cli_desktop_viewer_opens_on_a_display_and_stops_on_sigint() -> None:
             assert time.monotonic() < deadline, "Xvfb did not start"
             time.sleep(0.1)
         env = {**os.environ, "DISPLAY": display, "PYTHONUNBUFFERED": "1"}
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "siege_mj.cli", "view", "traditional", "--backend", "kinematic"],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env=env,
-        )
+        proc = start_view(env)
         assert proc.stdout is not None
         first = proc.stdout.readline()
         assert "on the MuJoCo viewer window" in first, first
@@ -328,3 +350,21 @@ def test_cli_names_an_address_it_cannot_listen_on(capsys: pytest.CaptureFixture[
         assert f"Port {port} is already in use" in capsys.readouterr().err
     assert main(["view", "traditional", "--host", "10.255.255.1", "--backend", "kinematic"]) == 2
     assert "--host 10.255.255.1: this machine cannot listen there" in capsys.readouterr().err
+
+
+def test_two_viewers_started_at_once_on_port_0_get_a_port_each() -> None:
+    stop = threading.Event()
+    sessions = [session(), session()]
+    started = [serving(live, 0, stop, wait=False) for live in sessions]  # both bind together
+    try:
+        deadline = time.monotonic() + 30
+        while not all(found for _, found in started) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        ports = [found[0] for _, found in started if found]
+        assert len(ports) == 2 and ports[0] != ports[1]
+        for port in ports:
+            assert _get(f"http://localhost:{port}/")[0] == 200
+    finally:
+        stop.set()
+        for thread, _ in started:
+            thread.join(timeout=30)

@@ -46,6 +46,7 @@ except ImportError as err:  # mujoco without Studio (a build for another platfor
 
 GREEN = (0.35, 0.85, 0.45, 1.0)
 READY_TIMEOUT_S = 30.0
+SCANNED_PORTS = 20  # --port 0 takes the first free one of 8080.. (as Studio's own scan)
 LOOPBACK = "127.0.0.1"  # the default: only this machine reaches the viewer
 
 
@@ -198,14 +199,31 @@ class SiegeControl(plugin.SimPlugin):
 
 @contextlib.contextmanager
 def _bound_to(host: str) -> Iterator[None]:
-    """Make Studio's web viewer bind ``host`` and name it in its banner: it binds every interface
-    ("::"; a TODO in ``mujoco.studio.web_viewer`` says loopback should be the default) and has no
-    option for it."""
+    """Make Studio's web viewer listen on ``host`` and name it in its banner: it binds every
+    interface ("::"; a TODO in ``mujoco.studio.web_viewer`` says loopback should be the default)
+    and has no option for it."""
     from mujoco.studio import web_viewer
     from mujoco.studio.web import web_server
 
     bind, banner = web_server.bind_public_socket, web_viewer._print_url_banner
-    web_server.bind_public_socket = lambda _host, port=0: bind(host, port)
+
+    def bind_and_listen(_host: str, port: int = 0) -> socket.socket:
+        # Studio only binds (with SO_REUSEADDR), so two viewers starting at once could bind the
+        # same port and one of them never serve it; listening at once claims the port.
+        first = getattr(web_server, "_DEFAULT_HTTP_PORT", 8080)
+        for candidate in [port] if port else range(first, first + SCANNED_PORTS):
+            try:
+                sock = bind(host, candidate)
+            except RuntimeError:
+                continue
+            try:
+                sock.listen()
+                return sock
+            except OSError:
+                sock.close()
+        return bind(host, port)  # Studio's own error: the port, or every scanned one, is taken
+
+    web_server.bind_public_socket = bind_and_listen
     web_viewer._print_url_banner = lambda _host, port: banner(host, port)
     try:
         yield
