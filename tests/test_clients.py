@@ -224,5 +224,8 @@ def test_torchrl_registers_the_infos_through_numpy_infos() -> None:
         warnings.simplefilter("ignore")
         env = GymWrapper(NumpyInfos(gym.make(ID))).auto_register_info_dict()
         data = env.rollout(4)
-    assert data["next", "distances_m"].shape == (4, 3)
-    assert data["next", "time_s"].flatten().tolist() == pytest.approx([0.1, 0.2, 0.3, 0.4])
+    steps = data.shape[0]  # TorchRL's random actions may end the episode early
+    assert steps >= 1 and data["next", "distances_m"].shape == (steps, 3)
+    assert data["next", "time_s"].flatten().tolist() == pytest.approx(
+        [0.1 * (k + 1) for k in range(steps)]
+    )

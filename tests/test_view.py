@@ -233,17 +233,9 @@ def _children(pid: int) -> list[int]:
     return found
 
 
-def start_view(env: dict[str, str]) -> subprocess.Popen[str]:
-    """``siege-mj view traditional --backend kinematic`` in a subprocess, its output piped."""
-    command = [
-        sys.executable,
-        "-m",
-        "siege_mj.cli",
-        "view",
-        "traditional",
-        "--backend",
-        "kinematic",
-    ]
+def start_view(env: dict[str, str], *argv: str) -> subprocess.Popen[str]:
+    """``siege-mj ARGV --port P`` (P a free port) in a subprocess, its output piped."""
+    command = [sys.executable, "-m", "siege_mj.cli", *argv, "--port", str(free_port())]
     return subprocess.Popen(
         command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
     )
@@ -253,7 +245,7 @@ def start_view(env: dict[str, str]) -> subprocess.Popen[str]:
 def test_cli_view_stops_cleanly_on_sigint() -> None:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     env.pop("DISPLAY", None)
-    proc = start_view(env)
+    proc = start_view(env, "view", "traditional", "--backend", "kinematic")
     try:
         lines = []
         assert proc.stdout is not None
@@ -313,7 +305,7 @@ def test_cli_desktop_viewer_opens_on_a_display_and_stops_on_sigint() -> None:
             assert time.monotonic() < deadline, "Xvfb did not start"
             time.sleep(0.1)
         env = {**os.environ, "DISPLAY": display, "PYTHONUNBUFFERED": "1"}
-        proc = start_view(env)
+        proc = start_view(env, "view", "traditional", "--backend", "kinematic")
         assert proc.stdout is not None
         first = proc.stdout.readline()
         assert "on the MuJoCo viewer window" in first, first
