@@ -28,11 +28,11 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from siege_mj.config import TaskConfig, task_overrides
-from siege_mj.envs.infos import INFO_FORMATS, NOT_YET, flat_infos
+from siege_mj.envs.infos import INFO_FORMATS, flat_infos
 from siege_mj.sim.drive import actions_to_commands
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.suite import task_config
-from siege_mj.task.worlds import OUTCOMES, SiegeWorlds, check_reset_seed
+from siege_mj.task.worlds import SiegeWorlds, check_reset_seed
 
 _EPISODE_SEED_BOUND = 2**31 - 1  # SiegeEnv.reset draws episode seeds below this
 
@@ -153,26 +153,13 @@ class WorldRunner:
             "_episode_seed": every,
         }
 
-    def final_infos(self, ended: np.ndarray, flat: bool = False) -> dict[str, Any]:
-        """Gymnasium-style ``final_info`` of the ``ended`` worlds: ``outcome`` and the ``episode``
-        metrics as arrays (``None`` times are NaN), masked to those worlds. ``flat`` (``-v1``):
-        the outcome as an ``OUTCOMES`` index and the metrics as the ``siege_*`` keys of
-        :mod:`siege_mj.envs.infos`, no nested dict and no ``episode`` key."""
+    def final_infos(self, ended: np.ndarray) -> dict[str, Any]:
+        """Gymnasium-style ``final_info`` of the ``ended`` worlds (the ``-v0`` infos): ``outcome``
+        and the ``episode`` metrics as arrays (``None`` times are NaN), masked to those worlds.
+        The ``-v1`` final infos are the flat ones (:func:`siege_mj.envs.infos.flat_infos`)."""
         worlds, w = self.worlds, self.n_worlds
         mask = np.zeros(w, dtype=bool)
         mask[ended] = True
-        if flat:
-            codes = np.full(w, -1, dtype=np.int64)
-            codes[ended] = [OUTCOMES.index(worlds.outcome(int(k))) for k in ended]
-            values = {
-                "outcome": codes,
-                "is_success": codes == OUTCOMES.index("captured"),
-                "siege_steps": worlds.steps.copy(),
-                "siege_capture_time_s": np.nan_to_num(worlds.capture_time_s, nan=NOT_YET),
-                "siege_formation_time_s": np.nan_to_num(worlds.formation_time_s, nan=NOT_YET),
-                "siege_path_length_m": worlds.path_length_m.copy(),
-            }
-            return _masked(values, mask)
         outcome = np.full(w, None, dtype=object)
         outcome[ended] = [worlds.outcome(int(k)) for k in ended]
         episode = {
@@ -189,18 +176,17 @@ class WorldRunner:
 
 
 def _autoreset_mode(mode: AutoresetMode | str, info_format: str) -> AutoresetMode:
-    """``mode`` as an ``AutoresetMode`` (its value, e.g. ``"next-step"``, is accepted too)."""
+    """``mode`` as an ``AutoresetMode`` (its value, e.g. ``"NextStep"``, is accepted too)."""
     allowed = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
     try:
-        mode = AutoresetMode(mode)
+        chosen = AutoresetMode(mode)
     except ValueError:
-        raise ValueError(
-            f"autoreset_mode must be one of {[m.value for m in allowed]}, got {mode!r}"
-        ) from None
-    if mode not in allowed:
+        chosen = None
+    if chosen not in allowed:
         raise ValueError(
             f"autoreset_mode must be one of {[m.value for m in allowed]}, got {mode!r}"
         )
+    mode = chosen
     if mode == AutoresetMode.NEXT_STEP and info_format != "flat":
         raise ValueError(
             "autoreset_mode=NEXT_STEP needs the flat infos of the -v1 ids (info_format='flat')"
@@ -316,7 +302,7 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         if ended.size:
             final_obs = np.zeros_like(self.worlds.observations)
             final_obs[ended] = final
-            infos["final_info"] = runner.final_infos(ended, self.flat_infos)
+            infos["final_info"] = runner.final_infos(ended)
             infos["final_obs"] = final_obs
             infos["_final_obs"] = infos["_final_info"] = infos["final_info"]["_outcome"]
         runner.restart(ended)
@@ -331,9 +317,9 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
         object array), both masked to the ended worlds."""
         runner = self.runner
         _, rewards, terminated, truncated, ended, final = runner.step(actions)
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[ended] = True
         if ended.size:
-            mask = np.zeros(self.num_envs, dtype=bool)
-            mask[ended] = True
             last = flat_infos(self.worlds, at_reset=np.zeros(self.num_envs, dtype=bool))
             final_info = {
                 key: np.where(mask.reshape(-1, *[1] * (value.ndim - 1)), value, 0).astype(
@@ -347,9 +333,7 @@ class SiegeVectorEnv(gym.vector.VectorEnv):
             for k, world in enumerate(ended.tolist()):
                 final_obs[world] = final[k]
         runner.restart(ended)
-        reset_rows = np.zeros(self.num_envs, dtype=bool)
-        reset_rows[ended] = True
-        infos = flat_infos(self.worlds, at_reset=reset_rows)
+        infos = flat_infos(self.worlds, at_reset=mask)  # an ended world's: its reset info
         if ended.size:
             infos.update(
                 final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask

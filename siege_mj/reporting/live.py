@@ -188,27 +188,27 @@ class LiveSession:
         """The episode so far (its record's outcome is ``running`` until it ends)."""
         return self._recorder.recording(self._record or {"outcome": "running"})
 
-    def strokes(self, max_segments: int) -> list[Stroke]:
+    def strokes(self, max_segments: int, recording: EpisodeRecording | None = None) -> list[Stroke]:
         """Trails, band, endpoint and polygon of the current step, the trails thinned so that
         all of them together have at most about ``max_segments`` segments."""
-        recording = self.recording()
+        recording = recording or self.recording()
         k = recording.n_frames - 1
         fixed = 2 * 48 + 48 + 2 + recording.n_pursuers  # band, endpoint ring and cross, polygon
         per_trail = max(8, (max_segments - fixed) // len(self.colours))
         return decorations(recording, k, self.colours, trail_step=max(1, math.ceil(k / per_trail)))
 
-    def view(self) -> tuple[float, float, float]:
+    def view(self, recording: EpisodeRecording | None = None) -> tuple[float, float, float]:
         """(x, y, half extent) of a square around the start poses and the endpoint (a camera
         that shows the whole episode's ground from the start)."""
-        recording = self.recording()
+        recording = recording or self.recording()
         points = np.vstack([recording.poses[0, :, :2], recording.endpoint[None]])
         lo, hi = points.min(axis=0), points.max(axis=0)
         cx, cy = (lo + hi) / 2
         return float(cx), float(cy), float(max(0.6 * np.max(hi - lo), 1.0))
 
-    def panel(self) -> Panel:
+    def panel(self, recording: EpisodeRecording | None = None) -> Panel:
         """The panel of the current step."""
-        recording = self.recording()
+        recording = recording or self.recording()
         k = recording.n_frames - 1
         cap = recording.capture
         n = recording.n_pursuers
@@ -334,11 +334,12 @@ class Playback:
     def frame(self) -> LiveFrame:
         """The current step's :class:`LiveFrame` (clears :attr:`changed`)."""
         session = self.session
-        view = session.view() if self._aim else None
+        recording = session.recording()  # one per frame: it is rebuilt from the whole episode
+        view = session.view(recording) if self._aim else None
         self._aim = self.changed = False
         return LiveFrame(
-            panel=session.panel(),
-            strokes=tuple(session.strokes(MAX_SEGMENTS)),
+            panel=session.panel(recording),
+            strokes=tuple(session.strokes(MAX_SEGMENTS, recording)),
             paused=self.paused,
             speed=self.speed,
             view=view,
