@@ -27,7 +27,8 @@ LAYERS = (
     ("siege_mj.evaluation",),
     ("siege_mj.training",),
     ("siege_mj.sim2real", "siege_mj.reporting", "siege_mj.sweep"),
-    ("siege_mj.cli",),
+    # Other libraries' frameworks over the envs (BenchMARL's tasks): nothing below imports them.
+    ("siege_mj.cli", "siege_mj.integrations"),
 )
 # Network architectures see tensors only: nothing of the simulator, task or envs.
 SELF_CONTAINED = ("siege_mj.policies",)
