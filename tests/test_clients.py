@@ -229,3 +229,96 @@ def test_torchrl_registers_the_infos_through_numpy_infos() -> None:
     assert data["next", "time_s"].flatten().tolist() == pytest.approx(
         [0.1 * (k + 1) for k in range(steps)]
     )
+
+
+def test_sb3_learns_on_make_vec_env_with_a_success_rate() -> None:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    env = make_vec_env(ID, n_envs=2, seed=0, env_kwargs=SHORT)  # Monitor around each gym.make
+    model = PPO("MlpPolicy", env, n_steps=24, batch_size=24, n_epochs=1, device="cpu", seed=0)
+    model.learn(144)  # three rollouts of 2 x 24 steps
+    assert model.num_timesteps == 144
+    assert len(model.ep_success_buffer) == len(model.ep_info_buffer) >= 6
+    assert all(info["l"] <= SHORT["max_steps"] for info in model.ep_info_buffer)
+    assert np.isfinite(model.logger.name_to_value["train/value_loss"])
+
+
+def test_gymnasium_vector_wrappers_count_the_envs_own_episode_lengths() -> None:
+    from gymnasium.wrappers.vector import (
+        DtypeObservation,
+        FlattenObservation,
+        NormalizeObservation,
+        RecordEpisodeStatistics,
+        TransformObservation,
+    )
+
+    base = gym.make_vec(ID, num_envs=2, autoreset_mode=AutoresetMode.NEXT_STEP, **SHORT)
+    envs = RecordEpisodeStatistics(
+        TransformObservation(
+            DtypeObservation(NormalizeObservation(FlattenObservation(base)), np.float64),
+            lambda obs: np.clip(obs, -5.0, 5.0),
+            base.observation_space,
+        )
+    )
+    observation, _ = envs.reset(seed=0)
+    assert observation.dtype == np.float64
+    lengths, steps = [], []
+    for _ in range(40):
+        observation, _, terminated, truncated, info = envs.step(envs.action_space.sample())
+        assert np.all(np.abs(observation) <= 5.0)
+        if "episode" in info:
+            ended = info["_episode"]
+            lengths += info["episode"]["l"][ended].tolist()
+            steps += info["siege_steps"][ended].tolist()  # next-step mode: the ending step's info
+            assert np.array_equal(ended, terminated | truncated)
+    assert len(lengths) >= 4 and lengths == steps
+
+
+def test_torchrl_ppo_trains_on_gym_env_by_id() -> None:
+    import warnings
+
+    pytest.importorskip("torchrl")
+    import torch
+    from tensordict.nn import NormalParamExtractor, TensorDictModule
+    from torchrl.collectors import Collector
+    from torchrl.envs import GymEnv
+    from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+    from torchrl.objectives import ClipPPOLoss
+
+    torch.manual_seed(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = GymEnv(ID, **SHORT)
+    n_obs, spec = env.observation_spec["observation"].shape[-1], env.action_spec
+    actor = ProbabilisticActor(
+        TensorDictModule(
+            torch.nn.Sequential(
+                MLP(n_obs, 2 * spec.shape[-1], num_cells=[32]), NormalParamExtractor()
+            ),
+            ["observation"],
+            ["loc", "scale"],
+        ),
+        in_keys=["loc", "scale"],
+        spec=spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
+        return_log_prob=True,
+    )
+    loss = ClipPPOLoss(actor, ValueOperator(MLP(n_obs, 1, num_cells=[32]), ["observation"]))
+    optimizer = torch.optim.Adam(loss.parameters(), lr=3e-4)
+    frames, ended = 0, 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        collector = Collector(env, actor, frames_per_batch=40, total_frames=120)
+        for batch in collector:
+            terms = loss(batch)
+            total = terms["loss_objective"] + terms["loss_critic"] + terms["loss_entropy"]
+            optimizer.zero_grad()
+            total.backward()
+            optimizer.step()
+            assert torch.isfinite(total)
+            frames += batch.numel()
+            ended += int(batch["next", "done"].sum())
+        collector.shutdown()
+    assert frames == 120 and ended >= 120 // SHORT["max_steps"]
