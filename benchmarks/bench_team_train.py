@@ -33,7 +33,7 @@ def main() -> None:
     for algo in args.algos.split(","):
         train, task = load_train_config(baseline_config_path(algo))
         steps = args.ppo_steps if algo == "team_ppo" else args.sac_steps
-        sizes = train.team_sizes or (task.n_pursuers,)
+        sizes = train.hp.team_sizes or (task.n_pursuers,)
         mean_n = sum(sizes) / len(sizes)  # every size has n_envs worlds
         train = dataclasses.replace(
             train,

@@ -41,7 +41,7 @@ def steps_per_second(
         model = algorithms.get(algo).build(train, task, vec_env, 0, None)
     else:
         model = build_model(train, task, vec_env, seed=0, tensorboard_dir=None)
-    model.learn(total_timesteps=train.learning_starts)  # warm-up: random actions, no updates
+    model.learn(total_timesteps=train.hp.learning_starts)  # warm-up: random actions, no updates
     start_steps = model.num_timesteps
     start = time.perf_counter()
     model.learn(total_timesteps=steps, reset_num_timesteps=False)
@@ -80,7 +80,9 @@ def main() -> None:
         train = dataclasses.replace(
             load_train_config(algorithms.get(algo).baseline_config)[0], n_envs=n
         )
-        freq, grad = (train.train_freq, train.gradient_steps) if raw else sb3_update_schedule(train)
+        freq, grad = (
+            (train.hp.train_freq, train.hp.gradient_steps) if raw else sb3_update_schedule(train)
+        )
         schedule = f"SB3 train_freq {freq} x {n} env steps, {grad} gradient step(s)"
         speedup = value / medians[(algo, 1, False)] if (algo, 1, False) in medians else None
         print(

@@ -295,6 +295,9 @@ def from_mapping(cls: type[T], mapping: dict[str, Any], where: str) -> T:
     """
     if not isinstance(mapping, dict):
         raise ConfigError(f"{where}: expected a table, got {type(mapping).__name__}")
+    from_table = getattr(cls, "from_table", None)
+    if from_table is not None:  # a table with its own reading (TrainConfig: flat, split by algo)
+        return from_table(mapping, where)  # type: ignore[no-any-return]
     kwargs = _checked_kwargs(cls, mapping, where)
     try:
         return cls(**kwargs)
@@ -726,150 +729,153 @@ def task_overrides(task: TaskConfig, overrides: dict[str, Any]) -> TaskConfig:
 
 _STEPS = Bound(0, MANY, "environment steps")
 _AT_LEAST_ONE = Bound(1, MANY, "a count >= 1")
-TRAIN_BOUNDS = {
+
+
+@dataclasses.dataclass(frozen=True)
+class AlgorithmConfig:
+    """Base of an algorithm's own ``[train]`` settings: each algorithm module declares a frozen
+    subclass with its fields and their ``BOUNDS`` (``siege_mj/algorithms/``), and registers it
+    under its name (:data:`ALGORITHM_CONFIGS`); :class:`TrainConfig` holds one as ``hp``.
+    Bounds are collected along the class's bases, so a shared group declares its own once."""
+
+    BOUNDS: typing.ClassVar[dict[str, Bound]] = {}
+
+    def __post_init__(self) -> None:
+        bounds: dict[str, Bound] = {}
+        for cls in reversed(type(self).__mro__):
+            bounds.update(vars(cls).get("BOUNDS", {}))
+        check_fields(self, "train", bounds)
+        self.check()
+
+    def check(self) -> None:
+        """Rules beyond types and bounds; a group that has some overrides this and calls super."""
+
+
+# Filled by siege_mj.algorithms.register: an algorithm's name -> its AlgorithmConfig subclass (the
+# config layer never imports the algorithms, which sit above it).
+ALGORITHM_CONFIGS: dict[str, type[AlgorithmConfig]] = {}
+
+
+def algorithm_config_class(algo: str) -> type[AlgorithmConfig]:
+    """The registered config class of ``algo``; a :class:`ConfigError` on ``train.algo`` lists
+    the registered names."""
+    try:
+        return ALGORITHM_CONFIGS[algo]
+    except KeyError:
+        known = ", ".join(ALGORITHM_CONFIGS) or "none (import siege_mj.algorithms first)"
+        raise ConfigError(
+            f"train.algo: unknown algorithm {algo!r}: expected one of {known}"
+        ) from None
+
+
+RUN_BOUNDS = {
     "total_steps": _AT_LEAST_ONE,
     "n_envs": Bound(1, 1024, "parallel environments"),
-    "learning_rate": Bound(0.0, 1.0, "an Adam step size", low_open=True),
-    "buffer_size": _AT_LEAST_ONE,
-    "batch_size": Bound(1, 10_000_000, "transitions per update"),
-    "gamma": Bound(0.0, 1.0, "a discount factor", low_open=True),
-    "tau": Bound(0.0, 1.0, "a target-network update rate", low_open=True),
-    "train_freq": _AT_LEAST_ONE,
-    # SB3's -1 ("as many as env steps") is not offered: every committed config uses 1
-    "gradient_steps": Bound(1, 1_000_000, "updates per training round"),
-    "learning_starts": _STEPS,
-    "net_arch": Bound(1, 65_536, "a layer width"),
-    "policy_delay": Bound(1, 1_000_000, "critic updates per actor update"),
-    "action_noise_std": Bound(0.0, 10.0, "a noise level in action units"),
-    "demo_transitions": _STEPS,
-    "demo_shrink_speed_mps": Bound(0.0, 10.0, "a ground robot's speed", "m/s"),
-    "demo_action_noise_std": Bound(0.0, 10.0, "a noise level in action units"),
-    "bc_pretrain_steps": _STEPS,
-    "critic_warmup_steps": _STEPS,
-    "bc_weight": Bound(0.0, 1e6, "a finite weight"),
-    "pretrain_kinematic_steps": _STEPS,
-    "curriculum_steps": _STEPS,
-    "curriculum_start_d_max_m": _length(10.0, "a distance from the target"),
-    "curriculum_start_angle_tol_deg": Bound(0.0, 180.0, "a tolerance on angles", "deg"),
     # eval_every_steps <= 0 used to evaluate after every step
     "eval_every_steps": _AT_LEAST_ONE,
     "eval_episodes": Bound(1, 1_000_000, "episodes per evaluation"),
     "eval_seed": Bound(0, 2**63 - 1, "numpy seeds are >= 0"),
     "checkpoint_every_steps": _AT_LEAST_ONE,
     "torch_threads": Bound(1, 1024, "CPU threads"),
-    "team_sizes": Bound(3, 7, "pursuers in a team (the capture band holds at most 7)"),
-    "n_steps": Bound(1, 1_000_000, "steps per env per rollout"),
-    "n_epochs": Bound(1, 1_000, "passes over a rollout"),
-    "gae_lambda": Bound(0.0, 1.0, "a GAE weight"),
-    "clip_range": Bound(0.0, 10.0, "a PPO ratio clip", low_open=True),
-    "log_std_init": Bound(-20.0, 2.0, "a log standard deviation in action units"),
-    "vf_warmup_steps": _STEPS,
-    "safety_keep_distance_m": Bound(0.0, 10.0, "a distance between vehicles", "m"),
-    "safety_horizon_s": Bound(0.0, 60.0, "a braking time", "s", low_open=True),
 }
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, init=False)
 class TrainConfig:
-    """Learner hyperparameters (the ``[train]`` table); the task is the ``[task]`` table."""
+    """A training run (the ``[train]`` table; the task is the ``[task]`` table): the settings
+    every run loop shares, and ``hp``, the algorithm's own (its module's ``Config``).
+
+    It reads and builds like the flat ``[train]`` table: ``TrainConfig(algo="sac",
+    buffer_size=10_000)``, ``dataclasses.replace(train, batch_size=64)`` and ``train.batch_size``
+    all reach ``hp``; a setting the algorithm does not take is an error naming it and the
+    algorithm's keys. A setting another algorithm takes is accepted, and dropped, at its default
+    there: every ``config.toml`` written while one table held all settings lists them all
+    (docs/decisions.md, "Algorithms own their settings").
+    """
 
     algo: str = "attn_sac"
     total_steps: int = 300_000
     backend: str = "mujoco"
     n_envs: int = 1  # > 1: one SiegeVecEnv of batched worlds (1: a single env, the shipped runs)
-    learning_rate: float = 3e-4
-    buffer_size: int = 1_000_000
-    batch_size: int = 256
-    gamma: float = 0.99
-    tau: float = 0.005
-    ent_coef: float | str = (
-        "auto"  # SAC: "auto" (tuned), "auto_0.1" (tuned from 0.1) or a fixed float
-    )
-    # Both per env step at any n_envs: on n_envs > 1 batched worlds, SB3 gets the same updates per
-    # env step (training/run.sb3_update_schedule; 2 and 1 on 8 worlds: 4 updates per vec step).
-    train_freq: int = 2  # Table 1: update every 2 env steps
-    gradient_steps: int = 1
-    learning_starts: int = 5_000
-    net_arch: tuple[int, ...] = (256, 128)
-    actor_std_head: str = "sb3"  # attn_sac only: "sb3" or "paper"
-    critic: str = (
-        "paper"  # attn_sac only: the paper's attention critic, or "entity" (MAAC-style tokens)
-    )
-    policy_delay: int = 2  # td3
-    action_noise_std: float = 0.1  # td3, in action units
-    demo_transitions: int = 0  # replay-buffer seeding with Traditional-controller rollouts
-    # The controller's gradual shrink (0.1 m/s) captures 99% of random starts instead of its default
-    # 65% (controllers.py), so the demonstrations show mostly successes.
-    demo_shrink_speed_mps: float = 0.1
-    # Gaussian noise (std, action units) on the executed demonstration actions: the rollouts then
-    # also visit states beside the controller's path and their outcomes (collisions included), so
-    # the critic has seen what deviating costs before RL moves the actor. The noisy action is what
-    # the buffer stores; cloning it still recovers the controller's (zero-mean noise).
-    demo_action_noise_std: float = 0.0
-    # Learning aids (issue 7), each off by default:
-    bc_pretrain_steps: int = 0  # behaviour cloning of the actor on the demonstrations, before RL
-    # then critic-only updates (actor frozen), so that Q fits the cloned actor before RL moves it
-    critic_warmup_steps: int = 0
-    # during RL, also descend bc_weight * MSE(actor, demonstrated action) (TD3+BC-style)
-    bc_weight: float = 0.0
-    pretrain_kinematic_steps: int = 0  # the first N steps on the kinematic twin, then `backend`
-    curriculum_steps: int = 0  # capture tolerance shrinks linearly to the task's over N steps
-    curriculum_start_d_max_m: float = 0.5  # capture band [d_min, this] at step 0
-    curriculum_start_angle_tol_deg: float = 30.0
     eval_every_steps: int = 20_000
     eval_episodes: int = 50
     eval_seed: int = 1_000_000
     checkpoint_every_steps: int = 10_000
     torch_threads: int = 1
-    # -- team_ppo / team_sac (one shared per-agent policy on batched worlds of several team sizes;
-    # team_ppo's steps count agents, team_sac's worlds) --
-    team_sizes: tuple[int, ...] = ()  # train on these n at once, n_envs worlds each; (): [task]'s
-    n_steps: int = 64  # team_ppo: rollout steps per agent env
-    n_epochs: int = 4
-    gae_lambda: float = 0.95
-    clip_range: float = 0.1
-    log_std_init: float = -1.2  # the Gaussian's initial std, exp(-1.2) = 0.3: the DART noise
-    init_policy: str = ""  # a shared actor (NAME.agent.pt or a shipped name) to start from
-    vf_warmup_steps: int = 0  # the first N steps update only the value function (team_sac: critic)
-    # team_ppo: > 0 puts the safety layer (siege_mj/policies/safety.py) in training and in the
-    # exported actors (an init_policy's own layer is not carried over: this setting decides)
-    safety_keep_distance_m: float = 0.0
-    safety_horizon_s: float = 0.2
+    hp: AlgorithmConfig | None = None  # set by __init__: the algorithm's config, never None
 
-    def __post_init__(self) -> None:
-        check_fields(self, "train", TRAIN_BOUNDS)
+    def __init__(self, hp: AlgorithmConfig | None = None, **settings: Any) -> None:
+        for name in self.run_fields():
+            default = self.__dataclass_fields__[name].default
+            object.__setattr__(self, name, settings.pop(name, default))
+        if not isinstance(self.algo, str):
+            raise ConfigError(f"train.algo: expected str, got {self.algo!r}")
+        config_class = algorithm_config_class(self.algo)
+        if hp is not None and type(hp) is not config_class:  # a new algo: carry what it takes
+            carried = {f.name: getattr(hp, f.name) for f in dataclasses.fields(hp)}
+            settings, hp = {**carried, **settings}, None
+        own = {f.name for f in dataclasses.fields(config_class)}
+        for key in sorted(set(settings) - own):
+            if not _default_elsewhere(key, settings.pop(key)):
+                raise UnknownOptionError(
+                    f"train.{key}: {self.algo} does not take it (unexpected keyword argument "
+                    f"{key!r}; its keys: {', '.join((*self.run_fields(), *sorted(own)))})"
+                )
+        if hp is None:
+            hp = config_class(**settings)
+        elif settings:
+            hp = dataclasses.replace(hp, **settings)
+        object.__setattr__(self, "hp", hp)
+        check_fields(self, "train", RUN_BOUNDS)
         check_choice("train", "backend", self.backend, BACKENDS)
-        check_choice("train", "critic", self.critic, ("paper", "entity"))
-        check_choice("train", "actor_std_head", self.actor_std_head, ("sb3", "paper"))
-        # SAC's "auto" or a weight in [0, 100] here; the algorithm narrows it (PPO's a fixed
-        # number, SAC's above 0: siege_mj.algorithms.Algorithm.check, with its other settings)
-        weight = isinstance(self.ent_coef, int | float) and not isinstance(self.ent_coef, bool)
-        if not (weight and ENT_COEF_BOUND.contains(self.ent_coef)):  # type: ignore[arg-type]
-            check_ent_coef(self.ent_coef)
-        if not self.net_arch:
-            raise ConfigError("train.net_arch must list at least one layer width, got []")
+
+    def __getattr__(self, name: str) -> Any:
+        # train.batch_size is train.hp.batch_size, where the algorithm takes it (called only when
+        # normal lookup fails)
+        hp = self.__dict__.get("hp")
+        if name.startswith("__") or hp is None:
+            raise AttributeError(name)
+        if name in {f.name for f in dataclasses.fields(hp)}:
+            return getattr(hp, name)
+        raise AttributeError(f"{self.algo} takes no [train] setting {name!r}")
+
+    @classmethod
+    def run_fields(cls) -> tuple[str, ...]:
+        """The keys every algorithm's ``[train]`` takes (the run's own)."""
+        return tuple(f.name for f in dataclasses.fields(cls) if f.name != "hp")
+
+    @classmethod
+    def from_table(cls, mapping: dict[str, Any], where: str = "[train]") -> TrainConfig:
+        """A run from a flat ``[train]`` table (types checked as every config file's are)."""
+        run = {k: v for k, v in mapping.items() if k in cls.run_fields()}
+        kwargs = _checked_kwargs(cls, run, where)
+        algo = kwargs.get("algo", cls.algo)
+        try:
+            own = {f.name for f in dataclasses.fields(algorithm_config_class(algo))}
+            rest = {k: v for k, v in mapping.items() if k not in run}
+            kwargs |= _checked_kwargs(
+                algorithm_config_class(algo), {k: v for k, v in rest.items() if k in own}, where
+            )
+            foreign = {k: tuple(v) if isinstance(v, list) else v for k, v in rest.items()}
+            return cls(**kwargs, **{k: v for k, v in foreign.items() if k not in own})
+        except ConfigError as err:
+            raise ConfigError(f"{where}: {err}") from None
+
+    def flat(self) -> dict[str, Any]:
+        """The flat ``[train]`` table: the run's fields, then the algorithm's."""
+        table = {name: getattr(self, name) for name in self.run_fields()}
+        table.update((f.name, getattr(self.hp, f.name)) for f in dataclasses.fields(self.hp))
+        return table
 
 
-# An entropy weight beside rewards of at most 30 a step: at 1e300 the losses overflow and training
-# died on a NaN tensor that named no key
-ENT_COEF_BOUND = Bound(0.0, 100.0, "a weight beside the rewards; beyond, the losses overflow")
-
-
-def check_ent_coef(value: float | str) -> None:
-    """SAC's entropy coefficient: "auto", "auto_<initial value>" or a fixed value, all in
-    (0, 100] (:data:`ENT_COEF_BOUND`)."""
-    text = value.removeprefix("auto_") if isinstance(value, str) else value
-    if text == "auto":
-        return
-    try:
-        number = float(text)
-    except (ValueError, OverflowError):
-        number = math.nan
-    if not (number > 0 and ENT_COEF_BOUND.contains(number)):
-        raise ConfigError(
-            'train.ent_coef must be "auto", "auto_<number>" (tuned from that value) or a number, '
-            f"the number in (0, {ENT_COEF_BOUND.high:g}] ({ENT_COEF_BOUND.why}), got {value!r}"
-        )
+def _default_elsewhere(key: str, value: Any) -> bool:
+    """Whether ``key`` is a setting of a registered algorithm that has ``value`` by default
+    (what a config.toml of the one-table days carries for the settings its algorithm ignored)."""
+    return any(
+        field.name == key and field.default == value
+        for config_class in ALGORITHM_CONFIGS.values()
+        for field in dataclasses.fields(config_class)
+    )
 
 
 def load_train_config(path: str | Path) -> tuple[TrainConfig, TaskConfig]:
@@ -891,7 +897,7 @@ def check_train_task(train: TrainConfig, task: TaskConfig) -> None:
     """What ``[train]`` needs of ``[task]``: a safety layer that keeps more than the collision
     distance (whether the starts hold ``team_sizes`` is the start distribution's to say:
     ``siege_mj.task.scenarios.check_team_sizes``)."""
-    keep = train.safety_keep_distance_m
+    keep = getattr(train.hp, "safety_keep_distance_m", 0.0)
     if keep and keep <= task.collision_distance_m:
         raise ConfigError(
             f"train.safety_keep_distance_m = {keep} must exceed task.collision_distance_m = "
@@ -912,24 +918,28 @@ def _toml_value(value: Any) -> str:
 def _toml_table(name: str, obj: Any) -> list[str]:
     lines = [f"[{name}]"]
     nested = []
-    for field in dataclasses.fields(obj):
-        value = getattr(obj, field.name)
+    items = (
+        obj.items()
+        if isinstance(obj, dict)
+        else ((field.name, getattr(obj, field.name)) for field in dataclasses.fields(obj))
+    )
+    for key, value in items:
         if dataclasses.is_dataclass(value):
-            nested.append((f"{name}.{field.name}", value))
+            nested.append((f"{name}.{key}", value))
         else:
-            lines.append(f"{field.name} = {_toml_value(value)}")
+            lines.append(f"{key} = {_toml_value(value)}")
     for sub_name, sub in nested:
         lines += ["", *_toml_table(sub_name, sub)]
     return lines
 
 
 def to_toml(tables: dict[str, Any]) -> str:
-    """Frozen configs as TOML tables (``{"physics": params}`` -> ``[physics]``), nested configs as
-    sub-tables; the loaders of this module read the text back to equal configs."""
+    """Frozen configs (or flat dicts of values) as TOML tables (``{"physics": params}`` ->
+    ``[physics]``), nested configs as sub-tables; the loaders of this module read the text back to equal configs."""
     blocks = ["\n".join(_toml_table(name, obj)) for name, obj in tables.items()]
     return "\n\n".join(blocks) + "\n"
 
 
 def config_to_toml(train: TrainConfig, task: TaskConfig) -> str:
     """The resolved training configuration as TOML that :func:`load_train_config` reads back."""
-    return to_toml({"train": train, "task": task})
+    return to_toml({"train": train.flat(), "task": task})

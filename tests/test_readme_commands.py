@@ -138,7 +138,9 @@ def tiny_config(algo: str, folder: Path) -> Path:
     }
     if is_team_algorithm(algo):
         small |= {"total_steps": 200, "team_sizes": (3,), "vf_warmup_steps": 0}
-        ppo = algorithms.get(algo).fixed_ent_coef  # PPO
+        from siege_mj.algorithms.hyperparameters import PPO
+
+        ppo = isinstance(train.hp, PPO)
         small |= {"n_steps": 32, "batch_size": 32} if ppo else {}
         small |= {"learning_starts": 50, "buffer_size": 1000} if not ppo else {}
         small |= {"eval_every_steps": 100, "checkpoint_every_steps": 100}
@@ -149,7 +151,7 @@ def tiny_config(algo: str, folder: Path) -> Path:
             "bc_weight": 0.0, "eval_every_steps": 100, "checkpoint_every_steps": 100,
         }  # fmt: skip
     # an initial team actor fixes the width: keep the baseline's
-    if train.init_policy:
+    if getattr(train.hp, "init_policy", ""):
         small.pop("net_arch")
     path = folder / f"{algo}.toml"
     path.write_text(config_to_toml(dataclasses.replace(train, **small), task))

@@ -44,13 +44,17 @@ def _options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
 @pytest.fixture
 def sac_small(monkeypatch, tmp_path):
     """``sac_small`` registered in a copy of the registry (the real one is restored afterwards)."""
+    from siege_mj.config import ALGORITHM_CONFIGS
+
     monkeypatch.setattr(algorithms, "_REGISTRY", dict(algorithms._REGISTRY))
+    monkeypatch.setitem(ALGORITHM_CONFIGS, "sac_small", sac.Config)  # removed afterwards
     config = tmp_path / "sac_small.toml"
     config.write_text(CONFIG)
     algorithms.register(
         algorithms.Algorithm(
             name="sac_small",
             summary="plain SAC with a 16-16 MLP",
+            config=sac.Config,  # SAC's settings
             model_class=algorithms.sb3_class("SAC"),
             policy_options=_options,
             policy_spec=sac.policy_spec,

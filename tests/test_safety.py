@@ -127,13 +127,12 @@ def test_the_actor_file_carries_its_layer(tmp_path: Path) -> None:
 
 
 def test_safety_settings_are_checked() -> None:
-    from siege_mj.algorithms import check_train
-
-    # the algorithm says whether its run trains a layer: team_ppo's does, team_sac's and mappo's not
-    check_train(TrainConfig(algo="team_ppo", ent_coef=0.0, safety_keep_distance_m=0.24))
+    # the algorithm's config says whether its run trains a layer: team_ppo's does, team_sac's and
+    # mappo's not
+    TrainConfig(algo="team_ppo", ent_coef=0.0, safety_keep_distance_m=0.24)
     for algo, ent_coef in (("team_sac", "auto"), ("mappo", 0.0)):
-        with pytest.raises(ConfigError, match=f"{algo} trains no safety layer"):
-            check_train(TrainConfig(algo=algo, ent_coef=ent_coef, safety_keep_distance_m=0.24))
+        with pytest.raises(ConfigError, match=f"train.safety_keep_distance_m: {algo} does not"):
+            TrainConfig(algo=algo, ent_coef=ent_coef, safety_keep_distance_m=0.24)
     with pytest.raises(ConfigError, match=r"must exceed task\.collision_distance_m"):
         check_train_task(
             TrainConfig(algo="team_ppo", ent_coef=0.0, safety_keep_distance_m=0.2), TaskConfig()

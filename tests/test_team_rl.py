@@ -58,8 +58,8 @@ def test_team_ppo_is_registered_with_its_run_class() -> None:
     from siege_mj.training.registry import run_class, training_run
     from siege_mj.training.run import TrainingRun
 
-    for name, expected in (("team_ppo", TeamTrainingRun), ("team_sac", TeamSACRun)):
-        train = TrainConfig(**{**TINY_TRAIN, "algo": name, "ent_coef": 0.01})
+    for settings, expected in ((TINY_TRAIN, TeamTrainingRun), (SAC_TRAIN, TeamSACRun)):
+        train = TrainConfig(**{**settings, "ent_coef": 0.01})
         assert type(training_run(train, TaskConfig(), Path("/nonexistent"), 0)) is expected
     assert run_class("sac") is TrainingRun
     train, _ = load_train_config(ROOT / "baselines" / "team_ppo.toml")
@@ -190,13 +190,11 @@ def test_a_sweep_trial_evaluates_the_shared_actor(tmp_path: Path) -> None:
 
 
 def test_team_ppo_configs_are_checked(tmp_path: Path) -> None:
-    from siege_mj.algorithms import check_train
-
-    # what the algorithm takes is its own declaration, checked before a run folder is made
-    with pytest.raises(ConfigError, match=r"train\.ent_coef: team_ppo takes a fixed number"):
+    # what the algorithm takes is its own config's fields, checked before a run folder is made
+    with pytest.raises(ConfigError, match=r"train\.ent_coef: PPO takes a fixed number"):
         TeamTrainingRun(tiny(ent_coef="auto"), TaskConfig(), tmp_path / "r", 0)
-    with pytest.raises(ConfigError, match=r"train\.demo_transitions: team_ppo does not support"):
-        check_train(tiny(demo_transitions=10))
+    with pytest.raises(ConfigError, match=r"train\.demo_transitions: team_ppo does not take it"):
+        tiny(demo_transitions=10)
     assert not (tmp_path / "r").exists()
     with pytest.raises(Exception, match="team_sizes"):
         tiny(team_sizes=(2,))
@@ -206,7 +204,7 @@ def test_team_ppo_configs_are_checked(tmp_path: Path) -> None:
 
 
 SAC_TRAIN = {
-    **TINY_TRAIN,
+    **{key: value for key, value in TINY_TRAIN.items() if key != "n_steps"},  # PPO's
     "algo": "team_sac",
     "total_steps": 300,
     "learning_starts": 50,

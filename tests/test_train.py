@@ -174,7 +174,7 @@ def test_committed_configs_load(path):
     # the team algorithms start from a clone instead.
     team = is_team_algorithm(train.algo)
     noisy = path.parent == BASELINES or re.match(r"((sac|td3)_)?1[123]_", path.stem) is not None
-    assert (train.demo_action_noise_std > 0) == (noisy and not team)
+    assert (getattr(train.hp, "demo_action_noise_std", 0.0) > 0) == (noisy and not team)
     assert not team or train.init_policy
 
 
@@ -206,9 +206,9 @@ def test_curriculum_shrinks_the_capture_tolerance_to_the_task(tmp_path):
         checkpoint_every_steps=10**6,
     )
     run_ = TrainingRun(config, TASK, tmp_path / "r", seed=0, progress=False, log=quiet)
-    assert run_.curriculum_task(0).capture.d_max_m == pytest.approx(0.5)
-    assert run_.curriculum_task(500).capture.angle_tol_deg == pytest.approx(20.0)
-    assert run_.curriculum_task(1000) == TASK
+    assert run_.task_at(0).capture.d_max_m == pytest.approx(0.5)
+    assert run_.task_at(500).capture.angle_tol_deg == pytest.approx(20.0)
+    assert run_.task_at(1000) == TASK
     model = run_.run(resume=False)
     assert [env.unwrapped.task.config.capture for env in model.get_env().envs] == [TASK.capture]
 

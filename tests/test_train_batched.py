@@ -107,7 +107,9 @@ def test_sac_trains_on_8_batched_worlds_from_the_cli(tmp_path, backend):
 
 
 def test_curriculum_reaches_the_batched_worlds(tmp_path, monkeypatch):
-    monkeypatch.setattr(train_module, "CURRICULUM_UPDATE_STEPS", 100)
+    from siege_mj.training import aids
+
+    monkeypatch.setattr(aids, "CURRICULUM_UPDATE_STEPS", 100)
     train = dataclasses.replace(
         TINY, n_envs=3, total_steps=330, curriculum_steps=200, eval_every_steps=10**6
     )

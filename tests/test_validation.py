@@ -430,15 +430,13 @@ def test_ent_coef_has_a_finite_range(algo, value):
 
 
 def test_the_algorithm_narrows_ent_coef():
-    from siege_mj.algorithms import check_train
-
-    # SAC's is "auto" or above 0, PPO's a fixed number that may be 0
+    # SAC's is "auto" or above 0, PPO's a fixed number that may be 0: each algorithm's own config
     with pytest.raises(ConfigError, match=r"train\.ent_coef must be \"auto\".*got 0\.0"):
-        check_train(TrainConfig(algo="sac", ent_coef=0.0))
-    with pytest.raises(ConfigError, match=r"train\.ent_coef: team_ppo takes a fixed number"):
-        check_train(TrainConfig(algo="team_ppo", ent_coef="auto"))
-    check_train(TrainConfig(algo="team_ppo", ent_coef=0.0))
-    check_train(TrainConfig(algo="sac", ent_coef="auto_0.1"))
+        TrainConfig(algo="sac", ent_coef=0.0)
+    with pytest.raises(ConfigError, match=r"train\.ent_coef: PPO takes a fixed number"):
+        TrainConfig(algo="team_ppo", ent_coef="auto")
+    TrainConfig(algo="team_ppo", ent_coef=0.0)
+    TrainConfig(algo="sac", ent_coef="auto_0.1")
 
 
 @pytest.mark.parametrize(

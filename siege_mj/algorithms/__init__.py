@@ -3,7 +3,8 @@
 Each algorithm is one module here that calls :func:`register` on import (``attn_sac``, ``sac``,
 ``td3``, ``team_ppo``, ``team_sac``, ``mappo``); this package imports them once, below. Adding an
 algorithm is one module, its import line below and its ``baselines/NAME.toml``; it declares its
-training loop, the ``[train]`` settings it takes and what its runs count as a step. Training
+training loop, its ``[train]`` settings (a frozen ``Config`` with their bounds, composed from
+:mod:`siege_mj.algorithms.hyperparameters`) and what its runs count as a step. Training
 (:mod:`siege_mj.training.run`), checkpoint loading (:mod:`siege_mj.evaluation.policies`), the
 bench's default list and the ``train`` command's choices all read the registry instead of
 spelling out names.
@@ -19,7 +20,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from siege_mj.config import ENT_COEF_BOUND, ConfigError, check_ent_coef
+from siege_mj.config import ALGORITHM_CONFIGS, AlgorithmConfig, ConfigError
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
@@ -39,6 +40,8 @@ class UnknownAlgorithmError(ConfigError, KeyError):
 class Algorithm:
     """One learned algorithm.
 
+    - ``config``: its ``[train]`` settings, a frozen :class:`~siege_mj.config.AlgorithmConfig`
+      whose fields are the keys it takes (``train.hp`` of a run);
     - ``model_class()``: the SB3 algorithm class whose ``load`` reads its training checkpoints;
     - ``policy_options(train, task)``: JSON-native options that fix the policy network (net_arch,
       ...), recorded in a policy-only file (:mod:`siege_mj.algorithms.policy_file`);
@@ -53,14 +56,12 @@ class Algorithm:
       registers its loops itself); the default, ``off_policy``, is the SB3 run on whole-team envs
       that writes SB3 policy files. Another loop makes ``build`` and ``model_kwargs`` its business;
     - ``step_unit``: what its runs count as a step; ``team``: whether it trains one shared
-      per-agent actor (its runs export ``.agent.pt`` files);
-    - ``unsupported``: the ``[train]`` fields its run does not have (refused when set);
-      ``fixed_ent_coef``: its ``ent_coef`` is a fixed weight (PPO's), not SAC's ``"auto"``;
-      ``safety_layer``: its run can train with ``safety_keep_distance_m``.
+      per-agent actor (its runs export ``.agent.pt`` files).
     """
 
     name: str
     summary: str
+    config: type[AlgorithmConfig]
     model_class: Callable[[], type]
     policy_options: Callable[[TrainConfig, TaskConfig], dict[str, Any]]
     policy_spec: Callable[[Mapping[str, Any]], tuple[type, dict[str, Any]]]
@@ -69,31 +70,6 @@ class Algorithm:
     loop: str = "off_policy"
     step_unit: str = "env-steps"
     team: bool = False
-    unsupported: tuple[str, ...] = ()
-    fixed_ent_coef: bool = False
-    safety_layer: bool = False
-
-    def check(self, train: TrainConfig) -> None:
-        """Raise :class:`ConfigError`, naming the key, for a ``[train]`` setting this algorithm
-        does not take (the fields every algorithm shares are checked by ``TrainConfig``)."""
-        if not self.fixed_ent_coef:
-            check_ent_coef(train.ent_coef)  # SAC's: "auto" or a weight above 0
-        else:
-            value = train.ent_coef
-            ok = isinstance(value, float | int) and not isinstance(value, bool)
-            if not (ok and ENT_COEF_BOUND.contains(value)):  # type: ignore[arg-type]
-                raise ConfigError(
-                    f"train.ent_coef: {self.name} takes a fixed number in "
-                    f"{ENT_COEF_BOUND.describe()} (PPO's entropy bonus, {ENT_COEF_BOUND.why}; "
-                    f'"auto" is SAC\'s tuned one, the default), got {value!r}'
-                )
-        for name in self.unsupported:
-            if getattr(train, name):
-                raise ConfigError(f"train.{name}: {self.name} does not support it (set it to 0)")
-        if train.safety_keep_distance_m and not self.safety_layer:
-            raise ConfigError(
-                f"train.safety_keep_distance_m: {self.name} trains no safety layer (set it to 0)"
-            )
 
     def build(
         self,
@@ -122,6 +98,7 @@ def register(algorithm: Algorithm) -> Algorithm:
     if algorithm.name in _REGISTRY and _REGISTRY[algorithm.name] is not algorithm:
         raise ValueError(f"algorithm {algorithm.name!r} is already registered")
     _REGISTRY[algorithm.name] = algorithm
+    ALGORITHM_CONFIGS[algorithm.name] = algorithm.config  # what TrainConfig reads [train] with
     return algorithm
 
 
@@ -140,39 +117,36 @@ def names() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
+def team_sizes(train: TrainConfig, task: TaskConfig) -> tuple[int, ...]:
+    """The team sizes a run trains on: a team algorithm's ``[train] team_sizes``, or the task's
+    ``n_pursuers``."""
+    return getattr(train.hp, "team_sizes", ()) or (task.n_pursuers,)
+
+
 def check_train(train: TrainConfig) -> None:
-    """``train.algo`` is registered and takes ``train``'s settings (:meth:`Algorithm.check`);
-    errors name the key."""
+    """``train.algo`` is registered, as an error on ``train.algo`` (what the algorithm takes, its
+    ``Config`` refuses when the TrainConfig is built)."""
     try:
-        algorithm = get(train.algo)
+        get(train.algo)
     except UnknownAlgorithmError as err:
         raise ConfigError(f"train.algo: {err}") from None
-    algorithm.check(train)
-
-
-# The off-policy runs' aids that the team runs do not have (siege_mj/training/team.py).
-NO_DEMONSTRATIONS = (
-    "demo_transitions",
-    "bc_pretrain_steps",
-    "critic_warmup_steps",
-    "pretrain_kinematic_steps",
-    "curriculum_steps",
-)
 
 
 def off_policy_kwargs(
     train: TrainConfig, seed: int, tensorboard_dir: Path | None
 ) -> dict[str, Any]:
-    """Keyword arguments every SB3 off-policy algorithm here takes from ``[train]``."""
+    """Keyword arguments every SB3 off-policy algorithm here takes from ``[train]``
+    (:class:`~siege_mj.algorithms.hyperparameters.OffPolicy`)."""
+    hp = train.hp
     return {
-        "learning_rate": train.learning_rate,
-        "buffer_size": train.buffer_size,
-        "batch_size": train.batch_size,
-        "gamma": train.gamma,
-        "tau": train.tau,
-        "train_freq": train.train_freq,
-        "gradient_steps": train.gradient_steps,
-        "learning_starts": train.learning_starts,
+        "learning_rate": hp.learning_rate,
+        "buffer_size": hp.buffer_size,
+        "batch_size": hp.batch_size,
+        "gamma": hp.gamma,
+        "tau": hp.tau,
+        "train_freq": hp.train_freq,
+        "gradient_steps": hp.gradient_steps,
+        "learning_starts": hp.learning_starts,
         "seed": seed,
         "verbose": 0,
         "device": "cpu",
@@ -193,7 +167,7 @@ def sb3_class(name: str) -> Callable[[], type]:
 
 def mlp_options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
     """``policy_options`` of an MLP policy: the ``[train] net_arch`` widths."""
-    return {"net_arch": list(train.net_arch)}
+    return {"net_arch": list(train.hp.net_arch)}
 
 
 def baseline_path(name: str) -> Path | None:
@@ -211,7 +185,6 @@ __all__ = [
     "UnknownAlgorithmError",
     "attn_sac",
     "baseline_path",
-    "check_train",
     "get",
     "mappo",
     "mlp_options",
@@ -223,4 +196,5 @@ __all__ = [
     "td3",
     "team_ppo",
     "team_sac",
+    "team_sizes",
 ]

@@ -9,21 +9,27 @@ tier). Its runs export the same shared actor files as team_ppo's.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-from siege_mj.algorithms import NO_DEMONSTRATIONS, Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms import Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms.hyperparameters import PPO
 from siege_mj.algorithms.team_ppo import policy_options
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(PPO):
+    """PPO's settings on the team's batched worlds; no safety layer (it would read the true half
+    of the critic's observation too)."""
 
 
 def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
     """:class:`~siege_mj.policies.privileged.PrivilegedCriticPolicy` with team_ppo's network."""
     from siege_mj.algorithms.team_ppo import ppo_policy_kwargs
-    from siege_mj.config import TrainConfig
     from siege_mj.policies.privileged import HalfEgoSetExtractor, PrivilegedCriticPolicy
 
-    train = TrainConfig(net_arch=(int(options["hidden"]),), log_std_init=options["log_std_init"])
-    kwargs = {**ppo_policy_kwargs(train), "features_extractor_class": HalfEgoSetExtractor}
+    kwargs = {**ppo_policy_kwargs(options), "features_extractor_class": HalfEgoSetExtractor}
     return PrivilegedCriticPolicy, kwargs
 
 
@@ -31,6 +37,7 @@ ALGORITHM = register(
     Algorithm(
         name="mappo",
         summary="SB3 PPO, one shared per-agent actor and a critic on the true state (MAPPO)",
+        config=Config,
         model_class=sb3_class("PPO"),
         policy_options=policy_options,
         policy_spec=policy_spec,
@@ -38,8 +45,5 @@ ALGORITHM = register(
         loop="mappo",
         step_unit="agent-steps",
         team=True,
-        # the safety layer would read the true half of the critic's observation too
-        unsupported=(*NO_DEMONSTRATIONS, "bc_weight"),
-        fixed_ent_coef=True,
     )
 )

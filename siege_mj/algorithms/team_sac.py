@@ -6,18 +6,31 @@ Trained by :class:`siege_mj.training.team.TeamSACRun` on batched worlds of sever
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
-from siege_mj.algorithms import NO_DEMONSTRATIONS, Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms import Algorithm, baseline_path, register, sb3_class
+from siege_mj.algorithms.hyperparameters import OffPolicy, Team, TunedEntropy
+from siege_mj.config import Bound
 
 if TYPE_CHECKING:
     from siege_mj.config import TaskConfig, TrainConfig
 
 
+@dataclasses.dataclass(frozen=True)
+class Config(Team, TunedEntropy, OffPolicy):
+    """SB3's off-policy settings and the tuned entropy on the team's batched worlds; no
+    demonstrations: ``bc_weight`` keeps the actor near its ``init_policy`` instead."""
+
+    bc_weight: float = 0.0
+
+    BOUNDS: ClassVar[dict[str, Bound]] = {"bc_weight": Bound(0.0, 1e6, "a finite weight")}
+
+
 def policy_options(train: TrainConfig, task: TaskConfig) -> dict[str, Any]:
     """The actor's width."""
-    return {"hidden": int(train.net_arch[0])}
+    return {"hidden": int(train.hp.net_arch[0])}
 
 
 def policy_spec(options: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
@@ -31,6 +44,7 @@ ALGORITHM = register(
     Algorithm(
         name="team_sac",
         summary="multi-agent SAC, shared per-agent actor, centralized attention critic",
+        config=Config,
         model_class=sb3_class("SAC"),
         policy_options=policy_options,
         policy_spec=policy_spec,
@@ -38,6 +52,5 @@ ALGORITHM = register(
         loop="team_sac",
         step_unit="world-steps",
         team=True,
-        unsupported=NO_DEMONSTRATIONS,  # bc_weight keeps the actor near its init_policy instead
     )
 )

@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> None:
         )
     from siege_mj.task.scenarios import ScenarioSource
 
-    for n in train.team_sizes or (task.n_pursuers,):  # starts that cannot hold the team (a
+    for n in algorithms.team_sizes(train, task):  # starts that cannot hold the team (a
         ScenarioSource(dataclasses.replace(task, n_pursuers=n))  # vehicle too large): before --out
     out = (
         Path(args.out) if args.out else Path.home() / "siege-runs" / f"{args.algo}_seed{args.seed}"
@@ -145,6 +145,6 @@ def _on_named_task(args: argparse.Namespace, train: Any, task: Any) -> tuple[Any
             raise UsageError(f"--task {named.name} fixes the task; leave out {option}")
     named.check_backend(train.backend)
     task = dataclasses.replace(named.task, reward=task.reward, observation=task.observation)
-    if train.team_sizes:
+    if getattr(train.hp, "team_sizes", ()):
         train = dataclasses.replace(train, team_sizes=(named.n_pursuers,))
     return train, task

@@ -18,8 +18,8 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from siege_mj.algorithms.hyperparameters import LAYER_WIDTH, SAFETY_HORIZON
 from siege_mj.config import (
-    TRAIN_BOUNDS,
     VEHICLE_BOUNDS,
     Bound,
     ConfigError,
@@ -46,7 +46,7 @@ def metadata_path(weights: Path) -> Path:
     return weights.with_name(weights.name.removesuffix(WEIGHTS_SUFFIX) + METADATA_SUFFIX)
 
 
-_WIDTH = TRAIN_BOUNDS["net_arch"]
+_WIDTH = LAYER_WIDTH
 _BLOCK = Bound(1, 1024, "values of one block of the ego observation")
 ACTOR_BOUNDS = {
     "own_features": _BLOCK,
@@ -57,7 +57,7 @@ ACTOR_BOUNDS = {
 SAFETY_BOUNDS = {
     # > 0: a layer of 0 m is no layer (the file then has no "safety")
     "keep_distance_m": Bound(0.0, 10.0, "a distance between vehicles", "m", low_open=True),
-    "horizon_s": TRAIN_BOUNDS["safety_horizon_s"],
+    "horizon_s": SAFETY_HORIZON,
     "max_speed_mps": VEHICLE_BOUNDS["max_speed_mps"],
     "own_features": _BLOCK,
     "mate_features": _BLOCK,

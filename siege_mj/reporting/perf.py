@@ -325,10 +325,10 @@ def training_rate(
     torch.set_num_threads(threads)
     with tempfile.TemporaryDirectory(prefix="siege-perf-") as folder:
         if is_team_algorithm(algo):
-            train = dataclasses.replace(
-                train, n_envs=n_envs, torch_threads=threads, vf_warmup_steps=0,
-                learning_starts=min(train.learning_starts, warmup_steps),
-            )  # fmt: skip
+            changes = {"n_envs": n_envs, "torch_threads": threads, "vf_warmup_steps": 0}
+            if hasattr(train.hp, "learning_starts"):  # off-policy (team_sac); PPO has none
+                changes["learning_starts"] = min(train.hp.learning_starts, warmup_steps)
+            train = dataclasses.replace(train, **changes)
             run = training_run(train, task, Path(folder) / "run", 0, False, lambda _: None)
             model = run.build(run.make_env(0))
             # SAC's random steps before it learns; PPO (no such phase) one rollout and update
@@ -339,7 +339,7 @@ def training_rate(
                 torch_threads=threads,
             )  # fmt: skip
             model = build_model(train, task, make_vec_env(train, task, 0, None), 0, None)
-            model.learn(total_timesteps=train.learning_starts)
+            model.learn(total_timesteps=train.hp.learning_starts)
         done = model.num_timesteps
         start = time.perf_counter()
         model.learn(total_timesteps=steps, reset_num_timesteps=False)

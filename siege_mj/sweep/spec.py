@@ -113,7 +113,7 @@ class Trial:
         task = from_mapping(TaskConfig, self.task, f"{where}: [task]")
         try:
             algorithms.check_train(train)  # what the algorithm itself takes
-            check_team_sizes(task, train.team_sizes)
+            check_team_sizes(task, getattr(train.hp, "team_sizes", ()))
         except ConfigError as err:
             raise ConfigError(f"{where}: [train] {err}") from None
         return train, task

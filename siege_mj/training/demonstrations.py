@@ -35,7 +35,7 @@ def add_demonstrations(
     n_envs = train.n_envs
     envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
     controllers = [
-        TraditionalController(task, shrink_speed_mps=train.demo_shrink_speed_mps)
+        TraditionalController(task, shrink_speed_mps=train.hp.demo_shrink_speed_mps)
         for _ in range(n_envs)
     ]
     rng = np.random.default_rng(seed)
@@ -54,8 +54,8 @@ def add_demonstrations(
             action = commands_to_action(
                 controller.commands(env.task.state()), env.task.vehicle_spec
             )
-            if train.demo_action_noise_std > 0:
-                noise = noise_rng.normal(0.0, train.demo_action_noise_std, action.shape)
+            if train.hp.demo_action_noise_std > 0:
+                noise = noise_rng.normal(0.0, train.hp.demo_action_noise_std, action.shape)
                 action = np.clip(action + noise, -1.0, 1.0).astype(action.dtype)
             next_obs, reward, terminated, truncated, info = env.step(action)
             batch["obs"].append(observations[i])

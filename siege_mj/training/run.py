@@ -45,6 +45,7 @@ from typing import Any
 from siege_mj import algorithms
 from siege_mj.config import ConfigError, TaskConfig, TrainConfig, config_to_toml
 from siege_mj.files import folder_lock, make_folder, sha256_file
+from siege_mj.training.aids import active_aids
 from siege_mj.training.checkpoints import (
     CheckpointError,
     checkpoint_folders,
@@ -52,11 +53,6 @@ from siege_mj.training.checkpoints import (
     load_run_state,
     verify_checkpoint,
     write_checkpoint,
-)
-from siege_mj.training.demonstrations import (
-    add_demonstrations,
-    install_bc_regularizer,
-    pretrain_from_demonstrations,
 )
 from siege_mj.training.resume_state import (
     EpisodeLog,
@@ -68,7 +64,6 @@ from siege_mj.training.resume_state import (
     snapshot_rngs,
 )
 
-CURRICULUM_UPDATE_STEPS = 1_000
 # What a run writes besides its checkpoints; a fresh start removes an abandoned attempt's.
 OUTPUT_FILES = (
     "best_model.zip",
@@ -101,8 +96,8 @@ def sb3_update_schedule(train: TrainConfig) -> tuple[int, int]:
     (``n_envs`` env steps), ``[train]`` per env step, so that a config learns as many updates per
     env step whatever ``n_envs`` is: every ``train_freq / g`` vec steps, ``gradient_steps * n_envs
     / g`` updates, with g = gcd(train_freq, n_envs) (n_envs = 1: the config's values)."""
-    common = math.gcd(train.train_freq, train.n_envs)
-    return train.train_freq // common, train.gradient_steps * (train.n_envs // common)
+    common = math.gcd(train.hp.train_freq, train.n_envs)
+    return train.hp.train_freq // common, train.hp.gradient_steps * (train.n_envs // common)
 
 
 def make_vec_env(train: TrainConfig, task: TaskConfig, seed: int, run_dir: Path | None) -> Any:
@@ -228,21 +223,10 @@ def _callback_class() -> Any:
         def _on_step(self) -> bool:
             n = self.model.num_timesteps
             self.bar.update(n - self.bar.n)
-            train = self.run.train
-            if n - self.run.last_eval_step >= train.eval_every_steps:
+            if n - self.run.last_eval_step >= self.run.train.eval_every_steps:
                 self.run.evaluate(self.model, self.logger)
-            # n grows by n_envs a step: update where it passes a multiple (n_envs = 1: at it)
-            passed = n // CURRICULUM_UPDATE_STEPS * CURRICULUM_UPDATE_STEPS
-            if (
-                train.curriculum_steps
-                and passed > n - self.training_env.num_envs
-                and passed <= train.curriculum_steps
-            ):
-                capture = self.run.curriculum_task(n).capture
-                self.training_env.env_method("set_capture", capture)
-                self.run.env_task_step = n
-                self.logger.record("curriculum/d_max_m", capture.d_max_m)
-                self.logger.record("curriculum/angle_tol_deg", capture.angle_tol_deg)
+            for aid in self.run.aids:
+                aid.on_step(self, n)
             return True
 
         def _on_training_end(self) -> None:
@@ -294,7 +278,8 @@ class TrainingRun:
         self.env_task_step = 0
         self.phase_index = 0  # index into phases() of the training envs' backend
         self.monitor_rows: dict[str, int] = {}  # episodes of each monitor CSV in this timeline
-        self.bc_rng: Any = None
+        self.aid_rngs: dict[str, Any] = {}  # the aids' random generators, checkpointed
+        self.aids = active_aids(self)  # the learning aids the settings turn on
         self._started = time.monotonic()
 
     def wall_s(self) -> float:
@@ -315,7 +300,7 @@ class TrainingRun:
         }
 
     def _generators(self) -> dict[str, Any]:
-        return {"bc": self.bc_rng} if self.bc_rng is not None else {}
+        return self.aid_rngs
 
     def checkpoint(self, model: Any, phase: str = "rl", name: str | None = None) -> Path:
         """Write a checkpoint of ``phase``; in RL (between two SB3 iterations) with the envs."""
@@ -432,28 +417,19 @@ class TrainingRun:
         path.write_text(text)
 
     def phases(self) -> list[tuple[str, int]]:
-        """(backend, end step) of each training phase: kinematic pre-training, then the task backend."""
-        pretrain = min(self.train.pretrain_kinematic_steps, self.train.total_steps)
-        phases = [("kinematic", pretrain)] if pretrain else []
-        return [*phases, (self.train.backend, self.train.total_steps)]
+        """(backend, end step) of each training phase: the task backend's, after any an aid adds
+        (kinematic pre-training)."""
+        phases = [(self.train.backend, self.train.total_steps)]
+        for aid in self.aids:
+            phases = aid.phases(phases)
+        return phases
 
-    def curriculum_task(self, step: int) -> TaskConfig:
-        """The task at ``step``: the capture band and angle tolerance shrink linearly to the task's."""
-        steps = self.train.curriculum_steps
-        if steps <= 0 or step >= steps:
-            return self.task
-        capture = self.task.capture
-        left = 1.0 - step / steps
-        return dataclasses.replace(
-            self.task,
-            capture=dataclasses.replace(
-                capture,
-                d_max_m=capture.d_max_m
-                + left * (self.train.curriculum_start_d_max_m - capture.d_max_m),
-                angle_tol_deg=capture.angle_tol_deg
-                + left * (self.train.curriculum_start_angle_tol_deg - capture.angle_tol_deg),
-            ),
-        )
+    def task_at(self, step: int) -> TaskConfig:
+        """The task the training envs hold at ``step`` (the curriculum's, if on)."""
+        task = self.task
+        for aid in self.aids:
+            task = aid.task_at(task, step)
+        return task
 
     def _learn(self, model: Any, steps: int, reset: bool) -> None:
         callback = _callback_class()(self)
@@ -562,7 +538,7 @@ class TrainingRun:
         self.phase_index = phase_index
         return make_vec_env(
             dataclasses.replace(self.train, backend=backend),
-            self.curriculum_task(self.env_task_step),
+            self.task_at(self.env_task_step),
             env_seed,
             self.run_dir,
         )
@@ -620,57 +596,10 @@ class TrainingRun:
                 vec_env.seed(self.seed + start)
             if run_state is not None and phase != "rl":
                 restore_rngs(model, {}, run_state["rngs"])
-        if phase == "start" and self.train.demo_transitions:
-            try:
-                self.demo_info = add_demonstrations(
-                    model,
-                    dataclasses.replace(self.train, backend=phases[index][0]),
-                    self.curriculum_task(0),
-                    self.train.demo_transitions,
-                    self.seed,
-                    should_stop=lambda: self.stop_requested,
-                )
-            except KeyboardInterrupt:
-                self.log(
-                    "interrupted during the demonstrations (no checkpoint needed): --resume "
-                    "starts them again"
-                )
-                raise
-            self.log(
-                f"replay buffer seeded with {self.demo_info['transitions']} demonstration transitions "
-                f"({self.demo_info['episode_outcomes']})"
-            )
-            self.checkpoint(model, "demonstrations", "pre_1_demonstrations")
-            phase = "demonstrations"
-        if phase in ("demonstrations", "pretraining") and (
-            self.train.bc_pretrain_steps or self.train.critic_warmup_steps
-        ):
-            assert self.demo_info is not None
-            info = pretrain_from_demonstrations(
-                model,
-                self.train.bc_pretrain_steps,
-                self.train.critic_warmup_steps,
-                self.train.batch_size,
-                progress=self.demo_info.get("pretraining"),
-                should_stop=lambda: self.stop_requested,
-            )
-            self.demo_info["pretraining"] = info
-            if (info["bc_done"], info["critic_done"]) != (
-                self.train.bc_pretrain_steps,
-                self.train.critic_warmup_steps,
-            ):
-                name = f"pre_2_{info['bc_done']:09d}_{info['critic_done']:09d}"
-                path = self.checkpoint(model, "pretraining", name)
-                self.log(
-                    f"interrupted in the pretraining: checkpoint {path}; continue with --resume"
-                )
-                raise KeyboardInterrupt
-            self.log(f"pretrained from the demonstrations: {info}")
-            self.checkpoint(model, "pretrained", "pre_3_pretrained")
-        if self.train.bc_weight > 0 and self.train.demo_transitions:
-            self.bc_rng = install_bc_regularizer(
-                model, self.train.demo_transitions, self.train.bc_weight, self.seed
-            )
+        for aid in self.aids:  # demonstrations and pretraining, each checkpointed
+            phase = aid.before_rl(model, phase)
+        for aid in self.aids:
+            self.aid_rngs.update(aid.install(model))
         if phase == "rl" and run_state is not None:
             if at_switch:
                 model._last_obs = None  # as set_env leaves it: learn() resets the new envs

@@ -52,11 +52,6 @@ TEAM_OUTPUT_FILES = ("best.agent.pt", "best.agent.json", "final.agent.pt", "fina
 EVAL_ACTORS = "eval_actors"  # the run folder's copy of every evaluated actor
 
 
-def team_sizes(train: TrainConfig, task: TaskConfig) -> tuple[int, ...]:
-    """The team sizes a run trains on: ``[train] team_sizes``, or the task's ``n_pursuers``."""
-    return train.team_sizes or (task.n_pursuers,)
-
-
 def actor_into_ppo(actor: Any, policy: Any) -> None:
     """Copy a :class:`SharedActor`'s weights into a PPO policy of :func:`ppo_policy_kwargs`."""
     try:
@@ -73,7 +68,7 @@ def load_init_actor(train: TrainConfig, squash: str) -> Any:
     shipped name), checked to be a ``SharedActor(squash)`` of ``net_arch[0]`` hidden units."""
     from siege_mj.evaluation.policies import PolicyError, resolve_agent_actor
 
-    text = train.init_policy
+    text = train.hp.init_policy
     in_checkout = BASELINES_DIR.parent / text  # baselines/*.toml name checkout paths
     if not Path(text).is_absolute() and not Path(text).exists() and in_checkout.exists():
         text = str(in_checkout)
@@ -81,24 +76,24 @@ def load_init_actor(train: TrainConfig, squash: str) -> Any:
         actor = resolve_agent_actor(text)
     except PolicyError as err:
         raise ConfigError(f"train.init_policy: {err}") from None
-    if actor.squash != squash or actor.hidden != train.net_arch[0]:
+    if actor.squash != squash or actor.hidden != train.hp.net_arch[0]:
         raise ConfigError(
             f"train.init_policy: {text} is a SharedActor(squash={actor.squash!r}, hidden="
             f"{actor.hidden}); {train.algo} needs squash={squash!r} and hidden = net_arch[0] = "
-            f"{train.net_arch[0]} (benchmarks/team_bc.py --squash {squash} writes one)"
+            f"{train.hp.net_arch[0]} (benchmarks/team_bc.py --squash {squash} writes one)"
         )
     return actor
 
 
 def safety_layer(train: TrainConfig, task: TaskConfig) -> Any:
     """The run's :class:`~siege_mj.policies.safety.SafetyLayer`, or None (``[train]
-    safety_keep_distance_m = 0``)."""
-    if not train.safety_keep_distance_m:
+    safety_keep_distance_m = 0``, or an algorithm without the layer: mappo)."""
+    if not getattr(train.hp, "safety_keep_distance_m", 0.0):
         return None
     from siege_mj.policies.safety import SafetyLayer
 
     return SafetyLayer(
-        train.safety_keep_distance_m, train.safety_horizon_s, task.vehicle.max_speed_mps
+        train.hp.safety_keep_distance_m, train.hp.safety_horizon_s, task.vehicle.max_speed_mps
     )
 
 
@@ -179,7 +174,7 @@ class TeamRun(TrainingRun):
     def learn(self, model: Any, fresh: bool) -> None:
         """``vf_warmup_steps`` with the actor frozen (the value function or critic fits the
         starting actor first), then the rest of ``total_steps``."""
-        warmup = min(self.train.vf_warmup_steps, self.train.total_steps)
+        warmup = min(self.train.hp.vf_warmup_steps, self.train.total_steps)
         if model.num_timesteps < warmup:
             self.freeze_actor(model, True)
             self._learn(model, warmup - int(model.num_timesteps), fresh)
@@ -193,11 +188,11 @@ class TeamRun(TrainingRun):
         self, train: TrainConfig, task: TaskConfig, run_dir: Path, *args: Any, **kwargs: Any
     ):
         check_train_task(train, task)
-        check_team_sizes(task, train.team_sizes)
+        check_team_sizes(task, train.hp.team_sizes)
         super().__init__(train, task, run_dir, *args, **kwargs)
-        self.sizes = team_sizes(train, task)
+        self.sizes = algorithms.team_sizes(train, task)
         # checked before the run folder is touched
-        self.init_actor = load_init_actor(train, self.squash) if train.init_policy else None
+        self.init_actor = load_init_actor(train, self.squash) if train.hp.init_policy else None
 
     # -- envs ------------------------------------------------------------------------------------
     def _make_env(self, phase_index: int, env_seed: int) -> Any:
@@ -234,7 +229,7 @@ class TeamRun(TrainingRun):
             "scenarios": self.task.scenarios,
             "agent_steps": int(model.num_timesteps),
             "seed": self.seed,
-            "init_policy": self.train.init_policy,
+            "init_policy": self.train.hp.init_policy,
             **({"source": source} if source else {}),
         }
         command = (
@@ -386,7 +381,7 @@ class TeamSACRun(TeamRun):
     squash = "tanh"
 
     def __init__(self, train: TrainConfig, *args: Any, **kwargs: Any) -> None:
-        if train.bc_weight > 0 and not train.init_policy:
+        if train.hp.bc_weight > 0 and not train.hp.init_policy:
             raise ConfigError(
                 "train.bc_weight: team_sac keeps the actor near its init_policy; set one"
             )
@@ -414,12 +409,12 @@ class TeamSACRun(TeamRun):
         model = SAC(
             TeamSACPolicy,
             vec_env,
-            policy_kwargs={"hidden": int(self.train.net_arch[0])},
-            ent_coef=self.train.ent_coef,
+            policy_kwargs={"hidden": int(self.train.hp.net_arch[0])},
+            ent_coef=self.train.hp.ent_coef,
             **algorithms.off_policy_kwargs(sb3_train, self.seed, self.run_dir / "tb"),
         )
         if self.init_actor is not None:
-            load_shared_actor(model.actor, self.init_actor, math.exp(self.train.log_std_init))
+            load_shared_actor(model.actor, self.init_actor, math.exp(self.train.hp.log_std_init))
         return model
 
     def actor(self, model: Any) -> Any:
@@ -433,8 +428,8 @@ class TeamSACRun(TeamRun):
             parameter.requires_grad_(not frozen)
 
     def learn(self, model: Any, fresh: bool) -> None:
-        if self.train.bc_weight > 0:
-            install_prior_regularizer(model, self.init_actor, self.train.bc_weight)
+        if self.train.hp.bc_weight > 0:
+            install_prior_regularizer(model, self.init_actor, self.train.hp.bc_weight)
         super().learn(model, fresh)
 
 
