@@ -368,6 +368,30 @@ def test_duplicated_time_is_rejected(tmp_path):
     assert "t=0.25 of vehicle 'target' duplicates its previous t=0.25 (line 3)" in msg
 
 
+def test_same_time_pose_and_command_rows_merge(tmp_path):
+    # A tracker's pose row and a command logger's row of one instant, in either order.
+    path = write_text(
+        tmp_path,
+        f"{HEADER}\n0.0,pursuer0,0,0,0,,\n0.0,pursuer0,,,,0.3,0.1\n"
+        "0.5,pursuer0,,,,0.2,0.0\n0.5,pursuer0,0.1,0.0,0.05,,\n1.0,pursuer0,0.2,0.0,0.05,,\n",
+    )
+    track = read_log(path).track("pursuer0")
+    np.testing.assert_array_equal(track.t, [0.0, 0.5, 1.0])
+    np.testing.assert_array_equal(track.pose[:2], [[0, 0, 0], [0.1, 0.0, 0.05]])
+    np.testing.assert_array_equal(track.cmd[:2], [[0.3, 0.1], [0.2, 0.0]])
+    assert not track.has_cmd[2]
+
+
+def test_same_time_rows_giving_one_group_twice_are_rejected(tmp_path):
+    path = write_text(
+        tmp_path, f"{HEADER}\n0.0,pursuer0,0,0,0,,\n0.0,pursuer0,,,,0.3,0.1\n0.0,pursuer0,1,1,1,,\n"
+    )
+    msg = read_error(path)
+    assert_where(msg, path, 4, "t")
+    assert "duplicates its previous t=0.0 (line 3)" in msg
+    assert "may only split the pose and the command" in msg
+
+
 def test_same_time_for_different_vehicles_is_fine(tmp_path):
     path = write_text(
         tmp_path,

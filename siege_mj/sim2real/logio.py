@@ -25,6 +25,13 @@ row (t=1.0)::
     0.75,pursuer0,0.2,0.0,0.02,,
     1.0,pursuer0,,,,0.0,0.0
 
+Trackers and command loggers write separate streams, often with stamps in common: rows of one
+vehicle at one time are merged into one when one gives the pose and the other the command (at
+most one pose and one command per vehicle and time; two poses at one time are an error)::
+
+    0.5,pursuer0,0.15,0.0,0.0,,
+    0.5,pursuer0,,,,0.2,0.1
+
 In a :class:`VehicleTrack` a missing group is a row of NaN (``has_pose`` / ``has_cmd`` say which
 rows carry one). A command holds until the vehicle's next command: :attr:`VehicleTrack.held_cmd`
 is the command in effect at every row, and rows before the vehicle's first command hold
@@ -376,12 +383,21 @@ def read_log(path: str | os.PathLike[str], *, min_rows_per_vehicle: int = 2) -> 
                 acc = rows.get(name)
                 if acc is None:
                     acc = rows[name] = _Rows(line)
+                elif t == acc.t[-1] and _merge_same_time(acc, pose, cmd):
+                    acc.last_line = line
+                    continue
                 elif t <= acc.t[-1]:
                     what = "duplicates" if t == acc.t[-1] else "is before"
                     raise LogFormatError(
                         spath,
                         f"t={t!r} of vehicle {name!r} {what} its previous t={acc.t[-1]!r} "
-                        f"(line {acc.last_line}); each vehicle's times must strictly increase",
+                        f"(line {acc.last_line}); each vehicle's times must strictly increase"
+                        + (
+                            " (rows of one time may only split the pose and the command between "
+                            "them, not both give the same one)"
+                            if t == acc.t[-1]
+                            else ""
+                        ),
                         line=line,
                         column="t",
                     )
@@ -405,6 +421,22 @@ def read_log(path: str | os.PathLike[str], *, min_rows_per_vehicle: int = 2) -> 
                 column="vehicle",
             )
     return TrajectoryLog({n: VehicleTrack(n, a.t, a.pose, a.cmd) for n, a in rows.items()})
+
+
+def _merge_same_time(
+    acc: _Rows, pose: tuple[float, ...] | None, cmd: tuple[float, ...] | None
+) -> bool:
+    """Fold a row into the vehicle's previous one of the same time if it fills only that row's
+    empty group (a pose row and a command row of one instant); False if both give one group."""
+    has_pose = not math.isnan(acc.pose[-1][0])
+    has_cmd = not math.isnan(acc.cmd[-1][0])
+    if (pose is not None and has_pose) or (cmd is not None and has_cmd):
+        return False
+    if pose is not None:
+        acc.pose[-1] = pose
+    if cmd is not None:
+        acc.cmd[-1] = cmd
+    return True
 
 
 def _vehicle_order(name: str) -> int:
