@@ -54,20 +54,33 @@ def edit(path: Path, change) -> None:
 
 
 @pytest.mark.parametrize(
-    ("values", "names"),
+    ("key", "values", "names"),
     [
-        ((0.001, 0.0010001), ["sac[learning_rate=0.001]", "sac[learning_rate=0.0010001]"]),
-        ((0.9995, 0.9999), ["sac[learning_rate=0.9995]", "sac[learning_rate=0.9999]"]),
+        ("train.learning_rate", (0.001, 0.0010001),
+         ["sac[learning_rate=0.001]", "sac[learning_rate=0.0010001]"]),
+        # the issue's report: both were shown as gamma=1
+        ("train.gamma", (0.9995, 0.9999), ["sac[gamma=0.9995]", "sac[gamma=0.9999]"]),
     ],
-)
-def test_grid_points_that_print_alike_stay_apart(tmp_path, values, names):
+)  # fmt: skip
+def test_grid_points_that_print_alike_stay_apart(tmp_path, key, values, names):
     for k, value in enumerate(values):
         for seed in (0, 1):
-            write_result(tmp_path, seed=seed, overrides={"train.learning_rate": value},
-                         name=f"sac_{k}_seed{seed}")  # fmt: skip
+            edit(
+                write_result(
+                    tmp_path, seed=seed, overrides={key: value}, name=f"sac_{k}_seed{seed}"
+                ),
+                lambda d, value=value: d["trial"].update(train={key.split(".")[1]: value}),
+            )
     groups, _ = load_runs(tmp_path)
     assert sorted(groups) == sorted(names)
     assert all(len(runs) == 2 for runs in groups.values())
+    printed: list[str] = []
+    aggregate_runs(tmp_path, log=printed.append, reps=50)
+    table = [
+        line for line in printed[0].splitlines() if line.startswith("| sac") and " vs " not in line
+    ]
+    rows = [line.split("|")[1].strip() for line in table]
+    assert sorted(rows) == sorted(names)  # the console table prints the groups apart too
 
 
 def test_overrides_whose_last_parts_clash_are_named_in_full(tmp_path):
@@ -88,7 +101,27 @@ def test_a_trial_copied_under_another_name_is_refused(tmp_path):
 @pytest.mark.parametrize(
     ("change", "named"),
     [
+        (lambda d: d["trial"].update(algo="td3"), "algo: 'td3' against 'sac'"),
+        (lambda d: d["trial"].update(train={"gamma": 0.9}), "train: {'gamma': 0.9} against None"),
+        (lambda d: d["trial"].update(task={"n_pursuers": 4}), "task: {'n_pursuers': 4}"),
+    ],
+)
+def test_runs_of_a_group_that_trained_differently_are_not_pooled(tmp_path, change, named):
+    """Two sweeps' folders whose rows share a name, copied together: same row, other seeds, but
+    another algorithm or configuration is not a second run of the same thing."""
+    write_result(tmp_path, seed=0)
+    edit(write_result(tmp_path, seed=1), change)
+    with pytest.raises(RunsError, match="trained differently") as error:
+        load_runs(tmp_path)
+    assert named in str(error.value) and "sac_seed1" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
         (lambda d: d["eval"].update(episodes=1), "episodes: 1 against 100"),
+        (lambda d: d["eval"].update(first_seed=1000), "first_seed: 1000 against 0"),
+        (lambda d: d["sets"].update(heldout=d["sets"]["test"]), "sets.heldout: {"),
         (lambda d: d["eval"].update(backend="mujoco"), "backend: 'mujoco' against 'kinematic'"),
         (lambda d: d["sets"]["test"].update(scenarios="wide"), "sets.test.scenarios"),
         (lambda d: d["sets"]["test"]["summary"].update(episodes=7), "sets.test.episodes"),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -47,7 +48,7 @@ ROW = '[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "BASELINES/sac.toml"\n'
         ("[sweep]\n", "add at least one [[row]]"),
         (ROW.replace('algo = "sac"', 'algo = "ppo9"'), "unknown algorithm 'ppo9'"),
         (ROW.replace("sac.toml", "nope.toml"), "nope.toml not found"),
-        (ROW + "train = { learning_rat = 0.1 }\n", "unknown key 'learning_rat'"),
+        (ROW + "train = { learning_rat = 0.1 }\n", "train.learning_rat: sac does not take it"),
         (ROW + "train = { tau = 2.0 }\n", "tau must be in"),
         (ROW + ROW, "two [[row]] tables are named 'sac'"),
         (ROW + '[grid]\n"train.gamma" = []\n', "non-empty list"),
@@ -57,6 +58,7 @@ ROW = '[[row]]\nname = "sac"\nalgo = "sac"\nconfig = "BASELINES/sac.toml"\n'
         # What trains is what is recorded: the row's algorithm, which nothing may change.
         (ROW + '[grid]\n"train.algo" = ["td3"]\n', "'train.algo' cannot be a grid or search"),
         (ROW + 'train = { algo = "td3" }\n', "train.algo = 'td3' differs from the row's algo"),
+        (ROW.replace("sac.toml", "td3.toml"), "is for algo 'td3', the row trains 'sac'"),
         # Checked when the sweep starts, not inside Ray: the team's starts, an eval set's team.
         (ROW + '[grid]\n"task.n_pursuers" = [10]\n', "n_pursuers = 10 does not fit the built-in"),
         (ROW + '[eval]\nsets = { test = "four.json" }\n', "[eval].sets.test on trial sac_seed0"),
@@ -110,6 +112,47 @@ def test_grid_points_name_their_trials(tmp_path: Path) -> None:
     spec = load_sweep(sweep_file(tmp_path, ROW + '[grid]\n"task.n_pursuers" = [3, 4]\n'))
     assert [t.trial_id for t in spec.trials()] == ["sac_n_pursuers3_seed0", "sac_n_pursuers4_seed0"]
     assert spec.trials()[1].configs()[1].n_pursuers == 4
+
+
+def test_grid_values_that_print_alike_name_their_trials_apart(tmp_path: Path) -> None:
+    grid = '[grid]\n"train.learning_rate" = [0.001, 0.00100001]\n"train.gamma" = [0.9995]\n'
+    trials = load_sweep(sweep_file(tmp_path, ROW + grid)).trials()
+    assert [t.trial_id for t in trials] == [
+        "sac_learning_rate0.001_gamma0.9995_seed0",  # the ids %g always gave ...
+        "sac_learning_rate0.00100001_gamma0.9995_seed0",  # ... unless it rounds (to 0.001)
+    ]
+    assert [t.configs()[0].learning_rate for t in trials] == [0.001, 0.00100001]
+
+
+def test_a_config_files_scenarios_are_relative_to_its_own_folder(tmp_path: Path) -> None:
+    """sweep/spec.py: a row's config file names its starts relative to itself; the sweep file's
+    folder is not searched for them."""
+    folder = tmp_path / "configs"
+    folder.mkdir()
+    text = (ROOT / "baselines" / "sac.toml").read_text()
+    assert 'scenarios = "wide"' in text
+    (folder / "sac.toml").write_text(text.replace('scenarios = "wide"', 'scenarios = "four.json"'))
+    row = ROW.replace("BASELINES/sac.toml", "configs/sac.toml")
+    four = [random_scenario(TaskConfig(n_pursuers=4), np.random.default_rng(0))]
+    save_scenarios(tmp_path / "four.json", four)  # beside the sweep file only: not the config's
+    with pytest.raises(ConfigError, match=re_escape(f"{folder / 'four.json'}")):
+        load_sweep(sweep_file(tmp_path, row))
+    save_scenarios(folder / "four.json", four)  # beside the config: found, and checked
+    with pytest.raises(ConfigError, match="expected 3 pursuers, got 4"):
+        load_sweep(sweep_file(tmp_path, row))
+    three = [random_scenario(TaskConfig(), np.random.default_rng(0))]
+    save_scenarios(folder / "four.json", three)
+    (trial,) = load_sweep(sweep_file(tmp_path, row)).trials()
+    assert trial.task["scenarios"] == str(folder / "four.json")
+
+
+def test_a_search_checks_every_team_size_of_a_small_integer_range() -> None:
+    from siege_mj.sweep.spec import _values_to_check
+
+    assert _values_to_check("int", (3, 5)) == (3, 4, 5)
+    assert _values_to_check("int", (32, 512)) == (32, 512)
+    assert _values_to_check("uniform", (0.1, 0.2)) == (0.1, 0.2)
+    assert _values_to_check("choice", ("a", "b", "c")) == ("a", "b", "c")
 
 
 def run_cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
@@ -287,6 +330,96 @@ def test_a_crashing_trial_is_retried_then_reported(tmp_path: Path) -> None:
     assert trial["status"] == "error"
     assert trial["error"].startswith("ScenarioError: ") and "invalid JSON" in trial["error"]
     assert starts(out / "runs" / "sac_seed0") == ["nothing", "trained"]  # the retry
+
+
+def session_processes(sid: int) -> list[str]:
+    """The processes of session ``sid`` (pid and command line), from /proc."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            stat = (entry / "stat").read_text()
+            command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, ValueError):
+            continue  # not a process, or one that ended while we looked
+        fields = stat[stat.rindex(")") + 2 :].split()  # state, ppid, pgrp, session, ...
+        if int(fields[3]) == sid and fields[0] != "Z":
+            found.append(f"{entry.name} {command[:120]}")
+    return found
+
+
+# One sac trial long enough to be stopped midway (checkpoints every 200 steps).
+ONE_TRIAL = TINY.read_text().replace("seeds = [0, 1]", "seeds = [0]").split("[[row]]")
+ONE_TRIAL = ("[[row]]".join(ONE_TRIAL[:2])).replace("total_steps = 300", "total_steps = 4000")
+ONE_TRIAL = ONE_TRIAL.replace("checkpoint_every_steps = 100", "checkpoint_every_steps = 200")
+ONE_TRIAL = ONE_TRIAL.replace("eval_every_steps = 150", "eval_every_steps = 2000")
+
+
+@pytest.mark.waits
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+@pytest.mark.parametrize("moment", ["while Ray starts", "midway through a trial"])
+def test_ctrl_c_leaves_no_ray_process_and_a_folder_that_goes_on(tmp_path: Path, moment: str):
+    """Ctrl-C (SIGINT to the driver's whole process group, as a terminal sends it) early in a
+    sweep: the driver ends with no process of its session left, sweep_results.json (where Tune
+    ran) calls the trial unfinished, and the folder goes on: resumed with --resume, or started
+    afresh where no trial began."""
+    path = tmp_path / "one.toml"
+    steps = 300 if moment == "while Ray starts" else 4000  # a stop midway needs a longer trial
+    text = ONE_TRIAL.replace("total_steps = 4000", f"total_steps = {steps}")
+    path.write_text(text.replace('config = "../', f'config = "{ROOT / "baselines"}/'))
+    out = tmp_path / "out"
+    env = {**os.environ, "RAY_DEDUP_LOGS": "0"}
+    driver = subprocess.Popen(
+        [*CLI, "sweep", str(path), "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+        start_new_session=True,
+    )  # fmt: skip
+    run_dir = out / "runs" / "sac_seed0"
+    ready = (
+        (lambda: (out / "planned_trials.json").exists())  # checks passed, Ray not yet up
+        if moment == "while Ray starts"
+        else (lambda: any(run_dir.glob("checkpoints/step_*")))
+    )
+    deadline = time.monotonic() + 240
+    while not ready() and driver.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert ready(), f"the sweep never got {moment}"
+    os.killpg(driver.pid, signal.SIGINT)
+    try:
+        _, stderr = driver.communicate(timeout=120)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    assert session_processes(driver.pid) == []  # nothing of Ray outlives the driver
+    assert not (run_dir / "result.json").exists()
+    if moment == "while Ray starts":
+        assert driver.returncode == 130 and "interrupted" in stderr, stderr[-3000:]
+        again = run_cli("sweep", str(path), "--out", str(out))  # no trial began: a fresh start
+    else:
+        assert driver.returncode == 2, stderr[-3000:]
+        assert "the sweep stopped before 1 of 1 trials finished (sac_seed0)" in stderr
+        assert "--resume" in stderr
+        (trial,) = json.loads((out / "sweep_results.json").read_text())["trials"]
+        assert trial["status"] == "unfinished"  # not "done": Tune reports no error for a stop
+        assert run_cli("sweep", str(path), "--out", str(out)).returncode == 2  # "pass --resume"
+        again = run_cli("sweep", str(path), "--out", str(out), "--resume")
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    (trial,) = json.loads((out / "sweep_results.json").read_text())["trials"]
+    assert trial["status"] == "done"
+    assert json.loads((run_dir / "result.json").read_text())["training"]["num_timesteps"] == steps
+    expected = ["nothing"] if moment == "while Ray starts" else ["nothing", "checkpoint"]
+    assert starts(run_dir) == expected  # the stopped trial continued from its checkpoint
+    assert session_processes(driver.pid) == []
+
+    # The runs' result.json files alone (as a report commits them) aggregate to the same table.
+    from siege_mj.reporting.runs import aggregate_runs
+
+    copied = tmp_path / "copied" / "runs" / "sac_seed0"
+    copied.mkdir(parents=True)
+    shutil.copy(run_dir / "result.json", copied / "result.json")
+    whole = aggregate_runs(out, log=lambda text: None, reps=100)
+    alone = aggregate_runs(tmp_path / "copied", log=lambda text: None, reps=100)
+    assert alone["groups"] == whole["groups"] and alone["unfinished"] == whole["unfinished"] == []
 
 
 def fake_result(folder: Path, row: str, seed: int, success: dict[str, float]) -> None:

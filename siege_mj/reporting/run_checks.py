@@ -5,6 +5,8 @@ right or refused with the file and key that stop it, never quietly wrong.
 - trials group by their row and the exact values of their grid point (:func:`group_key`), and the
   printed group names keep apart values that a rounded format would merge (:func:`group_names`);
 - one row, grid point and seed is one run: a second file of the same trial is refused;
+- the runs of a group trained the same algorithm and configuration (:func:`trained_as`): folders
+  of two sweeps whose rows share a name are not pooled;
 - runs are pooled only when they were evaluated on the same episodes (:func:`evaluated_on`);
 - the trials a sweep planned but did not finish are named (:func:`unfinished_trials`).
 """
@@ -103,6 +105,13 @@ def group_names(keys: list[tuple[str, tuple[tuple[str, str], ...]]]) -> dict[tup
     if len(set(short.values())) == len(short):
         return short
     return {key: name(key, True) for key in keys}
+
+
+def trained_as(result: dict[str, Any]) -> dict[str, Any]:
+    """What a run trained: its algorithm and resolved [train] and [task] tables (as the sweep
+    recorded them). The runs of one group are pooled only when these are equal."""
+    trial = result["trial"]
+    return {"algo": trial["algo"], "train": trial.get("train"), "task": trial.get("task")}
 
 
 def evaluated_on(result: dict[str, Any]) -> dict[str, Any]:

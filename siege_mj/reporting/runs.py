@@ -34,6 +34,7 @@ from siege_mj.reporting.run_checks import (
     first_difference,
     group_key,
     group_names,
+    trained_as,
     unfinished_trials,
 )
 
@@ -67,6 +68,16 @@ def load_runs(sweep_dir: str | Path) -> tuple[dict[str, list[dict[str, Any]]], l
                 "one seed is one run; remove the copy"
             )
         trials[key, trial["seed"]] = result["file"]
+    first_of: dict[tuple, dict[str, Any]] = {}
+    for key, result in zip(keys, results, strict=True):
+        first = first_of.setdefault(key, result)
+        if trained_as(result) != trained_as(first):
+            raise RunsError(
+                f"{result['file']} and {first['file']} are runs of one group (row "
+                f"{first['trial']['row']!r}, grid point {dict(key[1]) or 'none'}) that trained "
+                f"differently ({first_difference(trained_as(result), trained_as(first))}): "
+                "aggregate each sweep's folder on its own"
+            )
     reference = evaluated_on(results[0])
     for result in results[1:]:
         if evaluated_on(result) != reference:

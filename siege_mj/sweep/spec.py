@@ -29,9 +29,16 @@ A sweep file (``baselines/sweeps/*.toml``)::
     metric = "test/success_rate"
     space = { "train.learning_rate" = { log_uniform = [1e-4, 1e-3] } }
 
-Relative paths are resolved against the sweep file's folder. Every key is checked when the file is
-read (unknown keys, wrong types and each trial's resolved [train]/[task] alike), so a typo fails
-before Ray starts.
+A relative path is relative to the file that names it: ``config``, the ``[eval]`` sets and a
+``scenarios`` in a row's ``task`` table or in ``[grid]`` to the sweep file's folder; a ``scenarios``
+in the row's config file to that config file's folder (so a config and its starts move together).
+
+What trains is what the results record: the row's ``algo``. A ``train.algo`` in the row's ``train``
+table or its config file that differs from it, or as a ``[grid]`` or ``[search]`` key, is refused.
+
+Every key is checked when the file is read (unknown keys, wrong types and each trial's resolved
+[train]/[task] alike; each trial's starts and each evaluation set on each trial's team), so a typo
+or a team size no start fits fails before Ray starts.
 """
 
 from __future__ import annotations
@@ -234,7 +241,14 @@ def _merge(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
 
 
 def _short(value: Any) -> str:
-    text = f"{value:g}" if isinstance(value, float) else str(value)
+    """A value for a folder name: ``%g`` where it reads back as the same float (the ids trials
+    have always had), the exact repr where not (``%g`` wrote 0.001 for 0.00100001)."""
+    if isinstance(value, float):
+        text = f"{value:g}"
+        if float(text) != value:
+            text = repr(value)
+    else:
+        text = str(value)
     return re.sub(r"[^A-Za-z0-9.+-]", "", text)[:16]
 
 
@@ -261,6 +275,13 @@ def make_trial(row: Row, seed: int, overrides: dict[str, Any], sweep_path: str) 
         raise ConfigError(
             f"{where}: train.algo = {row.train['algo']!r} differs from the row's algo "
             f"{row.algo!r}; set the row's algo (a row per algorithm)"
+        )
+    config_train = data.get("train", {})
+    if isinstance(config_train, dict) and config_train.get("algo", row.algo) != row.algo:
+        # the file's other settings were chosen for its own algorithm
+        raise ConfigError(
+            f"{where}: its config {row.config} is for algo {config_train['algo']!r}, the row "
+            f"trains {row.algo!r}; name a config for {row.algo!r}, or copy this one and set its algo"
         )
     if "train.algo" in overrides:
         raise ConfigError(
@@ -472,10 +493,24 @@ def load_sweep(path: str | Path) -> SweepSpec:
         trials = [
             make_trial(row, seeds[0], {key: value}, spec.path)
             for key, (kind, values) in search.space.items()
-            for value in (values if kind == "choice" else values[:2])
+            for value in _values_to_check(kind, values)
         ]
     _check_eval_sets(spec, trials, where)
     return spec
+
+
+SMALL_INT_RANGE = 16
+
+
+def _values_to_check(kind: str, values: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The values of a search distribution that the sweep's start checks: every choice, every
+    integer of a small range (a team size of 3 and 5 may fit starts that 4 does not), else both
+    ends."""
+    if kind == "choice":
+        return values
+    if kind == "int" and values[1] - values[0] < SMALL_INT_RANGE:
+        return tuple(range(values[0], values[1] + 1))
+    return values[:2]
 
 
 def eval_task(task: TaskConfig, scenarios: str) -> TaskConfig:

@@ -19,12 +19,16 @@ over the same run folders, which the trial functions continue in the same way.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
 import shutil
+import signal
+import threading
 import time
-from collections.abc import Callable
+import traceback
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -155,6 +159,84 @@ def _too_many_cpus(spec: SweepSpec, cpus: float, where: str) -> str:
     )
 
 
+@contextlib.contextmanager
+def _ctrl_c_deferred(log: Callable[[str], None]) -> Iterator[None]:
+    """A first Ctrl-C inside the block is raised (as KeyboardInterrupt) when the block ends, a
+    second one at once. ``ray.init`` forks Ray's processes, and a KeyboardInterrupt raised in one
+    of Python's after-fork hooks is printed and dropped ("Exception ignored in ..."): the sweep then
+    ran on as if no key was pressed. A handler that only sets a flag cannot be dropped."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set signal handlers (and receives SIGINT)
+        return
+    pressed = threading.Event()
+
+    def handler(signum: int, frame: Any) -> None:
+        if pressed.is_set():
+            raise KeyboardInterrupt
+        pressed.set()
+        log("Ctrl-C: stopping once Ray has started (press it again to stop at once)")
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed.is_set():
+        raise KeyboardInterrupt
+
+
+def _processes() -> dict[int, tuple[int, str, str]]:
+    """Every process as ``pid -> (parent pid, state, start time)``, from /proc (empty without it)."""
+    proc = Path("/proc")
+    table = {}
+    for entry in proc.iterdir() if proc.is_dir() else ():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue  # ended while we looked
+        # after "(comm)": state, ppid, ..., starttime (the 22nd field of the line)
+        fields = stat[stat.rindex(")") + 2 :].split()
+        table[int(entry.name)] = (int(fields[1]), fields[0], fields[19])
+    return table
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """The processes below ``pid`` (children, theirs, ...), each with its start time (so that a
+    reused pid is not taken for it)."""
+    table = _processes()
+    found: dict[int, str] = {}
+    todo = [pid]
+    while todo:
+        parent = todo.pop()
+        for child, (ppid, _, started) in table.items():
+            if ppid == parent and child not in found:
+                found[child] = started
+                todo.append(child)
+    return found
+
+
+def _end_processes(started: dict[int, str], grace_s: float = 5.0) -> list[int]:
+    """Wait up to ``grace_s`` for the processes ``started`` to end, then SIGKILL the rest; returns
+    the pids killed. Ray's workers outlived ``ray.shutdown()`` by seconds, a minute under load."""
+    deadline = time.monotonic() + grace_s
+    while True:
+        table = _processes()
+        alive = [
+            pid
+            for pid, start in started.items()
+            if pid in table and table[pid][2] == start and table[pid][1] != "Z"
+        ]
+        if not alive or time.monotonic() >= deadline:
+            break
+        time.sleep(0.1)
+    for pid in alive:
+        with contextlib.suppress(ProcessLookupError):  # it ended after we looked
+            os.kill(pid, signal.SIGKILL)
+    return alive
+
+
 def _init_ray(address: str | None, log: Callable[[str], None]) -> None:
     import ray
 
@@ -239,18 +321,35 @@ def _trial_error(error: BaseException) -> str:
     return f"{type(cause).__name__}: {lines[0]}"[:500]
 
 
+TRACEBACK_LINES = 12
+
+
+def _trial_traceback(error: BaseException) -> str:
+    """The last lines of the trial's own traceback (the worker's, which Ray carries as text):
+    where in the trial it failed, not only what."""
+    cause = getattr(error, "cause", None) or error
+    text = getattr(error, "traceback_str", None) or "".join(
+        traceback.format_exception(type(cause), cause, cause.__traceback__)
+    )
+    return "\n".join(text.strip().splitlines()[-TRACEBACK_LINES:])[-3000:]
+
+
 def _trial_rows(results: Any) -> list[dict[str, Any]]:
     rows = []
     for result in results:
         config = result.config or {}
         error = None if result.error is None else _trial_error(result.error)
         metrics = result.metrics or {}
+        # Tune fills in its own keys for a trial that never reported: only the trainables' "run"
+        # says that it finished (a sweep stopped by Ctrl-C had called those "done")
+        reported = "run" in metrics
         rows.append(
             {
                 # Tune's own "trial_id" key would shadow ours: the trainables report "run".
                 "trial_id": metrics.get("run") or config.get("trial", {}).get("trial_id"),
-                "status": "error" if error else "done" if metrics else "unfinished",
+                "status": "error" if error else "done" if reported else "unfinished",
                 "error": error,
+                "traceback": None if result.error is None else _trial_traceback(result.error),
                 "metrics": {
                     k: None if isinstance(v, float) and math.isnan(v) else v
                     for k, v in metrics.items()
@@ -292,8 +391,12 @@ def run_sweep(
     n_trials = len(spec.trials()) if spec.search is None else spec.search.num_samples
     log(f"sweep {spec.name}: {n_trials} trials, {spec.cpus_per_trial:g} CPU each -> {out}")
     started = time.perf_counter()
-    _init_ray(address, log)
+    # Ray's processes are the driver's new descendants: what must not outlive it (a process that
+    # ran before the sweep, in a library user's program, is left alone).
+    before = set(_descendants(os.getpid()))
     try:
+        with _ctrl_c_deferred(log):  # inside the try: a Ctrl-C while Ray starts shuts it down
+            _init_ray(address, log)
         cluster_cpus = ray.cluster_resources().get("CPU", 0)
         if spec.cpus_per_trial > cluster_cpus:
             raise SweepError(_too_many_cpus(spec, cluster_cpus, f"the cluster at {address}"))
@@ -330,7 +433,11 @@ def run_sweep(
         results = tuner.fit()
         rows = _trial_rows(results)
     finally:
+        ours = {p: s for p, s in _descendants(os.getpid()).items() if p not in before}
         ray.shutdown()
+        killed = _end_processes(ours)
+        if killed:
+            log(f"ended {len(killed)} Ray process(es) still running after ray.shutdown()")
     payload = {
         "sweep": spec.name,
         "sweep_file": str(sweep_file),
@@ -351,12 +458,20 @@ def run_sweep(
     log(
         f"sweep {spec.name}: {done}/{len(rows)} trials done in {payload['wall_s'] / 60:.1f} min -> {out / RESULTS_FILE}"
     )
-    failed = [r for r in rows if r["status"] != "done"]
-    for row in failed:
-        log(f"  {row['trial_id']}: {row['status']}: {row['error']}")
+    for row in rows:
+        if row["status"] != "done":
+            log(f"  {row['trial_id']}: {row['status']}: {row['error'] or 'not run to its end'}")
+    failed = [r for r in rows if r["status"] == "error"]
     if failed:
         raise SweepError(
             f"{len(failed)} of {len(rows)} trials did not finish (after {spec.max_failures} "
             f"retries each); fix the cause and run again with --resume"
+        )
+    unfinished = [r["trial_id"] for r in rows if r["status"] == "unfinished"]
+    if unfinished:  # Tune ends without an error when it is stopped (Ctrl-C): not a finished sweep
+        raise SweepError(
+            f"the sweep stopped before {len(unfinished)} of {len(rows)} trials finished "
+            f"({', '.join(map(str, unfinished))}): run it again with --resume to finish them "
+            "(finished trials are kept, stopped ones continue from their last checkpoint)"
         )
     return payload
