@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from siege_mj.config import COORDINATE_LIMIT_M, ConfigError, TaskConfig, read_utf8
+from siege_mj.task import start_draws
 from siege_mj.task.registry import Registry
 
 PAPER_TARGET_XY = (0.51, 0.48)
@@ -338,7 +339,8 @@ def save_scenarios(path: str | Path, scenarios: list[Scenario]) -> None:
 @dataclasses.dataclass(frozen=True)
 class StartDistribution:
     """A registered start distribution: ``draw(task, rng)`` returns episode s's start from
-    ``np.random.default_rng(s)``; ``distinct`` is its number of different starts (0: unbounded).
+    ``np.random.default_rng(s)``; ``distinct`` is its number of different starts (0: unbounded);
+    ``draw_many(task, seeds)``, where given, the same starts for many seeds (below 2**64) at once.
 
     A draw around the paper's layout (:func:`nominal_pursuer_xy`) is checked once against the
     vehicle and the team size (:class:`ScenarioSource`)."""
@@ -347,6 +349,7 @@ class StartDistribution:
     description: str
     draw: Callable[[TaskConfig, np.random.Generator], Scenario]
     distinct: int = 0
+    draw_many: Callable[[TaskConfig, np.ndarray], list[Scenario]] | None = None
 
 
 _DISTRIBUTIONS: Registry[StartDistribution] = Registry("start distribution", "task.scenarios")
@@ -378,14 +381,68 @@ def check_name(scenarios: str) -> None:
     )
 
 
+def compiled_draws(kind: int) -> Callable[[TaskConfig, np.ndarray], list[Scenario]]:
+    """``draw_many`` of "random" or "wide" (:mod:`siege_mj.task.start_draws`): the starts of
+    uint64 ``seeds`` in one compiled call, each equal to ``draw(task, default_rng(seed))``."""
+    name = "random" if kind == start_draws.RANDOM else "wide"
+
+    def draw_many(task: TaskConfig, seeds: np.ndarray) -> list[Scenario]:
+        k, n = len(seeds), task.n_pursuers
+        targets, pursuers = np.empty((k, 3)), np.empty((k, n, 3))
+        endpoints = np.empty((k, 2))
+        aimed, ok = np.empty(k, dtype=np.bool_), np.empty(k, dtype=np.bool_)
+        consts = np.array(
+            [
+                RANDOM_PURSUER_RADIUS_M,
+                RANDOM_TARGET_RADIUS_M,
+                *PAPER_TARGET_XY,
+                task.evader.endpoint_distance_m,
+                RANDOM_TARGET_HEADING_DEG,
+                *WIDE_PURSUER_RANGE_M,
+            ]
+        )
+        limits = np.array(
+            [
+                task.collision_distance_m + START_CLEARANCE_M,
+                task.too_far_distance_m,
+                task.evader.endpoint_reached_m,
+            ]
+        )
+        start_draws.draw_starts(
+            kind, seeds, nominal_pursuer_xy(n), consts, limits, targets, pursuers, endpoints,
+            aimed, ok,
+        )  # fmt: skip
+        if not ok.all():
+            failed = int(np.flatnonzero(~ok)[0])
+            raise ScenarioError(_crowded(task, "random" if aimed[failed] else name))
+        # a "random" target faces its endpoint plus the drawn offset, with numpy's arctan2
+        t, e = targets[aimed], endpoints[aimed]
+        targets[aimed, 2] = np.arctan2(e[:, 1] - t[:, 1], e[:, 0] - t[:, 0]) + t[:, 2]
+        return [Scenario(targets[i], pursuers[i], endpoints[i]) for i in range(k)]
+
+    return draw_many
+
+
 register(
     StartDistribution(
         "paper", "the paper's Fig. 8 start", lambda task, rng: paper_scenario(task), 1
     )
 )
-register(StartDistribution("random", "drawn around the paper's layout", random_scenario))
 register(
-    StartDistribution("wide", "half random, half the pursuers all around the target", wide_scenario)
+    StartDistribution(
+        "random",
+        "drawn around the paper's layout",
+        random_scenario,
+        draw_many=compiled_draws(start_draws.RANDOM),
+    )
+)
+register(
+    StartDistribution(
+        "wide",
+        "half random, half the pursuers all around the target",
+        wide_scenario,
+        draw_many=compiled_draws(start_draws.WIDE),
+    )
 )
 
 
@@ -438,12 +495,29 @@ class ScenarioSource:
     def get(self, seed: int) -> Scenario:
         """The scenario of episode ``seed`` (its pursuers in a seeded random order of the start
         slots with ``task.shuffle_pursuers``)."""
+        return self.get_many([seed])[0]
+
+    def get_many(self, seeds: list[int]) -> list[Scenario]:
+        """:meth:`get` of each seed; a distribution with a compiled draw (``draw_many``) draws
+        the seeds below 2**64 in one call, the same starts as one by one."""
         if self._file is not None:
-            scenario = self._file[seed % len(self._file)]
+            scenarios = [self._file[seed % len(self._file)] for seed in seeds]
         else:
-            scenario = self._distribution.draw(self.task, np.random.default_rng(seed))
+            distribution = self._distribution
+            compiled = [distribution.draw_many is not None and seed < 2**64 for seed in seeds]
+            batch = np.array(
+                [seed for seed, c in zip(seeds, compiled, strict=True) if c], dtype=np.uint64
+            )
+            drawn = iter(distribution.draw_many(self.task, batch) if len(batch) else ())
+            scenarios = [
+                next(drawn) if c else distribution.draw(self.task, np.random.default_rng(seed))
+                for seed, c in zip(seeds, compiled, strict=True)
+            ]
         if self.task.shuffle_pursuers:
-            rng = np.random.default_rng([int(seed), SHUFFLE_STREAM])
-            order = rng.permutation(len(scenario.pursuers))
-            scenario = dataclasses.replace(scenario, pursuers=scenario.pursuers[order])
-        return scenario
+            for k, seed in enumerate(seeds):
+                rng = np.random.default_rng([int(seed), SHUFFLE_STREAM])
+                order = rng.permutation(len(scenarios[k].pursuers))
+                scenarios[k] = dataclasses.replace(
+                    scenarios[k], pursuers=scenarios[k].pursuers[order]
+                )
+        return scenarios

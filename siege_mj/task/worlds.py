@@ -343,8 +343,9 @@ class SiegeWorlds:
             raise ValueError(f"each world may be reset once per call, got {worlds.tolist()}")
         cfg = self.config
         starts = np.empty((len(worlds), self.n + 1, 3))
+        scenarios = self.scenarios.get_many(seeds)  # one compiled draw for the built-in starts
         for k, (world, seed) in enumerate(zip(worlds.tolist(), seeds, strict=True)):
-            scenario = self.scenarios.get(seed)
+            scenario = scenarios[k]
             self.scenario[world], self.seeds[world] = scenario, seed
             self.endpoints[world] = scenario.endpoint
             starts[k, : self.n], starts[k, self.n] = scenario.pursuers, scenario.target
