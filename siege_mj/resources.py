@@ -1,4 +1,4 @@
-"""Where the package's data lives: the MJCF assets and the shipped policy checkpoints.
+"""Where the package's data lives: the MJCF assets, the named robots and the shipped policies.
 
 Both live at the top of the repository (``assets/``, ``baselines/checkpoints/``) and are installed
 as the data packages ``siege_mj.assets`` and ``siege_mj.checkpoints`` (the ``package-dir`` mapping in
@@ -27,6 +27,18 @@ def asset_path(name: str) -> Path:
 def example_path(name: str) -> Path:
     """Path of a shipped example file (``commands.csv``: the command file ``make demo`` replays)."""
     return _data_folder("siege_mj.assets", "assets") / "examples" / name
+
+
+VEHICLES = ("paper_ugv", "create", "gritsbot_x")
+"""The named robots of ``--vehicle NAME``: ``assets/vehicles/NAME.toml``, each a ``[vehicle]`` and a
+``[physics]`` table (geometry, envelope and mass) with the source of every number."""
+
+
+def vehicle_path(name: str) -> Path:
+    """Path of a named robot's TOML (:data:`VEHICLES`); ValueError listing the names otherwise."""
+    if name not in VEHICLES:
+        raise ValueError(f"unknown vehicle {name!r}: expected one of {', '.join(VEHICLES)}")
+    return _data_folder("siege_mj.assets", "assets") / "vehicles" / f"{name}.toml"
 
 
 def checkpoint_dir() -> Path:

@@ -15,7 +15,7 @@ from siege_mj.config import BACKENDS, Bound
 from siege_mj.task import scenarios
 
 if TYPE_CHECKING:
-    from siege_mj.config import TaskConfig
+    from siege_mj.config import ParamsFile, TaskConfig
 
 SCENARIOS_METAVAR = "|".join((*scenarios.names(), "FILE.json"))
 PARAMS_HELP = "physics parameters, table [physics]"
@@ -259,6 +259,46 @@ def add_params(parser: argparse.ArgumentParser, help: str = PARAMS_HELP) -> None
     parser.add_argument("--params", metavar="FILE.toml", help=help)
 
 
+VEHICLE_HELP = (
+    "a named robot: its geometry, envelope and mass (assets/vehicles/NAME.toml, every number's "
+    "source given there); with a parameter file too, that file's [physics] on this robot"
+)
+
+
+def add_vehicle(parser: argparse.ArgumentParser, help: str = VEHICLE_HELP) -> None:
+    """``--vehicle NAME``: one of :data:`siege_mj.resources.VEHICLES` (default: the paper's UGV)."""
+    from siege_mj.resources import VEHICLES
+
+    parser.add_argument(
+        "--vehicle", metavar="NAME", choices=VEHICLES, help=f"{help}: {', '.join(VEHICLES)}"
+    )
+
+
+def params_from_args(args: argparse.Namespace, option: str = "params") -> ParamsFile | None:
+    """The parameter file of ``--OPTION FILE.toml`` and ``--vehicle NAME`` together, or None.
+
+    ``--vehicle`` alone is the named robot's file; a parameter file alone is itself; both: the
+    file's [physics] with the robot's [vehicle], refused where the file's own [vehicle] differs.
+    """
+    from siege_mj.config import ParamsFile, load_params_file
+    from siege_mj.resources import vehicle_path
+
+    path = getattr(args, option, None)
+    name = getattr(args, "vehicle", None)
+    given = load_params_file(path) if path else None
+    if name is None:
+        return given
+    named = load_params_file(vehicle_path(name))
+    if given is None:
+        return named
+    if given.vehicle is not None and given.vehicle != named.vehicle:
+        raise UsageError(
+            f"--{option} {path} has a [vehicle] table other than --vehicle {name}'s: give one of "
+            "them (or a file without [vehicle])"
+        )
+    return ParamsFile(given.physics, named.vehicle, given.calibration)
+
+
 def add_no_progress(parser: argparse.ArgumentParser, help: str | None = "no progress bars") -> None:
     """``--no-progress``."""
     parser.add_argument("--no-progress", action="store_true", help=help)
@@ -303,15 +343,16 @@ def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
 def task_from_args(args: argparse.Namespace) -> TaskConfig:
     """The TaskConfig of ``--config`` (default: the defaults) with ``--scenarios``, ``--params`` and
     ``--randomize`` applied, for the commands that have those options."""
-    from siege_mj.config import TaskConfig, load_params_file, load_task_config
+    from siege_mj.config import TaskConfig, load_task_config
 
     if getattr(args, "task", None) is not None:
         return _named_task(args)
     task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
     if getattr(args, "config", None):
         check_components(task, args.config)
-    if getattr(args, "params", None):  # [physics], and [vehicle] when the file has one
-        task = load_params_file(args.params).apply(task)
+    params = params_from_args(args)  # [physics], and [vehicle] when the file or --vehicle has one
+    if params is not None:
+        task = params.apply(task)
     changes: dict[str, Any] = {}
     if getattr(args, "scenarios", None) is not None:
         changes["scenarios"] = str(args.scenarios)
@@ -342,6 +383,7 @@ def _named_task(args: argparse.Namespace) -> TaskConfig:
         "--config": getattr(args, "config", None),
         "--scenarios": getattr(args, "scenarios", None),
         "--params": getattr(args, "params", None),
+        "--vehicle": getattr(args, "vehicle", None),
         "--randomize": getattr(args, "randomize", False) or None,
     }
     for option, value in changing.items():

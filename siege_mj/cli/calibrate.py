@@ -9,7 +9,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import UsageError, add_backend, check_outputs, comma_list, finite_float
+from siege_mj.cli.args import (
+    UsageError,
+    add_backend,
+    add_vehicle,
+    check_outputs,
+    comma_list,
+    finite_float,
+    params_from_args,
+)
 from siege_mj.sim2real.calibrate import CALIBRATABLE, POOR_FIT_RATIO
 from siege_mj.sim2real.shooting import DEFAULT_HORIZON_S, HORIZON_BOUNDS_S
 
@@ -54,6 +62,11 @@ def add_parser(subparsers: Any) -> None:
         help="starting physics, table [physics], and the robot's geometry, table [vehicle] "
         "(default: nominal; the [vehicle] table is copied to FITTED.toml)",
     )
+    add_vehicle(
+        p,
+        "the robot, a named one (its geometry, envelope and mass, and nominal physics as the "
+        "starting point; with --initial, that file's [physics] on this robot)",
+    )
     p.add_argument(
         "--horizon-s",
         type=functools.partial(finite_float, low=HORIZON_BOUNDS_S[0], high=HORIZON_BOUNDS_S[1]),
@@ -87,7 +100,7 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> None:
     """Fit the parameters, print the report and write FITTED.toml and the plot."""
-    from siege_mj.config import ParamsFile, PhysicsParams, load_params_file
+    from siege_mj.config import ParamsFile, PhysicsParams
     from siege_mj.sim2real.calibrate import MIN_ROWS_PER_VEHICLE, calibrate, write_fit
     from siege_mj.sim2real.logio import read_log
 
@@ -101,7 +114,7 @@ def run(args: argparse.Namespace) -> None:
     rows = sum(len(track.t) for track in log.tracks.values())
     span = max(float(track.t[-1] - track.t[0]) for track in log.tracks.values())
     _progress(f"read {rows} rows of {len(log.vehicles)} vehicle(s), {span:.0f} s")
-    start = load_params_file(args.initial) if args.initial else ParamsFile(PhysicsParams(), None)
+    start = params_from_args(args, "initial") or ParamsFile(PhysicsParams(), None)
     groups = [(v,) for v in log.vehicles] if args.per_vehicle else [tuple(log.vehicles)]
     poor = []
     for vehicles in groups:

@@ -12,6 +12,7 @@ from siege_mj.cli.args import (
     add_scenarios,
     add_task_name,
     add_trust_checkpoint,
+    add_vehicle,
     comma_numbers,
     episodes,
     seed,
@@ -42,6 +43,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--seed", type=seed, default=0)
     add_scenarios(p, "start conditions (default: random)", metavar=None)
     add_params(p, "base physics (default: nominal)")
+    add_vehicle(p)
     add_task_name(p)
     p.add_argument("--out", metavar="DIR", type=Path, default=Path("reports/gap"))
     add_no_progress(p, help=None)

@@ -6,7 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from siege_mj.cli.args import PARAMS_HELP, add_backend, add_params, check_outputs
+from siege_mj.cli.args import (
+    PARAMS_HELP,
+    add_backend,
+    add_params,
+    add_vehicle,
+    check_outputs,
+    params_from_args,
+)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -19,26 +26,27 @@ def add_parser(subparsers: Any) -> None:
             "Each vehicle starts at the pose of its first row (which must have one); a command "
             "(cmd_v, cmd_w) is held until the vehicle's next command, rows with empty command "
             "cells keep it, and a vehicle stands still until its first; later poses are ignored. "
-            "Commands are clipped to the vehicle's envelope (v in [0, 0.5] m/s, |w| <= 1 rad/s). "
+            "Commands are clipped to the vehicle's envelope (the paper's UGV: v in [0, 0.5] m/s, "
+            "|w| <= 1 rad/s; --vehicle or a [vehicle] table give another robot's). "
             "Writes the simulated poses at every row's time in the same format."
         ),
     )
     p.add_argument("commands", metavar="COMMANDS.csv", type=Path)
     add_backend(p)
     add_params(p, f"{PARAMS_HELP} (default: nominal)")
+    add_vehicle(p)
     p.add_argument("--out", metavar="TRAJ.csv", type=Path, required=True)
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> None:
     """Replay COMMANDS.csv and write the simulated trajectory."""
-    from siege_mj.config import load_params_file
     from siege_mj.sim2real.logio import read_log, write_log
     from siege_mj.sim2real.replay import StartOverlapError, replay_log
 
     check_outputs({"--out": args.out}, {"COMMANDS.csv": args.commands, "--params": args.params})
     commands = read_log(args.commands, min_rows_per_vehicle=1)
-    params = load_params_file(args.params) if args.params else None  # [physics] and [vehicle]
+    params = params_from_args(args)  # [physics] and [vehicle]
     try:
         trajectory = replay_log(
             commands,
