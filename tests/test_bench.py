@@ -342,3 +342,17 @@ def test_training_curve_errors(tmp_path):
         load_curve_file(tmp_path / "c.json")
     with pytest.raises(CurveError, match="not a training run folder"):
         load_run_curve(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "option",
+    [["--episodes", "1000"], ["--seed", "5"], ["--scenarios", "wide"], ["--backend", "kinematic"],
+     ["--randomize"], ["--gap"], ["--suite", "classic"], ["--task", "Random3"]],
+)  # fmt: skip
+def test_runs_refuses_evaluation_options_it_would_ignore(tmp_path, capsys, option):
+    """bench --runs aggregates what the sweep's trials evaluated: `--episodes 1000` there would
+    change nothing while the command said it had."""
+    assert main(["bench", "--runs", str(tmp_path), *option]) == 2
+    err = capsys.readouterr().err
+    assert f"leave out {option[0]}" in err and "[eval]" in err
+    assert not (tmp_path / "report").exists()

@@ -32,7 +32,7 @@ def add_parser(subparsers: Any) -> None:
             "learned algorithms without one are skipped with a note. With --runs SWEEP_DIR it "
             "aggregates the training seeds of a siege-mj sweep instead (rliable: IQM and mean "
             "with stratified-bootstrap intervals, probability of improvement, performance "
-            "profiles); the evaluation options do not apply then."
+            "profiles); the evaluation options are refused then (the trials evaluated as [eval] said)."
         ),
     )
     p.add_argument(
@@ -130,6 +130,26 @@ def run_aggregate(args: argparse.Namespace) -> None:
 
     if args.algos is not None:
         raise UsageError("--runs aggregates the sweep's own algorithms: leave out --algos")
+    # The runs were evaluated when their sweep ran ([eval]): an evaluation option here would
+    # change nothing while the command line said it had.
+    given = {
+        "--episodes": args.episodes,
+        "--seed": args.seed,
+        "--task": args.task,
+        "--config": args.config,
+        "--scenarios": args.scenarios,
+        "--params": args.params,
+        "--backend": None if args.backend == "mujoco" else args.backend,
+        "--randomize": args.randomize or None,
+        "--gap": args.gap or None,
+        "--suite": args.suite,
+    }
+    for option, value in given.items():
+        if value is not None:
+            raise UsageError(
+                f"--runs aggregates the evaluations the sweep's trials made (its [eval] table): "
+                f"leave out {option}"
+            )
     try:
         from siege_mj.reporting.runs import RunsError, write_runs_report
     except ImportError as err:
