@@ -32,7 +32,8 @@ def add_parser(subparsers: Any) -> None:
             "learned algorithms without one are skipped with a note. With --runs SWEEP_DIR it "
             "aggregates the training seeds of a siege-mj sweep instead (rliable: IQM and mean "
             "with stratified-bootstrap intervals, probability of improvement, performance "
-            "profiles); the evaluation options are refused then (the trials evaluated as [eval] said)."
+            "profiles); the evaluation options are refused then (the trials evaluated as "
+            "their sweep's [eval] said)."
         ),
     )
     p.add_argument(
