@@ -88,6 +88,8 @@ SMOKE = {
     "bench --runs": SWEEP_TEST,
     "bench --suite": f"{HERE}::test_bench_suite",
     "view": "test_view.py::test_cli_view_stops_cleanly_on_sigint",
+    "import": "test_importers.py::test_mrclam_cli_round_trip_and_one_line_errors",
+    "predict": "test_predict.py::test_predict_cli_json",
 }
 
 

@@ -390,6 +390,11 @@ class ShootingProblem:
             out.append(residuals)
         return out
 
+    def simulate(self, params: PhysicsParams) -> list[np.ndarray]:
+        """Per segment, the simulated poses (n, 3) at its compared times, unaligned: what the
+        model predicts from the segment's logged start (``siege-mj predict``)."""
+        return self._run([params])[0]
+
     def set_velocity_basis(self, params: PhysicsParams | None) -> None:
         """Treat each segment's start velocity as unknown near ``params`` (None: as estimated).
 

@@ -1,0 +1,96 @@
+"""Tests for siege_mj.sim2real.predict and ``siege-mj predict``: open-loop prediction error of the
+kinematic twin and MuJoCo, nominal and fitted, after each horizon."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from siege_mj.cli import main
+from siege_mj.config import ParamsFile, PhysicsParams, physics_to_toml
+from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, write_log
+from siege_mj.sim2real.predict import prediction_benchmark, prediction_segments
+from siege_mj.sim2real.replay import replay_log
+
+RATE_HZ = 20
+
+
+def command_log(seconds: float = 12.0, seed: int = 0) -> TrajectoryLog:
+    """Commands changing every second (forward speed and turn rate), rows at 20 Hz."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(round(seconds * RATE_HZ)) / RATE_HZ
+    blocks = np.column_stack([rng.uniform(0.1, 0.4, 13), rng.uniform(-0.8, 0.8, 13)])
+    cmd = blocks[(t // 1.0).astype(int)]
+    pose = np.full((len(t), 3), np.nan)
+    pose[0] = 0.0
+    return TrajectoryLog.from_tracks([VehicleTrack("pursuer0", t, pose, cmd)])
+
+
+@pytest.fixture(scope="module")
+def latency_log() -> TrajectoryLog:
+    """What MuJoCo makes of the commands with a 0.2 s actuation latency."""
+    return replay_log(command_log(), "mujoco", PhysicsParams(actuation_latency_s=0.2))
+
+
+def test_the_twin_predicts_its_own_log_exactly():
+    log = replay_log(command_log(), "kinematic")
+    nominal = ParamsFile(PhysicsParams(), None)
+    result = prediction_benchmark(log, nominal, nominal, (1, 2, 5), models=("kinematic_nominal",))
+    for err in result.errors["kinematic_nominal"].values():
+        assert err.position_rmse_m < 1e-9 and err.heading_rmse_rad < 1e-9
+    assert [e.segments for e in result.errors["kinematic_nominal"].values()] == [11, 10, 7]
+
+
+def test_the_fitted_latency_predicts_better_in_both_models(latency_log):
+    nominal = ParamsFile(PhysicsParams(), None)
+    fitted = ParamsFile(PhysicsParams(actuation_latency_s=0.2), None)
+    result = prediction_benchmark(latency_log, nominal, fitted, (1, 2, 5))
+    for key in ("1", "2", "5"):
+        e = {model: result.errors[model][key].position_rmse_m for model in result.errors}
+        # MuJoCo with the log's own physics leaves only the start-speed estimate's error.
+        assert e["mujoco_fitted"] < 0.2 * e["mujoco_nominal"], (key, e)
+        assert e["kinematic_fitted"] < e["kinematic_nominal"], (key, e)
+        assert e["mujoco_fitted"] < 0.005
+
+
+def test_horizons_past_the_log_and_dropouts_are_not_scored():
+    log = replay_log(command_log(6.0), "kinematic")
+    found = prediction_segments(log, (1, 10), stride_s=1.0)
+    assert found.scored[:, 0].all() and not found.scored[:, 1].any()
+    track = log.track("pursuer0")
+    pose = track.pose.copy()
+    pose[(track.t > 2.9) & (track.t < 3.3)] = np.nan  # a tracker dropout around t = 3
+    dropped = TrajectoryLog.from_tracks([VehicleTrack("pursuer0", track.t, pose, track.cmd)])
+    found = prediction_segments(dropped, (1,), stride_s=1.0)
+    anchors = [s.times_s[0] for s in found.segments]
+    assert 2.0 not in anchors or not found.scored[anchors.index(2.0), 0]
+
+
+def test_predict_cli_json(tmp_path, capsys, latency_log):
+    log, fitted, out = tmp_path / "log.csv", tmp_path / "fit.toml", tmp_path / "p.json"
+    write_log(log, latency_log)
+    fitted.write_text(physics_to_toml(PhysicsParams(actuation_latency_s=0.2)))
+    argv = ["predict", str(log), "--params", str(fitted), "--horizons", "1,2,20"]
+    assert main([*argv, "--json", str(out)]) == 0
+    assert "| mujoco_fitted |" in capsys.readouterr().out
+    result = json.loads(out.read_text())
+    models = result["models"]
+    assert set(models) == {
+        "kinematic_nominal",
+        "kinematic_fitted",
+        "mujoco_nominal",
+        "mujoco_fitted",
+    }
+    assert models["mujoco_fitted"]["1"]["segments"] == 11
+    assert models["mujoco_fitted"]["2"]["position_rmse_m"] < 0.005
+    assert models["kinematic_nominal"]["20"] == {
+        "position_rmse_m": None,
+        "heading_rmse_rad": None,
+        "segments": 0,
+        "position_median_m": None,
+    }
+    assert main(["predict", str(log), "--horizons", "0,1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--horizons" in err
