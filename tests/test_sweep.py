@@ -329,6 +329,8 @@ def test_a_crashing_trial_is_retried_then_reported(tmp_path: Path) -> None:
     (trial,) = results["trials"]
     assert trial["status"] == "error"
     assert trial["error"].startswith("ScenarioError: ") and "invalid JSON" in trial["error"]
+    # and where: the last lines of the worker's traceback, its frames in the trial's evaluation
+    assert "in _run_trial" in trial["traceback"] and "in load_scenarios" in trial["traceback"]
     assert starts(out / "runs" / "sac_seed0") == ["nothing", "trained"]  # the retry
 
 

@@ -321,17 +321,23 @@ def _trial_error(error: BaseException) -> str:
     return f"{type(cause).__name__}: {lines[0]}"[:500]
 
 
-TRACEBACK_LINES = 12
+TRACEBACK_LINES = 20  # ten frames: a failed evaluation raises six below the trial function
 
 
-def _trial_traceback(error: BaseException) -> str:
-    """The last lines of the trial's own traceback (the worker's, which Ray carries as text):
-    where in the trial it failed, not only what."""
+def _trial_traceback(error: BaseException, trial_path: str | None) -> str:
+    """The last lines of the trial's own traceback (where in the trial it failed, not only what):
+    from the ``error.txt`` Tune writes in the trial's folder, else the text Ray carries."""
+    file = Path(trial_path or "") / "error.txt"
     cause = getattr(error, "cause", None) or error
-    text = getattr(error, "traceback_str", None) or "".join(
-        traceback.format_exception(type(cause), cause, cause.__traceback__)
-    )
-    return "\n".join(text.strip().splitlines()[-TRACEBACK_LINES:])[-3000:]
+    if trial_path and file.is_file():
+        text = file.read_text(errors="replace")
+    else:
+        text = getattr(error, "traceback_str", None) or "".join(
+            traceback.format_exception(type(cause), cause, cause.__traceback__)
+        )
+    # without Python's ^^^^ markers under each line: more frames in the same lines
+    lines = [line for line in text.strip().splitlines() if line.strip(" ^~")]
+    return "\n".join(lines[-TRACEBACK_LINES:])[-3000:]
 
 
 def _trial_rows(results: Any) -> list[dict[str, Any]]:
@@ -349,7 +355,9 @@ def _trial_rows(results: Any) -> list[dict[str, Any]]:
                 "trial_id": metrics.get("run") or config.get("trial", {}).get("trial_id"),
                 "status": "error" if error else "done" if reported else "unfinished",
                 "error": error,
-                "traceback": None if result.error is None else _trial_traceback(result.error),
+                "traceback": None
+                if result.error is None
+                else _trial_traceback(result.error, result.path),
                 "metrics": {
                     k: None if isinstance(v, float) and math.isnan(v) else v
                     for k, v in metrics.items()
