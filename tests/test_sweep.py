@@ -424,6 +424,49 @@ def test_ctrl_c_leaves_no_ray_process_and_a_folder_that_goes_on(tmp_path: Path, 
     assert alone["groups"] == whole["groups"] and alone["unfinished"] == whole["unfinished"] == []
 
 
+def test_a_ctrl_c_while_ray_starts_is_raised_when_it_has_started() -> None:
+    """The flag a first Ctrl-C sets inside the block is raised after it (a KeyboardInterrupt
+    raised in an after-fork hook of ray.init was dropped); a second one is raised at once."""
+    from siege_mj.sweep.tune import _ctrl_c_deferred
+
+    said: list[str] = []
+    finished = False
+    with pytest.raises(KeyboardInterrupt), _ctrl_c_deferred(said.append):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs here: it must not raise
+        finished = True
+    assert finished and said == ["Ctrl-C while Ray started: stopping it"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    with pytest.raises(KeyboardInterrupt), _ctrl_c_deferred(said.append):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        pytest.fail("the second Ctrl-C did not stop the block")
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+def test_the_processes_a_sweep_started_are_ended_after_ray_shutdown() -> None:
+    from siege_mj.sweep.tune import _descendants, _end_processes
+
+    older = subprocess.Popen(["sleep", "30"])  # the caller's own: not the sweep's to end
+    try:
+        before = set(_descendants(os.getpid()))
+        assert older.pid in before
+        # a child that ignores SIGTERM and SIGINT, like a Ray process started with SIGINT blocked
+        ours = subprocess.Popen(["sh", "-c", "trap '' TERM INT; sleep 30"])
+        started = {p: s for p, s in _descendants(os.getpid()).items() if p not in before}
+        assert ours.pid in started and older.pid not in started
+        t0 = time.monotonic()
+        assert ours.pid in _end_processes(started, grace_s=0.3)
+        assert ours.wait(timeout=10) == -signal.SIGKILL and time.monotonic() - t0 < 5
+        assert older.poll() is None  # left alone
+        assert _end_processes(started, grace_s=0.3) == []  # ended (not a reused pid) stays ended
+    finally:
+        older.kill()
+        older.wait()
+
+
 def fake_result(folder: Path, row: str, seed: int, success: dict[str, float]) -> None:
     run = folder / "runs" / f"{row}_seed{seed}"
     run.mkdir(parents=True)

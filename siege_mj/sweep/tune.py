@@ -171,10 +171,10 @@ def _ctrl_c_deferred(log: Callable[[str], None]) -> Iterator[None]:
     pressed = threading.Event()
 
     def handler(signum: int, frame: Any) -> None:
+        # no printing here: the main thread may be inside a print (a reentrant-call error)
         if pressed.is_set():
             raise KeyboardInterrupt
         pressed.set()
-        log("Ctrl-C: stopping once Ray has started (press it again to stop at once)")
 
     previous = signal.signal(signal.SIGINT, handler)
     try:
@@ -182,6 +182,7 @@ def _ctrl_c_deferred(log: Callable[[str], None]) -> Iterator[None]:
     finally:
         signal.signal(signal.SIGINT, previous)
     if pressed.is_set():
+        log("Ctrl-C while Ray started: stopping it")
         raise KeyboardInterrupt
 
 
