@@ -193,6 +193,14 @@ class VehicleSpec:
 BACKENDS = ("mujoco", "kinematic")
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
+# Named physics profiles (issue 29): the PhysicsParams fields each one fixes. "reference" fixes
+# none: it is the physics of every shipped result. "fast" takes 10 substeps per 0.1 s control step
+# instead of 20 and skips the sensors; benchmarks/fast_profile.py measures what that keeps
+# (results/physics/fast_profile.txt).
+PHYSICS_PROFILES: dict[str, dict[str, Any]] = {
+    "reference": {},
+    "fast": {"timestep_s": 0.01, "sensors": False},
+}
 
 
 # Wide enough for every robot the benchmark models (calibrate.py's fit bounds lie inside), narrow
@@ -236,8 +244,21 @@ class PhysicsParams:
     # benchmarks/physics_checks.py by more than 0.4 points; raise it to stiffen friction.
     impratio: float = 1.0
     noslip_iterations: int = 0
+    # compute the MJCF's sensors each physics step; the task reads qpos and qvel, never them
+    sensors: bool = True
+    # a named set of the settings above (PHYSICS_PROFILES): "fast" trades fidelity for speed
+    profile: str = "reference"
 
     def __post_init__(self) -> None:
+        check_choice("physics", "profile", self.profile, tuple(PHYSICS_PROFILES))
+        for name, value in PHYSICS_PROFILES[self.profile].items():
+            current, default = getattr(self, name), self.__dataclass_fields__[name].default
+            if current not in (value, default):
+                raise ConfigError(
+                    f"physics.{name} = {current!r}: profile {self.profile!r} sets it to "
+                    f'{value!r}; leave it out, or set it with profile = "reference"'
+                )
+            object.__setattr__(self, name, value)
         check_fields(self, "physics", PHYSICS_BOUNDS)
         check_choice("physics", "integrator", self.integrator, INTEGRATORS)
         check_choice("physics", "cone", self.cone, CONES)

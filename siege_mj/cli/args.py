@@ -228,6 +228,7 @@ def add_task_options(
         add_scenarios(parser, scenarios_help, scenarios_default)
     add_backend(parser, help=backend_help)
     add_params(parser, params_help)
+    add_physics_profile(parser)
     parser.add_argument("--config", metavar="TASK.toml", help=config_help)
     add_task_name(parser)
 
@@ -257,6 +258,29 @@ def add_scenarios(
 def add_params(parser: argparse.ArgumentParser, help: str = PARAMS_HELP) -> None:
     """``--params FILE.toml``: a physics file (table [physics], optionally [vehicle])."""
     parser.add_argument("--params", metavar="FILE.toml", help=help)
+
+
+def add_physics_profile(parser: argparse.ArgumentParser) -> None:
+    """``--physics-profile NAME``: :data:`siege_mj.config.PHYSICS_PROFILES` over the task's physics."""
+    from siege_mj.config import PHYSICS_PROFILES
+
+    parser.add_argument(
+        "--physics-profile",
+        choices=tuple(PHYSICS_PROFILES),
+        metavar="NAME",
+        help="simulation settings: reference (the shipped results' physics, the default) or fast "
+        "(half the physics substeps and no sensors: about 2x the env-steps/s of MuJoCo; what it "
+        "keeps is measured in results/physics/fast_profile.txt)",
+    )
+
+
+def with_physics_profile(args: argparse.Namespace, task: TaskConfig) -> TaskConfig:
+    """``task`` on ``--physics-profile``'s settings, where given (a parameter file's own setting
+    that the profile fixes is an error naming it)."""
+    profile = getattr(args, "physics_profile", None)
+    if profile is None:
+        return task
+    return dataclasses.replace(task, physics=dataclasses.replace(task.physics, profile=profile))
 
 
 VEHICLE_HELP = (
@@ -346,7 +370,7 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
     from siege_mj.config import TaskConfig, load_task_config
 
     if getattr(args, "task", None) is not None:
-        return _named_task(args)
+        return with_physics_profile(args, _named_task(args))
     task = load_task_config(args.config) if getattr(args, "config", None) else TaskConfig()
     if getattr(args, "config", None):
         check_components(task, args.config)
@@ -358,7 +382,7 @@ def task_from_args(args: argparse.Namespace) -> TaskConfig:
         changes["scenarios"] = str(args.scenarios)
     if getattr(args, "randomize", False):
         changes["randomization"] = dataclasses.replace(task.randomization, enabled=True)
-    return dataclasses.replace(task, **changes) if changes else task
+    return with_physics_profile(args, dataclasses.replace(task, **changes) if changes else task)
 
 
 def check_components(task: TaskConfig, path: object) -> None:

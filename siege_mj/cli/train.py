@@ -12,10 +12,12 @@ from siege_mj.cli.args import (
     UsageError,
     add_no_progress,
     add_params,
+    add_physics_profile,
     add_randomize,
     check_components,
     positive_int,
     train_seed,
+    with_physics_profile,
 )
 
 
@@ -71,6 +73,7 @@ def add_parser(subparsers: Any) -> None:
         help="training seed, in [0, 2**32 - 1] (stable-baselines3's set_random_seed; default 0)",
     )
     add_params(p)
+    add_physics_profile(p)
     p.add_argument("--out", metavar="DIR", help="run folder (default ~/siege-runs/ALGO_seedS)")
     p.add_argument(
         "--resume",
@@ -115,6 +118,7 @@ def run(args: argparse.Namespace) -> None:
         train, task = _on_named_task(args, train, task)
     if args.params:  # [physics], and [vehicle] when the file has one
         task = load_params_file(args.params).apply(task)
+    task = with_physics_profile(args, task)
     if args.randomize:
         task = dataclasses.replace(
             task, randomization=dataclasses.replace(task.randomization, enabled=True)

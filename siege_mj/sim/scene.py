@@ -166,6 +166,8 @@ def apply_physics(
     spec.option.cone = _CONE[physics.cone]
     spec.option.impratio = physics.impratio
     spec.option.noslip_iterations = physics.noslip_iterations
+    if not physics.sensors:
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     friction = [
         physics.wheel_friction,
         physics.wheel_torsional_friction_m,

@@ -1,0 +1,170 @@
+"""The fast physics profile against the reference, in one run: the physics checks, the episode
+outcomes of every shipped policy, and env-steps/s of MuJoCo ``make_vec`` at 64 worlds.
+
+``[physics] profile = "fast"`` (siege_mj/config.py, PHYSICS_PROFILES) takes 10 substeps per control
+step instead of 20. Faithful means, against the reference profile:
+
+- the physics checks (benchmarks/physics_checks.py) within the tolerances printed beside them. The
+  head-on push is judged by what it shows (the slower vehicle is pushed back past its start, the
+  chassis interpenetrate by under 5 mm), not by where the pushed vehicle ends: that figure is not
+  converged in the reference itself, which this script shows by running the checks again at half
+  the reference timestep;
+- >= 98 % identical outcomes per policy over the same 200 episodes (seeds 0-199, MuJoCo, n = 3).
+
+python benchmarks/fast_profile.py > results/physics/fast_profile.txt
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from siege_mj.config import PhysicsParams, TaskConfig
+
+POLICIES = ("traditional", "traditional_team", "attn_sac", "sac", "td3", "team_ppo", "team_bc")
+REQUIRED_SAME_OUTCOMES = 0.98
+REQUIRED_SPEEDUP = 2.0
+
+# (figure, what is compared, tolerance): "diff" = |fast - reference| <= tolerance
+TOLERANCES: tuple[tuple[str, str, float], ...] = (
+    ("straight_speed_mps", "diff", 0.0015),  # 0.5 % of the 0.3 m/s command
+    ("spin_rate_radps", "diff", 0.005),  # 0.5 % of the 1 rad/s command
+    ("arc_radius_m", "diff", 0.005),  # 1 % of the 0.5 m radius
+    ("slip_excess_mps", "diff", 0.05),  # 10 % of the 0.5 m/s step
+    ("slip_steady_mps", "diff", 0.0025),  # 0.5 % of 0.5 m/s
+)
+
+
+def physics_table(reference: PhysicsParams, fast: PhysicsParams) -> bool:
+    """Print the checks under both profiles (and the reference at half its timestep); True if
+    every figure is within its tolerance."""
+    from physics_checks import measure  # benchmarks/ is the script's folder
+
+    finer = dataclasses.replace(reference, timestep_s=reference.timestep_s / 2)
+    ref, fst, fine = measure(reference), measure(fast), measure(finer)
+    print("## Physics checks (benchmarks/physics_checks.py), reference vs fast")
+    print(
+        f"| figure | reference ({reference.timestep_s:g} s) | fast ({fast.timestep_s:g} s) | "
+        f"reference at {finer.timestep_s:g} s | tolerance | within |"
+    )
+    print("|---|---:|---:|---:|---|---|")
+    ok = True
+    for name, _, tolerance in TOLERANCES:
+        within = abs(fst[name] - ref[name]) <= tolerance
+        ok &= within
+        print(
+            f"| {name} | {ref[name]:.4f} | {fst[name]:.4f} | {fine[name]:.4f} | "
+            f"|fast - reference| <= {tolerance:g} | {'yes' if within else 'NO'} |"
+        )
+    push_ok = fst["push_slower_end_x_m"] > 0.40 and fst["push_interpenetration_mm"] < 5.0
+    ok &= push_ok
+    for name in ("push_interpenetration_mm", "push_slower_end_x_m"):
+        print(
+            f"| {name} | {ref[name]:.2f} | {fst[name]:.2f} | {fine[name]:.2f} | pushed back past "
+            f"0.40 m, under 5 mm | {'yes' if push_ok else 'NO'} |"
+        )
+    crowd_ok = fst["crowd_finite"] and fst["crowd_warnings"] == 0
+    ok &= crowd_ok
+    print(
+        f"| crowd: warnings, finite | {ref['crowd_warnings']}, {ref['crowd_finite']} | "
+        f"{fst['crowd_warnings']}, {fst['crowd_finite']} | {fine['crowd_warnings']}, "
+        f"{fine['crowd_finite']} | 0, True | {'yes' if crowd_ok else 'NO'} |"
+    )
+    return ok
+
+
+def outcomes_table(task: TaskConfig, fast_task: TaskConfig, episodes: int) -> bool:
+    """Print per policy the share of identical outcomes over ``episodes`` seeds; True if every
+    policy keeps at least REQUIRED_SAME_OUTCOMES."""
+    from siege_mj.evaluation.runner import evaluate
+
+    seeds = range(episodes)
+    print(f"\n## Episode outcomes, seeds 0-{episodes - 1}, MuJoCo, n = {task.n_pursuers}")
+    print("| policy | success reference | success fast | identical outcomes | >= 98 % |")
+    print("|---|---:|---:|---:|---|")
+    ok = True
+    for name in POLICIES:
+        runs = [
+            evaluate(name, t, "mujoco", seeds, progress=False, policy_name=name).per_episode
+            for t in (task, fast_task)
+        ]
+        same = np.mean([a["outcome"] == b["outcome"] for a, b in zip(*runs, strict=True)])
+        success = [np.mean([e["outcome"] == "captured" for e in run]) for run in runs]
+        ok &= bool(same >= REQUIRED_SAME_OUTCOMES)
+        print(
+            f"| {name} | {success[0]:.1%} | {success[1]:.1%} | {same:.1%} | "
+            f"{'yes' if same >= REQUIRED_SAME_OUTCOMES else 'NO'} |"
+        )
+    return ok
+
+
+def rate(step: Callable[[], None], worlds: int, seconds: float) -> float:
+    start, steps = time.perf_counter(), 0
+    while time.perf_counter() - start < seconds:
+        step()
+        steps += 1
+    return steps * worlds / (time.perf_counter() - start)
+
+
+def speed_table(
+    physics: dict[str, PhysicsParams], worlds: int, rounds: int, seconds: float
+) -> bool:
+    """env-steps/s of ``make_vec`` MuJoCo at ``worlds`` for each profile, rounds alternated and
+    the best kept (this machine is shared: interference only slows a window down)."""
+    import gymnasium as gym
+
+    import siege_mj  # noqa: F401  (registers the ids)
+
+    steppers: dict[str, Any] = {}
+    for name, params in physics.items():
+        envs = gym.make_vec(
+            "siege_mj/Siege-v1", num_envs=worlds, vectorization_mode="vector_entry_point",
+            physics=params,
+        )  # fmt: skip
+        envs.reset(seed=0)
+        actions = np.random.default_rng(0).uniform(-1, 1, envs.action_space.shape)
+        steppers[name] = (envs, actions.astype(np.float32))
+    best = dict.fromkeys(physics, 0.0)
+    for _ in range(rounds):
+        for name, (envs, actions) in steppers.items():
+            best[name] = max(best[name], rate(lambda e=envs, a=actions: e.step(a), worlds, seconds))
+    print(
+        f"\n## MuJoCo make_vec at {worlds} worlds, random actions, best of {rounds} x {seconds:g} s"
+    )
+    print("| profile | env-steps/s |")
+    print("|---|---:|")
+    for name, value in best.items():
+        print(f"| {name} | {value:,.0f} |")
+    ratio = best["fast"] / best["reference"]
+    print(f"fast / reference: {ratio:.2f}x (required >= {REQUIRED_SPEEDUP:g}x)")
+    return ratio >= REQUIRED_SPEEDUP
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=200, help="episodes per policy (200)")
+    parser.add_argument("--worlds", type=int, default=64, help="worlds of the speed rows (64)")
+    parser.add_argument("--rounds", type=int, default=3, help="speed windows per profile (3)")
+    parser.add_argument("--seconds", type=float, default=3.0, help="length of a window (3 s)")
+    args = parser.parse_args(argv)
+    reference, fast = PhysicsParams(), PhysicsParams(profile="fast")
+    print(f"fast profile: {fast.timestep_s:g} s timestep, reference {reference.timestep_s:g} s\n")
+    task = TaskConfig()
+    verdicts = {
+        "physics checks": physics_table(reference, fast),
+        "outcomes": outcomes_table(task, dataclasses.replace(task, physics=fast), args.episodes),
+        "speed": speed_table(
+            {"reference": reference, "fast": fast}, args.worlds, args.rounds, args.seconds
+        ),
+    }
+    print("\n" + ", ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in verdicts.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
