@@ -216,6 +216,8 @@ PHYSICS_BOUNDS = {
     ),
     "vehicle_mass_kg": Bound(0.0, 100.0, "a small UGV", "kg", low_open=True),
     "actuation_latency_s": Bound(0.0, 1.0, "a longer delay is a lost link, not latency", "s"),
+    "speed_scale": Bound(0.1, 10.0, "the achieved over the commanded speed"),
+    "yaw_rate_scale": Bound(0.1, 10.0, "the achieved over the commanded turn rate"),
     "timestep_s": Bound(1e-4, 0.02, "the wheel servos and contacts need small steps", "s"),
     "impratio": Bound(1.0, 100.0, "MuJoCo's friction-to-normal impedance ratio"),
     "noslip_iterations": Bound(0, 1000, "MuJoCo's no-slip solver iterations"),
@@ -237,6 +239,11 @@ class PhysicsParams:
     wheel_torque_limit_nm: float = 0.1  # stall torque of an N20 6 V 1:100 gear motor
     vehicle_mass_kg: float = 0.5  # one vehicle, chassis + wheels
     actuation_latency_s: float = 0.0  # command -> wheels delay
+    # Commanded -> achieved: the wheels are driven for speed_scale x the commanded forward speed
+    # and yaw_rate_scale x the commanded turn rate (after the envelope's clip), as a real robot's
+    # wheel radii, gearing and firmware make it fall short of or overshoot its commands.
+    speed_scale: float = 1.0
+    yaw_rate_scale: float = 1.0
     timestep_s: float = 0.005  # physics timestep: 20 substeps per 0.1 s control step
     integrator: str = "implicitfast"  # velocity servos are only stable with implicit(fast)
     cone: str = "elliptic"  # elliptic: isotropic friction, fewer constraint rows than pyramidal

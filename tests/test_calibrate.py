@@ -179,6 +179,14 @@ def test_latency_is_identified_from_step_responses():
     assert fit.bootstrap_std is not None and fit.bootstrap_std <= MARGIN * 0.005, fit.note
 
 
+def test_speed_and_turn_rate_scales_are_identified():
+    # A robot that achieves 85 % of its commanded speed and 92 % of its turn rate (issue 28).
+    truth = dataclasses.replace(PhysicsParams(), speed_scale=0.85, yaw_rate_scale=0.92)
+    result = calibrate(logged(aggressive(5, 12), truth, seed=1), ["speed_scale", "yaw_rate_scale"])
+    for fit, value in zip(result.fits, (0.85, 0.92), strict=True):
+        assert fit.identifiable and fit.value == pytest.approx(value, rel=0.02), fit.note
+
+
 def test_friction_of_a_log_that_never_slips_is_not_identifiable():
     result = calibrate(logged(gentle(12.0), with_friction(0.6)), ["wheel_friction"])
     (fit,) = result.fits

@@ -51,10 +51,24 @@ class WheelCommands:
         self._high = np.array([spec.max_speed_mps, spec.max_yaw_rate_radps])
         self._wheel_map = drive.body_to_wheel_speeds(np.eye(2), spec)  # linear in (v, ω)
 
-    def __call__(self, commands: np.ndarray) -> np.ndarray:
-        """(m, 2) [v, ω] clipped to the envelope, as (m, 2) [left, right] wheel speeds in rad/s."""
+    def __call__(self, commands: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+        """(m, 2) [v, ω] clipped to the envelope, as (m, 2) [left, right] wheel speeds in rad/s.
+
+        ``scale`` (broadcast to the commands: [speed_scale, yaw_rate_scale] per vehicle) multiplies
+        the clipped command, the robot's commanded-to-achieved gain; None leaves it (bit for bit).
+        """
         # drive.saturate and drive.body_to_wheel_speeds as two clips and one matrix product.
-        return np.minimum(np.maximum(commands, self._low), self._high) @ self._wheel_map
+        clipped = np.minimum(np.maximum(commands, self._low), self._high)
+        if scale is not None:
+            clipped = clipped * scale
+        return clipped @ self._wheel_map
+
+
+def command_scale(physics: Sequence[PhysicsParams]) -> np.ndarray | None:
+    """(m, 2) [speed_scale, yaw_rate_scale] of each vehicle's physics, None where all are 1 (so
+    that nominal physics runs the very same operations as before the scales existed)."""
+    scale = np.array([[p.speed_scale, p.yaw_rate_scale] for p in physics], dtype=float)
+    return None if (scale == 1.0).all() else scale
 
 
 class ActuationQueue:
@@ -230,6 +244,7 @@ class MujocoBackend:
         self._queue = ActuationQueue(self._dt, round(self.physics.actuation_latency_s / self._dt))
         self._settle_steps = round(SETTLE_S / self._dt)
         self._wheel_commands = WheelCommands(self.vehicle_spec)
+        self._scale = command_scale([self.physics] * len(self.vehicles))
         self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
         self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
 
@@ -254,6 +269,7 @@ class MujocoBackend:
             self.model, self.vehicles, physics, self.vehicle_spec, self._nominal_mass_inertia
         )
         self._queue.latency_steps = round(actuation_latency_s / self._dt)
+        self._scale = command_scale(physics)
 
     @property
     def substep_s(self) -> float:
@@ -275,7 +291,7 @@ class MujocoBackend:
         return self._queue.substeps_for(duration_s)
 
     def step(self, commands: np.ndarray, duration_s: float) -> None:
-        ctrl = self._wheel_commands(check_commands(commands, len(self.vehicles)))
+        ctrl = self._wheel_commands(check_commands(commands, len(self.vehicles)), self._scale)
         for wheel_ctrl, steps in self._queue.advance(ctrl, duration_s):
             if wheel_ctrl is not None:
                 self.data.ctrl[self.index.actuator_ids] = wheel_ctrl

@@ -24,6 +24,7 @@ from siege_mj.sim.backends import (
     SETTLE_S,
     ActuationQueue,
     WheelCommands,
+    command_scale,
     read_poses_and_velocities,
     warning_names,
 )
@@ -77,6 +78,11 @@ class BatchedMujocoBackend:
         latency_steps = round(self.physics.actuation_latency_s / self._dt)
         self._queues = [ActuationQueue(self._dt, latency_steps) for _ in range(n_worlds)]
         self._wheel_commands = WheelCommands(self.vehicle_spec)
+        # (W, m, 2) commanded-to-achieved gains, None while every world's are 1 (bit for bit).
+        nominal = command_scale([self.physics] * len(self.vehicles))
+        self._scale = (
+            None if nominal is None else np.broadcast_to(nominal, (n_worlds, *nominal.shape)).copy()
+        )
         self._diverged = np.zeros(n_worlds, dtype=bool)
         self._reasons = [""] * n_worlds
         # Live (W, ...) views of the state rows.
@@ -136,6 +142,11 @@ class BatchedMujocoBackend:
             self.batch, world, self.vehicles, physics_per_vehicle, self.vehicle_spec
         )
         self._queues[world].latency_steps = round(actuation_latency_s / self._dt)
+        scale = command_scale(physics_per_vehicle)
+        if scale is not None or self._scale is not None:
+            if self._scale is None:
+                self._scale = np.ones((self.n_worlds, len(self.vehicles), 2))
+            self._scale[world] = 1.0 if scale is None else scale
 
     def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
         """Place the vehicles of each of ``worlds`` at rest at its (m, 3) row of ``poses`` (k, m, 3).
@@ -203,7 +214,9 @@ class BatchedMujocoBackend:
         actuators = self.index.actuator_ids
         # One stacked matmul: numpy runs the (m, 2) @ (2, 2) product of each world as its own
         # BLAS call, the single backend's call.
-        wheel = self._wheel_commands(commands[live])
+        wheel = self._wheel_commands(
+            commands[live], None if self._scale is None else self._scale[live]
+        )
         for world, ctrl in zip(live.tolist(), wheel, strict=True):
             queue = self._queues[world]
             if queue.latency_steps == 0:

@@ -81,6 +81,8 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
     "wheel_torque_limit_nm": (0.005, 1.0, True),
     "vehicle_mass_kg": (0.1, 5.0, True),
     "actuation_latency_s": (0.0, 0.25, False),
+    "speed_scale": (0.5, 1.5, False),
+    "yaw_rate_scale": (0.5, 1.5, False),
 }
 CALIBRATABLE = tuple(BOUNDS)
 LATENCY = "actuation_latency_s"

@@ -5,7 +5,8 @@ From anchors every ``stride_s`` along each vehicle's log, every model starts at 
 is compared with the logged pose then. Four models:
 
 - ``kinematic_nominal``: eq. (1), the robot's envelope, no delay.
-- ``kinematic_fitted``: eq. (1) with the fitted file's actuation latency.
+- ``kinematic_fitted``: eq. (1) with the fitted file's actuation latency and speed and turn-rate
+  scales (``speed_scale``, ``yaw_rate_scale``: the achieved over the commanded).
 - ``mujoco_nominal`` / ``mujoco_fitted``: the contact physics under the nominal or the fitted
   ``[physics]``, every segment one world of a batch (:class:`~siege_mj.sim2real.shooting.
   ShootingProblem`, lead-in 0), started with the forward speed and yaw rate a local fit of the
@@ -200,6 +201,7 @@ def predict_kinematic(
         ]
     )
     saturate(commands, vehicle, out=commands)
+    commands *= np.array([physics.speed_scale, physics.yaw_rate_scale])  # achieved, not commanded
     poses = np.stack([s.start_pose for s in segments]).astype(float)
     history = np.empty((nstep + 1, len(segments), 3))
     history[0] = poses

@@ -48,7 +48,7 @@ import numpy as np
 from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.cores import default_threads
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim.backends import WheelCommands
+from siege_mj.sim.backends import WheelCommands, command_scale
 from siege_mj.sim.batched import BatchedMujocoBackend
 from siege_mj.sim.errors import PhysicsDivergenceError
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
@@ -447,14 +447,16 @@ class ShootingProblem:
             )
         return self._backends[n_worlds]
 
-    def _targets(self, s: int, latency_steps: int, nstep: int) -> np.ndarray:
-        """(nstep, 2) wheel targets of segment s's substeps, latency applied."""
+    def _targets(
+        self, s: int, latency_steps: int, nstep: int, scale: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(nstep, 2) wheel targets of segment s's substeps, latency and command scale applied."""
         segment = self.segments[s]
         steps = self._start_steps[s] + np.arange(nstep)
         arrived = self._command_steps[s] + latency_steps
         index = np.searchsorted(arrived, steps, side="right") - 1
         commands = np.where(index[:, None] >= 0, segment.commands[np.maximum(index, 0)], 0.0)
-        return self._wheel(commands)
+        return self._wheel(commands, scale)
 
     def _run_chunk(
         self, physics: Sequence[PhysicsParams], chunk: list[tuple[int, int]], offset: np.ndarray
@@ -468,7 +470,10 @@ class ShootingProblem:
             params = physics[p]
             sim.set_world_physics(world, [params], 0.0)  # the latency is in the targets
             targets[world, :, 0] = self._targets(
-                s, round(params.actuation_latency_s / dt), max(nstep, 1)
+                s,
+                round(params.actuation_latency_s / dt),
+                max(nstep, 1),
+                command_scale([params]),
             )
         worlds = np.arange(k)
         starts = np.stack([self.segments[s].start_pose for _, s in chunk])[:, None]
