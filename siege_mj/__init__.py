@@ -72,3 +72,8 @@ def dm_env(backend: str = "mujoco", task=None, **task_overrides):
     from siege_mj.envs.dmenv import SiegeDmEnv
 
     return SiegeDmEnv(backend=backend, task=task, **task_overrides)
+
+
+# The algorithms register their [train] settings (siege_mj.config.ALGORITHM_CONFIGS), which every
+# reader of a [train] table needs: a process that imports only siege_mj.config can still read one.
+from siege_mj import algorithms as _algorithms  # noqa: E402, F401

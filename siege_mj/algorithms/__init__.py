@@ -123,15 +123,6 @@ def team_sizes(train: TrainConfig, task: TaskConfig) -> tuple[int, ...]:
     return getattr(train.hp, "team_sizes", ()) or (task.n_pursuers,)
 
 
-def check_train(train: TrainConfig) -> None:
-    """``train.algo`` is registered, as an error on ``train.algo`` (what the algorithm takes, its
-    ``Config`` refuses when the TrainConfig is built)."""
-    try:
-        get(train.algo)
-    except UnknownAlgorithmError as err:
-        raise ConfigError(f"train.algo: {err}") from None
-
-
 def off_policy_kwargs(
     train: TrainConfig, seed: int, tensorboard_dir: Path | None
 ) -> dict[str, Any]:

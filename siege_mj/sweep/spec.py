@@ -52,7 +52,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from siege_mj import algorithms
+from siege_mj import algorithms  # also registers the configs TrainConfig reads
 from siege_mj.config import (
     BACKENDS,
     ConfigError,
@@ -119,7 +119,6 @@ class Trial:
         train = from_mapping(TrainConfig, self.train, f"{where}: [train]")
         task = from_mapping(TaskConfig, self.task, f"{where}: [task]")
         try:
-            algorithms.check_train(train)  # what the algorithm itself takes
             check_team_sizes(task, getattr(train.hp, "team_sizes", ()))
         except ConfigError as err:
             raise ConfigError(f"{where}: [train] {err}") from None
@@ -380,8 +379,6 @@ def _eval_spec(data: dict[str, Any], base: Path, where: str) -> EvalSpec:
 
 
 def _row(data: Any, base: Path, where: str) -> Row:
-    from siege_mj import algorithms
-
     data = _table(data, where)
     _check_keys(data, ("name", "algo", "config", "train", "task"), where)
     for key in ("name", "algo"):

@@ -264,7 +264,6 @@ class TrainingRun:
         progress: bool = True,
         log: Any = print,
     ) -> None:
-        algorithms.check_train(train)  # before the run folder is touched
         self.train, self.task, self.run_dir, self.seed = train, task, Path(run_dir), seed
         self.progress, self.log = progress, log
         self.eval_history: list[dict[str, Any]] = []
