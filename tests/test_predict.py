@@ -43,16 +43,27 @@ def test_the_twin_predicts_its_own_log_exactly():
     assert [e.segments for e in result.errors["kinematic_nominal"].values()] == [11, 10, 7]
 
 
-def test_the_fitted_latency_predicts_better_in_both_models(latency_log):
+@pytest.mark.parametrize(
+    "hidden",
+    [{"actuation_latency_s": 0.2}, {"speed_scale": 0.8, "yaw_rate_scale": 1.15}],
+    ids=["latency", "scales"],
+)
+def test_the_fitted_physics_predicts_better_in_both_models(hidden, latency_log):
+    truth = PhysicsParams(**hidden)
+    log = (
+        latency_log
+        if "actuation_latency_s" in hidden
+        else replay_log(command_log(), "mujoco", truth)
+    )
     nominal = ParamsFile(PhysicsParams(), None)
-    fitted = ParamsFile(PhysicsParams(actuation_latency_s=0.2), None)
-    result = prediction_benchmark(latency_log, nominal, fitted, (1, 2, 5))
+    fitted = ParamsFile(truth, None)
+    result = prediction_benchmark(log, nominal, fitted, (1, 2, 5))
     for key in ("1", "2", "5"):
         e = {model: result.errors[model][key].position_rmse_m for model in result.errors}
         # MuJoCo with the log's own physics leaves only the start-speed estimate's error.
         assert e["mujoco_fitted"] < 0.2 * e["mujoco_nominal"], (key, e)
         assert e["kinematic_fitted"] < e["kinematic_nominal"], (key, e)
-        assert e["mujoco_fitted"] < 0.005
+        assert e["mujoco_fitted"] < 0.01  # the start speed, estimated across a command change
 
 
 def test_horizons_past_the_log_and_dropouts_are_not_scored():
