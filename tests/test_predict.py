@@ -18,11 +18,13 @@ RATE_HZ = 20
 
 
 def command_log(seconds: float = 12.0, seed: int = 0) -> TrajectoryLog:
-    """Commands changing every second (forward speed and turn rate), rows at 20 Hz."""
+    """Commands changing every second (forward speed and turn rate), at rest until 0.5 s, rows at
+    20 Hz."""
     rng = np.random.default_rng(seed)
     t = np.arange(round(seconds * RATE_HZ)) / RATE_HZ
     blocks = np.column_stack([rng.uniform(0.1, 0.4, 13), rng.uniform(-0.8, 0.8, 13)])
-    cmd = blocks[(t // 1.0).astype(int)]
+    blocks[0] = 0.0  # at rest for the first anchor, whose start speed is then known exactly
+    cmd = blocks[((t + 0.5) // 1.0).astype(int)]  # changes at half seconds, between anchors
     pose = np.full((len(t), 3), np.nan)
     pose[0] = 0.0
     return TrajectoryLog.from_tracks([VehicleTrack("pursuer0", t, pose, cmd)])
@@ -63,7 +65,7 @@ def test_the_fitted_physics_predicts_better_in_both_models(hidden, latency_log):
         # MuJoCo with the log's own physics leaves only the start-speed estimate's error.
         assert e["mujoco_fitted"] < 0.2 * e["mujoco_nominal"], (key, e)
         assert e["kinematic_fitted"] < e["kinematic_nominal"], (key, e)
-        assert e["mujoco_fitted"] < 0.01  # the start speed, estimated across a command change
+        assert e["mujoco_fitted"] < 0.005
 
 
 def test_horizons_past_the_log_and_dropouts_are_not_scored():
