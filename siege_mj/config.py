@@ -412,7 +412,8 @@ class FitQuality:
     position_rmse_m: float = 0.0  # the fit's multiple-shooting residual
     noise_rmse_m: float = 0.0  # what the pose noise alone would leave
     fit_to_noise: float = 0.0  # position_rmse_m / noise_rmse_m
-    poor_fit: bool = False  # fit_to_noise above the calibrator's threshold
+    heading_to_noise: float = 0.0  # heading RMSE / what the yaw noise alone leaves
+    poor_fit: bool = False  # fit_to_noise or heading_to_noise above the calibrator's threshold
     poor_fit_accepted: bool = False  # written anyway, with --accept-poor-fit
 
 

@@ -187,6 +187,21 @@ def test_speed_and_turn_rate_scales_are_identified():
         assert fit.identifiable and fit.value == pytest.approx(value, rel=0.02), fit.note
 
 
+def test_a_heading_logged_in_degrees_is_a_poor_fit():
+    # Issue 28: a log with yaw in degrees fitted with a 94 deg heading RMSE and passed, the quality
+    # check reading positions only. Its heading residual is far above the yaw noise; a log in
+    # radians stays near it.
+    log = logged(aggressive(5, 12), with_friction(0.6), seed=1)
+    track = log.track("pursuer0")
+    pose = np.column_stack([track.pose[:, :2], np.degrees(track.pose[:, 2])])
+    degrees = TrajectoryLog({"pursuer0": VehicleTrack("pursuer0", track.t, pose, track.cmd)})
+    good = calibrate(log, ["wheel_friction"])
+    bad = calibrate(degrees, ["wheel_friction"])
+    assert good.heading_to_noise < POOR_FIT_RATIO * BORDERLINE and not good.poor_fit
+    assert bad.heading_to_noise > POOR_FIT_RATIO / BORDERLINE and bad.poor_fit
+    assert "POOR FIT: the heading residual" in bad.summary()
+
+
 def test_friction_of_a_log_that_never_slips_is_not_identifiable():
     result = calibrate(logged(gentle(12.0), with_friction(0.6)), ["wheel_friction"])
     (fit,) = result.fits

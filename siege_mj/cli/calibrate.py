@@ -40,7 +40,8 @@ def add_parser(subparsers: Any) -> None:
             "fitted parameters, and compares the fit's position RMSE with the pose noise "
             "estimated from the log itself. Writes FITTED.toml ([physics] for --params of replay, "
             "eval, bench and train; [calibration], the fit's quality) and a plot. "
-            f"A fit whose RMSE exceeds {POOR_FIT_RATIO:g}x the noise's is a POOR FIT: the file "
+            f"A fit whose position or heading RMSE exceeds {POOR_FIT_RATIO:g}x the noise's is a "
+            "POOR FIT: the file "
             f"is written and marked so, and the command exits with status {POOR_FIT_EXIT} unless "
             "--accept-poor-fit is given. Logs may have pose-only and command-only rows "
             "(empty cells), irregular times, gaps and several vehicles; a constant delay between "
@@ -146,7 +147,8 @@ def run(args: argparse.Namespace) -> None:
         plot = write_fit(out, log, result, start.vehicle, plot, str(args.log), args.accept_poor_fit)
         print(f"wrote {out} and {plot}")
         if result.poor_fit:
-            poor.append(f"{out} ({result.fit_to_noise:.1f}x the noise floor)")
+            worst = max(result.fit_to_noise, result.heading_to_noise)
+            poor.append(f"{out} ({worst:.1f}x the noise floor)")
     if poor and not args.accept_poor_fit:
         print(
             f"siege-mj calibrate: poor fit: {', '.join(poor)}; the fitted physics do not "

@@ -178,6 +178,7 @@ class CalibrationResult:
     heading_rmse_before_rad: float
     heading_rmse_after_rad: float
     noise_rmse_m: float  # what pose noise alone leaves of the aligned residual
+    noise_heading_rmse_rad: float  # what yaw noise alone leaves of the aligned heading residual
     correlation: np.ndarray  # (n, n) between the fitted continuous parameters
     correlated: tuple[str, ...]  # their names, the order of ``correlation``
     evaluations: int  # (parameter set, segment) rollouts
@@ -193,14 +194,21 @@ class CalibrationResult:
         return self.position_rmse_after_m / max(self.noise_rmse_m, 1e-12)
 
     @property
+    def heading_to_noise(self) -> float:
+        """The fit's heading RMSE over what the log's yaw noise alone would leave."""
+        return self.heading_rmse_after_rad / max(self.noise_heading_rmse_rad, 1e-12)
+
+    @property
     def poor_fit(self) -> bool:
-        """The fit does not come down to the noise: the model cannot explain the log."""
-        return self.fit_to_noise > POOR_FIT_RATIO
+        """The fit does not come down to the noise, in position or in heading: the model cannot
+        explain the log (a heading logged in degrees fits positions but not headings)."""
+        return max(self.fit_to_noise, self.heading_to_noise) > POOR_FIT_RATIO
 
     @property
     def poor_fit_borderline(self) -> bool:
         """The poor-fit verdict is within :data:`BORDERLINE` of its threshold, either way."""
-        return BORDERLINE * POOR_FIT_RATIO < self.fit_to_noise < POOR_FIT_RATIO / BORDERLINE
+        worst = max(self.fit_to_noise, self.heading_to_noise)
+        return BORDERLINE * POOR_FIT_RATIO < worst < POOR_FIT_RATIO / BORDERLINE
 
     def quality(self, log_name: str = "", accepted: bool = False) -> FitQuality:
         """The ``[calibration]`` record of this fit."""
@@ -217,6 +225,7 @@ class CalibrationResult:
             position_rmse_m=self.position_rmse_after_m,
             noise_rmse_m=self.noise_rmse_m,
             fit_to_noise=self.fit_to_noise,
+            heading_to_noise=self.heading_to_noise,
             poor_fit=self.poor_fit,
             poor_fit_accepted=self.poor_fit and accepted,
         )
@@ -249,11 +258,13 @@ class CalibrationResult:
             f"{self.position_rmse_after_m * 1e3:.1f} mm; noise alone leaves "
             f"{self.noise_rmse_m * 1e3:.1f} mm: the fit is {self.fit_to_noise:.2f}x the noise "
             f"floor; heading RMSE {math.degrees(self.heading_rmse_before_rad):.2f} deg -> "
-            f"{math.degrees(self.heading_rmse_after_rad):.2f} deg\n"
+            f"{math.degrees(self.heading_rmse_after_rad):.2f} deg; yaw noise alone leaves "
+            f"{math.degrees(self.noise_heading_rmse_rad):.2f} deg: {self.heading_to_noise:.2f}x\n"
         )
         if self.poor_fit:
+            worst, what = max((self.fit_to_noise, "position"), (self.heading_to_noise, "heading"))
             out.write(
-                f"POOR FIT: the residual is {self.fit_to_noise:.1f}x what the log's noise "
+                f"POOR FIT: the {what} residual is {worst:.1f}x what the log's noise "
                 f"explains (threshold {POOR_FIT_RATIO:g}x). The model with these parameters "
                 "does not reproduce the log; do not trust the numbers above.\n"
             )
@@ -456,6 +467,7 @@ def calibrate(
         heading_rmse_before_rad=heading_before,
         heading_rmse_after_rad=heading_after,
         noise_rmse_m=math.sqrt(2.0) * position_std * math.sqrt(free),
+        noise_heading_rmse_rad=yaw_std * math.sqrt(free),
         correlation=correlation,
         correlated=tuple(continuous),
         evaluations=shooting.rollouts,

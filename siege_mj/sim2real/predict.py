@@ -124,7 +124,7 @@ def prediction_segments(
     vehicles: Sequence[str] | None = None,
 ) -> PredictionSegments:
     """Anchors every ``stride_s`` (at logged poses) along each vehicle, with their scored poses."""
-    if not horizons_s or any(not (math.isfinite(h) and 0 < h <= 60) for h in horizons_s):
+    if len(horizons_s) == 0 or any(not (math.isfinite(h) and 0 < h <= 60) for h in horizons_s):
         raise ValueError(f"horizons must be numbers in (0, 60] s, got {list(horizons_s)}")
     if not (math.isfinite(stride_s) and 0.01 <= stride_s <= 600):
         raise ValueError(f"stride must be in [0.01, 600] s, got {stride_s}")
