@@ -97,6 +97,7 @@ def test_predict_cli_json(tmp_path, capsys, latency_log):
         "mujoco_fitted",
     }
     assert models["mujoco_fitted"]["1"]["segments"] == 11
+    assert result["per_vehicle"]["pursuer0"]["mujoco_fitted"]["1"] == models["mujoco_fitted"]["1"]
     assert models["mujoco_fitted"]["2"]["position_rmse_m"] < 0.005
     assert models["kinematic_nominal"]["20"] == {
         "position_rmse_m": None,

@@ -73,17 +73,27 @@ class PredictionResult:
     stride_s: float
     vehicles: tuple[str, ...]
     errors: dict[str, dict[str, HorizonError]]
+    # The same, of each vehicle's segments alone: per_vehicle[vehicle][model][horizon_key].
+    per_vehicle: dict[str, dict[str, dict[str, HorizonError]]] = dataclasses.field(
+        default_factory=dict
+    )
 
     def to_json(self) -> dict:
-        """``result["models"][model][horizon_key(h)]["position_rmse_m"]`` and the like."""
+        """``result["models"][model][horizon_key(h)]["position_rmse_m"]`` and the like;
+        ``result["per_vehicle"][vehicle][model][...]`` for each vehicle's segments alone."""
+
+        def models(errors: dict[str, dict[str, HorizonError]]) -> dict:
+            return {
+                model: {key: _finite_or_none(err) for key, err in by_horizon.items()}
+                for model, by_horizon in errors.items()
+            }
+
         return {
             "horizons_s": list(self.horizons_s),
             "stride_s": self.stride_s,
             "vehicles": list(self.vehicles),
-            "models": {
-                model: {key: _finite_or_none(err) for key, err in by_horizon.items()}
-                for model, by_horizon in self.errors.items()
-            },
+            "models": models(self.errors),
+            "per_vehicle": {name: models(e) for name, e in self.per_vehicle.items()},
         }
 
     def table(self) -> str:
@@ -222,11 +232,16 @@ def predict_mujoco(
 
 
 def _errors(
-    predicted: list[np.ndarray], found: PredictionSegments, horizons: Sequence[float]
+    predicted: list[np.ndarray],
+    found: PredictionSegments,
+    horizons: Sequence[float],
+    vehicle: str | None = None,
 ) -> dict[str, HorizonError]:
+    """Each horizon's errors over the scored segments (of ``vehicle`` alone, if given)."""
     out = {}
+    mine = np.array([vehicle is None or s.vehicle == vehicle for s in found.segments])
     for j, h in enumerate(sorted(horizons)):
-        rows = np.flatnonzero(found.scored[:, j])
+        rows = np.flatnonzero(found.scored[:, j] & mine)
         if not rows.size:
             out[horizon_key(h)] = HorizonError(math.nan, math.nan, 0, math.nan)
             continue
@@ -263,7 +278,9 @@ def prediction_benchmark(
         raise ValueError(f"unknown model {unknown[0]!r}: expected some of {', '.join(MODELS)}")
     vehicle = fitted.vehicle or nominal.vehicle or VehicleSpec()
     found = prediction_segments(log, horizons_s, stride_s, vehicles)
-    errors = {}
+    names = tuple(dict.fromkeys(s.vehicle for s in found.segments))
+    errors: dict[str, dict[str, HorizonError]] = {}
+    per_vehicle: dict[str, dict[str, dict[str, HorizonError]]] = {}
     for model in models:
         kind, which = model.split("_")
         physics = (nominal if which == "nominal" else fitted).physics
@@ -272,5 +289,6 @@ def prediction_benchmark(
         else:
             predicted = predict_mujoco(found.segments, physics, vehicle, nthread)
         errors[model] = _errors(predicted, found, horizons_s)
-    names = tuple(dict.fromkeys(s.vehicle for s in found.segments))
-    return PredictionResult(tuple(horizons_s), stride_s, names, errors)
+        for name in names:
+            per_vehicle.setdefault(name, {})[model] = _errors(predicted, found, horizons_s, name)
+    return PredictionResult(tuple(horizons_s), stride_s, names, errors, per_vehicle)
