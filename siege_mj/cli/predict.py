@@ -29,8 +29,9 @@ def add_parser(subparsers: Any) -> None:
             "position and heading RMSE against the logged pose after each horizon, for "
             f"{', '.join(MODELS)}. The nominal models use --vehicle's physics (default: the "
             "project's nominal, with --params' mass and [vehicle]); the fitted ones --params' "
-            "[physics] (without --params they equal the nominal ones). The kinematic twin takes "
-            "the latency; MuJoCo starts with the speed and turn rate the logged poses show at "
+            "[physics] (without --params they equal the nominal ones). The fitted kinematic twin takes "
+            "the latency and the speed and turn-rate scales; MuJoCo starts with the speed and turn "
+            "rate the logged poses show at "
             "the anchor. A horizon is scored at the first logged pose at or after it (within 0.1 "
             "s): anchors whose log ends or drops out there are left out of it."
         ),
