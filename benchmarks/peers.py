@@ -11,7 +11,10 @@ Rows:
 - siege-mj's vectorized kinematic twin, ``gymnasium.make_vec("siege_mj/SiegeKinematic-v0",
   num_envs=N)``, at ``--siege-envs`` worlds (default 1 64 1024);
 - siege-mj's MuJoCo batched env, ``gymnasium.make_vec("siege_mj/Siege-v0", num_envs=N)``, at
-  ``--mujoco-envs`` worlds (default 64).
+  ``--mujoco-envs`` worlds (default 64), on the reference physics and on the fast profile
+  (``physics=PhysicsParams(profile="fast")``, benchmarks/fast_profile.py).
+
+Every ratio is printed, the unflattering ones too: contact physics against VMAS's point masses.
 
 A siege row that cannot be built prints a one-line note and the run goes on. ``make_vec`` is asked
 for the registered ``vector_entry_point`` explicitly: Gymnasium would otherwise fall back silently
@@ -63,6 +66,9 @@ MPE2_TAG_KWARGS = {"num_good": 1, "num_adversaries": 3, "num_obstacles": 2}
 # Targets (≥, goal) of siege kinematic make_vec @N / VMAS @N, by N; every N both sides ran is printed.
 VMAS_TARGETS: dict[int, tuple[float, float | None]] = {1024: (3.0, 10.0)}
 MPE2_TARGET = 4.0  # siege kinematic single env (and make_vec @1) / MPE2 single env
+# siege kinematic make_vec @N / the single twin env, by N (issue 29: >= 100x at 1024 worlds)
+SINGLE_TARGETS: dict[int, float] = {1024: 100.0}
+FAST_TARGET, FAST_GOAL_VMAS = 2.0, 1.0  # fast / reference MuJoCo @64; goal: ahead of VMAS @64
 
 StepFn = Callable[[], None]
 
@@ -172,11 +178,15 @@ def siege_single_case(seed: int) -> tuple[StepFn, Callable[[], None]]:
     return step, env.close
 
 
-def siege_vec_case(env_id: str, num_envs: int, seed: int) -> tuple[StepFn, Callable[[], None]]:
+def siege_vec_case(
+    env_id: str, num_envs: int, seed: int, **options: Any
+) -> tuple[StepFn, Callable[[], None]]:
     import gymnasium
 
     # Explicit mode: no silent SyncVectorEnv fallback if the id has no vector_entry_point.
-    envs = gymnasium.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    envs = gymnasium.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **options
+    )
     if not isinstance(envs, gymnasium.vector.VectorEnv) or envs.num_envs != num_envs:
         raise TypeError(f"make_vec gave {type(envs).__name__} with num_envs={envs.num_envs}")
     envs.reset(seed=seed)
@@ -233,6 +243,15 @@ def compute_ratios(rows: list[Row]) -> list[Ratio]:
     pairs.append(("siege_kinematic_single@1", "mpe2@1", MPE2_TARGET, None))
     if "siege_kinematic_vec@1" in rates:
         pairs.append(("siege_kinematic_vec@1", "mpe2@1", MPE2_TARGET, None))
+    for n in sorted(r.envs for r in rows if r.key.startswith("siege_kinematic_vec@")):
+        pairs.append(
+            (f"siege_kinematic_vec@{n}", "siege_kinematic_single@1", SINGLE_TARGETS.get(n), None)
+        )
+    for n in sorted(r.envs for r in rows if r.key.startswith("siege_mujoco_vec@")):
+        pairs.append((f"siege_mujoco_fast_vec@{n}", f"siege_mujoco_vec@{n}", FAST_TARGET, None))
+        for key in (f"siege_mujoco_vec@{n}", f"siege_mujoco_fast_vec@{n}"):
+            goal = FAST_GOAL_VMAS if "fast" in key else None
+            pairs.append((key, f"vmas@{n}", goal, None))
     out = []
     for num, den, target, goal in pairs:
         a, b = rates.get(num), rates.get(den)
@@ -246,6 +265,8 @@ def label(key: str) -> str:
     names = {
         "siege_kinematic_vec": "siege kinematic make_vec",
         "siege_kinematic_single": "siege kinematic single env",
+        "siege_mujoco_vec": "siege MuJoCo make_vec",
+        "siege_mujoco_fast_vec": "siege MuJoCo make_vec, fast profile",
         "mpe2": "MPE2",
         "vmas": "VMAS",
     }
@@ -326,8 +347,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--siege-envs",
         type=int,
         nargs="*",
-        default=[1, 64, 1024],
-        help="worlds for the siege kinematic make_vec rows (1 64 1024); give none to skip them",
+        default=[1, 64, 1024, 4096],
+        help="worlds for the siege kinematic make_vec rows (1 64 1024 4096); give none to skip them",
     )
     parser.add_argument(
         "--mujoco-envs",
@@ -409,17 +430,27 @@ def main(argv: list[str] | None = None) -> int:
                 catch=True,
             )
         )
+    from siege_mj.config import PhysicsParams
+
     for n in args.mujoco_envs:
-        rows.append(
-            run_row(
-                f"siege_mujoco_vec@{n}",
-                "siege MuJoCo make_vec",
-                n,
-                lambda n=n: siege_vec_case(MUJOCO_ID, n, seed),
-                args,
-                catch=True,
+        for key, what, options in (
+            ("siege_mujoco_vec", "siege MuJoCo make_vec", {}),
+            (
+                "siege_mujoco_fast_vec",
+                "siege MuJoCo make_vec, fast profile",
+                {"physics": PhysicsParams(profile="fast")},
+            ),
+        ):
+            rows.append(
+                run_row(
+                    f"{key}@{n}",
+                    what,
+                    n,
+                    lambda n=n, options=options: siege_vec_case(MUJOCO_ID, n, seed, **options),
+                    args,
+                    catch=True,
+                )
             )
-        )
     ratios = compute_ratios(rows)
     print_report(rows, ratios)
     if args.json is not None:
