@@ -133,25 +133,15 @@ def run_aggregate(args: argparse.Namespace) -> None:
         raise UsageError("--runs aggregates the sweep's own algorithms: leave out --algos")
     # The runs were evaluated when their sweep ran ([eval]): an evaluation option here would
     # change nothing while the command line said it had.
-    given = {
-        "--episodes": args.episodes,
-        "--seed": args.seed,
-        "--task": args.task,
-        "--config": args.config,
-        "--scenarios": args.scenarios,
-        "--params": args.params,
-        "--physics-profile": args.physics_profile,
-        "--backend": None if args.backend == "mujoco" else args.backend,
-        "--randomize": args.randomize or None,
-        "--gap": args.gap or None,
-        "--suite": args.suite,
-    }
-    for option, value in given.items():
-        if value is not None:
-            raise UsageError(
-                f"--runs aggregates the evaluations the sweep's trials made (its [eval] table): "
-                f"leave out {option}"
-            )
+    _refuse_task_options(
+        args,
+        "--runs aggregates the evaluations the sweep's trials made (its [eval] table)",
+        {
+            "--episodes": args.episodes,
+            "--backend": None if args.backend == "mujoco" else args.backend,
+            "--suite": args.suite,
+        },
+    )
     try:
         from siege_mj.reporting.runs import RunsError, write_runs_report
     except ImportError as err:
@@ -168,25 +158,11 @@ def run_aggregate(args: argparse.Namespace) -> None:
 
 def run_suite(args: argparse.Namespace) -> None:
     """``--suite``: every task of a tier, one scorecard (siege_mj/reporting/scorecard.py)."""
-    from siege_mj.cli.args import UsageError
     from siege_mj.reporting.scorecard import run_scorecard
 
-    given = {
-        "--task": args.task,
-        "--config": args.config,
-        "--scenarios": args.scenarios,
-        "--params": args.params,
-        "--physics-profile": args.physics_profile,
-        "--randomize": args.randomize or None,
-        "--gap": args.gap or None,
-        "--seed": args.seed,
-    }
-    for option, value in given.items():
-        if value is not None:
-            raise UsageError(
-                f"--suite plays each task as the suite defines it, on its own test seeds: "
-                f"leave out {option}"
-            )
+    _refuse_task_options(
+        args, "--suite plays each task as the suite defines it, on its own test seeds", {}
+    )
     run_scorecard(
         args.out or "reports/scorecard",
         args.suite,
@@ -196,3 +172,24 @@ def run_suite(args: argparse.Namespace) -> None:
         progress=not args.no_progress,
         trust=args.trust,
     )
+
+
+def _refuse_task_options(args: argparse.Namespace, why: str, more: dict[str, Any]) -> None:
+    """A UsageError, ``why: leave out OPTION``, for the first task or seed option given (and the
+    first of ``more``): a mode that fixes its episodes would ignore them."""
+    from siege_mj.cli.args import UsageError
+
+    given = {
+        "--seed": args.seed,
+        "--task": args.task,
+        "--config": args.config,
+        "--scenarios": args.scenarios,
+        "--params": args.params,
+        "--physics-profile": args.physics_profile,
+        "--randomize": args.randomize or None,
+        "--gap": args.gap or None,
+        **more,
+    }
+    for option, value in given.items():
+        if value is not None:
+            raise UsageError(f"{why}: leave out {option}")
