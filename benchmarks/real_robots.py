@@ -172,8 +172,9 @@ def main() -> None:
                 suffix = "" if split == "test" else "_train"
                 out = reports / f"predict_{vehicle}{suffix}.json"
                 _, seconds = siege_mj(
-                    "predict", str(log), "--vehicle", vehicle, "--params", str(fitted),
+                    "predict", log.name, "--vehicle", vehicle, "--params", str(fitted),
                     "--horizons", args.horizons, "--stride-s", args.stride_s, "--json", str(out),
+                    cwd=work,
                 )  # fmt: skip
                 timings[f"predict_{split}_s"] = round(seconds, 1)
             summary[vehicle] = {
@@ -202,6 +203,8 @@ def write_report(args: argparse.Namespace, reports: Path) -> None:
             text.append(f"\n## {vehicle}: {split} (`predict_{vehicle}{suffix}.json`)\n\n")
             text.append(table(result, horizons))
         info = summary[vehicle]
+        text.append(f"\n### {vehicle}: each held-out run, position RMSE after 5 s\n\n")
+        text.append(per_run_table(reports, vehicle, info["test_on"], "5"))
         text.append(
             f"\nFitted on: {'; '.join(info['fit_on'])}. Held out: {'; '.join(info['test_on'])}. "
             f"Fit: `baselines/real/{vehicle}.toml`, report `{vehicle}_calibrate.txt`; "
@@ -218,6 +221,29 @@ def write_report(args: argparse.Namespace, reports: Path) -> None:
     (reports / "README.md").write_text(markdown)
     (reports / "index.html").write_text(to_html(markdown))
     print(f"wrote {reports / 'README.md'} and index.html")
+
+
+def per_run_table(reports: Path, vehicle: str, sources: list[str], horizon: str) -> str:
+    """Markdown: each held-out vehicle (run) of ``predict_VEHICLE.json``, every model's error."""
+    result = json.loads((reports / f"predict_{vehicle}.json").read_text())
+    lines = [
+        "| run | " + " | ".join(MODELS) + " | segments |",
+        "|---|" + "---:|" * (len(MODELS) + 1),
+    ]
+    for source in sources:
+        name, run = source.split(": ", 1)
+        errors = result["per_vehicle"].get(name)
+        if errors is None:
+            continue
+        cells = [
+            "-"
+            if errors[m][horizon]["position_rmse_m"] is None
+            else f"{1000 * errors[m][horizon]['position_rmse_m']:.1f} mm"
+            for m in MODELS
+        ]
+        segments = errors[MODELS[0]][horizon]["segments"]
+        lines.append(f"| {run} | " + " | ".join(cells) + f" | {segments} |")
+    return "\n".join(lines) + "\n"
 
 
 def to_html(markdown: str) -> str:
