@@ -69,11 +69,11 @@ BLOCKS: dict[str, BlockKind] = {
         "full speed with the yaw rate reversed at speed: +max 0.5 s, then -max 0.5 s",
     ),
     "spin": BlockKind(
-        ("wheel_friction",),
+        ("wheel_friction", "yaw_rate_scale"),
         "spin in place at the full yaw rate 0.5 s, then reversed 0.5 s",
     ),
     "cruise": BlockKind(
-        ("wheel_rolling_friction", "actuator_kv"),
+        ("wheel_rolling_friction", "actuator_kv", "speed_scale"),
         "half speed straight for 1.2-1.5 s (steady servo error against rolling resistance)",
     ),
 }
@@ -87,6 +87,9 @@ REQUIRED: dict[str, tuple[str, ...]] = {
     # a = F/m: accelerations alone trade mass against torque; steady turning separates them
     "vehicle_mass_kg": ("launch", "turn"),
     "actuation_latency_s": ("rest_step",),
+    # commanded -> achieved: a steady straight run shows the speed's, a steady spin the turn rate's
+    "speed_scale": ("cruise",),
+    "yaw_rate_scale": ("spin",),
 }
 """The block kinds one round holds for each parameter (a round: each required kind once)."""
 
