@@ -143,14 +143,25 @@ def _get(url: str) -> tuple[int, bytes]:
         return response.status, response.read()
 
 
-async def _first_binary(url: str) -> bytes:
+async def _binary_holding(url: str, wanted: bytes, limit_s: float = 20.0) -> bytes:
+    """The first binary message of the stream at ``url`` that holds ``wanted``, or the last one
+    received when ``limit_s`` runs out (a loaded machine may stream a frame or two from before
+    the server took the session's state)."""
     import websockets
 
+    last = b""
+    deadline = asyncio.get_running_loop().time() + limit_s
     async with websockets.connect(url, max_size=None, open_timeout=20) as ws:
-        while True:
-            message = await asyncio.wait_for(ws.recv(), timeout=20)
+        while asyncio.get_running_loop().time() < deadline:
+            try:
+                message = await asyncio.wait_for(ws.recv(), timeout=20)
+            except TimeoutError:
+                break
             if isinstance(message, bytes):
-                return message
+                last = message
+                if wanted in message:
+                    break
+    return last
 
 
 def free_port() -> int:
@@ -194,9 +205,10 @@ def test_web_server_serves_the_client_and_streams_the_task_state() -> None:
         assert status == 200 and b"<html" in page.lower()
         status, model = _get(base + "/model")
         assert status == 200 and len(model) > 1000
-        payload = asyncio.run(_first_binary(f"ws://localhost:{ports[0]}/state"))
         # The state stream carries the display state, which is the task's own poses.
-        assert live.data.qpos.tobytes() in payload
+        qpos = live.data.qpos.tobytes()
+        payload = asyncio.run(_binary_holding(f"ws://localhost:{ports[0]}/state", qpos))
+        assert qpos in payload
         assert live.task.steps == 7  # paused: nothing played meanwhile
         if Path("/proc/net/tcp").exists():  # it listens on the loopback interface only
             assert _listening(ports[0]) == ["0100007F"]
