@@ -27,8 +27,10 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install -q --upgrade pip
 "$VENV/bin/python" -m pip install -q "$TORCH_SPEC"
-"$VENV/bin/python" -m pip install -q -e ".[rl,render,sweep,dev]"
+"$VENV/bin/python" -m pip install -q -e ".[rl,render,sweep,dev,warp]"
 # Compile the task's numba kernels once (cached in siege_mj/task/__pycache__), so that the first
 # demo or test run does not pay the ~40 s for it.
 "$VENV/bin/python" -m siege_mj.cli eval traditional --episodes 1 --no-progress >/dev/null
+# The same for MuJoCo Warp's kernels (cached under ~/.cache/warp; minutes on Warp's CPU device).
+"$VENV/bin/python" -c "from siege_mj.sim.warp_backend import warm_up; warm_up()" 2>/dev/null
 touch "$VENV/.installed"

@@ -190,7 +190,8 @@ class VehicleSpec:
 
 
 # The simulators behind siege_mj.sim.backends.make_backend: contact physics and eq. (1).
-BACKENDS = ("mujoco", "kinematic")
+# mujoco_warp: MuJoCo Warp (the [warp] extra), the same MJCF on NVIDIA GPUs or Warp's CPU device.
+BACKENDS = ("mujoco", "kinematic", "mujoco_warp")
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
 # Named physics profiles (issue 29): the PhysicsParams fields each one fixes. "reference" fixes

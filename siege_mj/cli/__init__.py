@@ -33,7 +33,7 @@ from siege_mj.cli import (
 )
 from siege_mj.cli.args import UsageError
 from siege_mj.config import ConfigError
-from siege_mj.sim.errors import PhysicsDivergenceError
+from siege_mj.sim.errors import MissingExtraError, PhysicsDivergenceError
 from siege_mj.training.checkpoints import CheckpointError  # imports neither torch nor SB3
 
 EPILOG = "Run 'siege-mj COMMAND --help' for a command's options. Units are SI throughout."
@@ -111,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         OSError,
         CheckpointError,
         PhysicsDivergenceError,
+        MissingExtraError,
     ) as err:
         if args.debug:
             raise

@@ -13,7 +13,7 @@ from siege_mj.cli.args import add_no_progress, bounded_int, comma_list
 # windows no longer move the best of them
 REPEATS = bounded_int(1, 100, "timed windows per figure, each re-running it")
 
-SECTIONS = ("single", "batched", "threads", "kinematic", "eval", "memory", "train")
+SECTIONS = ("single", "batched", "threads", "kinematic", "warp", "eval", "memory", "train")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -24,7 +24,8 @@ def add_parser(subparsers: Any) -> None:
         description=(
             "Measure, in one run: the single env against its bare physics (the same trajectory "
             "stepped with mj_step); 64 batched worlds against bare Batch.step; thread scaling at "
-            "64 worlds; the kinematic twin at 1, 64, 1024 and 4096 worlds; 100 Traditional "
+            "64 worlds; the kinematic twin at 1, 64, 1024 and 4096 worlds; MuJoCo Warp at 1024, 4096 "
+            "and 16384 worlds (with the [warp] extra) against 64 C worlds; 100 Traditional "
             "evaluation episodes batched against one at a time; the resident memory of 1024 "
             "MuJoCo worlds; and SB3 training env-steps/s of every algorithm at n_envs 1 and 8. "
             "Prints ratios, each with the two rates it divides; every figure is the best of "
@@ -54,6 +55,13 @@ def add_parser(subparsers: Any) -> None:
         help="tiny sizes (8 batched worlds, 2 training envs, short windows): checks that "
         "everything runs",
     )
+    p.add_argument(
+        "--warp-worlds",
+        type=comma_list,
+        metavar="N,N,...",
+        help="world counts of the MuJoCo Warp part (default: 1024,4096,16384; --quick: 2); the "
+        "part runs where the [warp] extra is installed, on a GPU if Warp sees one",
+    )
     add_no_progress(p)
     p.set_defaults(handler=run)
 
@@ -69,8 +77,20 @@ def run(args: argparse.Namespace) -> None:
     unknown = sorted(set(args.only or ()) - set(SECTIONS))
     if unknown:
         raise UsageError(f"--only: unknown part {unknown[0]!r} (parts: {', '.join(SECTIONS)})")
+    warp_worlds = None
+    if args.warp_worlds is not None:
+        try:
+            warp_worlds = [int(w) for w in args.warp_worlds]
+        except ValueError:
+            warp_worlds = []
+        if not warp_worlds or min(warp_worlds) < 1:
+            raise UsageError(f"--warp-worlds: expected positive integers, got {args.warp_worlds}")
     results = run_perf(
-        quick=args.quick, repeats=args.repeats, progress=not args.no_progress, sections=args.only
+        quick=args.quick,
+        repeats=args.repeats,
+        progress=not args.no_progress,
+        sections=args.only,
+        warp_worlds=warp_worlds,
     )
     print(format_perf(results))
     if args.json:

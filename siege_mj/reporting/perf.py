@@ -10,6 +10,8 @@ sides alike:
   stepped bare (their recorded ctrl, one ``Batch.step`` per control step);
 - **thread scaling**: the batched task at 64 worlds on 1 and on all threads;
 - **the kinematic twin** at 1, 64, 1024 and 4096 worlds (``SiegeVectorEnv``, random actions);
+- **MuJoCo Warp** (``backend = "mujoco_warp"``, where installed) at 1024, 4096 and 16384 worlds
+  against the C backend at 64;
 - **evaluation**: 100 Traditional episodes batched vs one at a time, on both backends;
 - **memory**: resident memory added by 1024 MuJoCo worlds;
 - **training**: steps/s of each registered algorithm at ``n_envs`` 1 and 8 (team algorithms:
@@ -35,6 +37,7 @@ MEASURE_STEPS = 40
 PERF_TASK = TaskConfig(collision_distance_m=0.01, too_far_distance_m=10.0)
 SINGLE_EPISODES = 5  # the single env's window: these many episodes of MEASURE_STEPS steps
 KINEMATIC_WORLDS = (1, 64, 1024, 4096)
+WARP_WORLDS = (1024, 4096, 16384)  # a GPU's sizes; Warp's CPU device takes minutes at these
 
 
 @dataclasses.dataclass
@@ -229,6 +232,49 @@ def kinematic_rows(worlds: Sequence[int], seconds: float, repeats: int) -> list[
     ]
 
 
+def _task_rate(backend: str, n_worlds: int, repeats: int) -> float:
+    """Env-steps/s of ``n_worlds`` worlds of the perf task on ``backend`` (steady commands, the
+    resets with their settling not timed)."""
+    from siege_mj.task.worlds import SiegeWorlds
+
+    worlds = SiegeWorlds(PERF_TASK, backend, n_worlds)
+    commands = _steady_commands(n_worlds, PERF_TASK.n_pursuers)
+    ids = np.arange(n_worlds)
+    steps = MEASURE_STEPS // 4  # 1 s of task time: at 16,384 worlds on a CPU it is minutes
+
+    def run() -> tuple[int, float]:
+        worlds.reset(ids, ids)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            worlds.step(commands)
+        return steps * n_worlds, time.perf_counter() - t0
+
+    return best_rate(run, repeats)
+
+
+def warp_rows(worlds: Sequence[int], reference_worlds: int, repeats: int) -> list[Row]:
+    """The task on MuJoCo Warp (its default device) at each of ``worlds`` against the C backend
+    (``mujoco.batch`` on every core) at ``reference_worlds``; none where ``mujoco_warp`` is not
+    installed."""
+    from siege_mj.sim.warp_backend import default_device, warp_available
+
+    if not warp_available():
+        return []
+    device = default_device()
+    reference = _task_rate("mujoco", reference_worlds, repeats)
+    return [
+        Row(
+            f"MuJoCo Warp ({device}) at {w} worlds",
+            f"{w} Warp worlds",
+            _task_rate("mujoco_warp", w, repeats),
+            f"{reference_worlds} C worlds",
+            reference,
+            target="goal ≥ 100,000 env-steps/s on one GPU" if device == "cuda" else "",
+        )
+        for w in worlds
+    ]
+
+
 def evaluation_rows(episodes: int, repeats: int) -> list[Row]:
     """``episodes`` Traditional episodes batched against one at a time, on both backends."""
     from siege_mj.evaluation.runner import evaluate
@@ -376,8 +422,10 @@ def run_perf(
     repeats: int = 3,
     progress: bool = True,
     sections: Sequence[str] | None = None,
+    warp_worlds: Sequence[int] | None = None,
 ) -> dict[str, Any]:
-    """Every measurement of the module docstring; ``quick`` shrinks each one (for tests)."""
+    """Every measurement of the module docstring; ``quick`` shrinks each one (for tests);
+    ``warp_worlds``: the MuJoCo Warp world counts (default :data:`WARP_WORLDS`)."""
     from tqdm import tqdm
 
     from siege_mj import algorithms
@@ -393,6 +441,10 @@ def run_perf(
             lambda: kinematic_rows(
                 (1, 16) if quick else KINEMATIC_WORLDS, 0.2 if quick else 2.0, repeats
             ),
+        ),
+        (
+            "warp",
+            lambda: warp_rows(warp_worlds or ((2,) if quick else WARP_WORLDS), worlds64, repeats),
         ),
         ("eval", lambda: evaluation_rows(6 if quick else 100, 1 if quick else repeats)),
         ("memory", lambda: memory_row(16 if quick else 1024)),

@@ -330,9 +330,13 @@ def make_backend(
     physics: PhysicsParams | None = None,
     vehicle_spec: VehicleSpec | None = None,
 ) -> Backend:
-    """Build the backend called ``name`` (``mujoco`` or ``kinematic``) for ``vehicles``."""
+    """Build the backend called ``name`` (``mujoco``, ``kinematic`` or ``mujoco_warp``)."""
     if name == "mujoco":
         return MujocoBackend(vehicles, physics, vehicle_spec)
     if name == "kinematic":
         return KinematicBackend(vehicles, vehicle_spec)
+    if name == "mujoco_warp":
+        from siege_mj.sim.warp_backend import WarpSingleBackend
+
+        return WarpSingleBackend(vehicles, physics, vehicle_spec)
     raise ValueError(f"unknown backend {name!r}: expected one of {BACKENDS}")

@@ -37,7 +37,7 @@ def replay_log(
     """
     names = commands.vehicles
     starts = start_poses(commands)
-    if backend == "mujoco":
+    if backend != "kinematic":
         check_start_apart(names, list(starts), vehicle or VehicleSpec())
     return replay_on(make_backend(backend, names, physics, vehicle), commands)
 

@@ -130,7 +130,7 @@ def _noisy(name: str, n: int, position_noise_m: float, yaw_noise_rad: float) -> 
     )
 
 
-_PHYSICS_ONLY = ("mujoco",)
+_PHYSICS_ONLY = ("mujoco", "mujoco_warp")
 
 TASKS: dict[str, NamedTask] = {
     task.name: task

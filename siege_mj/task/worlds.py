@@ -63,7 +63,7 @@ def check_reset_seed(seed: object) -> int | None:
 
 
 OUTCOMES = ("captured", "collision", "too_far", "escaped", "timeout", "diverged")
-BATCHED_BACKENDS = ("mujoco", "kinematic")
+BATCHED_BACKENDS = ("mujoco", "kinematic", "mujoco_warp")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,7 +118,8 @@ class SingleWorld:
 def make_world_backend(
     name: str, task: TaskConfig, n_worlds: int, nthread: int | None = None
 ) -> Any:
-    """The batched backend ``name`` (``mujoco`` or ``kinematic``) of ``n_worlds`` worlds."""
+    """The batched backend ``name`` (``mujoco``, ``kinematic`` or ``mujoco_warp``) of ``n_worlds``
+    worlds (``nthread``: the C backend's threads; MuJoCo Warp runs on its device)."""
     vehicles = vehicle_names(task.n_pursuers)
     if name == "mujoco":
         from siege_mj.sim.batched import BatchedMujocoBackend
@@ -128,6 +129,10 @@ def make_world_backend(
         from siege_mj.sim.vector_kinematic import VectorKinematicBackend
 
         return VectorKinematicBackend(vehicles, n_worlds, task.vehicle)
+    if name == "mujoco_warp":
+        from siege_mj.sim.warp_backend import WarpMujocoBackend
+
+        return WarpMujocoBackend(vehicles, n_worlds, task.physics, task.vehicle)
     raise ValueError(f"unknown backend {name!r}: expected one of {BATCHED_BACKENDS}")
 
 

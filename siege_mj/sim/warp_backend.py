@@ -1,0 +1,494 @@
+"""W worlds of one siege scene on MuJoCo Warp (``mujoco_warp``): NVIDIA GPUs, or Warp's CPU device.
+
+:class:`WarpMujocoBackend` has the interface and the task rules of
+:class:`~siege_mj.sim.batched.BatchedMujocoBackend`: the same MJCF (``scene.build_model``), the same
+command envelope and wheel map (:class:`~siege_mj.sim.backends.WheelCommands`), clock and latency
+queue (:class:`~siege_mj.sim.backends.ActuationQueue`), per-world vehicle physics written by the same
+writer (``scene._write_vehicle_physics``), 0.2 s of settling after a reset, and ``diverged`` worlds
+frozen until their reset. It is not bit-identical to the C backend: MuJoCo Warp computes in float32
+and solves contacts in its own order; ``tests/test_warp_backend.py`` compares the two within
+tolerances. World w of it is bit-identical to a 1-world ``WarpMujocoBackend`` on the same device.
+
+MuJoCo Warp steps every world of a ``Data`` at once. A world that is not to move (not chosen, or
+diverged, or a world being settled while others are not) gets its state back afterwards: qpos,
+qvel, act, ctrl, time and the solver's warm start are the whole of what the next step reads.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from siege_mj.config import PhysicsParams, VehicleSpec
+from siege_mj.sim.backends import (
+    SETTLE_S,
+    ActuationQueue,
+    WheelCommands,
+    command_scale,
+    read_poses_and_velocities,
+)
+from siege_mj.sim.drive import body_to_wheel_speeds
+from siege_mj.sim.errors import MissingExtraError, PhysicsDivergenceError
+from siege_mj.sim.inputs import check_poses, world_indices
+from siege_mj.sim.scene import (
+    VEHICLE_PHYSICS_FIELDS,
+    VehicleIndex,
+    _write_vehicle_physics,
+    build_model,
+    validate_vehicle_name,
+)
+
+WARP_EXTRA_HINT = "the mujoco_warp backend needs the [warp] extra: pip install 'siege-mj[warp]'"
+# The Data fields a step reads besides what it recomputes (the state of mjSTATE_INTEGRATION).
+_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "time", "qacc_warmstart")
+# Fields mj_setConst derives from the per-world masses and inertias: per world as well.
+_DERIVED_FIELDS = ("body_subtreemass", "body_invweight0", "dof_invweight0", "actuator_acc0")
+
+
+def warp_available() -> bool:
+    """Whether ``mujoco_warp`` (and so Warp) can be imported."""
+    return importlib.util.find_spec("mujoco_warp") is not None
+
+
+def _import_warp() -> tuple[Any, Any]:
+    if not warp_available():
+        raise MissingExtraError(WARP_EXTRA_HINT)
+    import mujoco_warp
+    import warp
+
+    # No banner and no line per compiled module on every start.
+    warp.config.quiet = True
+    warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)
+    return warp, mujoco_warp
+
+
+def default_device() -> str:
+    """``cuda`` where Warp sees a GPU, else ``cpu`` (Warp's CPU device, for development and tests)."""
+    warp, _ = _import_warp()
+    warp.init()
+    return "cuda" if warp.get_cuda_device_count() > 0 else "cpu"
+
+
+class WarpMujocoBackend:
+    """``n_worlds`` copies of the scene of ``vehicles`` on MuJoCo Warp, on ``device``.
+
+    The interface of :class:`~siege_mj.sim.batched.BatchedMujocoBackend`: poses (W, m, 3)
+    [x, y, yaw], commands and body velocities (W, m, 2), :attr:`diverged`,
+    :meth:`set_world_physics`, :meth:`reset` and :meth:`step` of chosen worlds.
+    """
+
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        n_worlds: int,
+        physics: PhysicsParams | None = None,
+        vehicle_spec: VehicleSpec | None = None,
+        device: str | None = None,
+    ) -> None:
+        if n_worlds < 1:
+            raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
+        for name in vehicles:
+            validate_vehicle_name(name)
+        self._wp, self._mjw = _import_warp()
+        self.device = device or default_device()
+        self.vehicles = tuple(vehicles)
+        self.n_worlds = n_worlds
+        self.physics = physics or PhysicsParams()
+        self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
+        self.index = VehicleIndex.from_model(self.model, self.vehicles)
+        self._dt = self.model.opt.timestep
+        self._settle_steps = round(SETTLE_S / self._dt)
+        latency_steps = round(self.physics.actuation_latency_s / self._dt)
+        self._queues = [ActuationQueue(self._dt, latency_steps) for _ in range(n_worlds)]
+        self._wheel_commands = WheelCommands(self.vehicle_spec)
+        nominal = command_scale([self.physics] * len(self.vehicles))
+        self._scale = (
+            None if nominal is None else np.broadcast_to(nominal, (n_worlds, *nominal.shape)).copy()
+        )
+        self._diverged = np.zeros(n_worlds, dtype=bool)
+        self._reasons = [""] * n_worlds
+        # What a diverged world reads until its reset: its last state before the failure.
+        self._frozen_qpos = np.zeros((n_worlds, self.model.nq))
+        self._frozen_qvel = np.zeros((n_worlds, self.model.nv))
+        # Per-world vehicle physics, kept on the host in float64 and uploaded at the next reset.
+        self._fields = {
+            name: np.repeat(getattr(self.model, name)[None], n_worlds, axis=0)
+            for name in VEHICLE_PHYSICS_FIELDS
+        }
+        self._physics_dirty = False
+        with self._wp.ScopedDevice(self.device):
+            batched = VEHICLE_PHYSICS_FIELDS + _DERIVED_FIELDS
+            self.warp_model = self._mjw.put_model(
+                self.model, batch_sizes={name: n_worlds for name in batched}
+            )
+            self.warp_model.opt.warn_overflow = 0  # overflows are read per world, not printed
+            nconmax, njmax = self._capacity()
+            self.warp_data = self._mjw.make_data(
+                self.model, nworld=n_worlds, nconmax=nconmax, njmax=njmax
+            )
+            # One physics step of every world as a captured graph (a CUDA graph, or Warp's C++
+            # replay on the CPU): launching MuJoCo Warp's ~100 kernels from Python took 8x as long
+            # on the CPU. Capturing records the launches without running them.
+            self._wp.capture_begin()
+            try:
+                self._mjw.step(self.warp_model, self.warp_data)
+            finally:
+                self._step_graph = self._wp.capture_end()
+        self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
+        self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
+        # Overflows that lose contacts or constraints; running out of solver iterations does not.
+        overflow = self._mjw._src.types.OverflowType
+        self._failing_overflow = int(overflow.ALL & ~(overflow.ITERATIONS | overflow.LS_ITERATIONS))
+        self._overflow_names = {
+            int(flag): flag.name for flag in overflow if flag.name not in ("NONE", "ALL")
+        }
+
+    def _capacity(self) -> tuple[int, int]:
+        """(contacts, constraint rows) per world: every geom pair that may touch, at full condim."""
+        pairs = self.model.ngeom * (self.model.ngeom - 1) // 2
+        contacts = min(pairs, 16 * len(self.vehicles) + 16)
+        return contacts, contacts * int(self.model.geom_condim.max()) + 8 * self.model.nv
+
+    # -- what the batched backend offers ------------------------------------------------------
+    @property
+    def substep_s(self) -> float:
+        """Physics timestep."""
+        return self._dt
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """(W,) each world's clock, s since its last reset."""
+        return np.array([queue.clock_s for queue in self._queues])
+
+    @property
+    def latency_steps(self) -> np.ndarray:
+        """(W,) each world's actuation latency in physics steps."""
+        return np.array([queue.latency_steps for queue in self._queues])
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """(W,) bool: the worlds whose simulation failed since their last reset (a copy)."""
+        return self._diverged.copy()
+
+    def divergence_reasons(self) -> dict[int, str]:
+        """Why each diverged world failed: world -> what was found, and when."""
+        return {int(w): self._reasons[w] for w in np.flatnonzero(self._diverged)}
+
+    def substeps_for(self, duration_s: float) -> np.ndarray:
+        """(W,) physics steps that advance each world's clock by ``duration_s``."""
+        return np.array([queue.substeps_for(duration_s) for queue in self._queues])
+
+    def set_world_physics(
+        self, world: int, physics_per_vehicle: Sequence[PhysicsParams], actuation_latency_s: float
+    ) -> None:
+        """World ``world``'s per-vehicle physics and latency; takes effect at its next reset."""
+        if not 0 <= world < self.n_worlds:
+            raise ValueError(f"world must be in [0, {self.n_worlds}), got {world}")
+        if not (np.isfinite(actuation_latency_s) and actuation_latency_s >= 0):
+            raise ValueError(f"latency must be a finite number >= 0 s, got {actuation_latency_s}")
+        row = {name: values[world] for name, values in self._fields.items()}
+        _write_vehicle_physics(
+            self.model,
+            row,
+            self.vehicles,
+            physics_per_vehicle,
+            self.vehicle_spec,
+            (self.model.body_mass, self.model.body_inertia),
+        )
+        self._physics_dirty = True
+        self._queues[world].latency_steps = round(actuation_latency_s / self._dt)
+        scale = command_scale(physics_per_vehicle)
+        if scale is not None or self._scale is not None:
+            if self._scale is None:
+                self._scale = np.ones((self.n_worlds, len(self.vehicles), 2))
+            self._scale[world] = 1.0 if scale is None else scale
+
+    def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
+        """Place the vehicles of each of ``worlds`` at rest at its (m, 3) row of ``poses`` (k, m, 3):
+        MuJoCo's defaults, the poses, 0.2 s of settling with the wheels held, clock and latency
+        queue at 0 (``BatchedMujocoBackend.reset``). The other worlds are untouched."""
+        ids = world_indices(worlds, self.n_worlds)
+        poses = np.asarray(poses, dtype=float)
+        if poses.shape[:1] != ids.shape:
+            raise ValueError(f"poses must have one (m, 3) row per world, got {poses.shape}")
+        if not ids.size:
+            return
+        poses = np.stack([check_poses(p, len(self.vehicles)) for p in poses])
+        if self._physics_dirty:
+            self._upload_physics()
+        mask = np.zeros(self.n_worlds, dtype=bool)
+        mask[ids] = True
+        with self._wp.ScopedDevice(self.device):
+            self._mjw.reset_data(
+                self.warp_model, self.warp_data, reset=self._wp.array(mask, dtype=bool)
+            )
+        qpos = self.warp_data.qpos.numpy()
+        for world, world_poses in zip(ids, poses, strict=True):
+            self.index.set_poses_qpos(qpos[world], world_poses)
+        self.warp_data.qpos.assign(qpos)
+        self._diverged[ids] = False
+        for world in ids:
+            self._reasons[world] = ""
+            self._queues[world].clear()
+        self._advance(ids, [(np.zeros((len(ids), self.model.nu)), self._settle_steps)], "settling")
+        time = self.warp_data.time.numpy()
+        time[ids] = 0.0
+        self.warp_data.time.assign(time)
+
+    def _upload_physics(self) -> None:
+        """Copy the host's per-world physics to the device and derive the constants from it."""
+        for name, values in self._fields.items():
+            getattr(self.warp_model, name).assign(values)
+        with self._wp.ScopedDevice(self.device):
+            self._mjw.set_const(self.warp_model, self.warp_data)
+        self._physics_dirty = False
+
+    def step(
+        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
+    ) -> None:
+        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged
+        (or in those of ``worlds``); the commands of the other worlds are ignored."""
+        commands = np.asarray(commands, dtype=float)
+        m = len(self.vehicles)
+        if commands.shape != (self.n_worlds, m, 2):
+            raise ValueError(
+                f"commands must have shape ({self.n_worlds}, {m}, 2), got {commands.shape}"
+            )
+        chosen = (
+            np.arange(self.n_worlds) if worlds is None else world_indices(worlds, self.n_worlds)
+        )
+        live = np.unique(chosen[~self._diverged[chosen]])
+        bad = ~np.isfinite(commands[live])
+        if bad.any():
+            k, row, col = np.argwhere(bad)[0]
+            raise ValueError(
+                f"command for world {live[k]}, vehicle {row} ({'v' if col == 0 else 'w'}) is "
+                f"{commands[live[k], row, col]}"
+            )
+        if not (np.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        wheel = self._wheel_commands(
+            commands[live], None if self._scale is None else self._scale[live]
+        )
+        ctrl = self.warp_data.ctrl.numpy()
+        actuators = self.index.actuator_ids
+        # Each world's substeps as (wheel targets from then on, steps); worlds with the same
+        # schedule length step together.
+        by_steps: dict[int, list[tuple[int, list[tuple[np.ndarray, int]]]]] = {}
+        waiting = []  # worlds given no physics step: their targets wait in ctrl
+        for world, target in zip(live.tolist(), wheel, strict=True):
+            current = ctrl[world].copy()
+            schedule = []
+            for wheel_ctrl, steps in self._queues[world].advance(target, duration_s):
+                if wheel_ctrl is not None:
+                    current = current.copy()
+                    current[actuators] = wheel_ctrl
+                schedule.append((current, steps))
+            ctrl[world] = current
+            total = sum(steps for _, steps in schedule)
+            if total:
+                by_steps.setdefault(total, []).append((world, schedule))
+            else:
+                waiting.append(world)
+        for members in by_steps.values():
+            ids = np.array([world for world, _ in members])
+            self._advance(ids, _merge_schedules([s for _, s in members]), "step")
+        if waiting:
+            held = self.warp_data.ctrl.numpy()
+            held[waiting] = ctrl[waiting]
+            self.warp_data.ctrl.assign(held)
+
+    def _advance(self, ids: np.ndarray, schedule: list[tuple[np.ndarray, int]], when: str) -> None:
+        """Step worlds ``ids`` through ``schedule``: (ctrl rows (len(ids), nu), substeps) in order;
+        every other world gets its state back; flag the stepped worlds that failed."""
+        data = self.warp_data
+        others = np.setdiff1d(np.arange(self.n_worlds), ids)
+        saved = {name: getattr(data, name).numpy()[others].copy() for name in _STATE_FIELDS}
+        before = (data.qpos.numpy()[ids].copy(), data.qvel.numpy()[ids].copy())
+        data.overflow.zero_()
+        with self._wp.ScopedDevice(self.device):
+            for rows, steps in schedule:
+                ctrl = data.ctrl.numpy()
+                ctrl[ids] = rows
+                data.ctrl.assign(ctrl)
+                for _ in range(steps):
+                    self._wp.capture_launch(self._step_graph)
+        for name, values in saved.items():
+            if others.size:
+                field = getattr(data, name).numpy()
+                field[others] = values
+                getattr(data, name).assign(field)
+        self._flag_failures(ids, before, when)
+
+    def _flag_failures(
+        self, ids: np.ndarray, before: tuple[np.ndarray, np.ndarray], when: str
+    ) -> None:
+        qpos, qvel = self.warp_data.qpos.numpy()[ids], self.warp_data.qvel.numpy()[ids]
+        overflow = self.warp_data.overflow.numpy()[ids] & self._failing_overflow
+        finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
+        failed = np.flatnonzero(~finite | (overflow != 0))
+        if not failed.size:
+            return
+        for k in failed.tolist():
+            world = int(ids[k])
+            moment = f"{when} ending at t = {self._queues[world].clock_s:.3f} s"
+            if overflow[k]:
+                names = [n for flag, n in self._overflow_names.items() if overflow[k] & flag]
+                self._reasons[world] = f"MuJoCo Warp overflow during {moment}: {', '.join(names)}"
+            else:
+                self._reasons[world] = f"non-finite qpos or qvel after {moment}"
+            self._diverged[world] = True
+            self._frozen_qpos[world], self._frozen_qvel[world] = before[0][k], before[1][k]
+        # The failed worlds restart from the defaults inside (so that they feed no NaN to the
+        # shared contact buffers) while they read their frozen state until their reset.
+        mask = np.zeros(self.n_worlds, dtype=bool)
+        mask[ids[failed]] = True
+        with self._wp.ScopedDevice(self.device):
+            self._mjw.reset_data(
+                self.warp_model, self.warp_data, reset=self._wp.array(mask, dtype=bool)
+            )
+
+    def _state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(W, nq) qpos and (W, nv) qvel in float64, diverged worlds at their frozen state."""
+        qpos = self.warp_data.qpos.numpy().astype(float)
+        qvel = self.warp_data.qvel.numpy().astype(float)
+        frozen = self._diverged
+        qpos[frozen], qvel[frozen] = self._frozen_qpos[frozen], self._frozen_qvel[frozen]
+        return qpos, qvel
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """(W, m, 3) [x, y, yaw] and (W, m, 2) [forward speed, yaw rate] of every world."""
+        qpos, qvel = self._state()
+        return read_poses_and_velocities(qpos[:, self._free_qpos], qvel[:, self._free_qvel])
+
+    def poses(self) -> np.ndarray:
+        """(W, m, 3) [x, y, yaw]."""
+        return self.poses_and_velocities()[0]
+
+    def body_velocities(self) -> np.ndarray:
+        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
+        return self.poses_and_velocities()[1]
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        """(W, m, 2) left/right wheel angular speed times wheel radius, m/s."""
+        return self._state()[1][:, self.index.wheel_qvel_adr] * self.vehicle_spec.wheel_radius_m
+
+    def set_planar_velocities(
+        self, worlds: Sequence[int] | np.ndarray, velocities: np.ndarray
+    ) -> None:
+        """As ``BatchedMujocoBackend.set_planar_velocities``: (forward speed, yaw rate) per
+        vehicle of ``worlds`` (k, m, 2), wheels rolling without slip."""
+        ids = world_indices(worlds, self.n_worlds)
+        velocities = np.asarray(velocities, dtype=float)
+        m = len(self.vehicles)
+        if velocities.shape != (len(ids), m, 2) or not np.isfinite(velocities).all():
+            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2)")
+        yaw = self.poses()[ids, :, 2]
+        qvel = self.warp_data.qvel.numpy()
+        wheels = body_to_wheel_speeds(velocities, self.vehicle_spec)
+        for k, world in enumerate(ids.tolist()):
+            free = np.zeros((m, 6))
+            free[:, 0] = velocities[k, :, 0] * np.cos(yaw[k])
+            free[:, 1] = velocities[k, :, 0] * np.sin(yaw[k])
+            free[:, 5] = velocities[k, :, 1]
+            qvel[world, self._free_qvel] = free
+            qvel[world, self.index.wheel_qvel_adr] = wheels[k]
+        self.warp_data.qvel.assign(qvel)
+
+
+def _merge_schedules(
+    schedules: list[list[tuple[np.ndarray, int]]],
+) -> list[tuple[np.ndarray, int]]:
+    """One schedule of (ctrl rows (k, nu), steps) for k worlds of the same total substeps, split
+    wherever any world's targets change."""
+    bounds = sorted({0, *(b for s in schedules for b in np.cumsum([n for _, n in s]).tolist())})
+    merged = []
+    for start, end in itertools.pairwise(bounds):
+        rows = []
+        for schedule in schedules:
+            edge = 0
+            for ctrl, steps in schedule:
+                if edge <= start < edge + steps:
+                    rows.append(ctrl)
+                    break
+                edge += steps
+        merged.append((np.stack(rows), end - start))
+    return merged
+
+
+class WarpSingleBackend:
+    """One world of :class:`WarpMujocoBackend` behind the single-backend interface
+    (``siege_mj.sim.backends.Backend``): the single env of ``backend = "mujoco_warp"``.
+
+    A failed simulation raises ``PhysicsDivergenceError``, as ``MujocoBackend`` does.
+    """
+
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        physics: PhysicsParams | None = None,
+        vehicle_spec: VehicleSpec | None = None,
+        device: str | None = None,
+    ) -> None:
+        self.worlds = WarpMujocoBackend(vehicles, 1, physics, vehicle_spec, device)
+        self.vehicles = self.worlds.vehicles
+        self.vehicle_spec = self.worlds.vehicle_spec
+        self.physics = self.worlds.physics
+
+    @property
+    def time_s(self) -> float:
+        return float(self.worlds.time_s[0])
+
+    @property
+    def substep_s(self) -> float:
+        return self.worlds.substep_s
+
+    def set_vehicle_physics(
+        self, physics: Sequence[PhysicsParams], actuation_latency_s: float
+    ) -> None:
+        """Per-vehicle physics and the latency; take effect at the next reset."""
+        self.worlds.set_world_physics(0, physics, actuation_latency_s)
+
+    def reset(self, poses: np.ndarray) -> None:
+        self.worlds.reset([0], np.asarray(poses, dtype=float)[None])
+        self._raise_if_diverged()
+
+    def step(self, commands: np.ndarray, duration_s: float) -> None:
+        self.worlds.step(np.asarray(commands, dtype=float)[None], duration_s)
+        self._raise_if_diverged()
+
+    def _raise_if_diverged(self) -> None:
+        if self.worlds.diverged[0]:
+            raise PhysicsDivergenceError(self.worlds.divergence_reasons()[0])
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        poses, velocities = self.worlds.poses_and_velocities()
+        return poses[0], velocities[0]
+
+    def poses(self) -> np.ndarray:
+        return self.poses_and_velocities()[0]
+
+    def body_velocities(self) -> np.ndarray:
+        return self.poses_and_velocities()[1]
+
+    def wheel_rim_speeds(self) -> np.ndarray:
+        return self.worlds.wheel_rim_speeds()[0]
+
+
+def warm_up(device: str | None = None) -> None:
+    """Compile MuJoCo Warp's kernels for the scenes used most (one vehicle; three pursuers and the
+    target) into Warp's on-disk kernel cache, so that the first run does not wait for them (minutes
+    on the CPU device). ``scripts/setup.sh`` calls it."""
+    from siege_mj.sim.scene import vehicle_names
+
+    for vehicles in (("pursuer0",), vehicle_names(3)):
+        sim = WarpMujocoBackend(vehicles, 2, device=device)
+        row = np.zeros((len(vehicles), 3))
+        row[:, 0] = np.arange(len(vehicles)) * 0.5
+        sim.reset([0, 1], np.stack([row, row]))
+        sim.step(np.zeros((2, len(vehicles), 2)), sim.substep_s)
