@@ -351,7 +351,9 @@ def session_processes(sid: int) -> list[str]:
 
 # One sac trial long enough to be stopped midway (checkpoints every 200 steps).
 ONE_TRIAL = TINY.read_text().replace("seeds = [0, 1]", "seeds = [0]").split("[[row]]")
-ONE_TRIAL = ("[[row]]".join(ONE_TRIAL[:2])).replace("total_steps = 300", "total_steps = 4000")
+# 1800 steps after its first checkpoint (4000 before: the resume trained them all again): more
+# than the trial trains in the seconds Ctrl-C takes to stop the sweep.
+ONE_TRIAL = ("[[row]]".join(ONE_TRIAL[:2])).replace("total_steps = 300", "total_steps = 2000")
 ONE_TRIAL = ONE_TRIAL.replace("checkpoint_every_steps = 100", "checkpoint_every_steps = 200")
 ONE_TRIAL = ONE_TRIAL.replace("eval_every_steps = 150", "eval_every_steps = 2000")
 
@@ -366,8 +368,8 @@ def test_ctrl_c_leaves_no_ray_process_and_a_folder_that_goes_on(tmp_path: Path, 
     ran) calls the trial unfinished, and the folder goes on: resumed with --resume, or started
     afresh where no trial began."""
     path = tmp_path / "one.toml"
-    steps = 300 if moment == "while Ray starts" else 4000  # a stop midway needs a longer trial
-    text = ONE_TRIAL.replace("total_steps = 4000", f"total_steps = {steps}")
+    steps = 300 if moment == "while Ray starts" else 2000  # a stop midway needs a longer trial
+    text = ONE_TRIAL.replace("total_steps = 2000", f"total_steps = {steps}")
     path.write_text(text.replace('config = "../', f'config = "{ROOT / "baselines"}/'))
     out = tmp_path / "out"
     env = {**os.environ, "RAY_DEDUP_LOGS": "0"}
