@@ -41,12 +41,12 @@ _NO_STAGE = mujoco.mjtStage.mjSTAGE_NONE.value
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
 
 
-class BatchedMujocoBackend:
-    """``n_worlds`` copies of the scene of ``vehicles``, each with its own state, physics and clock.
-
-    ``batch`` is the live ``mujoco.batch.Batch`` and ``model`` the model it copied; poses are
-    (W, m, 3) [x, y, yaw], commands and body velocities (W, m, 2).
-    """
+class SceneWorlds:
+    """What every batched MuJoCo backend keeps per world, whatever steps the physics: the scene of
+    ``vehicles`` compiled once (``model``, ``index``), each world's clock and latency queue, its
+    commanded-to-achieved gains and its divergence flag (:class:`BatchedMujocoBackend`,
+    ``siege_mj.sim.warp_backend.WarpMujocoBackend``). Poses are (W, m, 3) [x, y, yaw], commands
+    and body velocities (W, m, 2)."""
 
     def __init__(
         self,
@@ -54,14 +54,9 @@ class BatchedMujocoBackend:
         n_worlds: int,
         physics: PhysicsParams | None = None,
         vehicle_spec: VehicleSpec | None = None,
-        nthread: int | None = None,
     ) -> None:
         if n_worlds < 1:
             raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
-        if nthread is None:
-            nthread = default_threads()
-        if nthread < 1:
-            raise ValueError(f"nthread must be >= 1, got {nthread}")
         for name in vehicles:
             validate_vehicle_name(name)
         self.vehicles = tuple(vehicles)
@@ -70,9 +65,6 @@ class BatchedMujocoBackend:
         self.vehicle_spec = vehicle_spec or VehicleSpec()
         self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
         self.index = VehicleIndex.from_model(self.model, self.vehicles)
-        self.batch = mujoco.batch.Batch(self.model, n_worlds, nthread=nthread)
-        # Every world starts from MjData's defaults, as a fresh MujocoBackend's data does.
-        self.batch.reset(stage=_NO_STAGE)
         self._dt = self.model.opt.timestep
         self._settle_steps = round(SETTLE_S / self._dt)
         latency_steps = round(self.physics.actuation_latency_s / self._dt)
@@ -85,18 +77,8 @@ class BatchedMujocoBackend:
         )
         self._diverged = np.zeros(n_worlds, dtype=bool)
         self._reasons = [""] * n_worlds
-        # Live (W, ...) views of the state rows.
-        self._qpos = self.batch.bind("qpos")
-        self._qvel = self.batch.bind("qvel")
-        self._ctrl = self.batch.bind("ctrl")
-        self._time = self.batch.bind("time")
         self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
         self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
-
-    @property
-    def nthread(self) -> int:
-        """Threads of the batch (the caller's included)."""
-        return self.batch.nthread
 
     @property
     def substep_s(self) -> float:
@@ -119,28 +101,17 @@ class BatchedMujocoBackend:
         return self._diverged.copy()
 
     def divergence_reasons(self) -> dict[int, str]:
-        """Why each diverged world failed: world -> MuJoCo's warning or error, and when."""
+        """Why each diverged world failed: world -> the simulator's warning or error, and when."""
         return {int(w): self._reasons[w] for w in np.flatnonzero(self._diverged)}
 
     def substeps_for(self, duration_s: float) -> np.ndarray:
         """(W,) physics steps that advance each world's clock by ``duration_s``."""
         return np.array([queue.substeps_for(duration_s) for queue in self._queues])
 
-    def set_world_physics(
-        self,
-        world: int,
-        physics_per_vehicle: Sequence[PhysicsParams],
-        actuation_latency_s: float,
+    def _set_latency_and_scale(
+        self, world: int, physics_per_vehicle: Sequence[PhysicsParams], actuation_latency_s: float
     ) -> None:
-        """World ``world``'s per-vehicle physics and latency, as ``MujocoBackend.set_vehicle_physics``.
-
-        Written into that world's per-simulation model fields only; takes effect at its next reset.
-        """
-        if not (np.isfinite(actuation_latency_s) and actuation_latency_s >= 0):
-            raise ValueError(f"latency must be a finite number >= 0 s, got {actuation_latency_s}")
-        apply_world_vehicle_physics(
-            self.batch, world, self.vehicles, physics_per_vehicle, self.vehicle_spec
-        )
+        """World ``world``'s latency queue and commanded-to-achieved gains from its physics."""
         self._queues[world].latency_steps = round(actuation_latency_s / self._dt)
         scale = command_scale(physics_per_vehicle)
         if scale is not None or self._scale is not None:
@@ -148,13 +119,11 @@ class BatchedMujocoBackend:
                 self._scale = np.ones((self.n_worlds, len(self.vehicles), 2))
             self._scale[world] = 1.0 if scale is None else scale
 
-    def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
-        """Place the vehicles of each of ``worlds`` at rest at its (m, 3) row of ``poses`` (k, m, 3).
-
-        Per world exactly ``MujocoBackend.reset``: MuJoCo's defaults, the poses, 0.2 s of settling
-        with the wheels held, then the clock and latency queue start at 0. Clears the world's
-        divergence; the other worlds are untouched.
-        """
+    def _reset_ids(
+        self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The checked world ids of a reset, sorted, and their (k, m, 3) poses in that order,
+        with their divergence, clocks and latency queues cleared."""
         worlds = world_indices(worlds, self.n_worlds)
         poses = np.asarray(poses, dtype=float)
         if poses.shape[:1] != worlds.shape:
@@ -162,30 +131,19 @@ class BatchedMujocoBackend:
         poses = (
             np.stack([check_poses(p, len(self.vehicles)) for p in poses]) if len(poses) else poses
         )
-        # The batch takes sorted, unique ids.
         order = np.argsort(worlds, kind="stable")
         ids, poses = worlds[order], poses[order]
-        if not ids.size:
-            return
-        self.batch.reset(ids, stage=_NO_STAGE)
-        for world, world_poses in zip(ids, poses, strict=True):
-            self.index.set_poses_qpos(self._qpos[world], world_poses)
         self._diverged[ids] = False
         for world in ids:
             self._reasons[world] = ""
             self._queues[world].clear()
-        settled = self._step_worlds(ids, self._settle_steps, None, "settling after reset")
-        self._time[settled] = 0.0
+        return ids, poses
 
-    def step(
-        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
-    ) -> None:
-        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged
-        (or in those of ``worlds``, indices; the others keep their state and clock).
-
-        Per world exactly ``MujocoBackend.step``; the commands of diverged or unstepped worlds are
-        ignored (they may be anything, NaN included).
-        """
+    def _live_wheel_targets(
+        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The worlds a step moves (chosen and not diverged, sorted) and their (k, m, 2) wheel
+        targets; ValueError names a bad command (of a moved world only) or duration."""
         commands = np.asarray(commands, dtype=float)
         m = len(self.vehicles)
         if commands.shape != (self.n_worlds, m, 2):
@@ -205,6 +163,126 @@ class BatchedMujocoBackend:
             )
         if not (np.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
+        # One stacked matmul: numpy runs the (m, 2) @ (2, 2) product of each world as its own
+        # BLAS call, the single backend's call.
+        wheel = self._wheel_commands(
+            commands[live], None if self._scale is None else self._scale[live]
+        )
+        return live, wheel
+
+    def _planar_state(
+        self, ids: np.ndarray, velocities: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(k, m, 6) free-joint and (k, m, 2) wheel velocities that give each vehicle of worlds
+        ``ids`` its (forward speed, yaw rate[, sideways speed]) row of ``velocities``, the wheels
+        rolling without slip (``set_planar_velocities``)."""
+        velocities = np.asarray(velocities, dtype=float)
+        m = len(self.vehicles)
+        if (
+            velocities.shape not in ((len(ids), m, 2), (len(ids), m, 3))
+            or not np.isfinite(velocities).all()
+        ):
+            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2 or 3)")
+        yaw = self.poses()[ids, :, 2]
+        sideways = velocities[..., 2] if velocities.shape[-1] == 3 else 0.0
+        # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
+        free = np.zeros((len(ids), m, 6))
+        free[..., 0] = velocities[..., 0] * np.cos(yaw) - sideways * np.sin(yaw)
+        free[..., 1] = velocities[..., 0] * np.sin(yaw) + sideways * np.cos(yaw)
+        free[..., 5] = velocities[..., 1]
+        # No envelope clipping: these are states, not commands.
+        return free, body_to_wheel_speeds(velocities[..., :2], self.vehicle_spec)
+
+    def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """(W, m, 3) [x, y, yaw] and (W, m, 2) [forward speed, yaw rate] of every world."""
+        raise NotImplementedError
+
+    def poses(self) -> np.ndarray:
+        """(W, m, 3) [x, y, yaw]."""
+        return self.poses_and_velocities()[0]
+
+    def body_velocities(self) -> np.ndarray:
+        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
+        return self.poses_and_velocities()[1]
+
+
+class BatchedMujocoBackend(SceneWorlds):
+    """``n_worlds`` copies of the scene of ``vehicles``, each with its own state, physics and clock.
+
+    ``batch`` is the live ``mujoco.batch.Batch`` and ``model`` the model it copied; poses are
+    (W, m, 3) [x, y, yaw], commands and body velocities (W, m, 2).
+    """
+
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        n_worlds: int,
+        physics: PhysicsParams | None = None,
+        vehicle_spec: VehicleSpec | None = None,
+        nthread: int | None = None,
+    ) -> None:
+        if nthread is None:
+            nthread = default_threads()
+        if nthread < 1:
+            raise ValueError(f"nthread must be >= 1, got {nthread}")
+        super().__init__(vehicles, n_worlds, physics, vehicle_spec)
+        self.batch = mujoco.batch.Batch(self.model, n_worlds, nthread=nthread)
+        # Every world starts from MjData's defaults, as a fresh MujocoBackend's data does.
+        self.batch.reset(stage=_NO_STAGE)
+        # Live (W, ...) views of the state rows.
+        self._qpos = self.batch.bind("qpos")
+        self._qvel = self.batch.bind("qvel")
+        self._ctrl = self.batch.bind("ctrl")
+        self._time = self.batch.bind("time")
+
+    @property
+    def nthread(self) -> int:
+        """Threads of the batch (the caller's included)."""
+        return self.batch.nthread
+
+    def set_world_physics(
+        self,
+        world: int,
+        physics_per_vehicle: Sequence[PhysicsParams],
+        actuation_latency_s: float,
+    ) -> None:
+        """World ``world``'s per-vehicle physics and latency, as ``MujocoBackend.set_vehicle_physics``.
+
+        Written into that world's per-simulation model fields only; takes effect at its next reset.
+        """
+        if not (np.isfinite(actuation_latency_s) and actuation_latency_s >= 0):
+            raise ValueError(f"latency must be a finite number >= 0 s, got {actuation_latency_s}")
+        apply_world_vehicle_physics(
+            self.batch, world, self.vehicles, physics_per_vehicle, self.vehicle_spec
+        )
+        self._set_latency_and_scale(world, physics_per_vehicle, actuation_latency_s)
+
+    def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
+        """Place the vehicles of each of ``worlds`` at rest at its (m, 3) row of ``poses`` (k, m, 3).
+
+        Per world exactly ``MujocoBackend.reset``: MuJoCo's defaults, the poses, 0.2 s of settling
+        with the wheels held, then the clock and latency queue start at 0. Clears the world's
+        divergence; the other worlds are untouched.
+        """
+        ids, poses = self._reset_ids(worlds, poses)  # the batch takes sorted, unique ids
+        if not ids.size:
+            return
+        self.batch.reset(ids, stage=_NO_STAGE)
+        for world, world_poses in zip(ids, poses, strict=True):
+            self.index.set_poses_qpos(self._qpos[world], world_poses)
+        settled = self._step_worlds(ids, self._settle_steps, None, "settling after reset")
+        self._time[settled] = 0.0
+
+    def step(
+        self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
+    ) -> None:
+        """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged
+        (or in those of ``worlds``, indices; the others keep their state and clock).
+
+        Per world exactly ``MujocoBackend.step``; the commands of diverged or unstepped worlds are
+        ignored (they may be anything, NaN included).
+        """
+        live, wheel = self._live_wheel_targets(commands, duration_s, worlds)
         # Worlds without latency hold one target over the step: write it into ctrl and step them
         # with those of the same substep count, as MujocoBackend does. The others get each
         # substep's targets from their latency queue, and the worlds with the same number of
@@ -212,11 +290,6 @@ class BatchedMujocoBackend:
         held: dict[int, list[int]] = {}
         by_steps: dict[int, list[tuple[int, np.ndarray]]] = {}
         actuators = self.index.actuator_ids
-        # One stacked matmul: numpy runs the (m, 2) @ (2, 2) product of each world as its own
-        # BLAS call, the single backend's call.
-        wheel = self._wheel_commands(
-            commands[live], None if self._scale is None else self._scale[live]
-        )
         for world, ctrl in zip(live.tolist(), wheel, strict=True):
             queue = self._queues[world]
             if queue.latency_steps == 0:
@@ -256,22 +329,7 @@ class BatchedMujocoBackend:
         :meth:`reset`, which leaves the vehicles at rest on the settled contacts.
         """
         ids = world_indices(worlds, self.n_worlds)
-        velocities = np.asarray(velocities, dtype=float)
-        m = len(self.vehicles)
-        if (
-            velocities.shape not in ((len(ids), m, 2), (len(ids), m, 3))
-            or not np.isfinite(velocities).all()
-        ):
-            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2 or 3)")
-        yaw = self.poses()[ids, :, 2]
-        sideways = velocities[..., 2] if velocities.shape[-1] == 3 else 0.0
-        # Free-joint linear velocity is in the world frame, angular velocity in the body frame.
-        free = np.zeros((len(ids), m, 6))
-        free[..., 0] = velocities[..., 0] * np.cos(yaw) - sideways * np.sin(yaw)
-        free[..., 1] = velocities[..., 0] * np.sin(yaw) + sideways * np.cos(yaw)
-        free[..., 5] = velocities[..., 1]
-        # No envelope clipping: these are states, not commands.
-        wheels = body_to_wheel_speeds(velocities[..., :2], self.vehicle_spec)
+        free, wheels = self._planar_state(ids, velocities)
         for k, world in enumerate(ids.tolist()):
             self._qvel[world, self._free_qvel] = free[k]
             self._qvel[world, self.index.wheel_qvel_adr] = wheels[k]
@@ -357,14 +415,6 @@ class BatchedMujocoBackend:
         return read_poses_and_velocities(
             self._qpos[:, self._free_qpos], self._qvel[:, self._free_qvel]
         )
-
-    def poses(self) -> np.ndarray:
-        """(W, m, 3) [x, y, yaw]."""
-        return self.poses_and_velocities()[0]
-
-    def body_velocities(self) -> np.ndarray:
-        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
-        return self.poses_and_velocities()[1]
 
     def wheel_rim_speeds(self) -> np.ndarray:
         """(W, m, 2) left/right wheel angular speed times wheel radius, m/s."""

@@ -24,23 +24,11 @@ from typing import Any
 import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
-from siege_mj.sim.backends import (
-    SETTLE_S,
-    ActuationQueue,
-    WheelCommands,
-    command_scale,
-    read_poses_and_velocities,
-)
-from siege_mj.sim.drive import body_to_wheel_speeds
+from siege_mj.sim.backends import read_poses_and_velocities
+from siege_mj.sim.batched import SceneWorlds
 from siege_mj.sim.errors import MissingExtraError, PhysicsDivergenceError
-from siege_mj.sim.inputs import check_poses, world_indices
-from siege_mj.sim.scene import (
-    VEHICLE_PHYSICS_FIELDS,
-    VehicleIndex,
-    _write_vehicle_physics,
-    build_model,
-    validate_vehicle_name,
-)
+from siege_mj.sim.inputs import world_indices
+from siege_mj.sim.scene import VEHICLE_PHYSICS_FIELDS, _write_vehicle_physics
 
 WARP_EXTRA_HINT = "the mujoco_warp backend needs the [warp] extra: pip install 'siege-mj[warp]'"
 # The Data fields a step reads besides what it recomputes (the state of mjSTATE_INTEGRATION).
@@ -73,7 +61,7 @@ def default_device() -> str:
     return "cuda" if warp.get_cuda_device_count() > 0 else "cpu"
 
 
-class WarpMujocoBackend:
+class WarpMujocoBackend(SceneWorlds):
     """``n_worlds`` copies of the scene of ``vehicles`` on MuJoCo Warp, on ``device``.
 
     The interface of :class:`~siege_mj.sim.batched.BatchedMujocoBackend`: poses (W, m, 3)
@@ -89,29 +77,9 @@ class WarpMujocoBackend:
         vehicle_spec: VehicleSpec | None = None,
         device: str | None = None,
     ) -> None:
-        if n_worlds < 1:
-            raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
-        for name in vehicles:
-            validate_vehicle_name(name)
         self._wp, self._mjw = _import_warp()
         self.device = device or default_device()
-        self.vehicles = tuple(vehicles)
-        self.n_worlds = n_worlds
-        self.physics = physics or PhysicsParams()
-        self.vehicle_spec = vehicle_spec or VehicleSpec()
-        self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
-        self.index = VehicleIndex.from_model(self.model, self.vehicles)
-        self._dt = self.model.opt.timestep
-        self._settle_steps = round(SETTLE_S / self._dt)
-        latency_steps = round(self.physics.actuation_latency_s / self._dt)
-        self._queues = [ActuationQueue(self._dt, latency_steps) for _ in range(n_worlds)]
-        self._wheel_commands = WheelCommands(self.vehicle_spec)
-        nominal = command_scale([self.physics] * len(self.vehicles))
-        self._scale = (
-            None if nominal is None else np.broadcast_to(nominal, (n_worlds, *nominal.shape)).copy()
-        )
-        self._diverged = np.zeros(n_worlds, dtype=bool)
-        self._reasons = [""] * n_worlds
+        super().__init__(vehicles, n_worlds, physics, vehicle_spec)
         # What a diverged world reads until its reset: its last state before the failure.
         self._frozen_qpos = np.zeros((n_worlds, self.model.nq))
         self._frozen_qvel = np.zeros((n_worlds, self.model.nv))
@@ -139,8 +107,6 @@ class WarpMujocoBackend:
                 self._mjw.step(self.warp_model, self.warp_data)
             finally:
                 self._step_graph = self._wp.capture_end()
-        self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
-        self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
         # Overflows that lose contacts or constraints; running out of solver iterations does not.
         overflow = self._mjw._src.types.OverflowType
         self._failing_overflow = int(overflow.ALL & ~(overflow.ITERATIONS | overflow.LS_ITERATIONS))
@@ -153,35 +119,6 @@ class WarpMujocoBackend:
         pairs = self.model.ngeom * (self.model.ngeom - 1) // 2
         contacts = min(pairs, 16 * len(self.vehicles) + 16)
         return contacts, contacts * int(self.model.geom_condim.max()) + 8 * self.model.nv
-
-    # -- what the batched backend offers ------------------------------------------------------
-    @property
-    def substep_s(self) -> float:
-        """Physics timestep."""
-        return self._dt
-
-    @property
-    def time_s(self) -> np.ndarray:
-        """(W,) each world's clock, s since its last reset."""
-        return np.array([queue.clock_s for queue in self._queues])
-
-    @property
-    def latency_steps(self) -> np.ndarray:
-        """(W,) each world's actuation latency in physics steps."""
-        return np.array([queue.latency_steps for queue in self._queues])
-
-    @property
-    def diverged(self) -> np.ndarray:
-        """(W,) bool: the worlds whose simulation failed since their last reset (a copy)."""
-        return self._diverged.copy()
-
-    def divergence_reasons(self) -> dict[int, str]:
-        """Why each diverged world failed: world -> what was found, and when."""
-        return {int(w): self._reasons[w] for w in np.flatnonzero(self._diverged)}
-
-    def substeps_for(self, duration_s: float) -> np.ndarray:
-        """(W,) physics steps that advance each world's clock by ``duration_s``."""
-        return np.array([queue.substeps_for(duration_s) for queue in self._queues])
 
     def set_world_physics(
         self, world: int, physics_per_vehicle: Sequence[PhysicsParams], actuation_latency_s: float
@@ -201,24 +138,15 @@ class WarpMujocoBackend:
             (self.model.body_mass, self.model.body_inertia),
         )
         self._physics_dirty = True
-        self._queues[world].latency_steps = round(actuation_latency_s / self._dt)
-        scale = command_scale(physics_per_vehicle)
-        if scale is not None or self._scale is not None:
-            if self._scale is None:
-                self._scale = np.ones((self.n_worlds, len(self.vehicles), 2))
-            self._scale[world] = 1.0 if scale is None else scale
+        self._set_latency_and_scale(world, physics_per_vehicle, actuation_latency_s)
 
     def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
         """Place the vehicles of each of ``worlds`` at rest at its (m, 3) row of ``poses`` (k, m, 3):
         MuJoCo's defaults, the poses, 0.2 s of settling with the wheels held, clock and latency
         queue at 0 (``BatchedMujocoBackend.reset``). The other worlds are untouched."""
-        ids = world_indices(worlds, self.n_worlds)
-        poses = np.asarray(poses, dtype=float)
-        if poses.shape[:1] != ids.shape:
-            raise ValueError(f"poses must have one (m, 3) row per world, got {poses.shape}")
+        ids, poses = self._reset_ids(worlds, poses)
         if not ids.size:
             return
-        poses = np.stack([check_poses(p, len(self.vehicles)) for p in poses])
         if self._physics_dirty:
             self._upload_physics()
         mask = np.zeros(self.n_worlds, dtype=bool)
@@ -231,10 +159,6 @@ class WarpMujocoBackend:
         for world, world_poses in zip(ids, poses, strict=True):
             self.index.set_poses_qpos(qpos[world], world_poses)
         self.warp_data.qpos.assign(qpos)
-        self._diverged[ids] = False
-        for world in ids:
-            self._reasons[world] = ""
-            self._queues[world].clear()
         self._advance(ids, [(np.zeros((len(ids), self.model.nu)), self._settle_steps)], "settling")
         time = self.warp_data.time.numpy()
         time[ids] = 0.0
@@ -253,28 +177,7 @@ class WarpMujocoBackend:
     ) -> None:
         """Hold (W, m, 2) [v, ω] commands for ``duration_s`` seconds in every world not diverged
         (or in those of ``worlds``); the commands of the other worlds are ignored."""
-        commands = np.asarray(commands, dtype=float)
-        m = len(self.vehicles)
-        if commands.shape != (self.n_worlds, m, 2):
-            raise ValueError(
-                f"commands must have shape ({self.n_worlds}, {m}, 2), got {commands.shape}"
-            )
-        chosen = (
-            np.arange(self.n_worlds) if worlds is None else world_indices(worlds, self.n_worlds)
-        )
-        live = np.unique(chosen[~self._diverged[chosen]])
-        bad = ~np.isfinite(commands[live])
-        if bad.any():
-            k, row, col = np.argwhere(bad)[0]
-            raise ValueError(
-                f"command for world {live[k]}, vehicle {row} ({'v' if col == 0 else 'w'}) is "
-                f"{commands[live[k], row, col]}"
-            )
-        if not (np.isfinite(duration_s) and duration_s >= 0):
-            raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
-        wheel = self._wheel_commands(
-            commands[live], None if self._scale is None else self._scale[live]
-        )
+        live, wheel = self._live_wheel_targets(commands, duration_s, worlds)
         ctrl = self.warp_data.ctrl.numpy()
         actuators = self.index.actuator_ids
         # Each world's substeps as (wheel targets from then on, steps); worlds with the same
@@ -366,14 +269,6 @@ class WarpMujocoBackend:
         qpos, qvel = self._state()
         return read_poses_and_velocities(qpos[:, self._free_qpos], qvel[:, self._free_qvel])
 
-    def poses(self) -> np.ndarray:
-        """(W, m, 3) [x, y, yaw]."""
-        return self.poses_and_velocities()[0]
-
-    def body_velocities(self) -> np.ndarray:
-        """(W, m, 2) [forward speed m/s, yaw rate rad/s]."""
-        return self.poses_and_velocities()[1]
-
     def wheel_rim_speeds(self) -> np.ndarray:
         """(W, m, 2) left/right wheel angular speed times wheel radius, m/s."""
         return self._state()[1][:, self.index.wheel_qvel_adr] * self.vehicle_spec.wheel_radius_m
@@ -381,22 +276,13 @@ class WarpMujocoBackend:
     def set_planar_velocities(
         self, worlds: Sequence[int] | np.ndarray, velocities: np.ndarray
     ) -> None:
-        """As ``BatchedMujocoBackend.set_planar_velocities``: (forward speed, yaw rate) per
-        vehicle of ``worlds`` (k, m, 2), wheels rolling without slip."""
+        """As ``BatchedMujocoBackend.set_planar_velocities``: each vehicle of ``worlds`` its
+        (forward speed, yaw rate[, sideways speed]) row of ``velocities``, wheels rolling."""
         ids = world_indices(worlds, self.n_worlds)
-        velocities = np.asarray(velocities, dtype=float)
-        m = len(self.vehicles)
-        if velocities.shape != (len(ids), m, 2) or not np.isfinite(velocities).all():
-            raise ValueError(f"velocities must be finite, of shape ({len(ids)}, {m}, 2)")
-        yaw = self.poses()[ids, :, 2]
+        free, wheels = self._planar_state(ids, velocities)
         qvel = self.warp_data.qvel.numpy()
-        wheels = body_to_wheel_speeds(velocities, self.vehicle_spec)
         for k, world in enumerate(ids.tolist()):
-            free = np.zeros((m, 6))
-            free[:, 0] = velocities[k, :, 0] * np.cos(yaw[k])
-            free[:, 1] = velocities[k, :, 0] * np.sin(yaw[k])
-            free[:, 5] = velocities[k, :, 1]
-            qvel[world, self._free_qvel] = free
+            qvel[world, self._free_qvel] = free[k]
             qvel[world, self.index.wheel_qvel_adr] = wheels[k]
         self.warp_data.qvel.assign(qvel)
 
