@@ -180,14 +180,22 @@ class WarpMujocoBackend(SceneWorlds):
         live, wheel = self._live_wheel_targets(commands, duration_s, worlds)
         ctrl = self.warp_data.ctrl.numpy()
         actuators = self.index.actuator_ids
-        # Each world's substeps as (wheel targets from then on, steps); worlds with the same
-        # schedule length step together.
+        # A world without latency holds one target over the step; the others get each substep's
+        # targets from their latency queue as (wheel targets from then on, steps). Worlds with the
+        # same number of substeps step together.
+        held: dict[int, list[int]] = {}
         by_steps: dict[int, list[tuple[int, list[tuple[np.ndarray, int]]]]] = {}
         waiting = []  # worlds given no physics step: their targets wait in ctrl
         for world, target in zip(live.tolist(), wheel, strict=True):
+            queue = self._queues[world]
+            if queue.latency_steps == 0:
+                ((_, steps),) = queue.advance(target, duration_s)
+                ctrl[world, actuators] = target
+                (held.setdefault(steps, []) if steps else waiting).append(world)
+                continue
             current = ctrl[world].copy()
             schedule = []
-            for wheel_ctrl, steps in self._queues[world].advance(target, duration_s):
+            for wheel_ctrl, steps in queue.advance(target, duration_s):
                 if wheel_ctrl is not None:
                     current = current.copy()
                     current[actuators] = wheel_ctrl
@@ -198,13 +206,16 @@ class WarpMujocoBackend(SceneWorlds):
                 by_steps.setdefault(total, []).append((world, schedule))
             else:
                 waiting.append(world)
+        for steps, members in held.items():
+            ids = np.array(members)
+            self._advance(ids, [(ctrl[ids], steps)], "step")
         for members in by_steps.values():
             ids = np.array([world for world, _ in members])
             self._advance(ids, _merge_schedules([s for _, s in members]), "step")
         if waiting:
-            held = self.warp_data.ctrl.numpy()
-            held[waiting] = ctrl[waiting]
-            self.warp_data.ctrl.assign(held)
+            kept = self.warp_data.ctrl.numpy()
+            kept[waiting] = ctrl[waiting]
+            self.warp_data.ctrl.assign(kept)
 
     def _advance(self, ids: np.ndarray, schedule: list[tuple[np.ndarray, int]], when: str) -> None:
         """Step worlds ``ids`` through ``schedule``: (ctrl rows (len(ids), nu), substeps) in order;
