@@ -63,16 +63,22 @@ def test_traditional_episodes_end_alike_on_both_backends(compiled_kernels):
 
 
 @needs_warp
-def test_world_i_is_the_single_env_seeded_s_plus_i_bit_for_bit(compiled_kernels):
+@pytest.mark.parametrize("randomized", [False, True])
+def test_world_i_is_the_single_env_seeded_s_plus_i_bit_for_bit(compiled_kernels, randomized):
+    import dataclasses
+
+    from siege_mj.config import RandomizationConfig
     from siege_mj.envs.gym_env import SiegeEnv
     from siege_mj.envs.vector import SiegeVectorEnv
 
+    # Randomized: each world's own friction, mass, servo and latency draws (set_world_physics).
+    task = dataclasses.replace(SHORT, randomization=RandomizationConfig(enabled=randomized))
     actions = np.random.default_rng(3).uniform(-1, 1, (2, 2, 6)).astype(np.float32)
-    vec = SiegeVectorEnv(2, "mujoco_warp", task=SHORT)
+    vec = SiegeVectorEnv(2, "mujoco_warp", task=task)
     batched = [vec.reset(seed=40)[0]]
     batched += [vec.step(action)[0] for action in actions]
     for world in range(2):
-        single = SiegeEnv("mujoco_warp", task=SHORT)
+        single = SiegeEnv("mujoco_warp", task=task)
         rows = [single.reset(seed=40 + world)[0]]
         rows += [single.step(action[world])[0] for action in actions]
         for got, want in zip(batched, rows, strict=True):
