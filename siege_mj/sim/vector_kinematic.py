@@ -160,6 +160,13 @@ class VectorKinematicBackend(KinematicReadout):
         """(W,) seconds since each world's last reset."""
         return self._time_s.copy()
 
+    def read_into(self, poses: np.ndarray, velocities: np.ndarray, time_s: np.ndarray) -> None:
+        """What :meth:`poses_and_velocities` and :attr:`time_s` return, written into the caller's
+        (W, m, 3), (W, m, 2) and (W,) arrays instead of new copies."""
+        np.copyto(poses, self._poses)
+        np.copyto(velocities, self._velocities)
+        np.copyto(time_s, self._time_s)
+
     def reset(self, worlds: Sequence[int] | np.ndarray, poses: np.ndarray) -> None:
         """Place each of ``worlds`` (k indices)' vehicles at rest at its row of (k, m, 3) poses.
 

@@ -198,6 +198,7 @@ class SiegeWorlds:
         self.measured_poses = self.poses
         self.time_s = np.zeros(w)
         self._commands = np.zeros((w, n + 1, 2))
+        self._before = np.zeros((w, n, 3))  # the pursuers' poses before a step
         self._all = np.ones(w, dtype=bool)
         self._all_ids = np.arange(w)
 
@@ -349,28 +350,28 @@ class SiegeWorlds:
         cfg = self.config
         starts = np.empty((len(worlds), self.n + 1, 3))
         scenarios = self.scenarios.get_many(seeds)  # one compiled draw for the built-in starts
-        for k, (world, seed) in enumerate(zip(worlds.tolist(), seeds, strict=True)):
-            scenario = scenarios[k]
+        for world, seed, scenario in zip(worlds.tolist(), seeds, scenarios, strict=True):
             self.scenario[world], self.seeds[world] = scenario, seed
-            self.endpoints[world] = scenario.endpoint
-            starts[k, : self.n], starts[k, self.n] = scenario.pursuers, scenario.target
             self.episode_physics[world] = None
-            if cfg.randomization.enabled:
-                rng = episode_rng(seed)
-                draws, latency = sample_physics(
-                    cfg.randomization, cfg.physics, len(self.vehicles), rng
-                )
-                set_physics = getattr(self.backend, "set_world_physics", None)
-                if set_physics is not None:  # the kinematic twin has no physics to randomize
-                    set_physics(world, draws, latency)
-                self.episode_physics[world] = {
-                    "actuation_latency_s": latency,
-                    "vehicles": {
-                        name: dataclasses.asdict(p)
-                        for name, p in zip(self.vehicles, draws, strict=True)
-                    },
-                }
-                self._noise_rngs[world] = rng
+        if scenarios:  # the rows of every world at once: the same values, fewer numpy calls
+            self.endpoints[worlds] = np.stack([s.endpoint for s in scenarios])
+            starts[:, : self.n] = np.stack([s.pursuers for s in scenarios])
+            starts[:, self.n] = np.stack([s.target for s in scenarios])
+        randomized = cfg.randomization.enabled
+        for world, seed in zip(worlds.tolist(), seeds, strict=True) if randomized else ():
+            rng = episode_rng(seed)
+            draws, latency = sample_physics(cfg.randomization, cfg.physics, len(self.vehicles), rng)
+            set_physics = getattr(self.backend, "set_world_physics", None)
+            if set_physics is not None:  # the kinematic twin has no physics to randomize
+                set_physics(world, draws, latency)
+            self.episode_physics[world] = {
+                "actuation_latency_s": latency,
+                "vehicles": {
+                    name: dataclasses.asdict(p)
+                    for name, p in zip(self.vehicles, draws, strict=True)
+                },
+            }
+            self._noise_rngs[world] = rng
         self.backend.reset(worlds, starts)
         self.steps[worlds] = 0
         self.streak[worlds] = 0
@@ -412,7 +413,8 @@ class SiegeWorlds:
         commands = self._commands
         commands[:, : self.n] = pursuer_commands
         commands[:, self.n] = self.target_commands
-        before = p[:, :-1].copy()
+        before = self._before
+        np.copyto(before, p[:, :-1])
         if active is None:
             self.backend.step(commands, self.config.control_dt_s)
         else:
@@ -447,9 +449,14 @@ class SiegeWorlds:
 
     def _read(self, worlds: np.ndarray | None) -> None:
         """Poses, velocities and clocks from the backend (all worlds); measure ``worlds``' poses."""
-        poses, velocities = self.backend.poses_and_velocities()
-        self.poses[:], self.velocities[:] = poses, velocities
-        self.time_s[:] = self.backend.time_s
+        read_into = getattr(self.backend, "read_into", None)
+        if read_into is not None:  # straight into these arrays, no copies in between
+            read_into(self.poses, self.velocities, self.time_s)
+            poses = self.poses
+        else:
+            poses, velocities = self.backend.poses_and_velocities()
+            self.poses[:], self.velocities[:] = poses, velocities
+            self.time_s[:] = self.backend.time_s
         if not self._noisy:
             return
         if self.measured_poses is self.poses:
