@@ -220,6 +220,10 @@ def test_perf_quick(tmp_path):
     )
     rows = {row["what"] for row in json.loads((tmp_path / "perf.json").read_text())["rows"]}
     assert {f"training {name}" for name in algorithms.names()} <= rows
+    from siege_mj.sim.warp_backend import warp_available
+
+    if warp_available():  # the [warp] extra: its part runs too
+        assert any(row.startswith("MuJoCo Warp") and "2 worlds" in row for row in rows)
 
 
 def test_bench_suite(tmp_path, monkeypatch, capsys):

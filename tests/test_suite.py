@@ -114,7 +114,10 @@ def test_eval_task_is_the_named_tasks_episodes(tmp_path, capsys):
         (["--task", "Nope"], "unknown task 'Nope' (known: Paper, Random3"),
         (["--task", "Random3", "--scenarios", "paper"], "leave out --scenarios"),
         (["--task", "Random3", "--params", "p.toml"], "leave out --params"),
-        (["--task", "LowFriction", "--backend", "kinematic"], "runs on the mujoco backend only"),
+        (
+            ["--task", "LowFriction", "--backend", "kinematic"],
+            "runs on the mujoco or mujoco_warp backend only",
+        ),
     ],
 )
 def test_task_option_errors_name_the_option(extra, message, capsys):
@@ -127,7 +130,7 @@ def test_adapters_take_a_task_name_and_refuse_what_is_not_one():
     assert gym.make("siege_mj/Siege-v1", task="Random5").unwrapped.config.n_pursuers == 5
     with pytest.raises(ConfigError, match="for the start layout: scenarios='paper'"):
         gym.make("siege_mj/Siege-v1", task="paper")
-    with pytest.raises(ConfigError, match="runs on the mujoco backend only"):
+    with pytest.raises(ConfigError, match="runs on the mujoco or mujoco_warp backend only"):
         gym.make("siege_mj/HeavyPayload-v1", backend="kinematic")
     with pytest.raises(TypeError, match="task options go in as keywords"):
         gym.make("siege_mj/Siege-v1", task=3)

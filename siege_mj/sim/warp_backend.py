@@ -115,7 +115,8 @@ class WarpMujocoBackend(SceneWorlds):
         }
 
     def _capacity(self) -> tuple[int, int]:
-        """(contacts, constraint rows) per world: every geom pair that may touch, at full condim."""
+        """(contacts, constraint rows) per world: 16 contacts a vehicle and 16 more (at most one a
+        geom pair), each at the largest condim, and room for the joints' rows."""
         pairs = self.model.ngeom * (self.model.ngeom - 1) // 2
         contacts = min(pairs, 16 * len(self.vehicles) + 16)
         return contacts, contacts * int(self.model.geom_condim.max()) + 8 * self.model.nv
