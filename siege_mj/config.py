@@ -97,7 +97,7 @@ def _type_name(annotation: Any) -> str:
     return annotation.__name__ if isinstance(annotation, type) else str(annotation)
 
 
-def check_choice(table: str, name: str, value: object, choices: tuple[str, ...]) -> None:
+def check_choice(table: str, name: str, value: object, choices: tuple[object, ...]) -> None:
     """Raise :class:`ConfigError` unless ``value`` is one of ``choices``."""
     if value not in choices:
         raise ConfigError(f"{table}.{name} must be one of {choices}, got {value!r}")
@@ -196,12 +196,24 @@ INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
 # Named physics profiles (issue 29): the PhysicsParams fields each one fixes. "reference" fixes
 # none: it is the physics of every shipped result. "fast" takes 10 substeps per 0.1 s control step
-# instead of 20 and skips the sensors; benchmarks/fast_profile.py measures what that keeps
-# (results/physics/fast_profile.txt).
+# instead of 20, skips the sensors, stops MuJoCo's Newton solver at a 1e-5 relative cost
+# improvement instead of 1e-8, and models no rolling friction (wheel contacts of condim 4, sliding
+# and torsional friction: 4 constraint rows each instead of 6); benchmarks/fast_profile.py
+# measures what that keeps (results/physics/fast_profile.txt) and benchmarks/physics_levers.py
+# what each setting costs (results/physics/physics_levers.txt).
 PHYSICS_PROFILES: dict[str, dict[str, Any]] = {
     "reference": {},
-    "fast": {"timestep_s": 0.01, "sensors": False},
+    "fast": {
+        "timestep_s": 0.01,
+        "sensors": False,
+        "solver_tolerance": 1e-5,
+        "wheel_condim": 4,
+        "wheel_rolling_friction": 0.0,
+    },
 }
+# MuJoCo's condim of the wheel-floor contacts: 6 = sliding, torsional and rolling friction (the
+# MJCF's), 4 = sliding and torsional, 3 = sliding only
+WHEEL_CONDIMS = (3, 4, 6)
 
 
 # Wide enough for every robot the benchmark models (calibrate.py's fit bounds lie inside), narrow
@@ -222,6 +234,7 @@ PHYSICS_BOUNDS = {
     "timestep_s": Bound(1e-4, 0.02, "the wheel servos and contacts need small steps", "s"),
     "impratio": Bound(1.0, 100.0, "MuJoCo's friction-to-normal impedance ratio"),
     "noslip_iterations": Bound(0, 1000, "MuJoCo's no-slip solver iterations"),
+    "solver_tolerance": Bound(0.0, 0.01, "MuJoCo's solver stopping rule; 0: no early stop"),
 }
 
 
@@ -236,6 +249,9 @@ class PhysicsParams:
     wheel_friction: float = 1.0  # sliding friction coefficient, wheel-ground
     wheel_torsional_friction_m: float = 0.001  # torsional (spin) friction length
     wheel_rolling_friction: float = 0.0003  # rolling friction length, m
+    # the wheel contacts' condim (WHEEL_CONDIMS): below 6 no rolling friction, below 4 no
+    # torsional friction either, and their fields must then be 0
+    wheel_condim: int = 6
     actuator_kv: float = 0.1  # wheel velocity-servo gain, N*m*s/rad
     wheel_torque_limit_nm: float = 0.1  # stall torque of an N20 6 V 1:100 gear motor
     vehicle_mass_kg: float = 0.5  # one vehicle, chassis + wheels
@@ -252,6 +268,9 @@ class PhysicsParams:
     # benchmarks/physics_checks.py by more than 0.4 points; raise it to stiffen friction.
     impratio: float = 1.0
     noslip_iterations: int = 0
+    # MuJoCo's option tolerance (its default): the constraint solver stops once an iteration improves
+    # the cost by less than this, relative
+    solver_tolerance: float = 1e-8
     # compute the MJCF's sensors each physics step; the task reads qpos and qvel, never them
     sensors: bool = True
     # a named set of the settings above (PHYSICS_PROFILES): "fast" trades fidelity for speed
@@ -270,6 +289,13 @@ class PhysicsParams:
         check_fields(self, "physics", PHYSICS_BOUNDS)
         check_choice("physics", "integrator", self.integrator, INTEGRATORS)
         check_choice("physics", "cone", self.cone, CONES)
+        check_choice("physics", "wheel_condim", self.wheel_condim, WHEEL_CONDIMS)
+        for condim, name in ((6, "wheel_rolling_friction"), (4, "wheel_torsional_friction_m")):
+            if self.wheel_condim < condim and getattr(self, name) != 0:
+                raise ConfigError(
+                    f"physics.{name} = {getattr(self, name)!r}: wheel_condim {self.wheel_condim} "
+                    f"models no such friction; set it to 0, or wheel_condim to {condim}"
+                )
         # That the mass exceeds the wheels' is checked where the vehicle is known too:
         # check_vehicle_mass (TaskConfig and the scene build call it).
 
@@ -703,6 +729,13 @@ class TaskConfig:
                 self.vehicle,
                 "randomization.vehicle_mass_kg",
             )
+            rolling = self.randomization.wheel_rolling_friction
+            if self.physics.wheel_condim < 6 and tuple(rolling) != (0.0, 0.0):
+                raise ConfigError(
+                    f"randomization.wheel_rolling_friction = {list(rolling)}: physics.wheel_condim "
+                    f"{self.physics.wheel_condim} (the fast profile's) models no rolling friction; "
+                    "set it to [0, 0], or use the reference profile"
+                )
         # Whole substeps: every control step then runs the same physics, and the kinematic twin's
         # step equals the MuJoCo one (a fractional remainder would alternate between step counts).
         substeps = self.control_dt_s / self.physics.timestep_s

@@ -166,6 +166,7 @@ def apply_physics(
     spec.option.cone = _CONE[physics.cone]
     spec.option.impratio = physics.impratio
     spec.option.noslip_iterations = physics.noslip_iterations
+    spec.option.tolerance = physics.solver_tolerance
     if not physics.sensors:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     friction = [
@@ -176,6 +177,7 @@ def apply_physics(
     for name in vehicles:
         for geom in WHEEL_CONTACT_GEOMS:
             spec.geom(f"{name}/{geom}").friction = friction
+            spec.geom(f"{name}/{geom}").condim = physics.wheel_condim
         spec.geom(f"{name}/{CHASSIS_GEOM}").mass = physics.vehicle_mass_kg - vehicle.wheels_mass_kg
         for motor in MOTORS:
             actuator = spec.actuator(f"{name}/{motor}")
