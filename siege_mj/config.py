@@ -189,7 +189,7 @@ class VehicleSpec:
         return 2 * self.wheel_mass_kg
 
 
-# The simulators behind siege_mj.sim.backends.make_backend: contact physics and eq. (1).
+# The simulators behind siege_mj.sim.factory.make_backend: contact physics and eq. (1).
 # mujoco_warp: MuJoCo Warp (the [warp] extra), the same MJCF on NVIDIA GPUs or Warp's CPU device.
 BACKENDS = ("mujoco", "kinematic", "mujoco_warp")
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")

@@ -19,7 +19,7 @@ import mujoco
 import numba
 import numpy as np
 
-from siege_mj.config import BACKENDS, PhysicsParams, VehicleSpec
+from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim import drive
 from siege_mj.sim.errors import PhysicsDivergenceError  # re-exported: its home before
@@ -322,21 +322,3 @@ class MujocoBackend:
 
     def wheel_rim_speeds(self) -> np.ndarray:
         return self.data.qvel[self.index.wheel_qvel_adr] * self.vehicle_spec.wheel_radius_m
-
-
-def make_backend(
-    name: str,
-    vehicles: Sequence[str],
-    physics: PhysicsParams | None = None,
-    vehicle_spec: VehicleSpec | None = None,
-) -> Backend:
-    """Build the backend called ``name`` (``mujoco``, ``kinematic`` or ``mujoco_warp``)."""
-    if name == "mujoco":
-        return MujocoBackend(vehicles, physics, vehicle_spec)
-    if name == "kinematic":
-        return KinematicBackend(vehicles, vehicle_spec)
-    if name == "mujoco_warp":
-        from siege_mj.sim.warp_backend import WarpSingleBackend
-
-        return WarpSingleBackend(vehicles, physics, vehicle_spec)
-    raise ValueError(f"unknown backend {name!r}: expected one of {BACKENDS}")

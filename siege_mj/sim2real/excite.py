@@ -24,7 +24,7 @@ import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim.backends import make_backend
+from siege_mj.sim.factory import make_backend
 from siege_mj.sim2real.calibrate import CALIBRATABLE, MIN_ROWS_PER_VEHICLE
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 from siege_mj.sim2real.replay import replay_log

@@ -17,9 +17,10 @@ import numpy as np
 from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.cores import default_threads
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim.backends import Backend, make_backend
+from siege_mj.sim.backends import Backend
 from siege_mj.sim.batched import BatchedMujocoBackend
 from siege_mj.sim.errors import PhysicsDivergenceError
+from siege_mj.sim.factory import make_backend
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
 

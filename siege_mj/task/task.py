@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from siege_mj.config import TaskConfig
-from siege_mj.sim.backends import make_backend
+from siege_mj.sim.factory import make_backend
 from siege_mj.sim.scene import vehicle_names
 from siege_mj.task import rules
 from siege_mj.task.scenarios import Scenario
