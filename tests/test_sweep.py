@@ -351,9 +351,7 @@ def session_processes(sid: int) -> list[str]:
 
 # One sac trial long enough to be stopped midway (checkpoints every 200 steps).
 ONE_TRIAL = TINY.read_text().replace("seeds = [0, 1]", "seeds = [0]").split("[[row]]")
-# 1800 steps after its first checkpoint (4000 before: the resume trained them all again): more
-# than the trial trains in the seconds Ctrl-C takes to stop the sweep.
-ONE_TRIAL = ("[[row]]".join(ONE_TRIAL[:2])).replace("total_steps = 300", "total_steps = 2000")
+ONE_TRIAL = ("[[row]]".join(ONE_TRIAL[:2])).replace("total_steps = 300", "total_steps = 4000")
 ONE_TRIAL = ONE_TRIAL.replace("checkpoint_every_steps = 100", "checkpoint_every_steps = 200")
 ONE_TRIAL = ONE_TRIAL.replace("eval_every_steps = 150", "eval_every_steps = 2000")
 
@@ -368,8 +366,8 @@ def test_ctrl_c_leaves_no_ray_process_and_a_folder_that_goes_on(tmp_path: Path, 
     ran) calls the trial unfinished, and the folder goes on: resumed with --resume, or started
     afresh where no trial began."""
     path = tmp_path / "one.toml"
-    steps = 300 if moment == "while Ray starts" else 2000  # a stop midway needs a longer trial
-    text = ONE_TRIAL.replace("total_steps = 2000", f"total_steps = {steps}")
+    steps = 300 if moment == "while Ray starts" else 4000  # a stop midway needs a longer trial
+    text = ONE_TRIAL.replace("total_steps = 4000", f"total_steps = {steps}")
     path.write_text(text.replace('config = "../', f'config = "{ROOT / "baselines"}/'))
     out = tmp_path / "out"
     env = {**os.environ, "RAY_DEDUP_LOGS": "0"}
@@ -433,12 +431,13 @@ def test_a_ctrl_c_while_ray_starts_is_raised_when_it_has_started() -> None:
 
     said: list[str] = []
     finished = False
+    before = signal.getsignal(signal.SIGINT)  # not always Python's default under pytest-xdist
     with pytest.raises(KeyboardInterrupt), _ctrl_c_deferred(said.append):
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.05)  # the handler runs here: it must not raise
         finished = True
     assert finished and said == ["Ctrl-C while Ray started: stopping it"]
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is before  # restored
     with pytest.raises(KeyboardInterrupt), _ctrl_c_deferred(said.append):
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.05)
