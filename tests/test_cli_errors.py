@@ -107,6 +107,7 @@ def test_debug_shows_the_traceback(tmp_path):
         (["train", "sac", "--seed", "4294967296"], "--seed", "set_random_seed"),
         (["perf", "--repeats", "1000"], "--repeats", "timed windows"),
         (["perf", "--repeats", "0"], "--repeats", "timed windows"),
+        (["bench", "--runs", "x", "--reps", "50"], "--reps", "bootstrap resamples"),
     ],
 )
 def test_sizes_are_capped_with_their_reason(capsys, argv, flag, reason):
@@ -129,6 +130,13 @@ def test_train_seed_beyond_32_bits_leaves_no_run_folder(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["train", "sac", "--seed", "4294967296", "--out", str(out)])
     assert not out.exists()
+
+
+def test_bench_reps_needs_runs(capsys):
+    assert main(["bench", "--reps", "500"]) == 2
+    assert (
+        "--reps sets the resamples of --runs' intervals: it needs --runs" in capsys.readouterr().err
+    )
 
 
 def test_perf_only_empty_is_refused(capsys):

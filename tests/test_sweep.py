@@ -233,7 +233,7 @@ def test_tiny_sweep_resumes_after_sigkill_to_the_same_aggregate(tmp_path: Path) 
     assert set(starts(runs / midway[0])[1:]) & {"checkpoint", "trained", "result"}
 
     for folder in (whole, killed):  # the CLI's own entry point, in this process
-        assert main(["bench", "--runs", str(folder)]) == 0
+        assert main(["bench", "--runs", str(folder), "--reps", "500"]) == 0
     assert comparable(whole / "report") == comparable(killed / "report")
     aggregate = comparable(whole / "report")
     assert aggregate["unfinished"] == []

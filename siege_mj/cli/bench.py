@@ -10,11 +10,15 @@ from siege_mj.cli.args import (
     add_randomize,
     add_task_options,
     add_trust_checkpoint,
+    bounded_int,
     comma_list,
     episodes,
     seed,
     task_from_args,
 )
+
+# Below 100 resamples a 95 % interval rests on a handful of draws; above 100,000 a call takes minutes
+REPS = bounded_int(100, 100_000, "bootstrap resamples of an interval")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -56,6 +60,13 @@ def add_parser(subparsers: Any) -> None:
         help="aggregate the finished trials of a sweep (the --out folder of siege-mj sweep)",
     )
     p.add_argument(
+        "--reps",
+        type=REPS,
+        metavar="N",
+        help="with --runs: bootstrap resamples of every interval, for a quicker look (default "
+        "5,000; 2,000 for pairs and profiles)",
+    )
+    p.add_argument(
         "--suite",
         choices=("classic", "physics", "hard", "all"),
         help="play every task of this tier of the suite (siege-mj tasks), each on its own test "
@@ -95,6 +106,10 @@ def run(args: argparse.Namespace) -> None:
     if args.runs is not None:
         run_aggregate(args)
         return
+    if args.reps is not None:
+        from siege_mj.cli.args import UsageError
+
+        raise UsageError("--reps sets the resamples of --runs' intervals: it needs --runs")
     if args.suite is not None:
         run_suite(args)
         return
@@ -149,9 +164,10 @@ def run_aggregate(args: argparse.Namespace) -> None:
             f"bench --runs needs rliable ({err}): pip install 'siege-mj[sweep]'"
         ) from None
     out = Path(args.out) if args.out else Path(args.runs) / "report"
-    command = shlex.join(["siege-mj", "bench", "--runs", args.runs, "--out", str(out)])
+    reps = [] if args.reps is None else ["--reps", str(args.reps)]
+    command = shlex.join(["siege-mj", "bench", "--runs", args.runs, *reps, "--out", str(out)])
     try:
-        write_runs_report(args.runs, out, command)
+        write_runs_report(args.runs, out, command, reps=args.reps)
     except RunsError as err:
         raise UsageError(str(err)) from None
 

@@ -404,10 +404,15 @@ def runs_html(payload: dict[str, Any], command: str) -> str:
 
 
 def write_runs_report(
-    sweep_dir: str | Path, out_dir: str | Path, command: str, log: Callable[[str], None] = print
+    sweep_dir: str | Path,
+    out_dir: str | Path,
+    command: str,
+    log: Callable[[str], None] = print,
+    reps: int | None = None,
 ) -> dict[str, Any]:
-    """Aggregate ``sweep_dir`` and write the report into ``out_dir``; returns the payload."""
-    payload = aggregate_runs(sweep_dir, log)
+    """Aggregate ``sweep_dir`` (``reps``: as :func:`aggregate_runs`) and write the report into
+    ``out_dir``; returns the payload."""
+    payload = aggregate_runs(sweep_dir, log, reps)
     payload["command"] = command
     out = make_folder(out_dir)
     import matplotlib.pyplot as plt
