@@ -25,7 +25,8 @@ def add_parser(subparsers: Any) -> None:
             "Measure, in one run: the single env against its bare physics (the same trajectory "
             "stepped with mj_step); 64 batched worlds against bare Batch.step; thread scaling at "
             "64 worlds; the kinematic twin at 1, 64, 1024 and 4096 worlds; MuJoCo Warp at 1024, 4096 "
-            "and 16384 worlds (with the [warp] extra) against 64 C worlds; 100 Traditional "
+            "and 16384 worlds on a GPU, 4 and 64 on the CPU (with the [warp] extra) against 64 C "
+            "worlds; 100 Traditional "
             "evaluation episodes batched against one at a time; the resident memory of 1024 "
             "MuJoCo worlds; and SB3 training env-steps/s of every algorithm at n_envs 1 and 8. "
             "Prints ratios, each with the two rates it divides; every figure is the best of "
@@ -59,8 +60,9 @@ def add_parser(subparsers: Any) -> None:
         "--warp-worlds",
         type=comma_list,
         metavar="N,N,...",
-        help="world counts of the MuJoCo Warp part (default: 1024,4096,16384; --quick: 2); the "
-        "part runs where the [warp] extra is installed, on a GPU if Warp sees one",
+        help="world counts of the MuJoCo Warp part (default: 1024,4096,16384 on a GPU, 4,64 on "
+        "Warp's CPU device; --quick: 2); the part runs where the [warp] extra is installed, on a "
+        "GPU if Warp sees one",
     )
     add_no_progress(p)
     p.set_defaults(handler=run)

@@ -11,7 +11,7 @@ sides alike:
 - **thread scaling**: the batched task at 64 worlds on 1 and on all threads;
 - **the kinematic twin** at 1, 64, 1024 and 4096 worlds (``SiegeVectorEnv``, random actions);
 - **MuJoCo Warp** (``backend = "mujoco_warp"``, where installed) at 1024, 4096 and 16384 worlds
-  against the C backend at 64;
+  on a GPU (4 and 64 on Warp's CPU device) against the C backend at 64;
 - **evaluation**: 100 Traditional episodes batched vs one at a time, on both backends;
 - **memory**: resident memory added by 1024 MuJoCo worlds;
 - **training**: steps/s of each registered algorithm at ``n_envs`` 1 and 8 (team algorithms:
@@ -37,7 +37,10 @@ MEASURE_STEPS = 40
 PERF_TASK = TaskConfig(collision_distance_m=0.01, too_far_distance_m=10.0)
 SINGLE_EPISODES = 5  # the single env's window: these many episodes of MEASURE_STEPS steps
 KINEMATIC_WORLDS = (1, 64, 1024, 4096)
-WARP_WORLDS = (1024, 4096, 16384)  # a GPU's sizes; Warp's CPU device takes minutes at these
+WARP_WORLDS = (1024, 4096, 16384)  # on a GPU
+# Warp's CPU device does about 100 env-steps/s (results/perf/warp_cpu.txt): 16,384 worlds would take
+# an hour there
+WARP_CPU_WORLDS = (4, 64)
 
 
 @dataclasses.dataclass
@@ -252,8 +255,9 @@ def _task_rate(backend: str, n_worlds: int, repeats: int) -> float:
     return best_rate(run, repeats)
 
 
-def warp_rows(worlds: Sequence[int], reference_worlds: int, repeats: int) -> list[Row]:
-    """The task on MuJoCo Warp (its default device) at each of ``worlds`` against the C backend
+def warp_rows(worlds: Sequence[int] | None, reference_worlds: int, repeats: int) -> list[Row]:
+    """The task on MuJoCo Warp (its default device) at each of ``worlds`` (default
+    :data:`WARP_WORLDS` on a GPU, :data:`WARP_CPU_WORLDS` on the CPU) against the C backend
     (``mujoco.batch`` on every core) at ``reference_worlds``; none where ``mujoco_warp`` is not
     installed."""
     from siege_mj.sim.warp_backend import default_device, warp_available
@@ -261,6 +265,8 @@ def warp_rows(worlds: Sequence[int], reference_worlds: int, repeats: int) -> lis
     if not warp_available():
         return []
     device = default_device()
+    if worlds is None:
+        worlds = WARP_WORLDS if device == "cuda" else WARP_CPU_WORLDS
     reference = _task_rate("mujoco", reference_worlds, repeats)
     return [
         Row(
@@ -425,7 +431,7 @@ def run_perf(
     warp_worlds: Sequence[int] | None = None,
 ) -> dict[str, Any]:
     """Every measurement of the module docstring; ``quick`` shrinks each one (for tests);
-    ``warp_worlds``: the MuJoCo Warp world counts (default :data:`WARP_WORLDS`)."""
+    ``warp_worlds``: the MuJoCo Warp world counts (default: :func:`warp_rows`'s)."""
     from tqdm import tqdm
 
     from siege_mj import algorithms
@@ -444,7 +450,9 @@ def run_perf(
         ),
         (
             "warp",
-            lambda: warp_rows(warp_worlds or ((2,) if quick else WARP_WORLDS), worlds64, repeats),
+            lambda: warp_rows(
+                (2,) if quick and not warp_worlds else warp_worlds, worlds64, repeats
+            ),
         ),
         ("eval", lambda: evaluation_rows(6 if quick else 100, 1 if quick else repeats)),
         ("memory", lambda: memory_row(16 if quick else 1024)),
