@@ -11,11 +11,16 @@ Cases: wheel friction at 6 values in 0.1-1.0, torque limit at 3 in 0.02-0.1 N*m,
 0-0.1 s, each fitted alone on each log; friction + torque jointly at 2 pairs; and a poor-fit case
 (the logged robot drives at 80 % of its logged commands: no friction explains it).
 
+Every fit grows its horizon (calibrate's default: 1, 2, 4, 6 s as far as the log gives three
+segments), reports the stage that identifies the most parameters (of those, the smallest 1
+sigma) and is judged on the longest stage's segments; each row gives both. A second poor-fit case hides a model
+error: a robot 4x heavier with a quarter of the servo gain, fitted for friction alone.
+
 Checks printed at the end: every parameter reported identifiable within 5 %, its fit's position
 RMSE within 1.5x the noise floor, gentle-log parameters that the log does not excite reported not
-identifiable, joint fits within 10 %, the poor fit flagged, and the time of each fit.
+identifiable, joint fits within 10 %, the poor fits flagged, and the time of each fit.
 
-    python benchmarks/calibration_recovery.py [--quick] [--json OUT.json]
+    python benchmarks/calibration_recovery.py [--quick] [--json OUT.json] [--jobs 3] [--only TEXT]
     python benchmarks/calibration_recovery.py --draws 5   # one log under 5 noise draws
 """
 
@@ -24,6 +29,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import time
 
 import numpy as np
@@ -41,6 +47,9 @@ FRICTIONS = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 TORQUES_NM = (0.02, 0.05, 0.1)
 LATENCIES_S = (0.0, 0.05, 0.1)
 JOINT = ((0.3, 0.05), (0.6, 0.03))
+# Issue 28's hidden model error: a robot 4x the nominal mass with a quarter of the servo gain,
+# fitted for friction alone; at 1 s it passed (1.18x the floor), at 6 s it showed.
+HEAVY = {"wheel_friction": 0.5, "vehicle_mass_kg": 2.0, "actuator_kv": 0.025}
 LOGS = ("aggressive", "excite", "gentle")
 
 
@@ -139,9 +148,16 @@ def run_case(
         "noise_estimate_m": result.noise.position_std_m,
         "fit_to_noise": result.fit_to_noise,
         "fit_to_true_noise": result.position_rmse_after_m / true_floor,
+        "heading_to_noise": result.heading_to_noise,
         "poor_fit": result.poor_fit,
         "rmse_mm": result.position_rmse_after_m * 1e3,
+        "horizon_s": result.horizon_s,
+        "judged_horizon_s": result.judged_horizon_s,
     }
+
+
+def _run_job(job: tuple) -> dict:
+    return run_case(*job)
 
 
 def describe(row: dict) -> str:
@@ -155,8 +171,9 @@ def describe(row: dict) -> str:
         parts.append(f"{f['name']} {f['truth']:g} -> {f['fitted']:.4g}: {verdict}")
     flag = " POOR FIT" if row["poor_fit"] else ""
     return (
-        f"{row['case']:28s} {row['log']:10s} {'; '.join(parts)} | fit {row['fit_to_noise']:.2f}x "
-        f"floor (est. {row['noise_estimate_m'] * 1e3:.1f} mm), {row['seconds']:.1f} s{flag}"
+        f"{row['case']:28s} {row['log']:10s} {'; '.join(parts)} | at {row['horizon_s']:g} s, fit "
+        f"{row['fit_to_noise']:.2f}x floor on {row['judged_horizon_s']:g} s (est. "
+        f"{row['noise_estimate_m'] * 1e3:.1f} mm), {row['seconds']:.1f} s{flag}"
     )
 
 
@@ -186,20 +203,34 @@ def main() -> None:
         help="instead: friction 0.3 on one aggressive command log (seed 2) under N noise draws, "
         "to compare the spread of the fits with their reported 1 sigma",
     )
+    parser.add_argument("--jobs", type=int, default=1, help="fits run in parallel processes")
+    parser.add_argument(
+        "--only", metavar="TEXT", help="only the cases whose name contains TEXT ('latency')"
+    )
     args = parser.parse_args()
     if args.draws:
         noise_draws(args.draws)
         return
     rows = []
     logs = ("excite",) if args.quick else LOGS
-    for seed, (name, truth, params) in enumerate(cases(args.quick)):
-        for kind in logs:
-            rows.append(run_case(name, kind, truth, params, seed))
-            print(describe(rows[-1]), flush=True)
-    poor = run_case(
-        "poor: motors at 80 %", "aggressive", {"wheel_friction": 0.5}, ["wheel_friction"], 99, 0.8
-    )
-    print(describe(poor))
+    jobs = [
+        (name, kind, truth, params, seed)
+        for seed, (name, truth, params) in enumerate(cases(args.quick))
+        for kind in logs
+    ]
+    jobs.append(("poor: motors at 80 %", "aggressive", {"wheel_friction": 0.5},
+                 ["wheel_friction"], 99, 0.8))  # fmt: skip
+    jobs.append(("poor: 4x heavy, soft servo", "aggressive", HEAVY, ["wheel_friction"], 98))
+    if args.only:
+        jobs = [job for job in jobs if args.only in job[0]]
+    # Each fit is a pure function of its case: --jobs runs them in parallel processes (the
+    # calibration's numbers do not depend on its threads), printed in order.
+    with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
+        for row in pool.imap(_run_job, jobs):
+            rows.append(row)
+            print(describe(row), flush=True)
+    poor_rows = [r for r in rows if r["case"].startswith("poor")]
+    rows = [r for r in rows if not r["case"].startswith("poor")]
 
     identified = [(r, f) for r in rows for f in r["fits"] if f["identifiable"]]
     joint = [(r, f) for r in rows for f in r["fits"] if "+" in r["case"] and f["identifiable"]]
@@ -228,18 +259,21 @@ def main() -> None:
     wrong = [(r, f) for r, f in identified if not within(f, 0.05)]
     for r, f in wrong:
         print(f"  NOT within 5 %: {r['case']} on {r['log']}: {f['name']} {f['error']:+.1%}")
-    print(
-        f"poor-fit case: flagged {poor['poor_fit']} ({poor['fit_to_noise']:.1f}x the floor), "
-        f"reported identifiable: {[f['name'] for f in poor['fits'] if f['identifiable']]}"
-    )
-    times = [r["seconds"] for r in single]
+    for case in poor_rows:
+        print(
+            f"poor-fit case {case['case']!r}: flagged {case['poor_fit']} "
+            f"({case['fit_to_noise']:.2f}x the floor in position, {case['heading_to_noise']:.2f}x "
+            f"in heading, judged on {case['judged_horizon_s']:g} s segments), reported "
+            f"identifiable: {[f['name'] for f in case['fits'] if f['identifiable']]}"
+        )
+    times = [r["seconds"] for r in single] or [float("nan")]
     print(
         f"single-parameter fit time: median {np.median(times):.1f} s, max {max(times):.1f} s; "
         f"joint max {max((r['seconds'] for r in rows if '+' in r['case']), default=0):.1f} s"
     )
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"rows": rows, "poor": poor}, f, indent=1)
+            json.dump({"rows": rows, "poor": poor_rows}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -11,17 +11,21 @@ a temporary folder), then runs the project's own commands, each printed before i
   runs (held-out runs).
 
 For each robot: ``siege-mj calibrate --vehicle NAME --params speed_scale,yaw_rate_scale,
-actuation_latency_s`` writes ``baselines/real/NAME.toml`` (and its report to
+actuation_latency_s --objective open-loop --reference twin --horizon-s 5`` (5 s segments, each
+started at a logged pose and scored as simulated, as ``predict`` scores them, the span of the
+issue's goal; a poor fit is one that predicts worse than the nominal kinematic twin; growing the
+horizon over 1-6 s, ``--horizon-s grown``, costs about four such fits) writes ``baselines/real/NAME.toml`` (and its report to
 ``reports/real/NAME_calibrate.txt``), then ``siege-mj predict`` on the held-out log writes
 ``reports/real/predict_NAME.json`` and, on the fitting log, ``reports/real/predict_NAME_train.json``.
 ``reports/real/README.md`` gathers the tables and the run times.
 
-    python benchmarks/real_robots.py [--realdata DIR] [--horizon-s 5] [--stride-s 2]
+    python benchmarks/real_robots.py [--realdata DIR] [--horizon-s 5|grown] [--stride-s 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
 import shlex
 import subprocess
@@ -102,7 +106,11 @@ def table(result: dict, horizons: list[str]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--realdata", type=Path, default=ROOT.parent / "shared" / "realdata")
-    parser.add_argument("--horizon-s", default="5")
+    parser.add_argument(
+        "--horizon-s",
+        default="5",
+        help="calibrate's segment length, s ('grown': calibrate's default, 1-6 s; default 5)",
+    )
     parser.add_argument("--stride-s", default="2")
     parser.add_argument("--horizons", default="1,2,5,10")
     parser.add_argument(
@@ -159,11 +167,17 @@ def main() -> None:
             ),
             "gritsbot_x": (grits_fit, grits_test, grits_fit_sources, grits_sources),
         }
-        for vehicle, (fit_log, test_log, fit_sources, test_sources) in cases.items():
+
+        # The two robots in parallel threads, each running its commands in turn: the cores are
+        # shared, and a fit of one robot does not depend on the other's.
+        def one_robot(vehicle: str) -> None:
+            fit_log, test_log, fit_sources, test_sources = cases[vehicle]
             fitted = baselines / f"{vehicle}.toml"
+            horizon = [] if args.horizon_s == "grown" else ["--horizon-s", args.horizon_s]
             _, fit_s = siege_mj(
-                "calibrate", fit_log.name, "--vehicle", vehicle, "--params", PARAMS,
-                "--horizon-s", args.horizon_s, "--accept-poor-fit", "--out", str(fitted),
+                "calibrate", fit_log.name, "--vehicle", vehicle, "--params", PARAMS, *horizon,
+                "--objective", "open-loop", "--reference", "twin",
+                "--accept-poor-fit", "--out", str(fitted),
                 "--plot", str(reports / f"{vehicle}_fit.png"),
                 out=reports / f"{vehicle}_calibrate.txt", cwd=work,
             )  # fmt: skip
@@ -182,6 +196,11 @@ def main() -> None:
                 "test_on": test_sources,
                 "timings": timings,
             }
+
+        with concurrent.futures.ThreadPoolExecutor(len(cases)) as pool:
+            for done in [pool.submit(one_robot, vehicle) for vehicle in cases]:
+                done.result()
+        summary = {vehicle: summary[vehicle] for vehicle in cases}
     (reports / "runs.json").write_text(json.dumps(summary, indent=1) + "\n")
     write_report(args, reports)
 

@@ -5,6 +5,8 @@ every kind of malformed log into a one-line error."""
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 import os
 import re
 import subprocess
@@ -24,12 +26,14 @@ from siege_mj.sim2real.calibrate import (
     POOR_FIT_RATIO,
     PROFILE_REL_SPREAD,
     Fit,
-    calibrate,
 )
 from siege_mj.sim2real.excite import excitation_log
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack, read_log, write_log
 from siege_mj.sim2real.replay import replay_log
 
+# The tests of the fit's machinery fit one 1 s stage (horizon_s=1.0): growing the horizon
+# (the default) multiplies each fit's cost; the grown fit has its own tests below.
+calibrate = functools.partial(calibrate_module.calibrate, horizon_s=1.0)
 RATE_HZ = 10
 NOISE = (0.005, 0.005, 0.01)
 # A verdict a test asserts must hold with room to spare on the statistic that decides it, the
@@ -539,3 +543,126 @@ def test_unknown_parameter_and_bad_horizon_are_named(tmp_path, capsys):
         main(["calibrate", str(path), "--horizon-s", "0", "--out", out])
     assert exit_.value.code == 2 and "--horizon-s" in capsys.readouterr().err
     assert read_log(path).vehicles == ("pursuer0",)
+
+
+# -- no confident wrong answer (issue 28) -------------------------------------------------------
+
+# The uncertainty design of `calibrate` on a noise-free `excite` log replayed at nominal physics
+# (friction 1, torque limit 0.1 N m), fitted for both (the default): each row one friction (log
+# spaced, 0.857-0.947), each column one torque limit (0.095-0.105). The torque limit's cost rises
+# a hundredfold across the box, friction's sixfold; the cubic fitted to these 25 costs placed
+# friction at 0.8915 with a 1 sigma of 1 %, while every row's measured cost falls towards 1.0.
+ISSUE_DESIGN_CENTRE = np.array([-0.10484191176345249, -2.303835092994045])
+ISSUE_DESIGN_COSTS = np.array([
+    [2.962792e-04, 6.615349e-05, 4.417113e-06, 1.178255e-04, 4.701070e-04],
+    [2.899033e-04, 6.242848e-05, 3.104748e-06, 5.813231e-05, 3.299502e-04],
+    [2.839540e-04, 5.909933e-05, 2.081764e-06, 5.838140e-05, 2.950586e-04],
+    [2.784263e-04, 5.607383e-05, 1.278430e-06, 5.859834e-05, 2.237209e-04],
+    [2.732925e-04, 5.340977e-05, 7.129181e-07, 6.041975e-05, 2.259879e-04],
+])  # fmt: skip
+
+
+def test_a_surface_dominated_by_a_steeper_parameter_does_not_report_the_other():
+    """Issue 28's confidently wrong fit: the polynomial's friction is 11 % off the truth and its
+    curvature says 1 %; the measured costs along friction disagree, so it is reported not
+    identifiable (and kept at its initial value), the torque limit still identified."""
+    units = calibrate_module._design(2)
+    costs = ISSUE_DESIGN_COSTS.reshape(1, -1)
+    u, hessian = calibrate_module._polynomial_minimum(units, costs[0])
+    centre = ISSUE_DESIGN_CENTRE + u * 0.05
+    surface = calibrate_module._Surface(
+        centre, np.full(2, 0.05), units, costs, ISSUE_DESIGN_CENTRE, hessian, 544
+    )
+    assert abs(math.exp(centre[0]) - 1.0) > 0.08  # the polynomial's answer: far from the truth
+    assert abs(math.exp(centre[1]) - 0.1) < 0.001  # and right for the steep parameter
+    fits = [
+        Fit("wheel_friction", 1.0, math.exp(centre[0]), 0.009, True),
+        Fit("wheel_torque_limit_nm", 0.1, math.exp(centre[1]), 1e-4, True),
+    ]
+    checked = calibrate_module._check_lines(None, surface, fits)
+    assert not checked[0].identifiable and "measured cost along it is lowest at 0.9466" in (
+        checked[0].note
+    )
+    assert checked[1].identifiable and checked[1] == fits[1]
+
+
+def test_a_smooth_surface_passes_the_measured_line_check():
+    """A quadratic bowl (with jitter below 4 residual variances) agrees with its polynomial along
+    every line: nothing is flagged."""
+    units = calibrate_module._design(2)
+    rng = np.random.default_rng(0)
+    costs = (1.0 + (units[:, 0] - 0.2) ** 2 + 3 * (units[:, 1] + 0.1) ** 2) * 1e-3
+    costs = (costs + rng.normal(size=len(costs)) * 1e-6).reshape(1, -1)
+    u, hessian = calibrate_module._polynomial_minimum(units, costs[0])
+    surface = calibrate_module._Surface(u * 0.1, np.full(2, 0.1), units, costs, np.zeros(2),
+                                        hessian, 500)  # fmt: skip
+    assert all(calibrate_module._line_disagreement(surface, i) is None for i in range(2))
+
+
+# -- horizons grown from the data, open-loop objective, reference model (issue 28) ---------------
+
+
+@pytest.fixture(scope="module")
+def stepping_log() -> TrajectoryLog:
+    """7 s of steps from rest and turns at 10 Hz, noise-free, at nominal physics but 60 ms late."""
+    rows = [(0.0, 0.0)] * 5 + [(0.4, 0.0)] * 10 + [(0.2, 1.0)] * 10 + [(0.0, 0.0)] * 5
+    cmd = np.array(rows * 2 + rows[:10])
+    truth = dataclasses.replace(PhysicsParams(), actuation_latency_s=0.06)
+    return logged(cmd, truth, noise=(0.0, 0.0, 0.0))
+
+
+def test_the_horizon_grows_as_far_as_the_log_gives_segments(stepping_log):
+    names = stepping_log.vehicles
+    assert calibrate_module.stage_horizons(stepping_log, names, None) == [1.0, 2.0]
+    assert calibrate_module.stage_horizons(stepping_log, names, 3.0) == [3.0]
+    # 7 s give two 4 s segments, under MIN_STAGE_SEGMENTS: the growth stops at 2 s.
+    assert len(shooting.cut_segments(stepping_log, 4.0)) < calibrate_module.MIN_STAGE_SEGMENTS
+
+
+def test_a_long_log_is_fitted_on_segments_spread_within_the_budget(stepping_log):
+    (segment,) = shooting.cut_segments(stepping_log, 1.0)[:1]
+    many = [
+        dataclasses.replace(segment, start_s=segment.start_s + k, times_s=segment.times_s + k)
+        for k in range(600)
+    ]
+    kept = calibrate_module.spread_segments(many, 30.0)
+    length = float(segment.times_s[-1] - segment.start_s)
+    assert kept[0] is many[0] and kept[-1] is many[-1]
+    assert 30.0 - length <= sum(float(s.times_s[-1] - s.start_s) for s in kept) <= 30.0 + length
+    assert calibrate_module.spread_segments(many[:10], 30.0) == many[:10]
+    assert calibrate_module.spread_segments(many, None) == many
+
+
+def test_open_loop_segments_are_scored_as_simulated(stepping_log):
+    """Open loop: no alignment and no start-velocity freedom (nuisance 0), the segments start at
+    their anchor; at the truth the residual is the start estimate's alone, a wrong speed scale
+    multiplies it."""
+    segments = shooting.cut_segments(stepping_log, 2.0, lead_in_s=0.0)
+    assert all(s.start_s == s.times_s[0] for s in segments)
+    problem = shooting.ShootingProblem(segments, nthread=1, open_loop=True)
+    problem.set_velocity_basis(PhysicsParams())
+    assert problem.nuisance_dof == 0
+    truth = dataclasses.replace(PhysicsParams(), actuation_latency_s=0.06)
+    slow = dataclasses.replace(truth, speed_scale=0.9)
+    residuals = problem.residuals([truth, slow])
+    rms = np.sqrt(np.mean(residuals**2, axis=0))
+    assert rms[0] < 0.002 and rms[1] > 5 * rms[0]
+
+
+def test_a_grown_fit_reports_its_stages_and_the_open_loop_references(stepping_log):
+    """Latency alone (cheap: scans), grown over 1 and 2 s: identified at the truth, each stage
+    reported, the quality judged on the 2 s segments, the four models' open-loop errors given;
+    with the twin as reference, a fit predicting worse than the nominal twin is poor."""
+    result = calibrate_module.calibrate(stepping_log, ["actuation_latency_s"], reference="twin")
+    (fit,) = result.fits
+    assert fit.identifiable and fit.value == pytest.approx(0.06)
+    assert len(result.stages) == 2 and result.judged_horizon_s == 2.0
+    assert set(result.prediction) == {"mujoco_fitted", "mujoco_initial", "twin_nominal",
+                                      "twin_fitted"}  # fmt: skip
+    fitted, twin = result.prediction["mujoco_fitted"], result.prediction["twin_nominal"]
+    assert fitted[0] < 0.5 * twin[0] and not result.poor_fit
+    worse = dataclasses.replace(
+        result, prediction={**result.prediction, "mujoco_fitted": (2 * twin[0], twin[1])}
+    )
+    assert worse.poor_fit and "POOR FIT: the fitted MuJoCo model predicts" in worse.summary()
+    assert "stage 1 s" in result.summary() and "stage 2 s" in result.summary()

@@ -18,8 +18,15 @@ from siege_mj.cli.args import (
     finite_float,
     params_from_args,
 )
-from siege_mj.sim2real.calibrate import CALIBRATABLE, POOR_FIT_RATIO
-from siege_mj.sim2real.shooting import DEFAULT_HORIZON_S, HORIZON_BOUNDS_S
+from siege_mj.sim2real.calibrate import (
+    CALIBRATABLE,
+    GROWN_HORIZONS_S,
+    MIN_STAGE_SEGMENTS,
+    OBJECTIVES,
+    POOR_FIT_RATIO,
+    REFERENCES,
+)
+from siege_mj.sim2real.shooting import HORIZON_BOUNDS_S
 
 POOR_FIT_EXIT = 3
 
@@ -40,7 +47,10 @@ def add_parser(subparsers: Any) -> None:
             "fitted parameters, and compares the fit's position RMSE with the pose noise "
             "estimated from the log itself. Writes FITTED.toml ([physics] for --params of replay, "
             "eval, bench and train; [calibration], the fit's quality) and a plot. "
-            f"A fit whose position or heading RMSE exceeds {POOR_FIT_RATIO:g}x the noise's is a "
+            "It also reports every model's open-loop prediction from logged poses after the "
+            "longest horizon (MuJoCo fitted and initial, the kinematic twin nominal and fitted). "
+            f"A fit whose position or heading RMSE exceeds {POOR_FIT_RATIO:g}x the noise's (or, "
+            "with --reference twin, that predicts worse than the nominal twin) is a "
             "POOR FIT: the file "
             f"is written and marked so, and the command exits with status {POOR_FIT_EXIT} unless "
             "--accept-poor-fit is given. Logs may have pose-only and command-only rows "
@@ -71,9 +81,30 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--horizon-s",
         type=functools.partial(finite_float, low=HORIZON_BOUNDS_S[0], high=HORIZON_BOUNDS_S[1]),
-        default=DEFAULT_HORIZON_S,
-        help=f"length of each shooting segment, s (default: {DEFAULT_HORIZON_S:g}; longer "
-        "segments see slower effects but grow more sensitive to small parameter changes)",
+        default=None,
+        help="length of each shooting segment, s (default: grown over "
+        f"{', '.join(f'{h:g}' for h in GROWN_HORIZONS_S)} s, as far as the log gives "
+        f"{MIN_STAGE_SEGMENTS} segments, each stage starting from the last one's fit; the "
+        "reported stage is the one that identifies the most parameters, pinning them best; "
+        "the quality is judged on the longest)",
+    )
+    p.add_argument(
+        "--objective",
+        choices=[o.replace("_", "-") for o in OBJECTIVES],
+        default="aligned",
+        help="aligned (default): each segment's start pose and velocity are fitted away, the "
+        "parameters explain the shape of the motion; open-loop: each segment starts at a logged "
+        "pose and is compared as simulated, the parameters predict the robot as 'siege-mj "
+        "predict' scores it (for real robots)",
+    )
+    p.add_argument(
+        "--reference",
+        choices=REFERENCES,
+        default="noise",
+        help=f"what a poor fit is: noise (default): the residual above {POOR_FIT_RATIO:g}x what "
+        "the log's pose noise leaves; twin: the fitted MuJoCo model's open-loop prediction after "
+        "the longest horizon worse than the nominal kinematic twin's (real logs, whose tracker "
+        "noise no model comes down to)",
     )
     p.add_argument(
         "--per-vehicle",
@@ -128,8 +159,12 @@ def run(args: argparse.Namespace) -> None:
         # the fit simulates every segment at each design point: minutes for a long log
         _progress(
             f"fitting {', '.join(names)} to {', '.join(vehicles)} on the {args.backend} backend "
-            f"(segments of {args.horizon_s:g} s; about {span * len(vehicles) / args.horizon_s:.0f} "
-            "segments, a long log takes minutes) ..."
+            + (
+                f"(segments of {args.horizon_s:g} s"
+                if args.horizon_s
+                else f"(segments grown over {', '.join(f'{h:g}' for h in GROWN_HORIZONS_S)} s"
+            )
+            + f", {args.objective}; a long log takes minutes) ..."
         )
         try:
             result = calibrate(
@@ -140,6 +175,8 @@ def run(args: argparse.Namespace) -> None:
                 vehicle=start.vehicle,
                 horizon_s=args.horizon_s,
                 vehicles=vehicles,
+                objective=args.objective.replace("-", "_"),
+                reference=args.reference,
             )
         except ValueError as err:
             raise ValueError(f"{args.log}: {err}") from None
@@ -147,8 +184,11 @@ def run(args: argparse.Namespace) -> None:
         plot = write_fit(out, log, result, start.vehicle, plot, str(args.log), args.accept_poor_fit)
         print(f"wrote {out} and {plot}")
         if result.poor_fit:
-            worst = max(result.fit_to_noise, result.heading_to_noise)
-            poor.append(f"{out} ({worst:.1f}x the noise floor)")
+            if result.reference == "twin":
+                poor.append(f"{out} (predicts worse than the nominal kinematic twin)")
+            else:
+                worst = max(result.fit_to_noise, result.heading_to_noise)
+                poor.append(f"{out} ({worst:.1f}x the noise floor)")
     if poor and not args.accept_poor_fit:
         print(
             f"siege-mj calibrate: poor fit: {', '.join(poor)}; the fitted physics do not "

@@ -63,12 +63,14 @@ import numpy as np
 
 from siege_mj.config import FitQuality, PhysicsParams, VehicleSpec
 from siege_mj.files import prepare_output, save_figure
+from siege_mj.geometry import wrap_angle
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.shooting import (
-    DEFAULT_HORIZON_S,
+    DEFAULT_LEAD_IN_S,
     NoiseFloor,
     Segment,
     ShootingProblem,
+    UnidentifiableLogError,
     cut_segments,
     noise_floor,
 )
@@ -115,12 +117,30 @@ UNCERTAINTY_BOX_SIGMAS = 10.0  # the bootstrap's design spans ±10 sigma
 # follows the jitter (docs/decisions.md).
 MIN_BOX = 0.05
 LATENCY_ROUNDS = 2  # latency scan, continuous fit, again
+# Latency is scanned every 5th physics step (25 ms at 5 ms) across its bounds, then every step
+# around the best of those: 19 rollouts of the log instead of 51 (issue 28's speed); a stage's
+# last scan, whose resamples decide identifiability, takes every step.
+LATENCY_COARSE_STEPS = 5
 # Parameter values are rounded to 9 significant digits before they reach MuJoCo. The search's
 # arithmetic (lstsq, dot products) rounds differently with OpenBLAS's kernel for the CPU
 # (SkylakeX, Haswell, generic); the simulation is chaotic at the ulp scale and the residual jagged,
 # so one ulp in a design point moved the fitted friction of one log from 0.3007 to 0.3166
 # (results/calibration/spread.txt). Rounded, every machine simulates the same points.
 PARAMETER_DIGITS = 9
+# Segment lengths of a grown fit (issue 28): short segments keep the residual smooth for the
+# global search, long ones pin what only builds up over seconds (friction on a slipping log: 4 %
+# at 1 s, 1.6 % at 6 s) and show model errors short ones hide. Each stage starts from the last.
+GROWN_HORIZONS_S = (1.0, 2.0, 4.0, 6.0)
+MIN_STAGE_SEGMENTS = 3  # a longer stage is tried only if the log gives it this many segments
+# A stage fits at most this much simulated time (segments and lead-ins), spread evenly over the
+# log: a search evaluates hundreds of parameter sets, so its cost grows with the segments it
+# simulates (issue 28: a 10-minute log in <= 120 s); the quality is still judged on every
+# segment. 30 s left a real robot's stages 5-7 segments, whose speed scale moved by 5 % from
+# stage to stage (0.966-1.016 on the Create's 120 s) and predicted worse than nominal.
+SEGMENT_BUDGET_S = 120.0
+WARM_ITERATIONS = 3  # designs of each local search after the first stage (max_iter before)
+OBJECTIVES = ("aligned", "open_loop")
+REFERENCES = ("noise", "twin")
 
 
 def snap_parameter(value: float) -> float:
@@ -187,6 +207,13 @@ class CalibrationResult:
     simulated_after: list[np.ndarray]
     segment_times: list[np.ndarray]
     segment_vehicles: list[str]
+    objective: str = "aligned"
+    reference: str = "noise"
+    judged_horizon_s: float = 0.0  # the horizon of the segments the fit's quality is judged on
+    stages: tuple[str, ...] = ()  # one line per horizon stage
+    # Open-loop prediction after judged_horizon_s: model -> (position RMSE m, heading RMSE rad)
+    # (open_loop_check).
+    prediction: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
 
     @property
     def fit_to_noise(self) -> float:
@@ -199,14 +226,33 @@ class CalibrationResult:
         return self.heading_rmse_after_rad / max(self.noise_heading_rmse_rad, 1e-12)
 
     @property
+    def worse_than_reference(self) -> bool:
+        """The fitted MuJoCo model's open-loop prediction after :attr:`judged_horizon_s` is worse
+        (in position or heading RMSE) than the nominal kinematic twin's; False without one."""
+        fitted, twin = self.prediction.get("mujoco_fitted"), self.prediction.get("twin_nominal")
+        if fitted is None or twin is None:
+            return False
+        return fitted[0] > twin[0] or fitted[1] > twin[1]
+
+    @property
     def poor_fit(self) -> bool:
-        """The fit does not come down to the noise, in position or in heading: the model cannot
-        explain the log (a heading logged in degrees fits positions but not headings)."""
+        """Reference ``"noise"``: the fit does not come down to the noise, in position or in
+        heading (a heading logged in degrees fits positions but not headings). Reference
+        ``"twin"`` (real logs, whose tracker noise no model comes down to): the fitted model
+        predicts worse than the nominal kinematic twin."""
+        if self.reference == "twin":
+            return self.worse_than_reference
         return max(self.fit_to_noise, self.heading_to_noise) > POOR_FIT_RATIO
 
     @property
     def poor_fit_borderline(self) -> bool:
         """The poor-fit verdict is within :data:`BORDERLINE` of its threshold, either way."""
+        if self.reference == "twin":
+            fitted, twin = self.prediction.get("mujoco_fitted"), self.prediction.get("twin_nominal")
+            if fitted is None or twin is None:
+                return False
+            worst = max(fitted[0] / max(twin[0], 1e-12), fitted[1] / max(twin[1], 1e-12))
+            return BORDERLINE < worst < 1 / BORDERLINE
         worst = max(self.fit_to_noise, self.heading_to_noise)
         return BORDERLINE * POOR_FIT_RATIO < worst < POOR_FIT_RATIO / BORDERLINE
 
@@ -261,7 +307,32 @@ class CalibrationResult:
             f"{math.degrees(self.heading_rmse_after_rad):.2f} deg; yaw noise alone leaves "
             f"{math.degrees(self.noise_heading_rmse_rad):.2f} deg: {self.heading_to_noise:.2f}x\n"
         )
-        if self.poor_fit:
+        if len(self.stages) > 1:
+            out.write(
+                f"horizon grown over {len(self.stages)} stages, each from the last one's fit; "
+                f"reported: the {self.horizon_s:g} s stage's (most parameters identified, then "
+                f"the smallest 1 sigma); quality judged on the {self.judged_horizon_s:g} s "
+                "segments\n"
+            )
+            for line in self.stages:
+                out.write(f"  stage {line}\n")
+        if self.prediction:
+            out.write(
+                f"open-loop prediction from logged poses after {self.judged_horizon_s:g} s "
+                "(position / heading RMSE): "
+                + "; ".join(
+                    f"{model} {p * 1e3:.1f} mm / {math.degrees(h):.2f} deg"
+                    for model, (p, h) in self.prediction.items()
+                )
+                + "\n"
+            )
+        if self.poor_fit and self.reference == "twin":
+            out.write(
+                f"POOR FIT: the fitted MuJoCo model predicts the log worse after "
+                f"{self.judged_horizon_s:g} s than the nominal kinematic twin (the reference); "
+                "do not trust the numbers above.\n"
+            )
+        elif self.poor_fit:
             worst, what = max((self.fit_to_noise, "position"), (self.heading_to_noise, "heading"))
             out.write(
                 f"POOR FIT: the {what} residual is {worst:.1f}x what the log's noise "
@@ -269,7 +340,8 @@ class CalibrationResult:
                 "does not reproduce the log; do not trust the numbers above.\n"
             )
         if self.poor_fit_borderline:
-            out.write(f"the poor-fit verdict is {BORDERLINE_NOTE} ({POOR_FIT_RATIO:g}x)\n")
+            threshold = "the twin's error" if self.reference == "twin" else f"{POOR_FIT_RATIO:g}x"
+            out.write(f"the poor-fit verdict is {BORDERLINE_NOTE} ({threshold})\n")
         if self.physics.timestep_s > VALIDATED_TIMESTEP_S:
             out.write(
                 f"WARNING: physics.timestep_s = {self.physics.timestep_s:g} s is coarser than the "
@@ -344,37 +416,258 @@ def calibrate(
     initial: PhysicsParams | None = None,
     max_iter: int = 12,
     vehicle: VehicleSpec | None = None,
-    horizon_s: float = DEFAULT_HORIZON_S,
+    horizon_s: float | None = None,
     vehicles: Sequence[str] | None = None,
     nthread: int | None = None,
     bootstrap_seed: int = 0,
+    objective: str = "aligned",
+    reference: str = "noise",
+    segment_budget_s: float | None = SEGMENT_BUDGET_S,
 ) -> CalibrationResult:
     """Fit ``params`` (names from :data:`CALIBRATABLE`) so that ``log``'s segments are reproduced.
 
     ``vehicle`` is the logged robot's geometry (default: the paper's); it is not fitted.
     ``vehicles`` restricts the fit to some of the log's vehicles (default: all, fitted jointly).
-    ``horizon_s`` is the segment length; ``max_iter`` bounds each local search's designs; the
-    bootstrap's resamples come from ``bootstrap_seed``. Raises ValueError for a request or a log
-    that cannot be
-    fitted (:class:`~siege_mj.sim2real.shooting.UnidentifiableLogError` for a log that
-    identifies nothing).
+    ``horizon_s`` is the segment length; None (the default) grows it over
+    :data:`GROWN_HORIZONS_S` as far as the log gives :data:`MIN_STAGE_SEGMENTS` segments, each
+    stage starting from the previous one's fit (:func:`stage_horizons`). ``objective``:
+    ``"aligned"`` (each segment's rigid alignment and start velocity fitted away) or
+    ``"open_loop"`` (segments start at a logged pose and are compared as simulated: what
+    ``siege-mj predict`` scores). ``reference``: a fit is poor when it does not come down to the
+    log's noise (``"noise"``) or when its open-loop prediction over the longest horizon is worse
+    than the nominal kinematic twin's (``"twin"``, for real logs). ``max_iter`` bounds each local
+    search's designs; the bootstrap's resamples come from ``bootstrap_seed``. Each stage fits
+    at most ``segment_budget_s`` of simulated segments (None: all), spread evenly over the log
+    (:func:`spread_segments`); the quality is judged on all of them. Raises ValueError
+    for a request or a log that cannot be fitted
+    (:class:`~siege_mj.sim2real.shooting.UnidentifiableLogError` for a log that identifies
+    nothing).
     """
     _check_request(log, params, backend)
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    if reference not in REFERENCES:
+        raise ValueError(f"reference must be one of {', '.join(REFERENCES)}, got {reference!r}")
     initial = initial or PhysicsParams()
     names = tuple(vehicles or log.vehicles)
-    segments = cut_segments(log, horizon_s, names)
+    lead_in = 0.0 if objective == "open_loop" else DEFAULT_LEAD_IN_S
+    horizons = stage_horizons(log, names, horizon_s, lead_in)
     noise = noise_floor(TrajectoryLog({n: log.track(n) for n in names}))
     # A log is not taken as more precise than the simulation's own contact jitter.
     position_std = max(noise.position_std_m, MIN_POSITION_NOISE_M)
     yaw_std = max(noise.yaw_std_rad, MIN_YAW_NOISE_RAD)
     # Each residual weighted by its precision: yaw in units of the log's own position noise.
     yaw_weight = snap_parameter(float(np.clip(position_std / yaw_std, 0.01, 10.0)))
-    shooting = ShootingProblem(segments, initial, vehicle, nthread, yaw_weight_m_per_rad=yaw_weight)
+    stages: list[_Stage] = []
+
+    def problem_of(segments: list[Segment]) -> ShootingProblem:
+        return ShootingProblem(
+            segments,
+            initial,
+            vehicle,
+            nthread,
+            yaw_weight_m_per_rad=yaw_weight,
+            open_loop=objective == "open_loop",
+        )
+
+    every: list[Segment] = []
+    for h in horizons:
+        every = cut_segments(log, h, names, lead_in)
+        shooting = problem_of(spread_segments(every, segment_budget_s))
+        previous = stages[-1] if stages else None
+        stage = _fit_stage(h, shooting, params, initial, max_iter, bootstrap_seed, previous)
+        stages.append(dataclasses.replace(stage, available=len(every)))
+    # The stage that identifies the most parameters; of those, the one that pins them best (the
+    # smallest largest relative 1 sigma of its identified continuous parameters), then the
+    # longest. A parameter only a long horizon pins is not lost to a short stage, nor one that a
+    # long horizon's chaos hides.
+    chosen = max(stages, key=_stage_rank)
+    fitted = chosen.fitted
+    # Parameters the log does not pin down keep their initial value in the written physics.
+    kept = {f.name: getattr(initial, f.name) for f in chosen.fits if not f.identifiable}
+    physics = dataclasses.replace(fitted, **kept)
+
+    # The fit is judged over the longest stage's segments: the span a policy acts over.
+    judge = stages[-1]
+    shooting = judge.shooting if len(judge.shooting.segments) == len(every) else problem_of(every)
+    segments = shooting.segments
+    shooting.set_velocity_basis(initial)
+    (before,) = shooting.segment_residuals([initial])
+    # How well the model can explain the log over the longest horizon: at that stage's own
+    # fitted values, identifiable or not (another stage's values, fitted to shorter segments,
+    # would blame their small error, grown over the long segments, on the model).
+    shooting.set_velocity_basis(judge.fitted)
+    (after,) = shooting.segment_residuals([judge.fitted])
+    position_before, heading_before = _rmse(before, yaw_weight)
+    position_after, heading_after = _rmse(after, yaw_weight)
+    # Each segment's alignment and start velocity take up to 6 degrees of freedom from its 2 n
+    # position residuals (mostly): noise alone leaves that much less.
+    free = max(1.0 - shooting.nuisance_dof / (2 * shooting.poses), 0.1)
+    prediction = open_loop_check(log, names, initial, physics, vehicle, judge.horizon_s, nthread)
+    return CalibrationResult(
+        fits=chosen.fits,
+        physics=physics,
+        noise=noise,
+        horizon_s=chosen.horizon_s,
+        segments=len(chosen.shooting.segments),
+        poses=chosen.shooting.poses,
+        position_rmse_before_m=position_before,
+        position_rmse_after_m=position_after,
+        heading_rmse_before_rad=heading_before,
+        heading_rmse_after_rad=heading_after,
+        noise_rmse_m=math.sqrt(2.0) * position_std * math.sqrt(free),
+        noise_heading_rmse_rad=yaw_std * math.sqrt(free),
+        correlation=chosen.correlation,
+        correlated=tuple(p for p in params if p != LATENCY),
+        evaluations=sum(s.shooting.rollouts for s in stages)
+        + (0 if shooting is judge.shooting else shooting.rollouts),
+        vehicles=names,
+        simulated_before=_aligned(before, segments, yaw_weight),
+        simulated_after=_aligned(after, segments, yaw_weight),
+        segment_times=[s.times_s for s in segments],
+        segment_vehicles=[s.vehicle for s in segments],
+        objective=objective,
+        reference=reference,
+        judged_horizon_s=judge.horizon_s,
+        stages=tuple(s.line() for s in stages),
+        prediction=prediction,
+    )
+
+
+def _stage_rank(stage: _Stage) -> tuple[int, float, float]:
+    """Larger is better: parameters identified, minus the largest relative 1 sigma of the
+    identified continuous ones, the horizon."""
+    identified = [f for f in stage.fits if f.identifiable]
+    spread = max((f.relative_std for f in identified if f.name != LATENCY), default=0.0)
+    return len(identified), -spread, stage.horizon_s
+
+
+def spread_segments(segments: list[Segment], budget_s: float | None) -> list[Segment]:
+    """``segments`` if their simulated time (lead-ins included) is at most ``budget_s``, else
+    an evenly spaced subset of them (the first and the last, at least
+    :data:`MIN_STAGE_SEGMENTS`) whose time is about ``budget_s``."""
+    lengths = np.array([s.times_s[-1] - s.start_s for s in segments])
+    if budget_s is None or float(lengths.sum()) <= budget_s:
+        return segments
+    k = max(MIN_STAGE_SEGMENTS, int(budget_s / float(lengths.mean())))
+    keep = np.unique(np.round(np.linspace(0, len(segments) - 1, k)).astype(int))
+    return [segments[i] for i in keep]
+
+
+def stage_horizons(
+    log: TrajectoryLog,
+    vehicles: Sequence[str],
+    horizon_s: float | None,
+    lead_in_s: float = DEFAULT_LEAD_IN_S,
+) -> list[float]:
+    """The segment lengths of the fit's stages: ``horizon_s`` alone if given; else
+    :data:`GROWN_HORIZONS_S` from the first, as long as the log gives each
+    :data:`MIN_STAGE_SEGMENTS` segments (the first stage always, if it has any)."""
+    first = GROWN_HORIZONS_S[0] if horizon_s is None else float(horizon_s)
+    cut_segments(log, first, vehicles, lead_in_s)  # a log without segments is refused here
+    if horizon_s is not None:
+        return [first]
+    out = [first]
+    for h in GROWN_HORIZONS_S[1:]:
+        try:
+            count = len(cut_segments(log, h, vehicles, lead_in_s))
+        except UnidentifiableLogError:
+            break
+        if count < MIN_STAGE_SEGMENTS:
+            break
+        out.append(h)
+    return out
+
+
+def open_loop_check(
+    log: TrajectoryLog,
+    vehicles: Sequence[str],
+    initial: PhysicsParams,
+    fitted: PhysicsParams,
+    vehicle: VehicleSpec | None,
+    horizon_s: float,
+    nthread: int | None = None,
+) -> dict[str, tuple[float, float]]:
+    """Position (m) and heading (rad) RMSE after ``horizon_s`` of open-loop prediction from
+    logged poses (anchors every half horizon; :mod:`~siege_mj.sim2real.predict`) of MuJoCo under
+    ``initial`` and ``fitted``, and of the kinematic twin nominal (no delay, scales 1) and with
+    the fitted delay and scales: the references a real log's fit is judged against."""
+    from siege_mj.sim2real.predict import (
+        predict_kinematic,
+        predict_mujoco,
+        prediction_segments,
+    )
+
+    robot = vehicle or VehicleSpec()
+    try:
+        found = prediction_segments(log, (horizon_s,), horizon_s / 2, vehicles)
+    except ValueError:
+        return {}
+    rows = np.flatnonzero(found.scored[:, 0])
+    segments = [found.segments[i] for i in rows]
+    if not segments:
+        return {}
+    twin = dataclasses.replace(
+        initial, actuation_latency_s=0.0, speed_scale=1.0, yaw_rate_scale=1.0
+    )
+    runs = {
+        "mujoco_fitted": predict_mujoco(segments, fitted, robot, nthread),
+        "mujoco_initial": predict_mujoco(segments, initial, robot, nthread),
+        "twin_nominal": predict_kinematic(segments, twin, robot),
+        "twin_fitted": predict_kinematic(segments, fitted, robot),
+    }
+    logged = np.stack([s.poses[1] for s in segments])
+    out = {}
+    for model, predicted in runs.items():
+        end = np.stack([p[1] for p in predicted])
+        position = np.hypot(*(end[:, :2] - logged[:, :2]).T)
+        heading = wrap_angle(end[:, 2] - logged[:, 2])
+        out[model] = (
+            float(np.sqrt(np.mean(position**2))),
+            float(np.sqrt(np.mean(heading**2))),
+        )
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class _Stage:
+    """One horizon's fit."""
+
+    horizon_s: float
+    shooting: ShootingProblem
+    fits: list[Fit]
+    fitted: PhysicsParams  # every fitted value, identified or not
+    correlation: np.ndarray
+    radius: np.ndarray | None  # the last local design's half-widths (z), where the next starts
+    available: int = 0  # the log's segments at this horizon (the fit may use fewer)
+
+    def line(self) -> str:
+        """One line of the report: the stage's horizon, segments and values."""
+        values = ", ".join(
+            f"{f.name} {f.value:.4g}" + ("" if f.identifiable else " (not identifiable)")
+            for f in self.fits
+        )
+        used = len(self.shooting.segments)
+        of = f" of {self.available}" if self.available > used else ""
+        return f"{self.horizon_s:g} s, {used}{of} segments: {values}"
+
+
+def _fit_stage(
+    horizon_s: float,
+    shooting: ShootingProblem,
+    params: Sequence[str],
+    initial: PhysicsParams,
+    max_iter: int,
+    bootstrap_seed: int,
+    previous: _Stage | None,
+) -> _Stage:
+    """Fit ``params`` on ``shooting``'s segments: from a grid across the bounds, or (after a
+    ``previous`` stage) from its values with a local box of twice its last one."""
     continuous = [p for p in params if p != LATENCY]
     problem = _Problem(shooting, continuous, initial)
     dt = initial.timestep_s
     latencies = np.arange(round(BOUNDS[LATENCY][1] / dt) + 1) * dt
-
+    segments = shooting.segments
     surfaces: list[_Surface] = []
 
     def fit_continuous(base: PhysicsParams) -> np.ndarray:
@@ -386,10 +679,16 @@ def calibrate(
         shooting.set_velocity_basis(None)  # the coarse grid spans regimes: estimates as they are
         points = GRID_POINTS.get(len(continuous), SCAN_POINTS)
         step = (high - low) / (points - 1)
-        found = [
-            _refine(problem, z0, step, low, high, max_iter)
-            for z0 in _grid_starts(problem, z_start, low, high)
-        ]
+        if previous is not None and previous.radius is not None:
+            # Warm start: the previous horizon's fit, in a box twice its last (the cost's shape
+            # changes with the horizon), at least MIN_BOX and at most a grid step.
+            radius = np.clip(2 * previous.radius, np.minimum(MIN_BOX, step), step)
+            found = [_refine(problem, z_start, radius, low, high, iterations)]
+        else:
+            found = [
+                _refine(problem, z0, step, low, high, max_iter)
+                for z0 in _grid_starts(problem, z_start, low, high)
+            ]
         # The polynomials' values are models: compare the ends by their measured costs, with the
         # start velocities as estimated (the same residual for every end).
         shooting.set_velocity_basis(None)
@@ -397,86 +696,82 @@ def calibrate(
         surfaces.append(found[int(np.argmin(costs))])
         return surfaces[-1].center
 
-    def latency_profile(base: PhysicsParams) -> np.ndarray:
-        """(segments, latencies) costs with the other parameters at ``base``'s."""
+    def latency_profile(base: PhysicsParams, full: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """The scanned latencies and their (segments, latencies) costs with the other
+        parameters at ``base``'s: every :data:`LATENCY_COARSE_STEPS` th physics step across the
+        bounds, then every step around the best of those; with ``full``, every step (the
+        profile whose segment resamples decide identifiability)."""
         shooting.set_velocity_basis(base)
-        return _segment_costs(
-            shooting, [dataclasses.replace(base, **{LATENCY: float(x)}) for x in latencies]
-        )
 
-    fitted, latency_costs = initial, None
+        def costs(values: np.ndarray) -> np.ndarray:
+            return _segment_costs(
+                shooting, [dataclasses.replace(base, **{LATENCY: float(x)}) for x in values]
+            )
+
+        if full:
+            return latencies, costs(latencies)
+        coarse = latencies[::LATENCY_COARSE_STEPS]
+        coarse_costs = costs(coarse)
+        k = int(np.argmin(coarse_costs.sum(axis=0))) * LATENCY_COARSE_STEPS
+        near = np.arange(
+            max(k - LATENCY_COARSE_STEPS + 1, 0), min(k + LATENCY_COARSE_STEPS, len(latencies))
+        )
+        fine = np.array([i for i in near if i % LATENCY_COARSE_STEPS], dtype=int)
+        values = np.concatenate([coarse, latencies[fine]])
+        table = np.concatenate([coarse_costs, costs(latencies[fine])], axis=1)
+        order = np.argsort(values, kind="stable")
+        return values[order], table[:, order]
+
+    start = previous.fitted if previous is not None else initial
+    fitted, latency_costs = start, None
+    # A warm stage starts near its minimum: a few designs settle it (the first stage's searches
+    # cross the bounds and get max_iter).
+    iterations = max_iter if previous is None else min(max_iter, WARM_ITERATIONS)
     if LATENCY in params:
-        # Latency scan and continuous fit in turn, until the scan no longer moves.
-        for turn in range(LATENCY_ROUNDS):
-            best = float(latencies[int(np.argmin(latency_profile(fitted).sum(axis=0)))])
+        # Latency scan and continuous fit in turn, until the scan no longer moves (one turn from
+        # a previous stage's fit).
+        for turn in range(LATENCY_ROUNDS if previous is None else 1):
+            scanned, table = latency_profile(fitted)
+            best = float(scanned[int(np.argmin(table.sum(axis=0)))])
             if turn and best == fitted.actuation_latency_s:
                 break
             fitted = problem.to_params(
                 fit_continuous(dataclasses.replace(fitted, **{LATENCY: best}))
             )
-        latency_costs = latency_profile(fitted)
-        best = float(latencies[int(np.argmin(latency_costs.sum(axis=0)))])
+        # The last scan every step: a resample's best step may lie anywhere in the bounds (a
+        # scan of coarse steps away from the best let a flat cost pass as identified: 0.1 s
+        # fitted 0.08 s on a gentle log).
+        scanned, latency_costs = latency_profile(fitted, full=True)
+        best = float(scanned[int(np.argmin(latency_costs.sum(axis=0)))])
         fitted = dataclasses.replace(fitted, **{LATENCY: best})
         problem.base = fitted
         z = problem.to_z(fitted)
     else:
-        z = fit_continuous(initial)
+        z = fit_continuous(start)
         fitted = problem.to_params(z)
 
     rng = np.random.default_rng(bootstrap_seed)
     counts = rng.multinomial(len(segments), np.full(len(segments), 1 / len(segments)),
                              size=BOOTSTRAP_RESAMPLES)  # fmt: skip
+    radius = None
     if continuous:
         problem.base = fitted
         low, high = problem.z_bounds()
-        last = _refine(problem, z, surfaces[-1].radius, low, high, max_iter)
+        last = _refine(problem, z, surfaces[-1].radius, low, high, iterations)
         # One wide design for the uncertainty, so that the resampled minima stay inside its box.
-        radius = np.minimum(UNCERTAINTY_BOX_SIGMAS * last.sigma(), last.radius * 4)
-        radius = np.maximum(radius, MIN_BOX)
-        surface = _refine(problem, last.center, radius, low, high, 0)
+        wide = np.minimum(UNCERTAINTY_BOX_SIGMAS * last.sigma(), last.radius * 4)
+        wide = np.maximum(wide, MIN_BOX)
+        surface = _refine(problem, last.center, wide, low, high, 0)
         z, fitted = surface.center, problem.to_params(surface.center)
         fits, correlation = _uncertainty(problem, surface, fitted, initial, counts, last.center)
+        fits = _check_lines(problem, surface, fits)
+        radius = last.radius
     else:
         fits, correlation = [], np.zeros((0, 0))
     if LATENCY in params:
         assert latency_costs is not None
-        fits.append(_latency_fit(latencies, latency_costs, fitted, initial, counts))
-    # Parameters the log does not pin down keep their initial value in the written physics.
-    kept = {f.name: getattr(initial, f.name) for f in fits if not f.identifiable}
-    physics = dataclasses.replace(fitted, **kept)
-
-    shooting.set_velocity_basis(initial)
-    (before,) = shooting.segment_residuals([initial])
-    # How well the model can explain the log: at every fitted value, identifiable or not.
-    shooting.set_velocity_basis(fitted)
-    (after,) = shooting.segment_residuals([fitted])
-    position_before, heading_before = _rmse(before, yaw_weight)
-    position_after, heading_after = _rmse(after, yaw_weight)
-    # Each segment's alignment and start velocity take up to 6 degrees of freedom from its 2 n
-    # position residuals (mostly): noise alone leaves that much less.
-    free = max(1.0 - shooting.nuisance_dof / (2 * shooting.poses), 0.1)
-    return CalibrationResult(
-        fits=fits,
-        physics=physics,
-        noise=noise,
-        horizon_s=horizon_s,
-        segments=len(segments),
-        poses=shooting.poses,
-        position_rmse_before_m=position_before,
-        position_rmse_after_m=position_after,
-        heading_rmse_before_rad=heading_before,
-        heading_rmse_after_rad=heading_after,
-        noise_rmse_m=math.sqrt(2.0) * position_std * math.sqrt(free),
-        noise_heading_rmse_rad=yaw_std * math.sqrt(free),
-        correlation=correlation,
-        correlated=tuple(continuous),
-        evaluations=shooting.rollouts,
-        vehicles=names,
-        simulated_before=_aligned(before, segments, yaw_weight),
-        simulated_after=_aligned(after, segments, yaw_weight),
-        segment_times=[s.times_s for s in segments],
-        segment_vehicles=[s.vehicle for s in segments],
-    )
+        fits.append(_latency_fit(scanned, latency_costs, fitted, initial, counts, dt))
+    return _Stage(horizon_s, shooting, fits, fitted, correlation, radius)
 
 
 def _rmse(per_segment: list[np.ndarray], yaw_weight: float) -> tuple[float, float]:
@@ -832,15 +1127,70 @@ def _uncertainty(
     return fits, correlation
 
 
+def _line_disagreement(surface: _Surface, i: int) -> tuple[float, float] | None:
+    """Where the measured costs along parameter i through the design's centre (the other
+    parameters at the centre) fall clearly below the measured cost nearest the surface's minimum:
+    (z of the lowest measured point, the cost gap); None where they agree.
+
+    "Clearly": by more than 4 residual variances plus the line's own jitter about a quadratic
+    (as the profile interval's rise). A polynomial fitted over a box where another parameter's
+    cost rises a hundredfold follows that parameter and places this one anywhere (issue 28: a
+    noise-free log's friction at 0.89, truth 1.0, the torque limit's cost 100x steeper).
+    """
+    others = np.delete(surface.units, i, axis=1)
+    line = np.all(np.abs(others) < 1e-9, axis=1)
+    if line.sum() < 3:
+        return None
+    total = surface.segment_costs.sum(axis=0)
+    u, cost = surface.units[line, i], total[line]
+    order = np.argsort(u, kind="stable")
+    u, cost = u[order], cost[order]
+    variance = float(total.min()) / surface.dof
+    jitter = 0.0
+    if len(u) > 3:
+        design = np.stack([np.ones_like(u), u, u * u], axis=1)
+        coef = np.linalg.solve(design.T @ design, design.T @ cost)
+        misfit = cost - design @ coef
+        jitter = math.sqrt(float(np.sum(misfit * misfit)) / (len(u) - 3))
+    centre = (surface.center[i] - surface.previous[i]) / surface.radius[i]
+    nearest = int(np.argmin(np.abs(u - centre)))
+    best = int(np.argmin(cost))
+    gap = float(cost[nearest] - cost[best])
+    if best == nearest or gap <= 4 * variance + jitter:
+        return None
+    return float(surface.previous[i] + u[best] * surface.radius[i]), gap
+
+
+def _check_lines(problem: _Problem, surface: _Surface, fits: list[Fit]) -> list[Fit]:
+    """``fits`` with every parameter whose measured costs disagree with the surface's minimum
+    (:func:`_line_disagreement`) marked not identifiable: the number would be the polynomial's,
+    not the data's."""
+    out = []
+    for i, fit in enumerate(fits):
+        found = _line_disagreement(surface, i)
+        if found is None:
+            out.append(fit)
+            continue
+        z_best, _ = found
+        best = math.exp(z_best) if BOUNDS[fit.name][2] else z_best
+        note = (
+            f"not identifiable: the measured cost along it is lowest at {best:.4g}, clearly "
+            f"below its cost at the fitted {fit.value:.4g}: the fitted surface does not follow "
+            "it (another parameter's far steeper cost dominates the design)"
+        )
+        out.append(dataclasses.replace(fit, identifiable=False, note=note, borderline=False))
+    return out
+
+
 def _latency_fit(
     latencies: np.ndarray,
     costs: np.ndarray,
     fitted: PhysicsParams,
     initial: PhysicsParams,
     counts: np.ndarray,
+    dt: float,
 ) -> Fit:
-    """The scanned latency, with the spread of each segment resample's best step."""
-    dt = float(latencies[1] - latencies[0])
+    """The scanned latency, with the spread of each segment resample's best step (``dt``)."""
     boot = latencies[np.argmin(counts @ costs, axis=1)]
     boot_std = float(np.std(boot))
     total = costs.sum(axis=0)

@@ -327,10 +327,15 @@ class ShootingProblem:
         nthread: int | None = None,
         max_worlds: int = 512,
         yaw_weight_m_per_rad: float = DEFAULT_YAW_WEIGHT_M_PER_RAD,
+        open_loop: bool = False,
     ) -> None:
         if not (math.isfinite(yaw_weight_m_per_rad) and yaw_weight_m_per_rad > 0):
             raise ValueError(f"yaw weight must be > 0 m/rad, got {yaw_weight_m_per_rad}")
         self.yaw_weight_m_per_rad = yaw_weight_m_per_rad
+        # Open loop: the residual is the simulated pose minus the logged one, neither aligned nor
+        # freed in its start velocity (what ``siege-mj predict`` scores); segments then start at
+        # their anchor (cut with lead-in 0).
+        self.open_loop = open_loop
         self.segments = list(segments)
         self.base = base or PhysicsParams()
         self.vehicle = vehicle or VehicleSpec()
@@ -363,7 +368,7 @@ class ShootingProblem:
         velocity = (
             0 if self._velocity_basis is None else sum(q.shape[1] for q in self._velocity_basis)
         )
-        return ALIGNMENT_DOF * len(self.segments) + velocity
+        return (0 if self.open_loop else ALIGNMENT_DOF * len(self.segments)) + velocity
 
     @property
     def poses(self) -> int:
@@ -380,7 +385,7 @@ class ShootingProblem:
         out = []
         for runs in self._run(physics):
             residuals = [
-                align(sim, segment.poses, self.yaw_weight_m_per_rad).ravel()
+                self._residual(sim, segment.poses).ravel()
                 for sim, segment in zip(runs, self.segments, strict=True)
             ]
             if self._velocity_basis is not None:
@@ -389,6 +394,15 @@ class ShootingProblem:
                 ]
             out.append(residuals)
         return out
+
+    def _residual(self, simulated: np.ndarray, logged: np.ndarray) -> np.ndarray:
+        """(n, 3) [dx, dy, w * dyaw]: aligned (:func:`align`), or as simulated (open loop)."""
+        w = self.yaw_weight_m_per_rad
+        if self.open_loop:
+            return np.column_stack(
+                [simulated[:, :2] - logged[:, :2], w * wrap_angle(simulated[:, 2] - logged[:, 2])]
+            )
+        return align(simulated, logged, w)
 
     def simulate(self, params: PhysicsParams) -> list[np.ndarray]:
         """Per segment, the simulated poses (n, 3) at its compared times, unaligned: what the
@@ -404,7 +418,7 @@ class ShootingProblem:
         later residual: up to 3 more degrees of freedom per segment, fitted in closed form like the
         alignment.
         """
-        if params is None:
+        if params is None or self.open_loop:  # open loop: the start as estimated, like predict
             self._velocity_basis = None
             return
         self._velocity_basis = None
