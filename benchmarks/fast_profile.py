@@ -2,7 +2,9 @@
 outcomes of every shipped policy, and env-steps/s of MuJoCo ``make_vec`` at 64 worlds.
 
 ``[physics] profile = "fast"`` (siege_mj/config.py, PHYSICS_PROFILES) takes 10 substeps per control
-step instead of 20. Faithful means, against the reference profile:
+step instead of 20, skips the sensors, stops the constraint solver at a 1e-5 relative cost
+improvement instead of 1e-8 and models no rolling friction (wheel contacts of condim 4: sliding and
+torsional friction). Faithful means, against the reference profile:
 
 - the physics checks (benchmarks/physics_checks.py) within the tolerances printed beside them. The
   head-on push is judged by what it shows (the slower vehicle is pushed back past its start, the
@@ -11,7 +13,11 @@ step instead of 20. Faithful means, against the reference profile:
   this script shows by running the checks again at half the reference timestep;
 - >= 98 % identical outcomes per policy over the same 200 episodes (seeds 0-199, MuJoCo, n = 3).
 
-python benchmarks/fast_profile.py > results/physics/fast_profile.txt
+Beside the outcomes it prints how close the solo Traditional controller's episodes come to the
+collision distance, the end most of its changed outcomes turn on: an episode whose closest approach
+lies within a few millimetres of it changes outcome when the trajectory moves by that much.
+
+cd benchmarks && python -u fast_profile.py --jobs 4 > ../results/physics/fast_profile.txt
 """
 
 from __future__ import annotations
@@ -82,19 +88,44 @@ def physics_table(reference: PhysicsParams, fast: PhysicsParams) -> bool:
     return ok
 
 
-def outcomes_table(task: TaskConfig, fast: PhysicsParams, episodes: int) -> bool:
+def _outcomes(policy: str, task: TaskConfig, episodes: int) -> list[str]:
+    """The outcome of each of episodes 0..episodes-1 of ``policy`` on MuJoCo."""
+    from siege_mj.evaluation.runner import evaluate
+
+    run = evaluate(policy, task, "mujoco", range(episodes), progress=False, policy_name=policy)
+    return [episode["outcome"] for episode in run.per_episode]
+
+
+def run_all(calls: list[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: int) -> list[Any]:
+    """``fn(*args)`` of each call, in order: here, or in ``jobs`` worker processes. A worker's
+    batched simulation runs on one thread (SIEGE_MJ_THREADS): its results do not depend on it,
+    and the workers share the cores."""
+    if jobs <= 1:
+        return [fn(*args) for fn, args in calls]
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    os.environ["SIEGE_MJ_THREADS"] = "1"  # inherited by the workers
+    context = multiprocessing.get_context("spawn")
+    try:
+        with ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            futures = [pool.submit(fn, *args) for fn, args in calls]
+            return [future.result() for future in futures]
+    finally:
+        del os.environ["SIEGE_MJ_THREADS"]
+
+
+def outcomes_table(task: TaskConfig, fast: PhysicsParams, episodes: int, jobs: int = 1) -> bool:
     """Print per policy the share of outcomes the fast profile keeps over ``episodes`` seeds, and,
     as the yardstick of how much any change of timestep moves them, the share the reference keeps
     at half its timestep; True if every policy keeps at least REQUIRED_SAME_OUTCOMES under fast."""
-    from siege_mj.evaluation.runner import evaluate
-
     finer = dataclasses.replace(task.physics, timestep_s=task.physics.timestep_s / 2)
     tasks = [
         task,
         dataclasses.replace(task, physics=fast),
         dataclasses.replace(task, physics=finer),
     ]
-    seeds = range(episodes)
     print(f"\n## Episode outcomes, seeds 0-{episodes - 1}, MuJoCo, n = {task.n_pursuers}")
     print(
         "| policy | success: reference / fast / reference at half its timestep | identical "
@@ -102,22 +133,69 @@ def outcomes_table(task: TaskConfig, fast: PhysicsParams, episodes: int) -> bool
     )
     print("|---|---|---:|---|---:|")
     ok = True
-    for name in POLICIES:
-        runs = [
-            evaluate(name, t, "mujoco", seeds, progress=False, policy_name=name).per_episode
-            for t in tasks
-        ]
+    outcomes = run_all([(_outcomes, (name, t, episodes)) for name in POLICIES for t in tasks], jobs)
+    for k, name in enumerate(POLICIES):
+        runs = outcomes[k * len(tasks) : (k + 1) * len(tasks)]
         same, same_finer = (
-            np.mean([a["outcome"] == b["outcome"] for a, b in zip(runs[0], run, strict=True)])
-            for run in runs[1:]
+            np.mean([a == b for a, b in zip(runs[0], run, strict=True)]) for run in runs[1:]
         )
-        success = " / ".join(
-            f"{np.mean([e['outcome'] == 'captured' for e in run]):.1%}" for run in runs
-        )
+        success = " / ".join(f"{np.mean([o == 'captured' for o in run]):.1%}" for run in runs)
         ok &= bool(same >= REQUIRED_SAME_OUTCOMES)
         verdict = "yes" if same >= REQUIRED_SAME_OUTCOMES else "NO"
         print(f"| {name} | {success} | {same:.1%} | {verdict} | {same_finer:.1%} |")
     return ok
+
+
+def closest_approaches(policy: str, task: TaskConfig, episodes: int) -> list[tuple[str, float]]:
+    """(outcome, closest approach in m) of episodes 0..episodes-1 on one task: the least distance,
+    over the episode's control steps, between a pursuer and the target or two pursuers (what the
+    collision end compares with collision_distance_m)."""
+    from siege_mj.evaluation.runner import policy_commands, resolve_policy
+    from siege_mj.task.task import SiegeTask
+
+    env, controller = SiegeTask(task, "mujoco"), resolve_policy(policy, task)
+    out = []
+    for seed in range(episodes):
+        controller.reset()
+        observation, _ = env.reset(seed)
+        closest = np.inf
+        while True:
+            result = env.step(policy_commands(env, controller, observation))
+            observation, judgement = result.observation, env.worlds.judgement
+            closest = min(closest, judgement.distances[0].min(), judgement.pair_distances[0].min())
+            if result.terminated or result.truncated:
+                break
+        out.append((result.info["episode"]["outcome"], float(closest)))
+    return out
+
+
+def margins_table(task: TaskConfig, fast: PhysicsParams, episodes: int, jobs: int = 1) -> None:
+    """Print how many of the reference's Traditional episodes come within a few millimetres of
+    the collision distance, and each episode the fast profile or half the reference timestep
+    ends otherwise, with its closest approach under each."""
+    finer = dataclasses.replace(task.physics, timestep_s=task.physics.timestep_s / 2)
+    physics = {"reference": task.physics, "fast": fast, "half": finer}
+    calls = [
+        (closest_approaches, ("traditional", dataclasses.replace(task, physics=p), episodes))
+        for p in physics.values()
+    ]
+    runs = dict(zip(physics, run_all(calls, jobs), strict=True))
+    limit = task.collision_distance_m
+    margins = np.array([closest - limit for _, closest in runs["reference"]]) * 1e3
+    print(
+        f"\n## traditional: closest approach minus collision_distance_m ({limit:g} m), "
+        f"seeds 0-{episodes - 1}"
+    )
+    print("| within (mm) | reference episodes |")
+    print("|---:|---:|")
+    for mm in (0.5, 1, 2, 5, 10):
+        print(f"| {mm:g} | {int((np.abs(margins) < mm).sum())} |")
+    print("\n| seed | reference: outcome, margin mm | fast | reference at half its timestep |")
+    print("|---:|---|---|---|")
+    for seed, (ref, fst, half) in enumerate(zip(*runs.values(), strict=True)):
+        if ref[0] != fst[0] or ref[0] != half[0]:
+            cells = [f"{o}, {(c - limit) * 1e3:+.1f}" for o, c in (ref, fst, half)]
+            print(f"| {seed} | " + " | ".join(cells) + " |")
 
 
 def rate(step: Callable[[], None], worlds: int, seconds: float) -> float:
@@ -168,17 +246,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--worlds", type=int, default=64, help="worlds of the speed rows (64)")
     parser.add_argument("--rounds", type=int, default=3, help="speed windows per profile (3)")
     parser.add_argument("--seconds", type=float, default=3.0, help="length of a window (3 s)")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="worker processes for the episodes (1: none)"
+    )
     args = parser.parse_args(argv)
     reference, fast = PhysicsParams(), PhysicsParams(profile="fast")
-    print(f"fast profile: {fast.timestep_s:g} s timestep, reference {reference.timestep_s:g} s\n")
+    for name, params in (("fast profile", fast), ("reference", reference)):
+        print(
+            f"{name}: {params.timestep_s:g} s timestep, solver tolerance "
+            f"{params.solver_tolerance:g}, sensors {'on' if params.sensors else 'off'}, wheel "
+            f"condim {params.wheel_condim} (rolling friction {params.wheel_rolling_friction:g} m)"
+        )
+    print()
     task = TaskConfig()
     verdicts = {
         "physics checks": physics_table(reference, fast),
-        "outcomes": outcomes_table(task, fast, args.episodes),
-        "speed": speed_table(
-            {"reference": reference, "fast": fast}, args.worlds, args.rounds, args.seconds
-        ),
+        "outcomes": outcomes_table(task, fast, args.episodes, args.jobs),
     }
+    margins_table(task, fast, args.episodes, args.jobs)
+    verdicts["speed"] = speed_table(
+        {"reference": reference, "fast": fast}, args.worlds, args.rounds, args.seconds
+    )
     print("\n" + ", ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in verdicts.items()))
     return 0
 
