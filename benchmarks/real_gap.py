@@ -9,10 +9,15 @@ under three settings:
 - ``GRITSbot-X``: the whole file, ``[vehicle]`` too (the GRITSbot-X's geometry and its 0.2 m/s
   envelope, for every vehicle of the task).
 
-Writes ``reports/real/gap/SETTING_POLICY/`` (gap.md, gap.json, gap.png) and
+``team_ppo`` also at n = 4, 5 and 6 pursuers (``--team-sizes``): ``siege-mj gap`` has no
+team-size option (its ``--task RandomN`` fixes the physics too), so these runs call the function
+behind it, :func:`siege_mj.sim2real.gap.robustness`, with the same arguments and the task's
+``n_pursuers`` set.
+
+Writes ``reports/real/gap/SETTING_POLICY[_nN]/`` (gap.md, gap.json, gap.png) and
 ``reports/real/gap.md``, the success table.
 
-    python benchmarks/real_gap.py [--episodes 50]
+    python benchmarks/real_gap.py [--episodes 50] [--team-sizes 4,5,6]
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ POLICIES = ("traditional", "attn_sac", "team_ppo")
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", default="50")
+    parser.add_argument("--team-sizes", default="4,5,6", help="team_ppo's larger teams")
     args = parser.parse_args()
     fitted = ROOT / "baselines" / "real" / "gritsbot_x.toml"
     out = ROOT / "reports" / "real" / "gap"
@@ -59,21 +65,44 @@ def main() -> None:
                 if done.returncode:
                     sys.exit(f"siege-mj gap {policy} failed ({done.returncode})")
                 result = json.loads((folder / "gap.json").read_text())
-                rows.append((policy, setting, result))
+                rows.append((policy, 3, setting, result))
+        for n in [int(x) for x in args.team_sizes.split(",") if x.strip()]:
+            for setting, extra in settings.items():
+                folder = out / f"{setting.replace(' ', '_').replace('-', '_')}_team_ppo_n{n}"
+                print(f"$ robustness team_ppo, n_pursuers = {n}, {setting}", flush=True)
+                rows.append(("team_ppo", n, setting, larger_team(n, extra, folder, args)))
     lines = [
         "# The shipped policies under the fitted GRITSbot-X physics (issue 28 item 7)\n\n",
         f"`python benchmarks/real_gap.py --episodes {args.episodes}`: success on the same seeded "
         "episodes (MuJoCo, friction 1, no latency; and the kinematic twin). 'fitted physics' is "
         "the [physics] of baselines/real/gritsbot_x.toml on the paper's UGV; 'GRITSbot-X' adds "
         "its [vehicle] (geometry and 0.2 m/s envelope).\n\n",
-        "| policy | setting | MuJoCo success | kinematic twin success |\n|---|---|---:|---:|\n",
+        "| policy | pursuers | setting | MuJoCo success | kinematic twin success |\n"
+        "|---|---:|---|---:|---:|\n",
     ]
-    for policy, setting, result in rows:
+    for policy, n, setting, result in rows:
         by_backend = {row["backend"]: row for row in result["rows"]}
         cells = [f"{100 * by_backend[b]['success_rate']:.0f} %" for b in ("mujoco", "kinematic")]
-        lines.append(f"| {policy} | {setting} | {cells[0]} | {cells[1]} |\n")
+        lines.append(f"| {policy} | {n} | {setting} | {cells[0]} | {cells[1]} |\n")
     (ROOT / "reports" / "real" / "gap.md").write_text("".join(lines))
     print("".join(lines))
+
+
+def larger_team(n: int, extra: list[str], folder: Path, args: argparse.Namespace) -> dict:
+    """``siege-mj gap team_ppo --frictions 1 --latencies 0 [--params FILE]`` at ``n`` pursuers:
+    the CLI's own task (params applied as ``--params`` does) with ``n_pursuers = n``."""
+    import dataclasses
+
+    from siege_mj.config import TaskConfig
+    from siege_mj.sim2real.gap import robustness, write_gap_report
+
+    task = TaskConfig()
+    if extra:
+        task = load_params_file(extra[1]).apply(task)
+    task = dataclasses.replace(task, n_pursuers=n)
+    gap_rows = robustness("team_ppo", task, [1.0], [0.0], int(args.episodes), 0, progress=False)
+    write_gap_report(folder, "team_ppo", gap_rows)
+    return json.loads((folder / "gap.json").read_text())
 
 
 if __name__ == "__main__":
