@@ -269,8 +269,9 @@ def add_physics_profile(parser: argparse.ArgumentParser) -> None:
         choices=tuple(PHYSICS_PROFILES),
         metavar="NAME",
         help="simulation settings: reference (the shipped results' physics, the default) or fast "
-        "(half the physics substeps and no sensors: about 2x the env-steps/s of MuJoCo; what it "
-        "keeps is measured in results/physics/fast_profile.txt)",
+        "(half the physics substeps, no sensors, a looser solver tolerance and no rolling "
+        "friction: about 2x the env-steps/s of MuJoCo; what it keeps is measured in "
+        "results/physics/fast_profile.txt)",
     )
 
 
