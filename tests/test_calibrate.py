@@ -34,6 +34,7 @@ from siege_mj.sim2real.replay import replay_log
 # The tests of the fit's machinery fit one 1 s stage (horizon_s=1.0): growing the horizon
 # (the default) multiplies each fit's cost; the grown fit has its own tests below.
 calibrate = functools.partial(calibrate_module.calibrate, horizon_s=1.0)
+ONE_STAGE = ("calibrate", "--horizon-s", "1")  # the same through the CLI
 RATE_HZ = 10
 NOISE = (0.005, 0.005, 0.01)
 # A verdict a test asserts must hold with room to spare on the statistic that decides it, the
@@ -230,7 +231,7 @@ def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys, monkeypa
     log fitted at 2.13x the noise floor, a borderline poor fit; at 70 % 2.8x.)"""
     log_path, out = tmp_path / "robot.csv", tmp_path / "fitted.toml"
     write_log(log_path, logged(aggressive(3), with_friction(0.5), command_gain=0.7))
-    argv = ["calibrate", str(log_path), "--params", "wheel_friction", "--out", str(out)]
+    argv = [*ONE_STAGE, str(log_path), "--params", "wheel_friction", "--out", str(out)]
     fitted = []
     real = calibrate_module.calibrate
     monkeypatch.setattr(
@@ -262,7 +263,7 @@ def test_cli_writes_params_that_replay_accepts(tmp_path, capsys):
     log_path = tmp_path / "robot.csv"
     write_log(log_path, logged(aggressive(4), truth))
     out = tmp_path / "fitted.toml"
-    argv = ["calibrate", str(log_path), "--params", "wheel_torque_limit_nm", "--out", str(out)]
+    argv = [*ONE_STAGE, str(log_path), "--params", "wheel_torque_limit_nm", "--out", str(out)]
     assert _exit_code(argv) == 0
     printed = capsys.readouterr().out
     assert "position RMSE" in printed and "noise floor" in printed
@@ -445,7 +446,7 @@ def test_several_vehicles_jointly_and_per_vehicle(tmp_path, capsys):
     path = tmp_path / "two.csv"
     write_log(path, TrajectoryLog({**a.tracks, **b.tracks}))
     out = tmp_path / "fit.toml"
-    argv = ["calibrate", str(path), "--params", "wheel_friction", "--out", str(out)]
+    argv = [*ONE_STAGE, str(path), "--params", "wheel_friction", "--out", str(out)]
     assert _exit_code([*argv, "--per-vehicle"]) == 0
     printed = capsys.readouterr().out
     first = load_params_file(tmp_path / "fit_pursuer0.toml")
