@@ -27,7 +27,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from siege_mj.sim.backends import MujocoBackend, WheelCommands
+from siege_mj.sim.backends import MujocoBackend
 from siege_mj.sim.batched import BatchedMujocoBackend
 from siege_mj.sim.scene import vehicle_names
 
@@ -53,7 +53,7 @@ def main() -> None:
     # Bare batches on the backend's model, with the wheel targets the command maps to.
     bare = {n: mujoco.batch.Batch(batched[1].model, worlds, nthread=n) for n in (1, 2)}
     wheel_ctrl = np.zeros(batched[1].model.nu)
-    wheel_ctrl[batched[1].index.actuator_ids] = WheelCommands(batched[1].vehicle_spec)(commands[0])
+    wheel_ctrl[batched[1].index.actuator_ids] = batched[1].dynamics.wheel_targets(commands[0])
 
     def reset_all() -> None:
         for backend in batched.values():

@@ -4,7 +4,7 @@ The demonstrator is the Traditional controller with the gradual shrink the train
 demonstrations use (``[train] demo_shrink_speed_mps = 0.1``). Per n it drives ``--worlds`` batched
 kinematic worlds from random starts; every pursuer's ego observation
 (:func:`siege_mj.task.observation.ego_observations`) and the action that produces its command
-(:func:`siege_mj.sim.drive.commands_to_action`) become one training pair
+(the vehicle dynamics' ``commands_to_action``) become one training pair
 (:func:`siege_mj.training.cloning.agent_demonstrations`). One network,
 :class:`siege_mj.policies.ego_set.SharedActor`, is fitted to all n at once (mean squared error,
 minibatches alternating over n: :func:`~siege_mj.training.cloning.clone_shared_actor`), then

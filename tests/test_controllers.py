@@ -14,7 +14,7 @@ from siege_mj.control.traditional import (
     TraditionalGains,
     default_capture_radius,
 )
-from siege_mj.sim import drive
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task import capture
 from siege_mj.task.task import SiegeState, SiegeTask
 
@@ -148,7 +148,9 @@ def test_act_round_trips_through_the_env_action_mapping() -> None:
         assert action.dtype == np.float32
         assert action.shape == (2 * config.n_pursuers,)
         assert np.all(np.abs(action) <= 1.0)
-        np.testing.assert_allclose(drive.action_to_commands(action), commands, atol=1e-6)
+        np.testing.assert_allclose(
+            vehicle_dynamics().actions_to_commands(action), commands, atol=1e-6
+        )
         task.step(commands)
 
 

@@ -12,7 +12,7 @@ from dm_env import specs, test_utils
 import siege_mj
 from siege_mj.envs.dmenv import OBSERVATION_KEYS, SiegeDmEnv
 from siege_mj.envs.gym_env import SiegeEnv
-from siege_mj.sim.drive import action_to_commands
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task.observation import observation_size, observe
 
 
@@ -170,7 +170,9 @@ def test_action_mapping():
     np.testing.assert_allclose(
         env.task.backend.body_velocities()[:3], [[0.0, 0.0], [0.5, 1.0], [0.25, -0.5]]
     )
-    np.testing.assert_allclose(env.task.backend.body_velocities()[:3], action_to_commands(action))
+    np.testing.assert_allclose(
+        env.task.backend.body_velocities()[:3], vehicle_dynamics().actions_to_commands(action)
+    )
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(4))
     with pytest.raises(ValueError, match="finite"):

@@ -12,7 +12,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 import siege_mj
 from siege_mj.envs.gym_env import SiegeEnv
 from siege_mj.envs.pettingzoo_env import SiegeParallelEnv
-from siege_mj.sim.drive import action_to_commands
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task.observation import observation_size, observe, target_bearing_in_pursuer_frame
 
 
@@ -163,7 +163,7 @@ def test_action_mapping():
     velocities = env.task.backend.body_velocities()[:3]  # eq. (1) reports the held command
     np.testing.assert_allclose(velocities, [[0.0, 0.0], [0.5, 1.0], [0.5, -1.0]])
     env.step({a: np.array([0.0, -0.5], np.float32) for a in env.agents})
-    expected = action_to_commands(np.tile([0.0, -0.5], 3))
+    expected = vehicle_dynamics().actions_to_commands(np.tile([0.0, -0.5], 3))
     np.testing.assert_allclose(env.task.backend.body_velocities()[:3], expected)
     np.testing.assert_allclose(expected[0], [0.25, -0.5])
 

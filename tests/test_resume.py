@@ -95,9 +95,9 @@ def sigint_at_step(monkeypatch: Any, step: int) -> None:
 
 def interrupt(monkeypatch: Any, phase: str, algo: str) -> None:
     if phase == "demonstrations":
-        from siege_mj.sim import drive
+        from siege_mj.sim.dynamics import DifferentialDrive
 
-        sigint_on_call(monkeypatch, drive, "commands_to_action", 30)
+        sigint_on_call(monkeypatch, DifferentialDrive, "commands_to_action", 30)
     elif phase == "bc":
         sigint_on_call(monkeypatch, demonstrations, "_actor_actions", 7)
     elif phase == "critic":
@@ -285,9 +285,9 @@ def test_a_failed_start_leaves_the_folder_reusable(tmp_path, monkeypatch):
     assert run(folder, train).num_timesteps == 100  # another configuration, same folder
     # and --resume of a run interrupted before its first checkpoint starts it from the beginning
     with monkeypatch.context() as patch:
-        from siege_mj.sim import drive
+        from siege_mj.sim.dynamics import DifferentialDrive
 
-        sigint_on_call(patch, drive, "commands_to_action", 5)
+        sigint_on_call(patch, DifferentialDrive, "commands_to_action", 5)
         with pytest.raises(KeyboardInterrupt):
             run(tmp_path / "demo", config("sac", total_steps=100))
     assert run(tmp_path / "demo", config("sac", total_steps=100), resume=True).num_timesteps == 100

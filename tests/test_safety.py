@@ -14,7 +14,7 @@ from siege_mj.evaluation.policies import SHIPPED_AGENT_POLICIES
 from siege_mj.evaluation.shared import load_agent_actor, save_agent_actor
 from siege_mj.policies.ego_set import SharedActor
 from siege_mj.policies.safety import SafetyLayer
-from siege_mj.sim.drive import action_to_commands
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task.observation import ego_observations_of
 from siege_mj.task.task import SiegeTask
 
@@ -32,7 +32,7 @@ def ego(*mates: tuple[float, float]) -> np.ndarray:
 
 
 def speed(action: np.ndarray) -> float:
-    return float(action_to_commands(action.reshape(-1))[0, 0])
+    return float(vehicle_dynamics().actions_to_commands(action.reshape(-1))[0, 0])
 
 
 def test_the_limit_keeps_the_step_outside_the_keep_distance() -> None:
@@ -70,7 +70,9 @@ def closest_approach(layer: SafetyLayer | None, movers: int, seeds: int = 40) ->
             actions[movers:] = (-1.0, 0.0)  # speed value -1: stand still
             if layer is not None:
                 actions = layer.limit(ego_observations_of(task.state()), actions)
-            result = task.step(action_to_commands(actions.reshape(-1), n_pursuers=6))
+            result = task.step(
+                vehicle_dynamics().actions_to_commands(actions.reshape(-1), n_pursuers=6)
+            )
             xy = task.state().pursuer_poses[:, :2]
             pair = np.linalg.norm(xy[:, None] - xy[None], axis=-1)[np.triu_indices(6, 1)]
             closest = min(closest, pair.min())
@@ -108,7 +110,9 @@ def test_a_two_step_layer_holds_pursuers_at_full_speed_apart() -> None:
     task.reset(0)
     outcomes = set()
     for _ in range(60):
-        result = task.step(action_to_commands(np.ones(12, np.float32), n_pursuers=6))
+        result = task.step(
+            vehicle_dynamics().actions_to_commands(np.ones(12, np.float32), n_pursuers=6)
+        )
         if result.terminated or result.truncated:
             outcomes.add(result.info["episode"]["outcome"])
             break

@@ -8,8 +8,9 @@ import pytest
 from siege_mj.config import VehicleSpec
 from siege_mj.geometry import wrap_angle
 from siege_mj.sim.backends import KinematicBackend
+from siege_mj.sim.dynamics import arc_step
 from siege_mj.sim.scene import vehicle_names
-from siege_mj.sim.vector_kinematic import VectorKinematicBackend, arc_step
+from siege_mj.sim.vector_kinematic import VectorKinematicBackend
 
 VEHICLES = vehicle_names(3)
 M = len(VEHICLES)

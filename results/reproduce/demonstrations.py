@@ -38,9 +38,16 @@ def record(config: str, backend: str, transitions: int, out: str, seed: int = 0)
         "siege_mj.controllers:TraditionalController",
     )
     SiegeEnv = first("siege_mj.envs.gym_env:SiegeEnv", "siege_mj.env:SiegeEnv")
-    commands_to_action = first(
-        "siege_mj.sim.drive:commands_to_action", "siege_mj.drive:commands_to_action"
-    )
+    try:
+        from siege_mj.sim.dynamics import vehicle_dynamics
+
+        def commands_to_action(commands: Any, spec: Any) -> Any:
+            return vehicle_dynamics(spec).commands_to_action(commands)
+
+    except ImportError:  # the tree before the vehicle dynamics interface
+        commands_to_action = first(
+            "siege_mj.sim.drive:commands_to_action", "siege_mj.drive:commands_to_action"
+        )
 
     train, task = load_train_config(config)
     env = SiegeEnv(backend, task=task)

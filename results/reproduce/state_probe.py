@@ -18,7 +18,7 @@ def record(steps: int, out: str) -> None:
     from siege_mj.config import load_train_config
     from siege_mj.control.traditional import TraditionalController
     from siege_mj.envs.gym_env import SiegeEnv
-    from siege_mj.sim.drive import commands_to_action
+    from siege_mj.sim.dynamics import vehicle_dynamics
 
     train, task = load_train_config("baselines/attn_sac.toml")
     env = SiegeEnv("kinematic", task=task)
@@ -37,7 +37,9 @@ def record(steps: int, out: str) -> None:
                 if np.asarray(value).dtype.kind == "f"
             }
         )
-        action = commands_to_action(controller.commands(state), env.task.vehicle_spec)
+        action = vehicle_dynamics(env.task.vehicle_spec).commands_to_action(
+            controller.commands(state)
+        )
         noise = noise_rng.normal(0.0, train.demo_action_noise_std, action.shape)
         action = np.clip(action + noise, -1.0, 1.0).astype(action.dtype)
         _, _, terminated, truncated, _ = env.step(action)

@@ -174,5 +174,5 @@ class PPO(Team, Learner):
         if isinstance(value, str) or not ENT_COEF_BOUND.contains(value):
             raise ConfigError(
                 f"train.ent_coef: PPO takes a fixed number in {ENT_COEF_BOUND.describe()} (its "
-                f"entropy bonus, {ENT_COEF_BOUND.why}; \"auto\" is SAC's tuned one), got {value!r}"
+                f'entropy bonus, {ENT_COEF_BOUND.why}; "auto" is SAC\'s tuned one), got {value!r}'
             )

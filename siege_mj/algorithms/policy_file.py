@@ -298,7 +298,7 @@ def check_policy_fields(path: Path, metadata: dict[str, Any]) -> None:
         raise PolicyFileError(f"{path}: {err}".replace(": space.", ".")) from None
     action = boxes["action_space"]
     if set(action.low) != {-1.0} or set(action.high) != {1.0}:
-        # the env's actions (siege_mj.sim.drive.action_to_commands); the policy's output is scaled
+        # the env's actions (siege_mj.sim.dynamics.DifferentialDrive.actions_to_commands); the policy's output is scaled
         # from this box, so a wider one drives the robots with clipped, wrong commands
         raise PolicyFileError(
             f"{path}: action_space must be [-1, 1] in every value (the env's action space), got "

@@ -48,7 +48,7 @@ import numpy as np
 
 from siege_mj.config import TaskConfig
 from siege_mj.geometry import libm_atan2, wrap_angle
-from siege_mj.sim import drive
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task import rules
 from siege_mj.task.task import SiegeState
 
@@ -211,6 +211,7 @@ class TraditionalController:
         self.n = task.n_pursuers
         self.n_worlds = int(n_worlds)
         self.spec = task.vehicle  # commands stay inside the task's vehicle envelope
+        self.dynamics = vehicle_dynamics(self.spec)
         g = self.gains
         self.capture_radius_m = (
             g.capture_radius_m if g.capture_radius_m is not None else default_capture_radius(task)
@@ -384,11 +385,11 @@ class TraditionalController:
         error = wrap_angle(goal_heading - yaw)
         ahead = np.clip(np.cos(error), 0.0, 1.0)  # 0 when the goal is behind: turn in place
         v = np.where(moving, speed * ahead**g.speed_exponent, 0.0)
-        return drive.saturate(np.stack([v, g.heading_gain * error], axis=-1), self.spec)
+        return self.dynamics.saturate(np.stack([v, g.heading_gain * error], axis=-1))
 
     def act(self, state: SiegeState) -> np.ndarray:
         """:meth:`commands` as a flat float32 env action in [-1, 1]^(2n)."""
-        return drive.commands_to_action(self.commands(state), self.spec)
+        return self.dynamics.commands_to_action(self.commands(state))
 
 
 _ONE_WORLD = np.zeros(1, dtype=np.intp)

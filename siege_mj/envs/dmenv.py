@@ -33,7 +33,6 @@ from dm_env import specs
 
 from siege_mj.config import TaskConfig
 from siege_mj.envs.access import TaskAccess
-from siege_mj.sim.drive import action_to_commands
 from siege_mj.task.capture import pair_indices
 from siege_mj.task.observation import observation_bounds, observation_parts, observe
 
@@ -56,7 +55,7 @@ class SiegeDmEnv(TaskAccess, dm_env.Environment):
     Each spec is a ``BoundedArray`` with :func:`siege_mj.task.observation.observation_bounds`.
 
     Action: ``BoundedArray`` (2n,) float32 in [-1, 1], pursuer by pursuer (v, ω), mapped as in the
-    Gymnasium env (:func:`siege_mj.sim.drive.action_to_commands`). Reward: the team reward (float64,
+    Gymnasium env (:meth:`siege_mj.sim.dynamics.VehicleDynamics.actions_to_commands`). Reward: the team reward (float64,
     the Gymnasium env's). Discount: 1.0 on MID steps; a truncation (``timeout``) is a LAST step with
     discount 1.0, a termination (capture, collision, too far, escape) a LAST step with discount 0.0.
     The last step's task info (reward terms, ``outcome``, ``episode`` metrics) is in :attr:`info`.
@@ -159,7 +158,7 @@ class SiegeDmEnv(TaskAccess, dm_env.Environment):
     def step(self, action: Any) -> dm_env.TimeStep:
         if self._reset_next_step:
             return self.reset()
-        result = self.task.step(action_to_commands(action, self.task.vehicle_spec, self.n))
+        result = self.task.step(self.task.dynamics.actions_to_commands(action, self.n))
         self.info = result.info
         observation = self._observation()
         reward = float(result.reward)

@@ -12,7 +12,6 @@ import numpy as np
 from siege_mj.config import CaptureConfig, TaskConfig
 from siege_mj.envs.access import TaskAccess
 from siege_mj.envs.infos import INFO_FORMATS, flat_info
-from siege_mj.sim.drive import action_to_commands
 from siege_mj.sim.rendering import HumanWindow, TaskFrameRenderer
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.worlds import check_reset_seed
@@ -84,7 +83,7 @@ class SiegeEnv(TaskAccess, gym.Env):
         return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        result = self.task.step(action_to_commands(action, self.task.vehicle_spec, self.task.n))
+        result = self.task.step(self.task.dynamics.actions_to_commands(action, self.task.n))
         info = (
             flat_info(self.task.worlds, 0, at_reset=False)
             if self.info_format == "flat"

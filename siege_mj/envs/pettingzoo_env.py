@@ -16,7 +16,6 @@ from pettingzoo import ParallelEnv
 
 from siege_mj.config import TaskConfig
 from siege_mj.envs.access import TaskAccess
-from siege_mj.sim.drive import action_to_commands
 from siege_mj.sim.rendering import TaskFrameRenderer
 from siege_mj.sim.scene import pursuer_name
 from siege_mj.task.observation import observation_bounds, observation_size, observe
@@ -28,8 +27,8 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
     """n pursuer agents ``pursuer0..pursuer{n-1}`` against one scripted evader.
 
     **Actions.** Each agent sends ``Box(-1, 1, (2,), float32)`` = (a_v, a_ω), mapped exactly as in
-    the Gymnasium env (:func:`siege_mj.sim.drive.action_to_commands`): v = (a_v + 1)/2 · v_max (-1 is
-    standstill), ω = a_ω · ω_max; out-of-range values are clipped. Every live agent must act each
+    the Gymnasium env (:meth:`siege_mj.sim.dynamics.VehicleDynamics.actions_to_commands`): v =
+    (a_v + 1)/2 · v_max (-1 is standstill), ω = a_ω · ω_max; out-of-range values are clipped. Every live agent must act each
     step; a missing or unknown agent, a wrong shape or a NaN/inf raises ``ValueError`` naming it.
 
     **Observations (ego-centric).** The global eq. (12) vector is the same for every pursuer, so
@@ -215,7 +214,7 @@ class SiegeParallelEnv(TaskAccess, ParallelEnv):
         if not self.agents:
             raise RuntimeError("the episode has ended (no live agents); call reset()")
         result = self.task.step(
-            action_to_commands(self._flat_action(actions), self.task.vehicle_spec, self.n)
+            self.task.dynamics.actions_to_commands(self._flat_action(actions), self.n)
         )
         info = result.info
         individual = np.asarray(info["individual_rewards"], dtype=float)

@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 
 from siege_mj.config import TaskConfig, task_overrides
 from siege_mj.envs.infos import INFO_FORMATS, flat_infos
-from siege_mj.sim.drive import actions_to_commands
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task.observation import observation_bounds
 from siege_mj.task.suite import task_config
 from siege_mj.task.worlds import SiegeWorlds, check_reset_seed
@@ -54,6 +54,7 @@ class WorldRunner:
         if isinstance(n_worlds, bool) or not isinstance(n_worlds, int | np.integer) or n_worlds < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {n_worlds!r}")
         self.config = config
+        self._dynamics = vehicle_dynamics(config.vehicle)
         self.backend = backend
         self.max_episode_steps: int | None = None  # a TimeLimit over the task's own end
         self.worlds = SiegeWorlds(config, backend, int(n_worlds), nthread)
@@ -98,7 +99,7 @@ class WorldRunner:
         episode ended this step and their last observations.
         """
         worlds = self.worlds
-        commands = actions_to_commands(actions, self.config.vehicle, self.config.n_pursuers)
+        commands = self._dynamics.actions_to_commands(actions, self.config.n_pursuers, worlds=True)
         if commands.shape[0] != self.n_worlds:
             raise ValueError(
                 f"actions must have one row per world ({self.n_worlds}), got {commands.shape[0]}"

@@ -42,7 +42,7 @@ from siege_mj.config import TaskConfig, VehicleSpec
 from siege_mj.evaluation.shared import WEIGHTS_SUFFIX as AGENT_SUFFIX
 from siege_mj.evaluation.shared import AgentFileError, check_actor_task, load_agent_actor
 from siege_mj.resources import checkpoint_dir
-from siege_mj.sim.drive import NOMINAL_VEHICLE, action_to_commands, actions_to_commands
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task.observation import (
     ego_observations_of,
     observation_size,
@@ -63,6 +63,7 @@ class UntrustedCheckpointError(PolicyError):
 
 # The CLI's name for trust=True, quoted in the refusal (siege_mj/cli/args.py adds the option).
 TRUST_FLAG = "--trust-checkpoint"
+_NOMINAL_VEHICLE = VehicleSpec()  # the paper's UGV, the default of every policy
 
 
 # -- policies --------------------------------------------------------------------------------
@@ -101,13 +102,13 @@ class ActionPolicy:
     """Adapter for ``fn(observation) -> flat action`` in [-1, 1]^(2n), as the Gymnasium env takes.
 
     Example: ``ActionPolicy(lambda obs: model.predict(obs, deterministic=True)[0])`` for an SB3
-    model. Actions map to commands with :func:`siege_mj.sim.drive.action_to_commands` (the env's map).
+    model. Actions map to commands as in the env (the vehicle dynamics' ``actions_to_commands``).
     """
 
     def __init__(
         self,
         fn: Callable[[np.ndarray], np.ndarray],
-        vehicle_spec: VehicleSpec = NOMINAL_VEHICLE,
+        vehicle_spec: VehicleSpec = _NOMINAL_VEHICLE,
         reset_fn: Callable[[], None] | None = None,
     ) -> None:
         self.fn = fn
@@ -119,7 +120,8 @@ class ActionPolicy:
             self.reset_fn()
 
     def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
-        return action_to_commands(self.fn(observation), self.vehicle_spec, len(state.pursuer_poses))
+        dynamics = vehicle_dynamics(self.vehicle_spec)
+        return dynamics.actions_to_commands(self.fn(observation), len(state.pursuer_poses))
 
 
 class SB3Policy(ActionPolicy):
@@ -134,7 +136,7 @@ class SB3Policy(ActionPolicy):
     def __init__(
         self,
         model: Any,
-        vehicle_spec: VehicleSpec = NOMINAL_VEHICLE,
+        vehicle_spec: VehicleSpec = _NOMINAL_VEHICLE,
         observation_kind: str | None = None,
     ) -> None:
         super().__init__(lambda obs: model.predict(obs, deterministic=True)[0], vehicle_spec)
@@ -208,7 +210,8 @@ class _ActionWorlds:
                 kind, poses[:, -1], poses[:, :-1], velocities[:, -1, 0], velocities[:, :-1, 0]
             )
         actions = np.stack([np.asarray(self.policy.fn(o), dtype=float) for o in observations])
-        return actions_to_commands(actions, self.policy.vehicle_spec, task.n)
+        dynamics = vehicle_dynamics(self.policy.vehicle_spec)
+        return dynamics.actions_to_commands(actions, task.n, worlds=True)
 
 
 class AgentPolicy:
@@ -220,13 +223,13 @@ class AgentPolicy:
     SB3 model built for that n's observation space.
     """
 
-    def __init__(self, model: Any, vehicle_spec: VehicleSpec = NOMINAL_VEHICLE) -> None:
+    def __init__(self, model: Any, vehicle_spec: VehicleSpec = _NOMINAL_VEHICLE) -> None:
         self.model = model
         self.vehicle_spec = vehicle_spec
 
     @classmethod
     def from_function(
-        cls, fn: Callable[[np.ndarray], np.ndarray], vehicle_spec: VehicleSpec = NOMINAL_VEHICLE
+        cls, fn: Callable[[np.ndarray], np.ndarray], vehicle_spec: VehicleSpec = _NOMINAL_VEHICLE
     ) -> AgentPolicy:
         """A decentralized policy from ``fn((n, size) ego observations) -> (n, 2) actions``."""
         return cls(_PredictFunction(fn), vehicle_spec)
@@ -241,7 +244,9 @@ class AgentPolicy:
 
     def commands(self, state: SiegeState, observation: np.ndarray) -> np.ndarray:
         n = len(state.pursuer_poses)
-        return action_to_commands(self.actions(state).reshape(-1), self.vehicle_spec, n)
+        return vehicle_dynamics(self.vehicle_spec).actions_to_commands(
+            self.actions(state).reshape(-1), n
+        )
 
     def for_worlds(self, n_worlds: int) -> WorldPolicy:
         return _AgentWorlds(self)
@@ -268,7 +273,8 @@ class _AgentWorlds:
 
     def commands(self, task: SiegeWorlds, worlds: np.ndarray) -> np.ndarray:
         actions = np.stack([self.policy.actions(task.state(int(w))).reshape(-1) for w in worlds])
-        return actions_to_commands(actions, self.policy.vehicle_spec, task.n)
+        dynamics = vehicle_dynamics(self.policy.vehicle_spec)
+        return dynamics.actions_to_commands(actions, task.n, worlds=True)
 
 
 def world_policy(policy: Policy, n_worlds: int) -> WorldPolicy | None:

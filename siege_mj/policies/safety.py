@@ -15,8 +15,9 @@ within the step: ``tests/test_safety.py`` drives six at full speed with random t
 is no obstacle: pursuers must close on it to capture (docs/decisions.md, "team_ppo and team_sac",
 has the choice of the shipped settings).
 
-The limit acts on the action's speed value ``a_v`` (speed ``(a_v + 1) / 2 · max_speed_mps``,
-:func:`siege_mj.sim.drive.action_to_commands`). Training applies it to the actions PPO sends to
+The limit acts on the action's speed value ``a_v`` (speed ``(a_v + 1) / 2 · max_speed_mps``, the
+action map of :class:`siege_mj.sim.dynamics.DifferentialDrive` for a vehicle whose lowest speed is
+0, as the paper's UGV's; the layer keeps no vehicle spec so that an exported actor stands alone). Training applies it to the actions PPO sends to
 the env (:class:`siege_mj.training.team.SafetyVecEnv`), so PPO learns with it in place; the exported
 actor (:class:`siege_mj.policies.ego_set.SharedActor`) applies it to its own actions.
 """

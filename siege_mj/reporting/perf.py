@@ -89,10 +89,11 @@ def single_env_vs_bare(task: TaskConfig, repeats: int) -> Row:
     import mujoco
 
     from siege_mj.envs.gym_env import SiegeEnv
-    from siege_mj.sim.drive import commands_to_action
+    from siege_mj.sim.dynamics import vehicle_dynamics
 
     env = SiegeEnv("mujoco", task=task)
-    actions = [commands_to_action(c, task.vehicle) for c in _steady_commands(1, task.n_pursuers)]
+    dynamics = vehicle_dynamics(task.vehicle)
+    actions = [dynamics.commands_to_action(c) for c in _steady_commands(1, task.n_pursuers)]
     model, data = env.model, env.data
     substeps = env.task.backend.substeps_for(task.control_dt_s)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION

@@ -4,7 +4,7 @@
 - :class:`KinematicBackend`: exactly eq. (1) of the paper; a command held over a step is an exact arc.
 
 Both take commands as an (m, 2) array of [v m/s, ω rad/s] per vehicle, clip them to the vehicle's
-envelope (:func:`siege_mj.sim.drive.saturate`), hold them for ``duration_s`` and report poses as an
+envelope (the vehicle's :class:`~siege_mj.sim.dynamics.VehicleDynamics`), hold them for ``duration_s`` and report poses as an
 (m, 3) array of [x m, y m, yaw rad] with yaw wrapped to [-π, π).
 """
 
@@ -21,7 +21,7 @@ import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim import drive
+from siege_mj.sim.dynamics import ArcWorkspace, VehicleDynamics, command_scale, vehicle_dynamics
 from siege_mj.sim.errors import PhysicsDivergenceError  # re-exported: its home before
 from siege_mj.sim.inputs import check_commands, check_poses
 from siege_mj.sim.scene import (
@@ -30,7 +30,7 @@ from siege_mj.sim.scene import (
     build_model,
     validate_vehicle_name,
 )
-from siege_mj.sim.vector_kinematic import ArcWorkspace, KinematicReadout, arc_step
+from siege_mj.sim.vector_kinematic import DelayedCommands, KinematicReadout
 
 SETTLE_S = 0.2  # let the soft contacts reach equilibrium after a reset, before t = 0
 
@@ -41,34 +41,6 @@ _WARNINGS = [w for w in mujoco.mjtWarning.__members__.values() if w.name != "mjN
 def warning_names(counts: np.ndarray) -> list[str]:
     """Names of the MuJoCo warnings whose counters in ``counts`` (mjNWARNING,) are non-zero."""
     return [w.name for w in _WARNINGS if counts[int(w)]]
-
-
-class WheelCommands:
-    """A vehicle spec's command envelope and wheel map, shared by the single and batched backends."""
-
-    def __init__(self, spec: VehicleSpec) -> None:
-        self._low = np.array([spec.min_speed_mps, -spec.max_yaw_rate_radps])
-        self._high = np.array([spec.max_speed_mps, spec.max_yaw_rate_radps])
-        self._wheel_map = drive.body_to_wheel_speeds(np.eye(2), spec)  # linear in (v, ω)
-
-    def __call__(self, commands: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
-        """(m, 2) [v, ω] clipped to the envelope, as (m, 2) [left, right] wheel speeds in rad/s.
-
-        ``scale`` (broadcast to the commands: [speed_scale, yaw_rate_scale] per vehicle) multiplies
-        the clipped command, the robot's commanded-to-achieved gain; None leaves it (bit for bit).
-        """
-        # drive.saturate and drive.body_to_wheel_speeds as two clips and one matrix product.
-        clipped = np.minimum(np.maximum(commands, self._low), self._high)
-        if scale is not None:
-            clipped = clipped * scale
-        return clipped @ self._wheel_map
-
-
-def command_scale(physics: Sequence[PhysicsParams]) -> np.ndarray | None:
-    """(m, 2) [speed_scale, yaw_rate_scale] of each vehicle's physics, None where all are 1 (so
-    that nominal physics runs the very same operations as before the scales existed)."""
-    scale = np.array([[p.speed_scale, p.yaw_rate_scale] for p in physics], dtype=float)
-    return None if (scale == 1.0).all() else scale
 
 
 class ActuationQueue:
@@ -164,6 +136,7 @@ class Backend(Protocol):
 
     vehicles: tuple[str, ...]
     vehicle_spec: VehicleSpec
+    dynamics: VehicleDynamics
 
     @property
     def time_s(self) -> float: ...
@@ -188,17 +161,31 @@ class Backend(Protocol):
 
 
 class KinematicBackend(KinematicReadout):
-    """The paper's unicycle model, eq. (1), integrated exactly over each held command."""
+    """The paper's unicycle model, eq. (1), integrated exactly over each held command.
 
-    def __init__(self, vehicles: Sequence[str], vehicle_spec: VehicleSpec | None = None) -> None:
+    Of ``physics`` the twin takes what acts in it (the parameters whose
+    :attr:`~siege_mj.sim.dynamics.CalibratableParameter.models` name ``twin``): the speed and
+    turn-rate scales and the actuation latency. At their defaults it is exactly eq. (1).
+    """
+
+    def __init__(
+        self,
+        vehicles: Sequence[str],
+        vehicle_spec: VehicleSpec | None = None,
+        physics: PhysicsParams | None = None,
+    ) -> None:
         for name in vehicles:
             validate_vehicle_name(name)
         self.vehicles = tuple(vehicles)
         self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.dynamics = vehicle_dynamics(self.vehicle_spec)
+        physics = physics or PhysicsParams()
+        self._scale = command_scale([physics] * len(self.vehicles))
         self._poses = np.zeros((len(self.vehicles), 3))
         self._velocities = np.zeros((len(self.vehicles), 2))
         self._time_s = 0.0
         self._arc_workspace = ArcWorkspace((len(self.vehicles),))
+        self._delay = DelayedCommands(1, len(self.vehicles), physics.actuation_latency_s)
 
     @property
     def time_s(self) -> float:
@@ -209,14 +196,24 @@ class KinematicBackend(KinematicReadout):
         self._poses[:, 2] = wrap_angle(self._poses[:, 2])
         self._velocities[:] = 0.0
         self._time_s = 0.0
+        self._delay.clear(np.zeros(1, dtype=np.int64))
 
     def step(self, commands: np.ndarray, duration_s: float) -> None:
         if not (np.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
-        cmd = drive.saturate(check_commands(commands, len(self.vehicles)), self.vehicle_spec)
-        # The one copy of eq. (1), shared with the vectorized twin (sim/vector_kinematic.py).
-        arc_step(self._poses, cmd, duration_s, self._poses, self._arc_workspace)
-        self._velocities = cmd
+        cmd = self.dynamics.achieved(check_commands(commands, len(self.vehicles)), self._scale)
+        if self._delay.latency_s:
+            clock = np.array([self._time_s])
+            world = np.zeros(1, dtype=np.int64)
+            self._velocities = self._delay.advance(
+                self.dynamics, self._poses[None], cmd[None], duration_s, clock, world
+            )[0]
+        else:
+            # The one copy of eq. (1), shared with the vectorized twin (sim/vector_kinematic.py).
+            self.dynamics.kinematic_step(
+                self._poses, cmd, duration_s, self._poses, self._arc_workspace
+            )
+            self._velocities = cmd
         self._time_s += duration_s
 
 
@@ -236,6 +233,7 @@ class MujocoBackend:
         self.vehicles = tuple(vehicles)
         self.physics = physics or PhysicsParams()
         self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.dynamics = vehicle_dynamics(self.vehicle_spec)
         self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
         self.data = mujoco.MjData(self.model)
         self._nominal_mass_inertia = (self.model.body_mass.copy(), self.model.body_inertia.copy())
@@ -243,7 +241,6 @@ class MujocoBackend:
         self._dt = self.model.opt.timestep
         self._queue = ActuationQueue(self._dt, round(self.physics.actuation_latency_s / self._dt))
         self._settle_steps = round(SETTLE_S / self._dt)
-        self._wheel_commands = WheelCommands(self.vehicle_spec)
         self._scale = command_scale([self.physics] * len(self.vehicles))
         self._free_qpos = self.index.qpos_adr[:, None] + np.arange(7)
         self._free_qvel = self.index.qvel_adr[:, None] + np.arange(6)
@@ -291,7 +288,9 @@ class MujocoBackend:
         return self._queue.substeps_for(duration_s)
 
     def step(self, commands: np.ndarray, duration_s: float) -> None:
-        ctrl = self._wheel_commands(check_commands(commands, len(self.vehicles)), self._scale)
+        ctrl = self.dynamics.wheel_targets(
+            check_commands(commands, len(self.vehicles)), self._scale
+        )
         for wheel_ctrl, steps in self._queue.advance(ctrl, duration_s):
             if wheel_ctrl is not None:
                 self.data.ctrl[self.index.actuator_ids] = wheel_ctrl

@@ -2,8 +2,8 @@
 
 World w of a :class:`BatchedMujocoBackend` is bit-identical to a :class:`MujocoBackend` given the
 same reset poses, per-vehicle physics, latency and commands: both use the same command envelope
-and wheel map (:class:`WheelCommands`), clock and latency queue (:class:`ActuationQueue`), pose
-read-out and physics writer (``scene._write_vehicle_physics``), and ``mujoco.batch`` is
+and wheel map (the vehicle's :class:`~siege_mj.sim.dynamics.VehicleDynamics`), clock and
+latency queue (:class:`ActuationQueue`), pose read-out and physics writer (``scene._write_vehicle_physics``), and ``mujoco.batch`` is
 bit-identical to a loop over one MjData per simulation at any thread count.
 
 A world whose simulation fails is flagged in :attr:`BatchedMujocoBackend.diverged` and frozen (its
@@ -23,12 +23,10 @@ from siege_mj.cores import default_threads
 from siege_mj.sim.backends import (
     SETTLE_S,
     ActuationQueue,
-    WheelCommands,
-    command_scale,
     read_poses_and_velocities,
     warning_names,
 )
-from siege_mj.sim.drive import body_to_wheel_speeds
+from siege_mj.sim.dynamics import command_scale, vehicle_dynamics
 from siege_mj.sim.inputs import check_poses, world_indices
 from siege_mj.sim.scene import (
     VehicleIndex,
@@ -63,13 +61,13 @@ class SceneWorlds:
         self.n_worlds = n_worlds
         self.physics = physics or PhysicsParams()
         self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.dynamics = vehicle_dynamics(self.vehicle_spec)
         self.model = build_model(self.vehicles, self.physics, self.vehicle_spec)
         self.index = VehicleIndex.from_model(self.model, self.vehicles)
         self._dt = self.model.opt.timestep
         self._settle_steps = round(SETTLE_S / self._dt)
         latency_steps = round(self.physics.actuation_latency_s / self._dt)
         self._queues = [ActuationQueue(self._dt, latency_steps) for _ in range(n_worlds)]
-        self._wheel_commands = WheelCommands(self.vehicle_spec)
         # (W, m, 2) commanded-to-achieved gains, None while every world's are 1 (bit for bit).
         nominal = command_scale([self.physics] * len(self.vehicles))
         self._scale = (
@@ -165,7 +163,7 @@ class SceneWorlds:
             raise ValueError(f"duration must be a finite number >= 0 s, got {duration_s}")
         # One stacked matmul: numpy runs the (m, 2) @ (2, 2) product of each world as its own
         # BLAS call, the single backend's call.
-        wheel = self._wheel_commands(
+        wheel = self.dynamics.wheel_targets(
             commands[live], None if self._scale is None else self._scale[live]
         )
         return live, wheel
@@ -191,7 +189,7 @@ class SceneWorlds:
         free[..., 1] = velocities[..., 0] * np.sin(yaw) + sideways * np.cos(yaw)
         free[..., 5] = velocities[..., 1]
         # No envelope clipping: these are states, not commands.
-        return free, body_to_wheel_speeds(velocities[..., :2], self.vehicle_spec)
+        return free, self.dynamics.wheel_speeds(velocities[..., :2])
 
     def poses_and_velocities(self) -> tuple[np.ndarray, np.ndarray]:
         """(W, m, 3) [x, y, yaw] and (W, m, 2) [forward speed, yaw rate] of every world."""

@@ -22,7 +22,7 @@ def make_backend(
     if name == "mujoco":
         return MujocoBackend(vehicles, physics, vehicle_spec)
     if name == "kinematic":
-        return KinematicBackend(vehicles, vehicle_spec)
+        return KinematicBackend(vehicles, vehicle_spec, physics)
     if name == "mujoco_warp":
         from siege_mj.sim.warp_backend import WarpSingleBackend
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from siege_mj.config import PhysicsParams, VehicleSpec, check_vehicle_mass
 from siege_mj.resources import asset_path
+from siege_mj.sim.dynamics import DifferentialDrive, vehicle_dynamics
 
 TARGET = "target"
 _PURSUER_RE = re.compile(r"pursuer(0|[1-9][0-9]*)")
@@ -32,7 +33,7 @@ WHEEL_BODIES = ("left_wheel", "right_wheel")
 WHEEL_CONTACT_GEOMS = ("left_wheel_contact", "right_wheel_contact")
 WHEEL_VISUAL_GEOMS = ("left_wheel_visual", "right_wheel_visual")
 WHEEL_JOINTS = ("left_wheel", "right_wheel")
-MOTORS = ("left_motor", "right_motor")
+MOTORS = DifferentialDrive.motors  # the MJCF's actuators, named by the drive they belong to
 
 # Where the casters and the heading marker sit on the paper's chassis (VehicleSpec() defaults).
 # Another chassis carries them along in proportion (x with its length, the marker's z with its top),
@@ -174,6 +175,7 @@ def apply_physics(
         physics.wheel_torsional_friction_m,
         physics.wheel_rolling_friction,
     ]
+    servo = vehicle_dynamics(vehicle).servo_settings(physics)
     for name in vehicles:
         for geom in WHEEL_CONTACT_GEOMS:
             spec.geom(f"{name}/{geom}").friction = friction
@@ -181,10 +183,9 @@ def apply_physics(
         spec.geom(f"{name}/{CHASSIS_GEOM}").mass = physics.vehicle_mass_kg - vehicle.wheels_mass_kg
         for motor in MOTORS:
             actuator = spec.actuator(f"{name}/{motor}")
-            # A velocity actuator is gain kv on ctrl and bias -kv on joint velocity.
-            actuator.gainprm[0] = physics.actuator_kv
-            actuator.biasprm[2] = -physics.actuator_kv
-            actuator.forcerange = [-physics.wheel_torque_limit_nm, physics.wheel_torque_limit_nm]
+            actuator.gainprm[0] = servo.gain
+            actuator.biasprm[2] = servo.bias_velocity
+            actuator.forcerange = list(servo.force_range)
 
 
 # The MjModel fields that apply_vehicle_physics writes (mj_setConst then derives the rest from them).
@@ -232,11 +233,12 @@ def _write_vehicle_physics(
                 params.wheel_torsional_friction_m,
                 params.wheel_rolling_friction,
             ]
+        servo = vehicle_dynamics(vehicle).servo_settings(params)
         for motor in MOTORS:
             actuator = model.actuator(f"{name}/{motor}").id
-            gain[actuator, 0] = params.actuator_kv
-            bias[actuator, 2] = -params.actuator_kv
-            forcerange[actuator] = [-params.wheel_torque_limit_nm, params.wheel_torque_limit_nm]
+            gain[actuator, 0] = servo.gain
+            bias[actuator, 2] = servo.bias_velocity
+            forcerange[actuator] = servo.force_range
         body = model.body(f"{name}/{BASE_BODY}").id
         chassis_mass = params.vehicle_mass_kg - vehicle.wheels_mass_kg
         # A uniform box: inertia scales with mass.

@@ -1,6 +1,7 @@
-"""Eq. (1) of the paper for many worlds at once, and the one copy of its closed-form arc.
+"""Eq. (1) of the paper for many worlds at once.
 
-:func:`arc_step` is the unicycle model integrated exactly over a held command; both
+The unicycle model integrated exactly over a held command is the vehicle dynamics'
+:meth:`~siege_mj.sim.dynamics.VehicleDynamics.kinematic_step`; both
 :class:`siege_mj.sim.backends.KinematicBackend` (one world) and :class:`VectorKinematicBackend`
 (W worlds × m vehicles) call it, so the formulas exist once. Every operation is elementwise, so a
 world's result does not depend on W or on where the world sits in the arrays: world w of a
@@ -10,91 +11,82 @@ resets and commands (``tests/test_vector_kinematic.py``).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
 
-from siege_mj.config import VehicleSpec
+from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim import drive
+from siege_mj.sim.dynamics import ArcWorkspace, VehicleDynamics, command_scale, vehicle_dynamics
 from siege_mj.sim.inputs import world_indices
 from siege_mj.sim.scene import validate_vehicle_name
 
-TURNING_EPS_RADPS = 1e-9  # below this |ω| the straight-line limit replaces the arc (v/ω blows up)
 
+class DelayedCommands:
+    """Commands that reach a twin's vehicles ``latency_s`` after they are given, kept exactly in
+    time: a held command is integrated in pieces between the arrivals that fall inside it.
 
-class ArcWorkspace:
-    """Preallocated buffers for :func:`arc_step` on poses of shape ``(*shape, 3)``."""
-
-    def __init__(self, shape: tuple[int, ...]) -> None:
-        self.shape = tuple(shape)
-        # Row 0 is yaw, row 1 yaw + ω·dt: one sin and one cos call cover both.
-        self.angles = np.empty((2, *self.shape))
-        self.sines = np.empty((2, *self.shape))
-        self.cosines = np.empty((2, *self.shape))
-        self.straight = np.empty(self.shape, dtype=bool)
-        self.safe_w = np.empty(self.shape)
-        self.ratio = np.empty(self.shape)
-        self.line = np.empty(self.shape)
-        self.dx = np.empty(self.shape)
-        self.dy = np.empty(self.shape)
-
-
-def arc_step(
-    poses: np.ndarray,
-    commands: np.ndarray,
-    duration_s: float,
-    out: np.ndarray | None = None,
-    workspace: ArcWorkspace | None = None,
-) -> np.ndarray:
-    """Poses after holding ``commands`` for ``duration_s``: eq. (1) integrated exactly.
-
-    ``poses`` (..., 3) [x, y, yaw], ``commands`` (..., 2) [v, ω], already saturated. For ω ≠ 0 the
-    vehicle follows an arc, for |ω| ≤ ``TURNING_EPS_RADPS`` the straight-line limit. Yaw is
-    wrapped to [-π, π). The result goes to ``out`` (which may be ``poses`` itself) or a new array;
-    a ``workspace`` of the batch shape avoids allocating the temporaries.
+    Before a world's first arrival (after a reset) its vehicles hold still, as MuJoCo's wheels
+    do. Worlds keep their own clocks; the latency is one for all.
     """
-    shape = poses.shape[:-1]
-    ws = workspace if workspace is not None else ArcWorkspace(shape)
-    if ws.shape != shape or commands.shape != (*shape, 2):
-        raise ValueError(
-            f"poses {poses.shape}, commands {commands.shape} and workspace {ws.shape} disagree"
-        )
-    if out is None:
-        out = np.empty_like(poses)
-    v, w = commands[..., 0], commands[..., 1]
-    yaw, new_yaw = ws.angles[0], ws.angles[1]
-    yaw[...] = poses[..., 2]
-    np.multiply(w, duration_s, out=new_yaw)
-    np.add(yaw, new_yaw, out=new_yaw)
-    np.sin(ws.angles, out=ws.sines)
-    np.cos(ws.angles, out=ws.cosines)
-    (sin0, sin1), (cos0, cos1) = ws.sines, ws.cosines
-    np.abs(w, out=ws.safe_w)
-    np.less_equal(ws.safe_w, TURNING_EPS_RADPS, out=ws.straight)
-    # ω + 1 on the straight lines only keeps v/ω finite there; those arcs are discarded below.
-    np.add(w, ws.straight, out=ws.safe_w)
-    np.divide(v, ws.safe_w, out=ws.ratio)
-    # The arc (v/ω)·(sin(yaw') − sin(yaw)), then v·cos(yaw)·dt on the straight lines: the same
-    # operations, in the same order, as one np.where over both branches. The mask marks the
-    # straight lines, the rare case (a policy's ω is seldom exactly 0), so the masked copy is cheap.
-    np.subtract(sin1, sin0, out=ws.dx)
-    np.multiply(ws.ratio, ws.dx, out=ws.dx)
-    np.multiply(v, cos0, out=ws.line)
-    np.multiply(ws.line, duration_s, out=ws.line)
-    np.copyto(ws.dx, ws.line, where=ws.straight)
-    # −(v/ω)·(cos(yaw') − cos(yaw)): negating the product is exact, so this equals (−v/ω)·(...) bit
-    # for bit, signed zeros included.
-    np.subtract(cos1, cos0, out=ws.dy)
-    np.multiply(ws.ratio, ws.dy, out=ws.dy)
-    np.negative(ws.dy, out=ws.dy)
-    np.multiply(v, sin0, out=ws.line)
-    np.multiply(ws.line, duration_s, out=ws.line)
-    np.copyto(ws.dy, ws.line, where=ws.straight)
-    np.add(poses[..., 0], ws.dx, out=out[..., 0])
-    np.add(poses[..., 1], ws.dy, out=out[..., 1])
-    wrap_angle(new_yaw, out=out[..., 2])
-    return out
+
+    def __init__(self, n_worlds: int, n_vehicles: int, latency_s: float) -> None:
+        self.latency_s = float(latency_s)
+        self._acting = np.zeros((n_worlds, n_vehicles, 2))
+        # (arrival time per world, commands per world); inf where a world has nothing pending.
+        self._pending: deque[tuple[np.ndarray, np.ndarray]] = deque()
+
+    def clear(self, worlds: np.ndarray) -> None:
+        """Forget what ``worlds`` were given (a reset): nothing acts, nothing is pending."""
+        self._acting[worlds] = 0.0
+        for arrival, _ in self._pending:
+            arrival[worlds] = np.inf
+
+    def advance(
+        self,
+        dynamics: VehicleDynamics,
+        poses: np.ndarray,
+        commands: np.ndarray,
+        duration_s: float,
+        clock_s: np.ndarray,
+        worlds: np.ndarray,
+    ) -> np.ndarray:
+        """Give (k, m, 2) achieved ``commands`` to ``worlds`` (k indices, at clocks ``clock_s``)
+        and move their (k, m, 3) ``poses`` (a contiguous array, updated in place) over
+        ``duration_s``; returns the (k, m, 2) commands acting at the end."""
+        arrival = np.full(len(self._acting), np.inf)
+        arrival[worlds] = clock_s + self.latency_s
+        given = np.zeros_like(self._acting)
+        given[worlds] = commands
+        self._pending.append((arrival, given))
+        now = np.array(clock_s, dtype=float)
+        end = now + duration_s
+        flat = poses.reshape(-1, 3)
+        for arrival, given in self._pending:
+            due_at = arrival[worlds]
+            due = due_at <= end
+            if not due.any():
+                continue
+            self._move(dynamics, flat, worlds, np.where(due, due_at - now, 0.0).clip(0.0))
+            np.copyto(now, due_at, where=due & (due_at > now))
+            self._acting[worlds[due]] = given[worlds[due]]
+            arrival[worlds[due]] = np.inf
+        self._move(dynamics, flat, worlds, end - now)
+        while self._pending and np.isinf(self._pending[0][0]).all():
+            self._pending.popleft()
+        return self._acting[worlds].copy()
+
+    def _move(
+        self, dynamics: VehicleDynamics, flat: np.ndarray, worlds: np.ndarray, spans: np.ndarray
+    ) -> None:
+        """Hold the acting commands for (k,) ``spans`` seconds (0: that world stays put)."""
+        if not (spans > 0).any():
+            return
+        per_vehicle = np.repeat(spans, self._acting.shape[1])
+        acting = self._acting[worlds].reshape(-1, 2)
+        moved = dynamics.kinematic_step(flat, acting, per_vehicle)
+        np.copyto(flat, moved, where=(per_vehicle > 0)[:, None])
 
 
 class KinematicReadout:
@@ -107,6 +99,7 @@ class KinematicReadout:
     _poses: np.ndarray
     _velocities: np.ndarray
     vehicle_spec: VehicleSpec
+    dynamics: VehicleDynamics
 
     def poses(self) -> np.ndarray:
         """[x, y, yaw] of every vehicle."""
@@ -122,10 +115,7 @@ class KinematicReadout:
 
     def wheel_rim_speeds(self) -> np.ndarray:
         """Left/right wheel angular speed times wheel radius, m/s."""
-        return (
-            drive.body_to_wheel_speeds(self._velocities, self.vehicle_spec)
-            * self.vehicle_spec.wheel_radius_m
-        )
+        return self.dynamics.rim_speeds(self._velocities)
 
 
 class VectorKinematicBackend(KinematicReadout):
@@ -133,11 +123,16 @@ class VectorKinematicBackend(KinematicReadout):
 
     The batched interface of ``sim/batched.py``: ``reset`` places a subset of worlds, ``step``
     advances all of them, and the state reads back as (W, m, ...) arrays. Commands are clipped to
-    ``vehicle_spec``'s envelope (:func:`siege_mj.sim.drive.saturate`); yaw is wrapped to [-π, π).
+    ``vehicle_spec``'s envelope (its :class:`~siege_mj.sim.dynamics.VehicleDynamics`) and scaled by
+    ``physics``' speed and turn-rate scales, after its latency; yaw is wrapped to [-π, π).
     """
 
     def __init__(
-        self, vehicles: Sequence[str], n_worlds: int, vehicle_spec: VehicleSpec | None = None
+        self,
+        vehicles: Sequence[str],
+        n_worlds: int,
+        vehicle_spec: VehicleSpec | None = None,
+        physics: PhysicsParams | None = None,
     ) -> None:
         for name in vehicles:
             validate_vehicle_name(name)
@@ -146,9 +141,16 @@ class VectorKinematicBackend(KinematicReadout):
         self.vehicles = tuple(vehicles)
         self.n_worlds = int(n_worlds)
         self.vehicle_spec = vehicle_spec or VehicleSpec()
+        self.dynamics = vehicle_dynamics(self.vehicle_spec)
+        # What of the physics acts in the twin (see KinematicBackend): one value for all worlds.
+        physics = physics or PhysicsParams()
+        self._scale = command_scale([physics] * len(self.vehicles))
+        self._delay = DelayedCommands(
+            self.n_worlds, len(self.vehicles), physics.actuation_latency_s
+        )
         shape = (self.n_worlds, len(self.vehicles))
         self._poses = np.zeros((*shape, 3))
-        self._velocities = np.zeros((*shape, 2))  # the saturated commands of the last step
+        self._velocities = np.zeros((*shape, 2))  # the achieved commands acting now
         self._time_s = np.zeros(self.n_worlds)
         # Flat views of the same memory: 1-D ufunc loops have less per-call overhead than 2-D ones.
         self._flat_poses = self._poses.reshape(-1, 3)
@@ -182,6 +184,7 @@ class VectorKinematicBackend(KinematicReadout):
         self._poses[index] = poses
         self._velocities[index] = 0.0
         self._time_s[index] = 0.0
+        self._delay.clear(index)
 
     def step(
         self, commands: np.ndarray, duration_s: float, worlds: np.ndarray | None = None
@@ -200,8 +203,11 @@ class VectorKinematicBackend(KinematicReadout):
             self._step_some(commands, duration_s, world_indices(worlds, self.n_worlds))
             return
         _check_finite(commands, np.arange(self.n_worlds))
-        drive.saturate(commands, self.vehicle_spec, out=self._velocities)
-        arc_step(
+        if self._delay.latency_s or self._scale is not None:
+            self._step_some(commands, duration_s, np.arange(self.n_worlds))
+            return
+        self.dynamics.saturate(commands, out=self._velocities)
+        self.dynamics.kinematic_step(
             self._flat_poses, self._flat_velocities, duration_s, self._flat_poses, self._workspace
         )
         self._time_s += duration_s
@@ -210,11 +216,20 @@ class VectorKinematicBackend(KinematicReadout):
         """:meth:`step` of worlds ``ids`` only: the same elementwise operations on their rows."""
         ids = np.unique(ids)
         _check_finite(commands[ids], ids)
-        velocities = drive.saturate(commands[ids], self.vehicle_spec)
-        poses = self._poses[ids].reshape(-1, 3)
-        flat = velocities.reshape(-1, 2)
-        arc_step(poses, flat, duration_s, poses, ArcWorkspace((poses.shape[0],)))
-        self._poses[ids] = poses.reshape(len(ids), -1, 3)
+        velocities = self.dynamics.achieved(commands[ids], self._scale)
+        poses = self._poses[ids]
+        if self._delay.latency_s:
+            clock = self._time_s[ids]
+            velocities = self._delay.advance(
+                self.dynamics, poses, velocities, duration_s, clock, ids
+            )
+        else:
+            flat_poses = poses.reshape(-1, 3)
+            flat = velocities.reshape(-1, 2)
+            self.dynamics.kinematic_step(
+                flat_poses, flat, duration_s, flat_poses, ArcWorkspace((flat_poses.shape[0],))
+            )
+        self._poses[ids] = poses
         self._velocities[ids] = velocities
         self._time_s[ids] += duration_s
 

@@ -2,7 +2,7 @@
 
 :class:`WarpMujocoBackend` has the interface and the task rules of
 :class:`~siege_mj.sim.batched.BatchedMujocoBackend`: the same MJCF (``scene.build_model``), the same
-command envelope and wheel map (:class:`~siege_mj.sim.backends.WheelCommands`), clock and latency
+command envelope and wheel map (:class:`~siege_mj.sim.dynamics.VehicleDynamics`), clock and latency
 queue (:class:`~siege_mj.sim.backends.ActuationQueue`), per-world vehicle physics written by the same
 writer (``scene._write_vehicle_physics``), 0.2 s of settling after a reset, and ``diverged`` worlds
 frozen until their reset. It is not bit-identical to the C backend: MuJoCo Warp computes in float32
@@ -336,6 +336,7 @@ class WarpSingleBackend:
         self.worlds = WarpMujocoBackend(vehicles, 1, physics, vehicle_spec, device)
         self.vehicles = self.worlds.vehicles
         self.vehicle_spec = self.worlds.vehicle_spec
+        self.dynamics = self.worlds.dynamics
         self.physics = self.worlds.physics
 
     @property

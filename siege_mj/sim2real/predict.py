@@ -31,8 +31,7 @@ import numpy as np
 
 from siege_mj.config import ParamsFile, PhysicsParams, VehicleSpec
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim.drive import saturate
-from siege_mj.sim.vector_kinematic import arc_step
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.shooting import Segment, ShootingProblem, estimate_velocity
 
@@ -210,13 +209,14 @@ def predict_kinematic(
             for s, k in zip(segments, start, strict=True)
         ]
     )
-    saturate(commands, vehicle, out=commands)
+    dynamics = vehicle_dynamics(vehicle)
+    dynamics.saturate(commands, out=commands)
     commands *= np.array([physics.speed_scale, physics.yaw_rate_scale])  # achieved, not commanded
     poses = np.stack([s.start_pose for s in segments]).astype(float)
     history = np.empty((nstep + 1, len(segments), 3))
     history[0] = poses
     for k in range(nstep):
-        arc_step(poses, commands[:, k], dt, out=poses)
+        dynamics.kinematic_step(poses, commands[:, k], dt, out=poses)
         history[k + 1] = poses
     return [history[p, i] for i, p in enumerate(pose_steps)]
 

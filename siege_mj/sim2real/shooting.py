@@ -48,8 +48,8 @@ import numpy as np
 from siege_mj.config import PhysicsParams, VehicleSpec
 from siege_mj.cores import default_threads
 from siege_mj.geometry import wrap_angle
-from siege_mj.sim.backends import WheelCommands, command_scale
 from siege_mj.sim.batched import BatchedMujocoBackend
+from siege_mj.sim.dynamics import command_scale, vehicle_dynamics
 from siege_mj.sim.errors import PhysicsDivergenceError
 from siege_mj.sim2real.logio import TrajectoryLog, VehicleTrack
 
@@ -343,7 +343,7 @@ class ShootingProblem:
         self.max_worlds = max(max_worlds, 1)
         self.rollouts = 0  # (parameter set, segment) simulations run
         self._velocity_basis: list[np.ndarray] | None = None
-        self._wheel = WheelCommands(self.vehicle)
+        self._dynamics = vehicle_dynamics(self.vehicle)
         self._backends: dict[int, BatchedMujocoBackend] = {}
         dt = self.base.timestep_s
         # Times rounded to physics steps, counted from t = 0.
@@ -470,7 +470,7 @@ class ShootingProblem:
         arrived = self._command_steps[s] + latency_steps
         index = np.searchsorted(arrived, steps, side="right") - 1
         commands = np.where(index[:, None] >= 0, segment.commands[np.maximum(index, 0)], 0.0)
-        return self._wheel(commands, scale)
+        return self._dynamics.wheel_targets(commands, scale)
 
     def _run_chunk(
         self, physics: Sequence[PhysicsParams], chunk: list[tuple[int, int]], offset: np.ndarray

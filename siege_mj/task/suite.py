@@ -10,7 +10,8 @@ Tiers:
 - ``classic``: the task as the paper sets it and as this project has measured it (the paper's
   start, random starts at n = 3..6, the two held-out start sets);
 - ``physics``: the same capture where contact physics matters (slippery floor, actuation latency,
-  a heavy payload); MuJoCo only, since the kinematic twin has no friction, latency or mass;
+  a heavy payload); MuJoCo only, since the kinematic twin has no friction or mass (it takes a
+  latency, but a tier about contact physics is scored where contact is simulated);
 - ``hard``: tasks with headroom, each with a feasibility ``witness``: a registered policy that is
   not learned and captures in at least 90 % of the test episodes
   (``benchmarks/hard_tier.py``, results/suite/). Today's hard tasks limit sensing: the pursuers

@@ -51,6 +51,7 @@ class SiegeTask:
         self.vehicles = vehicle_names(self.n)
         self.backend_name = backend
         self.backend = make_backend(backend, self.vehicles, task.physics, self.vehicle_spec)
+        self.dynamics = self.backend.dynamics  # the action map, envelope and wheel map
         self.worlds = SiegeWorlds(task, SingleWorld(self.backend))
         self._cached: tuple[SiegeState, SiegeState] | None = None
 

@@ -128,7 +128,7 @@ def make_world_backend(
     if name == "kinematic":
         from siege_mj.sim.vector_kinematic import VectorKinematicBackend
 
-        return VectorKinematicBackend(vehicles, n_worlds, task.vehicle)
+        return VectorKinematicBackend(vehicles, n_worlds, task.vehicle, task.physics)
     if name == "mujoco_warp":
         from siege_mj.sim.warp_backend import WarpMujocoBackend
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from siege_mj.config import TaskConfig
 from siege_mj.control.traditional import TraditionalController, TraditionalGains
-from siege_mj.sim.drive import actions_to_commands, commands_to_action
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.task.observation import ego_observations_of
 from siege_mj.task.worlds import SiegeWorlds
 
@@ -42,6 +42,7 @@ def agent_demonstrations(
     the training demonstrations (``[train] demo_shrink_speed_mps = 0.1``).
     """
     n = task.n_pursuers
+    dynamics = vehicle_dynamics(task.vehicle)
     worlds = SiegeWorlds(task, backend, n_worlds)
     controller = TraditionalController(task, n_worlds, gains=gains)
     rng = np.random.default_rng([seed, n])
@@ -55,11 +56,11 @@ def agent_demonstrations(
         commands = controller.world_commands(
             everyone, poses[:, -1], velocities[:, -1], poses[:, :-1], velocities[:, :-1]
         )
-        labels = np.stack([commands_to_action(c, task.vehicle) for c in commands])
+        labels = np.stack([dynamics.commands_to_action(c) for c in commands])
         executed = commands
         if noise_std > 0:
             noisy = np.clip(labels + noise_rng.normal(0.0, noise_std, labels.shape), -1.0, 1.0)
-            executed = actions_to_commands(noisy, task.vehicle, n)
+            executed = dynamics.actions_to_commands(noisy, n, worlds=True)
         for w in range(n_worlds):
             observations.append(ego_observations_of(worlds.state(w)))
             actions.append(labels[w].reshape(n, 2))

@@ -23,14 +23,13 @@ def add_demonstrations(
     """Fill the replay buffer with ``n_transitions`` of the Traditional controller's rollouts.
 
     The controller's commands are stored as the env actions that produce them
-    (:func:`siege_mj.sim.drive.commands_to_action`), plus ``train.demo_action_noise_std`` Gaussian
+    (the vehicle dynamics' ``commands_to_action``), plus ``train.demo_action_noise_std`` Gaussian
     noise where set, with the env's own rewards and terminations. ``should_stop()`` true between
     two batches raises ``KeyboardInterrupt``: the phase draws only from its own generators, so a
     resume redoes it from the start bit for bit and nothing of it needs saving.
     """
     from siege_mj.control.traditional import TraditionalController
     from siege_mj.envs.gym_env import SiegeEnv
-    from siege_mj.sim.drive import commands_to_action
 
     n_envs = train.n_envs
     envs = [SiegeEnv(train.backend, task=task) for _ in range(n_envs)]
@@ -51,9 +50,7 @@ def add_demonstrations(
             raise KeyboardInterrupt
         batch = {"obs": [], "next_obs": [], "action": [], "reward": [], "done": [], "infos": []}
         for i, (env, controller) in enumerate(zip(envs, controllers, strict=True)):
-            action = commands_to_action(
-                controller.commands(env.task.state()), env.task.vehicle_spec
-            )
+            action = env.task.dynamics.commands_to_action(controller.commands(env.task.state()))
             if train.hp.demo_action_noise_std > 0:
                 noise = noise_rng.normal(0.0, train.hp.demo_action_noise_std, action.shape)
                 action = np.clip(action + noise, -1.0, 1.0).astype(action.dtype)

@@ -84,9 +84,10 @@ def _world_log_class() -> type:
             """Play world w's scenario ``episode_seeds[w]`` with ``actions[w]`` ((k_w, 2n)) in
             every world at once, a world inactive once its actions run out; returns the worlds'
             observations. The worlds' episode-seed generators are left as they were."""
-            from siege_mj.sim.drive import actions_to_commands
+            from siege_mj.sim.dynamics import vehicle_dynamics
 
             worlds, config = self.worlds, self.venv.config
+            dynamics = vehicle_dynamics(config.vehicle)
             worlds.reset(np.arange(self.num_envs), episode_seeds)
             lengths = np.array([len(a) for a in actions])
             rows = np.zeros((self.num_envs, self.action_space.shape[0]), dtype=np.float32)
@@ -94,7 +95,7 @@ def _world_log_class() -> type:
                 active = lengths > t
                 for world in np.flatnonzero(active).tolist():
                     rows[world] = actions[world][t]
-                commands = actions_to_commands(rows, config.vehicle, config.n_pursuers)
+                commands = dynamics.actions_to_commands(rows, config.n_pursuers, worlds=True)
                 worlds.step(commands, active=active)
             self.episode_seeds = np.array(episode_seeds, dtype=np.int64)
             self.actions = [[row.copy() for row in a] for a in actions]
