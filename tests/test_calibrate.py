@@ -600,6 +600,56 @@ def test_a_smooth_surface_passes_the_measured_line_check():
     assert all(calibrate_module._line_disagreement(surface, i) is None for i in range(2))
 
 
+def test_a_jitter_limited_fit_reports_the_1_sigma_of_its_profile():
+    """Issue 28's confidently wrong torque limit (noise-free nominal log: 0.0995, 0.5 % off, with
+    a 1 sigma of 0.08 %): a cost kinked at the truth (steeper above it, as where wheels stop
+    saturating) that no quartic follows, on segments that all agree (the bootstrap cannot move).
+    The curvature, the bootstrap and the design put the truth over 10 of their sigma away; the
+    reported 1 sigma, half the jitter-widened profile's wider side, holds it within 3."""
+    units = calibrate_module._design(1)
+    u = units[:, 0]
+    cost = 1e-7 + 1e-5 * np.where(u > 0, 3.0, 1.0) * u**2 + 2e-7 * np.abs(u)
+    costs = np.tile(cost / 3, (3, 1))  # three identical segments
+    centre, radius = np.array([math.log(0.1)]), np.array([0.05])
+    best, hessian = calibrate_module._polynomial_minimum(units, cost)
+    z = centre + best * radius
+    surface = calibrate_module._Surface(z, radius, units, costs, centre, hessian, 500)
+    problem = calibrate_module._Problem(None, ["wheel_torque_limit_nm"], PhysicsParams())
+    counts = np.random.default_rng(0).multinomial(3, [1 / 3] * 3, size=400)
+    (fit,), _ = calibrate_module._uncertainty(
+        problem, surface, problem.to_params(z), PhysicsParams(), counts, z
+    )
+    error = abs(fit.value - 0.1)
+    assert error > 0.003 * 0.1  # the polynomial's minimum is 0.4 % off the kink
+    old = max(fit.formal_std, fit.bootstrap_std, fit.design_std)
+    assert error / old > 10
+    assert fit.std == fit.profile_std and error / fit.std < 3
+
+
+def test_a_latency_whose_cost_stays_within_the_noise_over_steps_is_not_identified():
+    """The recovery sweep's gentle log: three segments agree on 0.08 s (the bootstrap of 10
+    distinct resamples never moves), but the total cost stays within 4 residual variances over
+    0.055-0.1 s (these rises, relative to the best cost, are its 6 s stage's): not identified.
+    A cost that rises by many variances a step away is."""
+    dt, dof = 0.005, 470
+    latencies = np.arange(51) * dt
+    rises = {0.055: 8.38e-3, 0.06: 5.36e-3, 0.065: 3.02e-3, 0.07: 1.34e-3, 0.075: 0.33e-3,
+             0.08: 0.0, 0.085: 0.35e-3, 0.09: 1.42e-3, 0.095: 3.23e-3, 0.1: 5.83e-3}  # fmt: skip
+    total = np.array([1.0 + rises.get(round(x, 3), 0.02) for x in latencies]) * 0.0107
+    costs = np.tile(total / 3, (3, 1))
+    counts = np.random.default_rng(0).multinomial(3, [1 / 3] * 3, size=400)
+    fitted = dataclasses.replace(PhysicsParams(), actuation_latency_s=0.08)
+    fit = calibrate_module._latency_fit(latencies, costs, fitted, PhysicsParams(), counts, dt, dof)
+    assert fit.bootstrap_std < 1e-12  # what passed it before
+    assert not fit.identifiable and "2 sigma profile [0.055, 0.100]" in fit.note, fit.note
+    assert fit.std == pytest.approx(0.0125)  # half of 0.08 - 0.055
+    sharp = np.where(np.isclose(latencies, 0.08), 1.0, 1.1) * 0.0107
+    fit = calibrate_module._latency_fit(
+        latencies, np.tile(sharp / 3, (3, 1)), fitted, PhysicsParams(), counts, dt, dof
+    )
+    assert fit.identifiable and fit.profile == (0.08, 0.08), fit.note
+
+
 # -- horizons grown from the data, open-loop objective, reference model (issue 28) ---------------
 
 

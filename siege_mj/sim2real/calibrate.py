@@ -20,12 +20,14 @@ shooting").
   bootstrap over segments (the polynomial refitted to each resample's segment costs) measures how
   much the answer moves with the data. It refits the same design points, so it cannot see how
   much the points place the minimum: the design 1σ is how far the wide uncertainty design's
-  minimum lies from the narrower last design's. The largest of the three is reported, with the
-  parameters' correlations and a 2σ profile interval widened by the jitter. Latency's bootstrap
-  takes the best scanned step of each resample.
+  minimum lies from the narrower last design's. The largest of these is reported, with the
+  parameters' correlations and a 2σ profile interval widened by the jitter; the reported 1σ is
+  never below half that interval's wider side. Latency's bootstrap takes the best scanned step of
+  each resample; its profile is the scanned steps within 4 residual variances of the best.
 - **Identifiable** means the reported 1σ is at most :data:`IDENTIFIABLE_REL_STD` of the value, the
   profile interval within :data:`PROFILE_REL_SPREAD` on both sides (for latency: a bootstrap
-  spread of at most one physics step), and the fit not pinned at a bound. Other parameters keep
+  spread of at most one physics step and a profile within :data:`LATENCY_PROFILE_STEPS` steps),
+  and the fit not pinned at a bound. Other parameters keep
   their initial values in the written physics, and the report says why.
 - **Honest about the fit.** The log's pose noise is estimated from the log itself; the fit's
   position RMSE at the fitted values is compared with what that noise alone would leave. Above
@@ -116,11 +118,16 @@ UNCERTAINTY_BOX_SIGMAS = 10.0  # the bootstrap's design spans ±10 sigma
 # scale (contact events shift by a physics step), and a polynomial fitted to a narrower box
 # follows the jitter (docs/decisions.md).
 MIN_BOX = 0.05
-LATENCY_ROUNDS = 2  # latency scan, continuous fit, again
 # Latency is scanned every 5th physics step (25 ms at 5 ms) across its bounds, then every step
 # around the best of those: 19 rollouts of the log instead of 51 (issue 28's speed); a stage's
 # last scan, whose resamples decide identifiability, takes every step.
 LATENCY_COARSE_STEPS = 5
+# Latency is identified when its 1 sigma (the bootstrap's, or half the 2-sigma profile's wider
+# side) is at most one physics step: the profile within this many steps of the fit. On the
+# gentle log of the recovery sweep, 0.1 s fitted 0.08 s from three 6 s segments, whose
+# bootstrap (10 distinct resamples) never moved, while the cost stayed within 4 residual
+# variances over 0.055-0.100 s (docs/decisions.md).
+LATENCY_PROFILE_STEPS = 2
 # Parameter values are rounded to 9 significant digits before they reach MuJoCo. The search's
 # arithmetic (lstsq, dot products) rounds differently with OpenBLAS's kernel for the CPU
 # (SkylakeX, Haswell, generic); the simulation is chaotic at the ulp scale and the residual jagged,
@@ -151,7 +158,8 @@ def snap_parameter(value: float) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class Fit:
-    """One parameter's result; ``std`` is the largest of the formal, bootstrap and design 1σ."""
+    """One parameter's result; ``std`` is the largest of the formal, bootstrap, design and
+    profile 1σ."""
 
     name: str
     initial: float
@@ -164,6 +172,7 @@ class Fit:
     profile: tuple[float, float] | None = None  # the 2-sigma profile interval (continuous ones)
     borderline: bool = False  # a statistic within BORDERLINE of its threshold decided it
     design_std: float | None = None  # the wide and the narrow design's minima apart
+    profile_std: float | None = None  # half the 2-sigma profile interval's wider side
 
     @property
     def relative_std(self) -> float:
@@ -281,17 +290,23 @@ class CalibrationResult:
         out = io.StringIO()
         out.write(
             f"{'parameter':24s} {'initial':>10s} {'fitted':>17s} {'1 sigma':>10s} "
-            f"{'formal':>9s} {'bootstrap':>9s} {'design':>9s}  note\n"
+            f"{'formal':>9s} {'bootstrap':>9s} {'design':>9s} {'profile':>9s}  note\n"
         )
         for fit in self.fits:
             value = f"{fit.value:.4g}" + ("" if fit.identifiable else " (kept)")
-            std, formal, boot, design = (
+            std, formal, boot, design, profile = (
                 f"{v:.3g}" if v is not None else "-"
-                for v in (fit.std, fit.formal_std, fit.bootstrap_std, fit.design_std)
+                for v in (
+                    fit.std,
+                    fit.formal_std,
+                    fit.bootstrap_std,
+                    fit.design_std,
+                    fit.profile_std,
+                )
             )
             out.write(
                 f"{fit.name:24s} {fit.initial:10.4g} {value:>17s} {std:>10s} {formal:>9s} "
-                f"{boot:>9s} {design:>9s}  {fit.note}\n"
+                f"{boot:>9s} {design:>9s} {profile:>9s}  {fit.note}\n"
             )
         for (i, a), (j, b) in itertools.combinations(enumerate(self.correlated), 2):
             out.write(f"correlation {a} / {b}: {self.correlation[i, j]:+.2f}\n")
@@ -728,20 +743,21 @@ def _fit_stage(
     # cross the bounds and get max_iter).
     iterations = max_iter if previous is None else min(max_iter, WARM_ITERATIONS)
     if LATENCY in params:
-        # Latency scan and continuous fit in turn, until the scan no longer moves (one turn from
-        # a previous stage's fit).
-        for turn in range(LATENCY_ROUNDS if previous is None else 1):
-            scanned, table = latency_profile(fitted)
-            best = float(scanned[int(np.argmin(table.sum(axis=0)))])
-            if turn and best == fitted.actuation_latency_s:
-                break
-            fitted = problem.to_params(
-                fit_continuous(dataclasses.replace(fitted, **{LATENCY: best}))
-            )
+        # The other parameters fitted at the best latency of a scan from the start values; then
+        # latency scanned again, every step, at that fit, and the others refined locally at its
+        # best (the local search below). Issue 28's speed: the first stage used to rescan
+        # coarsely and, where the latency moved, rerun the global grid and multi-start search
+        # there (two rounds): 40 % of a 10-minute log's fit, where the local search after the
+        # last scan refits the others at the rescanned latency anyway. Latency alone: the same
+        # scans less one coarse rescan.
+        scanned, table = latency_profile(fitted)
+        best = float(scanned[int(np.argmin(table.sum(axis=0)))])
+        fitted = problem.to_params(fit_continuous(dataclasses.replace(fitted, **{LATENCY: best})))
         # The last scan every step: a resample's best step may lie anywhere in the bounds (a
         # scan of coarse steps away from the best let a flat cost pass as identified: 0.1 s
         # fitted 0.08 s on a gentle log).
         scanned, latency_costs = latency_profile(fitted, full=True)
+        latency_dof = max(shooting.rows - len(params) - shooting.nuisance_dof, 1)
         best = float(scanned[int(np.argmin(latency_costs.sum(axis=0)))])
         fitted = dataclasses.replace(fitted, **{LATENCY: best})
         problem.base = fitted
@@ -770,7 +786,7 @@ def _fit_stage(
         fits, correlation = [], np.zeros((0, 0))
     if LATENCY in params:
         assert latency_costs is not None
-        fits.append(_latency_fit(scanned, latency_costs, fitted, initial, counts, dt))
+        fits.append(_latency_fit(scanned, latency_costs, fitted, initial, counts, dt, latency_dof))
     return _Stage(horizon_s, shooting, fits, fitted, correlation, radius)
 
 
@@ -1060,8 +1076,6 @@ def _uncertainty(
         # the points themselves place the minimum: a wide box's quartic put one log's friction
         # 5 % above the narrow box's, with a bootstrap of 2.5 % (issue 25).
         design_std = to_value(abs(float(z[i] - settled[i])))
-        std = max(formal_std, boot_std, design_std)
-        relative = std / max(abs(value), 1e-12)
         at_bound = min(z[i] - low[i], high[i] - z[i]) < 1e-6
         unbounded = edges[i] > EDGE_SHARE or not np.isfinite(formal_std)
         # The 2-sigma profile interval: the cost within 4 residual variances of its minimum, plus
@@ -1073,6 +1087,14 @@ def _uncertainty(
             math.exp(x) if log_space else x for x in _profile_interval(surface, polynomial, i, rise)
         )
         spread = max(value - lo, hi - value) / max(abs(value), 1e-12)
+        # Half the profile's wider side: the 1 sigma the jitter-widened profile itself implies.
+        # Where the jitter, not the noise, limits the fit (a noise-free log), the curvature and
+        # the bootstrap over the same design points see neither it nor the polynomial's own
+        # misfit: the noise-free nominal joint fit's torque limit came out 0.5 % off with a
+        # 1 sigma of 0.08 % (issue 28). It decides nothing the profile check does not already.
+        profile_std = spread * abs(value) / 2
+        std = max(formal_std, boot_std, design_std, profile_std)
+        relative = std / max(abs(value), 1e-12)
         identifiable = bool(np.isfinite(std) and not at_bound and not unbounded)
         identifiable &= relative <= IDENTIFIABLE_REL_STD
         identifiable &= spread <= PROFILE_REL_SPREAD
@@ -1091,6 +1113,11 @@ def _uncertainty(
         elif unbounded:
             note = (
                 "not identifiable: the log does not excite it (the residual has no minimum in it)"
+            )
+        elif spread > PROFILE_REL_SPREAD and profile_std >= max(formal_std, boot_std, design_std):
+            note = (
+                f"not identifiable: the log does not pin it ({interval}, "
+                f"{spread:.0%} > {PROFILE_REL_SPREAD:.0%} on one side)"
             )
         elif relative > IDENTIFIABLE_REL_STD and design_std >= max(formal_std, boot_std):
             note = (
@@ -1122,6 +1149,7 @@ def _uncertainty(
                 (lo, hi),
                 bool(borderline),
                 design_std,
+                profile_std,
             )
         )
     return fits, correlation
@@ -1189,19 +1217,35 @@ def _latency_fit(
     initial: PhysicsParams,
     counts: np.ndarray,
     dt: float,
+    dof: int,
 ) -> Fit:
-    """The scanned latency, with the spread of each segment resample's best step (``dt``)."""
+    """The scanned latency, with the spread of each segment resample's best step (``dt``) and
+    the 2-sigma profile of the scan (:func:`_latency_profile`; ``dof``: the residual's degrees
+    of freedom)."""
     boot = latencies[np.argmin(counts @ costs, axis=1)]
     boot_std = float(np.std(boot))
     total = costs.sum(axis=0)
     best = int(np.argmin(total))
     flat = float(np.ptp(total)) <= 1e-12 * max(float(total[best]), 1e-300)
-    identifiable = boot_std <= dt and not flat
+    lo, hi = _latency_profile(latencies, total, dof)
+    profile_std = max(fitted.actuation_latency_s - lo, hi - fitted.actuation_latency_s) / 2
+    std = max(dt / 2, boot_std, profile_std)
+    # In whole steps (the scan's latencies are multiples of dt, their differences not exactly).
+    profile_steps = round(2 * profile_std / dt)
+    identifiable = boot_std <= dt and profile_steps <= LATENCY_PROFILE_STEPS and not flat
     borderline = not flat and BORDERLINE < boot_std / dt < 1 / BORDERLINE
     if identifiable:
-        note = f"scanned over whole {dt * 1e3:g} ms physics steps"
+        note = (
+            f"scanned over whole {dt * 1e3:g} ms physics steps, 2 sigma profile "
+            f"[{lo:.3f}, {hi:.3f}] s"
+        )
     elif flat:
         note = "not identifiable: the log does not excite it (the residual does not change)"
+    elif profile_std >= boot_std:
+        note = (
+            f"not identifiable: the log does not pin it (2 sigma profile [{lo:.3f}, {hi:.3f}] s, "
+            f"wider than {LATENCY_PROFILE_STEPS} physics steps on one side)"
+        )
     else:
         note = (
             f"not identifiable: segment resamples put it anywhere in "
@@ -1213,13 +1257,29 @@ def _latency_fit(
         LATENCY,
         initial.actuation_latency_s,
         fitted.actuation_latency_s,
-        max(dt / 2, boot_std),
+        std,
         bool(identifiable),
         note,
         dt / 2,
         boot_std,
-        borderline=bool(borderline),
+        (lo, hi),
+        bool(borderline),
+        profile_std=profile_std,
     )
+
+
+def _latency_profile(latencies: np.ndarray, total: np.ndarray, dof: int) -> tuple[float, float]:
+    """The 2-sigma profile interval of a latency scan (s): the scanned latencies next to the
+    best whose total cost stays within 4 residual variances (the best cost over ``dof``) of it,
+    as the continuous parameters' profile (without their jitter term: the scan is every step)."""
+    best = int(np.argmin(total))
+    inside = total <= total[best] * (1 + 4 / max(dof, 1))
+    lo = hi = best
+    while lo > 0 and inside[lo - 1]:
+        lo -= 1
+    while hi < len(total) - 1 and inside[hi + 1]:
+        hi += 1
+    return float(latencies[lo]), float(latencies[hi])
 
 
 def plot_fit(log: TrajectoryLog, result: CalibrationResult, path: str | Path) -> Path:
