@@ -66,6 +66,7 @@ import numpy as np
 from siege_mj.config import FitQuality, PhysicsParams, VehicleSpec
 from siege_mj.files import prepare_output, save_figure
 from siege_mj.geometry import wrap_angle
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.sim2real.logio import TrajectoryLog
 from siege_mj.sim2real.shooting import (
     DEFAULT_LEAD_IN_S,
@@ -77,16 +78,9 @@ from siege_mj.sim2real.shooting import (
     noise_floor,
 )
 
-# name -> (lower bound, upper bound, fitted in log space)
+# name -> (lower bound, upper bound, fitted in log space): the vehicle dynamics' calibratable list
 BOUNDS: dict[str, tuple[float, float, bool]] = {
-    "wheel_friction": (0.02, 3.0, True),
-    "wheel_rolling_friction": (1e-5, 1e-2, True),
-    "actuator_kv": (0.005, 2.0, True),
-    "wheel_torque_limit_nm": (0.005, 1.0, True),
-    "vehicle_mass_kg": (0.1, 5.0, True),
-    "actuation_latency_s": (0.0, 0.25, False),
-    "speed_scale": (0.5, 1.5, False),
-    "yaw_rate_scale": (0.5, 1.5, False),
+    p.name: (p.low, p.high, p.log_space) for p in vehicle_dynamics().calibratable
 }
 CALIBRATABLE = tuple(BOUNDS)
 LATENCY = "actuation_latency_s"
@@ -614,6 +608,7 @@ def open_loop_check(
     )
 
     robot = vehicle or VehicleSpec()
+    robot_dynamics = vehicle_dynamics(robot)
     try:
         found = prediction_segments(log, (horizon_s,), horizon_s / 2, vehicles)
     except ValueError:
@@ -622,8 +617,11 @@ def open_loop_check(
     segments = [found.segments[i] for i in rows]
     if not segments:
         return {}
+    # the nominal twin: every parameter that acts in the twin at its default
+    defaults = PhysicsParams()
     twin = dataclasses.replace(
-        initial, actuation_latency_s=0.0, speed_scale=1.0, yaw_rate_scale=1.0
+        initial,
+        **{name: getattr(defaults, name) for name in robot_dynamics.calibratable_in("twin")},
     )
     runs = {
         "mujoco_fitted": predict_mujoco(segments, fitted, robot, nthread),
