@@ -66,7 +66,7 @@ def add_parser(subparsers: Any) -> None:
         help=f"comma-separated names from: {', '.join(CALIBRATABLE)} "
         "(default: wheel_friction,wheel_torque_limit_nm)",
     )
-    add_backend(p, choices=("mujoco",))  # the kinematic twin has no physics to fit
+    add_backend(p, choices=("mujoco",))  # fits MuJoCo; the twin under the fit is reported beside it
     p.add_argument(
         "--initial",
         metavar="FILE.toml",

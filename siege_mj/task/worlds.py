@@ -362,7 +362,7 @@ class SiegeWorlds:
             rng = episode_rng(seed)
             draws, latency = sample_physics(cfg.randomization, cfg.physics, len(self.vehicles), rng)
             set_physics = getattr(self.backend, "set_world_physics", None)
-            if set_physics is not None:  # the kinematic twin has no physics to randomize
+            if set_physics is not None:  # the twin keeps its one physics: no per-world draws
                 set_physics(world, draws, latency)
             self.episode_physics[world] = {
                 "actuation_latency_s": latency,
