@@ -440,8 +440,16 @@ class FitQuality:
     noise_rmse_m: float = 0.0  # what the pose noise alone would leave
     fit_to_noise: float = 0.0  # position_rmse_m / noise_rmse_m
     heading_to_noise: float = 0.0  # heading RMSE / what the yaw noise alone leaves
-    poor_fit: bool = False  # fit_to_noise or heading_to_noise above the calibrator's threshold
+    # Reference "noise": fit_to_noise or heading_to_noise above the calibrator's threshold;
+    # "twin": the fitted model predicts worse than the nominal kinematic twin.
+    poor_fit: bool = False
     poor_fit_accepted: bool = False  # written anyway, with --accept-poor-fit
+    # How the fit was made and judged ("" in files written before they were recorded): the
+    # residual ("aligned" or "open_loop"), the poor-fit verdict's reference ("noise" or "twin")
+    # and the horizon of the segments it was judged on.
+    objective: str = ""
+    reference: str = ""
+    judged_horizon_s: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,12 +12,13 @@ import re
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from siege_mj.cli import main
-from siege_mj.config import PhysicsParams, load_params_file
+from siege_mj.config import PhysicsParams, load_params_file, physics_to_toml
 from siege_mj.sim2real import calibrate as calibrate_module
 from siege_mj.sim2real import shooting
 from siege_mj.sim2real.calibrate import (
@@ -244,6 +245,12 @@ def test_a_fit_that_cannot_explain_its_log_is_flagged(tmp_path, capsys, monkeypa
     record = tomllib.loads(out.read_text())["calibration"]
     assert record["poor_fit"] is True and record["poor_fit_accepted"] is False
     assert record["fit_to_noise"] > POOR_FIT_RATIO / MARGIN  # poor, and not by a hair
+    # What the verdict was judged against, and on what.
+    assert (record["objective"], record["reference"], record["judged_horizon_s"]) == (
+        "aligned",
+        "noise",
+        1.0,
+    )
     # The same fit again (calibrate is deterministic, so not recomputed): the flag alone changes.
     monkeypatch.setattr(calibrate_module, "calibrate", lambda *a, **k: fitted[0])
     assert _exit_code([*argv, "--accept-poor-fit"]) == 0
@@ -700,7 +707,7 @@ def test_open_loop_segments_are_scored_as_simulated(stepping_log):
     assert rms[0] < 0.002 and rms[1] > 5 * rms[0]
 
 
-def test_a_grown_fit_reports_its_stages_and_the_open_loop_references(stepping_log):
+def test_a_grown_fit_reports_its_stages_and_the_open_loop_references(stepping_log, tmp_path):
     """Latency alone (cheap: scans), grown over 1 and 2 s: identified at the truth, each stage
     reported, the quality judged on the 2 s segments, the four models' open-loop errors given;
     with the twin as reference, a fit predicting worse than the nominal twin is poor."""
@@ -717,3 +724,22 @@ def test_a_grown_fit_reports_its_stages_and_the_open_loop_references(stepping_lo
     )
     assert worse.poor_fit and "POOR FIT: the fitted MuJoCo model predicts" in worse.summary()
     assert "stage 1 s" in result.summary() and "stage 2 s" in result.summary()
+    # The [calibration] record says which objective and reference the verdict used.
+    path = tmp_path / "fit.toml"
+    path.write_text(physics_to_toml(result.physics, None, result.quality("log.csv")))
+    record = load_params_file(path).calibration
+    assert (record.objective, record.reference, record.judged_horizon_s) == ("aligned", "twin", 2.0)
+    assert record.poor_fit is False
+
+
+def test_the_shipped_real_robot_fits_still_load():
+    """baselines/real/*.toml were written before [calibration] recorded the objective and the
+    reference: they load, those keys at their "not recorded" defaults or as written."""
+    root = Path(__file__).resolve().parents[1] / "baselines" / "real"
+    files = sorted(root.glob("*.toml"))
+    assert len(files) >= 2
+    for path in files:
+        record = load_params_file(path).calibration
+        assert record is not None and record.params
+        assert record.objective in ("", "aligned", "open_loop")
+        assert record.reference in ("", "noise", "twin")

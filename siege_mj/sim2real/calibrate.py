@@ -277,6 +277,9 @@ class CalibrationResult:
             heading_to_noise=self.heading_to_noise,
             poor_fit=self.poor_fit,
             poor_fit_accepted=self.poor_fit and accepted,
+            objective=self.objective,
+            reference=self.reference,
+            judged_horizon_s=self.judged_horizon_s,
         )
 
     def summary(self) -> str:
