@@ -197,28 +197,47 @@ def predict_kinematic(
 ) -> list[np.ndarray]:
     """Per segment, eq. (1)'s poses (n, 3) at its compared times: all segments at once, one
     exact arc per physics step under the command acting then (latency ``physics``'s)."""
-    dt = physics.timestep_s
+    return kinematic_runs(segments, [physics], vehicle)[0]
+
+
+def kinematic_runs(
+    segments: Sequence[Segment], physics: Sequence[PhysicsParams], vehicle: VehicleSpec
+) -> list[list[np.ndarray]]:
+    """:func:`predict_kinematic` of every parameter set of ``physics`` (one timestep), every
+    (set, segment) pair one row of one batch: ``runs[p][s]``. The arc is elementwise, so a pair's
+    poses are those it gets alone, bit for bit."""
+    dt = physics[0].timestep_s
+    if any(p.timestep_s != dt for p in physics):
+        raise ValueError("every parameter set of one kinematic batch shares one timestep")
+    dynamics = vehicle_dynamics(vehicle)
     start = np.array([round(s.start_s / dt) for s in segments])
     pose_steps = [
         np.round(s.times_s / dt).astype(np.int64) - k for s, k in zip(segments, start, strict=True)
     ]
     nstep = int(max(p[-1] for p in pose_steps))
+    steps = [k + np.arange(max(nstep, 1)) for k in start]
     commands = np.stack(
         [
-            _held_commands(s, k + np.arange(max(nstep, 1)), dt, physics.actuation_latency_s)
-            for s, k in zip(segments, start, strict=True)
+            _held_commands(s, k, dt, params.actuation_latency_s)
+            for params in physics
+            for s, k in zip(segments, steps, strict=True)
         ]
     )
-    dynamics = vehicle_dynamics(vehicle)
     dynamics.saturate(commands, out=commands)
-    commands *= np.array([physics.speed_scale, physics.yaw_rate_scale])  # achieved, not commanded
-    poses = np.stack([s.start_pose for s in segments]).astype(float)
-    history = np.empty((nstep + 1, len(segments), 3))
+    # achieved, not commanded
+    scales = np.repeat([[p.speed_scale, p.yaw_rate_scale] for p in physics], len(segments), 0)
+    commands *= scales[:, None, :]
+    poses = np.tile(np.stack([s.start_pose for s in segments]).astype(float), (len(physics), 1))
+    history = np.empty((nstep + 1, len(poses), 3))
     history[0] = poses
     for k in range(nstep):
         dynamics.kinematic_step(poses, commands[:, k], dt, out=poses)
         history[k + 1] = poses
-    return [history[p, i] for i, p in enumerate(pose_steps)]
+    n = len(segments)
+    return [
+        [history[steps_i, p * n + i] for i, steps_i in enumerate(pose_steps)]
+        for p in range(len(physics))
+    ]
 
 
 def predict_mujoco(
