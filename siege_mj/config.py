@@ -450,6 +450,8 @@ class FitQuality:
     objective: str = ""
     reference: str = ""
     judged_horizon_s: float = 0.0
+    # The model fitted: "mujoco" or "kinematic" (the twin: only the parameters acting in it)
+    backend: str = ""
 
 
 @dataclasses.dataclass(frozen=True)

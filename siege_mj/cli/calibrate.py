@@ -18,8 +18,10 @@ from siege_mj.cli.args import (
     finite_float,
     params_from_args,
 )
+from siege_mj.sim.dynamics import vehicle_dynamics
 from siege_mj.sim2real.calibrate import (
     CALIBRATABLE,
+    CALIBRATION_BACKENDS,
     GROWN_HORIZONS_S,
     MIN_STAGE_SEGMENTS,
     OBJECTIVES,
@@ -29,6 +31,11 @@ from siege_mj.sim2real.calibrate import (
 from siege_mj.sim2real.shooting import HORIZON_BOUNDS_S
 
 POOR_FIT_EXIT = 3
+# What --params fits when it is left out, per --backend
+DEFAULT_PARAMS = {
+    "mujoco": ("wheel_friction", "wheel_torque_limit_nm"),
+    "kinematic": vehicle_dynamics().calibratable_in("twin"),
+}
 
 
 def add_parser(subparsers: Any) -> None:
@@ -62,11 +69,16 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("log", metavar="LOG.csv", type=Path)
     p.add_argument(
         "--params",
-        default="wheel_friction,wheel_torque_limit_nm",
-        help=f"comma-separated names from: {', '.join(CALIBRATABLE)} "
-        "(default: wheel_friction,wheel_torque_limit_nm)",
+        help=f"comma-separated names from: {', '.join(CALIBRATABLE)} (default: "
+        f"{','.join(DEFAULT_PARAMS['mujoco'])}; with --backend kinematic, "
+        f"{','.join(DEFAULT_PARAMS['kinematic'])}, the only ones that act in the twin)",
     )
-    add_backend(p, choices=("mujoco",))  # fits MuJoCo; the twin under the fit is reported beside it
+    add_backend(
+        p,
+        "the model to fit: 'mujoco' (contact physics, every parameter) or 'kinematic' (eq. 1 "
+        "with its speed and turn-rate scales and latency); both models' predictions are reported",
+        choices=CALIBRATION_BACKENDS,
+    )
     p.add_argument(
         "--initial",
         metavar="FILE.toml",
@@ -138,7 +150,7 @@ def run(args: argparse.Namespace) -> None:
 
     inputs = {"LOG.csv": args.log, "--initial": args.initial}
     check_outputs({"--out": args.out, "--plot": args.plot}, inputs)
-    names = comma_list(args.params)
+    names = comma_list(args.params or ",".join(DEFAULT_PARAMS[args.backend]))
     if not names:
         raise UsageError(f"--params: name at least one of {', '.join(CALIBRATABLE)}")
     _progress(f"reading {args.log} ...")

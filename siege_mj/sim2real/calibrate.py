@@ -77,12 +77,15 @@ from siege_mj.sim2real.shooting import (
     cut_segments,
     noise_floor,
 )
+from siege_mj.sim2real.twin_shooting import KinematicShootingProblem
 
 # name -> (lower bound, upper bound, fitted in log space): the vehicle dynamics' calibratable list
 BOUNDS: dict[str, tuple[float, float, bool]] = {
     p.name: (p.low, p.high, p.log_space) for p in vehicle_dynamics().calibratable
 }
 CALIBRATABLE = tuple(BOUNDS)
+# The models calibrate fits: MuJoCo (every parameter) or the kinematic twin (those acting in it)
+CALIBRATION_BACKENDS = ("mujoco", "kinematic")
 LATENCY = "actuation_latency_s"
 MIN_POSITION_NOISE_M = 5e-4  # noise floors below this are taken as this (noise-free test logs)
 MIN_YAW_NOISE_RAD = 1e-3
@@ -212,6 +215,7 @@ class CalibrationResult:
     segment_vehicles: list[str]
     objective: str = "aligned"
     reference: str = "noise"
+    backend: str = "mujoco"  # the model fitted: "mujoco" or "kinematic" (the twin)
     judged_horizon_s: float = 0.0  # the horizon of the segments the fit's quality is judged on
     stages: tuple[str, ...] = ()  # one line per horizon stage
     # Open-loop prediction after judged_horizon_s: model -> (position RMSE m, heading RMSE rad)
@@ -229,10 +233,16 @@ class CalibrationResult:
         return self.heading_rmse_after_rad / max(self.noise_heading_rmse_rad, 1e-12)
 
     @property
+    def fitted_model(self) -> str:
+        """The :attr:`prediction` key of the model this fit made: ``mujoco_fitted`` or, for a
+        fit of the kinematic twin, ``twin_fitted``."""
+        return "twin_fitted" if self.backend == "kinematic" else "mujoco_fitted"
+
+    @property
     def worse_than_reference(self) -> bool:
-        """The fitted MuJoCo model's open-loop prediction after :attr:`judged_horizon_s` is worse
-        (in position or heading RMSE) than the nominal kinematic twin's; False without one."""
-        fitted, twin = self.prediction.get("mujoco_fitted"), self.prediction.get("twin_nominal")
+        """The fitted model's open-loop prediction after :attr:`judged_horizon_s` is worse (in
+        position or heading RMSE) than the nominal kinematic twin's; False without one."""
+        fitted, twin = self.prediction.get(self.fitted_model), self.prediction.get("twin_nominal")
         if fitted is None or twin is None:
             return False
         return fitted[0] > twin[0] or fitted[1] > twin[1]
@@ -251,7 +261,8 @@ class CalibrationResult:
     def poor_fit_borderline(self) -> bool:
         """The poor-fit verdict is within :data:`BORDERLINE` of its threshold, either way."""
         if self.reference == "twin":
-            fitted, twin = self.prediction.get("mujoco_fitted"), self.prediction.get("twin_nominal")
+            fitted = self.prediction.get(self.fitted_model)
+            twin = self.prediction.get("twin_nominal")
             if fitted is None or twin is None:
                 return False
             worst = max(fitted[0] / max(twin[0], 1e-12), fitted[1] / max(twin[1], 1e-12))
@@ -280,6 +291,7 @@ class CalibrationResult:
             objective=self.objective,
             reference=self.reference,
             judged_horizon_s=self.judged_horizon_s,
+            backend=self.backend,
         )
 
     def summary(self) -> str:
@@ -340,7 +352,8 @@ class CalibrationResult:
             )
         if self.poor_fit and self.reference == "twin":
             out.write(
-                f"POOR FIT: the fitted MuJoCo model predicts the log worse after "
+                f"POOR FIT: the fitted {'twin' if self.backend == 'kinematic' else 'MuJoCo model'} "
+                "predicts the log worse after "
                 f"{self.judged_horizon_s:g} s than the nominal kinematic twin (the reference); "
                 "do not trust the numbers above.\n"
             )
@@ -411,8 +424,17 @@ def _check_request(log: TrajectoryLog, params: Sequence[str], backend: str) -> N
         raise ValueError("name at least one parameter to calibrate")
     if len(set(params)) != len(params):
         raise ValueError(f"a parameter is named twice in {', '.join(params)}")
-    if backend != "mujoco":
-        raise ValueError("only the mujoco backend has physics parameters to calibrate")
+    if backend not in CALIBRATION_BACKENDS:
+        raise ValueError(
+            f"backend must be one of {', '.join(CALIBRATION_BACKENDS)}, got {backend!r}"
+        )
+    twin = vehicle_dynamics().calibratable_in("twin")
+    outside = [p for p in params if p not in twin]
+    if backend == "kinematic" and outside:
+        raise ValueError(
+            f"{outside[0]!r} does not act in the kinematic twin: calibrate --backend kinematic "
+            f"fits {', '.join(twin)}"
+        )
     short = [name for name in log.vehicles if len(log.track(name).t) < MIN_ROWS_PER_VEHICLE]
     if short:
         raise ValueError(
@@ -472,8 +494,10 @@ def calibrate(
     yaw_weight = snap_parameter(float(np.clip(position_std / yaw_std, 0.01, 10.0)))
     stages: list[_Stage] = []
 
+    model = KinematicShootingProblem if backend == "kinematic" else ShootingProblem
+
     def problem_of(segments: list[Segment]) -> ShootingProblem:
-        return ShootingProblem(
+        return model(
             segments,
             initial,
             vehicle,
@@ -540,6 +564,7 @@ def calibrate(
         segment_vehicles=[s.vehicle for s in segments],
         objective=objective,
         reference=reference,
+        backend=backend,
         judged_horizon_s=judge.horizon_s,
         stages=tuple(s.line() for s in stages),
         prediction=prediction,
