@@ -108,3 +108,22 @@ def test_predict_cli_json(tmp_path, capsys, latency_log):
     assert main(["predict", str(log), "--horizons", "0,1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--horizons" in err
+
+
+def test_twin_params_give_the_fitted_twin_its_own_fit(tmp_path, capsys):
+    """--twin-params: kinematic_fitted runs that file's physics, mujoco_fitted --params'."""
+    truth = PhysicsParams(actuation_latency_s=0.15, speed_scale=0.9, yaw_rate_scale=1.1)
+    log, twin, out = tmp_path / "log.csv", tmp_path / "twin.toml", tmp_path / "p.json"
+    write_log(log, replay_log(command_log(), "kinematic", truth))
+    twin.write_text(physics_to_toml(truth))
+    argv = ["predict", str(log), "--twin-params", str(twin), "--horizons", "1,2"]
+    assert main([*argv, "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    models = result["models"]
+    assert result["twin_params"] == str(twin)
+    for horizon in ("1", "2"):
+        assert models["kinematic_fitted"][horizon]["position_rmse_m"] < 1e-9
+        # without --params the MuJoCo "fitted" model is the nominal one
+        assert models["mujoco_fitted"][horizon] == models["mujoco_nominal"][horizon]
+    assert main(["predict", str(log), "--twin-params", str(tmp_path / "none.toml")]) == 2
+    assert "none.toml" in capsys.readouterr().err

@@ -30,7 +30,8 @@ def add_parser(subparsers: Any) -> None:
             f"{', '.join(MODELS)}. The nominal models use --vehicle's physics (default: the "
             "project's nominal, with --params' mass and [vehicle]); the fitted ones --params' "
             "[physics] (without --params they equal the nominal ones). The fitted kinematic twin takes "
-            "the latency and the speed and turn-rate scales; MuJoCo starts with the speed and turn "
+            "the latency and the speed and turn-rate scales (of --twin-params, a fit of the twin "
+            "itself, when given); MuJoCo starts with the speed and turn "
             "rate the logged poses show at "
             "the anchor. A horizon is scored at the first logged pose at or after it (within 0.1 "
             "s): anchors whose log ends or drops out there are left out of it."
@@ -38,6 +39,13 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("log", metavar="LOG.csv", type=Path)
     add_params(p, "fitted physics, table [physics] (and [vehicle]): e.g. calibrate's FITTED.toml")
+    p.add_argument(
+        "--twin-params",
+        metavar="FILE.toml",
+        type=Path,
+        help="the fitted kinematic twin's physics, table [physics]: a fit of the twin itself "
+        "(calibrate --backend kinematic); default: --params'",
+    )
     add_vehicle(p)
     p.add_argument(
         "--horizons",
@@ -62,12 +70,14 @@ def run(args: argparse.Namespace) -> None:
     from siege_mj.sim2real.logio import read_log
     from siege_mj.sim2real.predict import prediction_benchmark
 
-    check_outputs({"--json": args.json}, {"LOG.csv": args.log, "--params": args.params})
+    inputs = {"LOG.csv": args.log, "--params": args.params, "--twin-params": args.twin_params}
+    check_outputs({"--json": args.json}, inputs)
     horizons = comma_numbers(args.horizons, "horizons")
     if any(not 0 < h <= 60 for h in horizons):
         raise ValueError(f"--horizons: expected numbers in (0, 60] s, got {args.horizons!r}")
     log = read_log(args.log)
     fitted = params_from_args(args) or ParamsFile(PhysicsParams(), None)
+    twin = load_params_file(args.twin_params) if args.twin_params else None
     if args.vehicle:
         nominal = load_params_file(vehicle_path(args.vehicle))
     else:  # the project's nominal physics on the file's robot, with its mass
@@ -75,7 +85,7 @@ def run(args: argparse.Namespace) -> None:
             PhysicsParams(vehicle_mass_kg=fitted.physics.vehicle_mass_kg), fitted.vehicle
         )
     try:
-        result = prediction_benchmark(log, nominal, fitted, horizons, args.stride_s)
+        result = prediction_benchmark(log, nominal, fitted, horizons, args.stride_s, twin=twin)
     except ValueError as err:
         raise ValueError(f"{args.log}: {err}") from None
     print(
@@ -86,5 +96,7 @@ def run(args: argparse.Namespace) -> None:
     print(result.table(), end="")
     if args.json:
         payload = {"log": str(args.log), "params": args.params, "vehicle": args.vehicle}
+        if args.twin_params:
+            payload["twin_params"] = str(args.twin_params)
         write_json_atomic(args.json, {**payload, **result.to_json()})
         print(f"wrote {args.json}")

@@ -286,11 +286,14 @@ def prediction_benchmark(
     vehicles: Sequence[str] | None = None,
     nthread: int | None = None,
     models: Sequence[str] = MODELS,
+    twin: ParamsFile | None = None,
 ) -> PredictionResult:
     """Every model of ``models`` (:data:`MODELS`) on the anchors of ``log``.
 
-    ``nominal`` and ``fitted`` give the physics of the ``*_nominal`` and ``*_fitted`` models; the
-    robot's geometry and envelope are ``fitted``'s vehicle (the paper's UGV if None).
+    ``nominal`` and ``fitted`` give the physics of the ``*_nominal`` and ``*_fitted`` models
+    (``twin``, when given, that of ``kinematic_fitted``: a fit of the twin itself, ``calibrate
+    --backend kinematic``); the robot's geometry and envelope are ``fitted``'s vehicle (the
+    paper's UGV if None).
     """
     unknown = [m for m in models if m not in MODELS]
     if unknown:
@@ -303,6 +306,8 @@ def prediction_benchmark(
     for model in models:
         kind, which = model.split("_")
         physics = (nominal if which == "nominal" else fitted).physics
+        if model == "kinematic_fitted" and twin is not None:
+            physics = twin.physics
         if kind == "kinematic":
             predicted = predict_kinematic(found.segments, physics, vehicle)
         else:
