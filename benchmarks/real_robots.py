@@ -15,7 +15,9 @@ actuation_latency_s --objective open-loop --reference twin --horizon-s 5`` (5 s 
 started at a logged pose and scored as simulated, as ``predict`` scores them, the span of the
 issue's goal; a poor fit is one that predicts worse than the nominal kinematic twin; growing the
 horizon over 1-6 s, ``--horizon-s grown``, costs about four such fits) writes ``baselines/real/NAME.toml`` (and its report to
-``reports/real/NAME_calibrate.txt``), then ``siege-mj predict`` on the held-out log writes
+``reports/real/NAME_calibrate.txt``); the same command with ``--backend kinematic`` fits the twin on
+its own (``baselines/real/NAME_twin.toml``, ``reports/real/NAME_twin_calibrate.txt``: the
+``kinematic_fitted`` model, ``predict --twin-params``); then ``siege-mj predict`` on the held-out log writes
 ``reports/real/predict_NAME.json`` and, on the fitting log, ``reports/real/predict_NAME_train.json``.
 ``reports/real/README.md`` gathers the tables and the run times.
 
@@ -181,14 +183,23 @@ def main() -> None:
                 "--plot", str(reports / f"{vehicle}_fit.png"),
                 out=reports / f"{vehicle}_calibrate.txt", cwd=work,
             )  # fmt: skip
-            timings = {"calibrate_s": round(fit_s, 1)}
+            # The twin fitted on its own, the same way: the kinematic_fitted model of predict.
+            twin = baselines / f"{vehicle}_twin.toml"
+            _, twin_s = siege_mj(
+                "calibrate", fit_log.name, "--vehicle", vehicle, "--backend", "kinematic",
+                "--params", PARAMS, *horizon, "--objective", "open-loop", "--reference", "twin",
+                "--accept-poor-fit", "--out", str(twin),
+                "--plot", str(reports / f"{vehicle}_twin_fit.png"),
+                out=reports / f"{vehicle}_twin_calibrate.txt", cwd=work,
+            )  # fmt: skip
+            timings = {"calibrate_s": round(fit_s, 1), "calibrate_twin_s": round(twin_s, 1)}
             for split, log in (("test", test_log), ("train", fit_log)):
                 suffix = "" if split == "test" else "_train"
                 out = reports / f"predict_{vehicle}{suffix}.json"
                 _, seconds = siege_mj(
                     "predict", log.name, "--vehicle", vehicle, "--params", str(fitted),
-                    "--horizons", args.horizons, "--stride-s", args.stride_s, "--json", str(out),
-                    cwd=work,
+                    "--twin-params", str(twin), "--horizons", args.horizons,
+                    "--stride-s", args.stride_s, "--json", str(out), cwd=work,
                 )  # fmt: skip
                 timings[f"predict_{split}_s"] = round(seconds, 1)
             summary[vehicle] = {
@@ -226,8 +237,10 @@ def write_report(args: argparse.Namespace, reports: Path) -> None:
         text.append(per_run_table(reports, vehicle, info["test_on"], "5"))
         text.append(
             f"\nFitted on: {'; '.join(info['fit_on'])}. Held out: {'; '.join(info['test_on'])}. "
-            f"Fit: `baselines/real/{vehicle}.toml`, report `{vehicle}_calibrate.txt`; "
-            f"calibrate took {info['timings']['calibrate_s']} s, predict "
+            f"Fits: MuJoCo `baselines/real/{vehicle}.toml` (report `{vehicle}_calibrate.txt`), "
+            f"the twin's own (kinematic_fitted) `baselines/real/{vehicle}_twin.toml` (report "
+            f"`{vehicle}_twin_calibrate.txt`); calibrate took {info['timings']['calibrate_s']} s "
+            f"(the twin {info['timings']['calibrate_twin_s']} s), predict "
             f"{info['timings']['predict_test_s']} s (held out) and "
             f"{info['timings']['predict_train_s']} s (fitting runs).\n"
         )
@@ -351,12 +364,13 @@ def plot_trajectories(args: argparse.Namespace, reports: Path, vehicle: str) -> 
         run = "disturbanceCircleTrain2"
     nominal = load_params_file(vehicle_path(vehicle))
     fitted = load_params_file(ROOT / "baselines" / "real" / f"{vehicle}.toml")
+    twin = load_params_file(ROOT / "baselines" / "real" / f"{vehicle}_twin.toml")
     found = prediction_segments(log, np.arange(0.25, 10.01, 0.25), stride_s=30.0)
     segments = found.segments[:3]
     figure, ax = plt.subplots(figsize=(6, 6))
     runs = {
         "kinematic_nominal": predict_kinematic(segments, nominal.physics, nominal.vehicle),
-        "kinematic_fitted": predict_kinematic(segments, fitted.physics, fitted.vehicle),
+        "kinematic_fitted": predict_kinematic(segments, twin.physics, fitted.vehicle),
         "mujoco_nominal": predict_mujoco(segments, nominal.physics, nominal.vehicle),
         "mujoco_fitted": predict_mujoco(segments, fitted.physics, fitted.vehicle),
     }
