@@ -633,6 +633,26 @@ def test_a_jitter_limited_fit_reports_the_1_sigma_of_its_profile():
     assert fit.std == fit.profile_std and error / fit.std < 3
 
 
+def test_a_stage_whose_value_the_horizon_moves_is_not_identified():
+    """The recovery sweep's aggressive log, friction 0.3: the 6 s stage (three segments) fitted
+    0.3244 (+8.1 %) with a 1 sigma of 2.1 %, identified, and was reported for its smaller 1 sigma;
+    the 4 s stage before it had fitted 0.3094. A 4.8 % move from one horizon to the next is the
+    horizon's, not the data's: not identified. Friction 0.5's 0.489 after 0.4829 (1.3 %) stays."""
+    fit = Fit("wheel_friction", 1.0, 0.3244, 0.00691, True, "1 sigma = 2.1%")
+    before = Fit("wheel_friction", 1.0, 0.3094, 0.0099, False, "not identifiable")
+    (checked,) = calibrate_module._stage_agreement([fit], [before], 0.005)
+    assert not checked.identifiable and "moved 4.7% from the previous stage" in checked.note
+    assert checked.stage_std == checked.std == pytest.approx(0.3244 * math.log(0.3244 / 0.3094))
+    fit = Fit("wheel_friction", 1.0, 0.489, 0.012, True, "1 sigma = 2.5%")
+    before = Fit("wheel_friction", 1.0, 0.4829, 0.0198, False, "not identifiable")
+    (checked,) = calibrate_module._stage_agreement([fit], [before], 0.005)
+    assert checked.identifiable and checked.std == 0.012 and checked.stage_std < 0.012
+    latency = Fit("actuation_latency_s", 0.0, 0.1, 0.0025, True, "scanned")
+    moved = Fit("actuation_latency_s", 0.0, 0.09, 0.0025, True, "scanned")
+    (checked,) = calibrate_module._stage_agreement([latency], [moved], 0.005)
+    assert not checked.identifiable and "moved 10 ms" in checked.note
+
+
 def test_a_latency_whose_cost_stays_within_the_noise_over_steps_is_not_identified():
     """The recovery sweep's gentle log: three segments agree on 0.08 s (the bootstrap of 10
     distinct resamples never moves), but the total cost stays within 4 residual variances over

@@ -155,8 +155,8 @@ def snap_parameter(value: float) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class Fit:
-    """One parameter's result; ``std`` is the largest of the formal, bootstrap, design and
-    profile 1σ."""
+    """One parameter's result; ``std`` is the largest of the formal, bootstrap, design, profile
+    and (a grown fit's later stages) stage 1σ."""
 
     name: str
     initial: float
@@ -170,6 +170,7 @@ class Fit:
     borderline: bool = False  # a statistic within BORDERLINE of its threshold decided it
     design_std: float | None = None  # the wide and the narrow design's minima apart
     profile_std: float | None = None  # half the 2-sigma profile interval's wider side
+    stage_std: float | None = None  # the change from the previous stage's value (grown fits)
 
     @property
     def relative_std(self) -> float:
@@ -299,11 +300,11 @@ class CalibrationResult:
         out = io.StringIO()
         out.write(
             f"{'parameter':24s} {'initial':>10s} {'fitted':>17s} {'1 sigma':>10s} "
-            f"{'formal':>9s} {'bootstrap':>9s} {'design':>9s} {'profile':>9s}  note\n"
+            f"{'formal':>9s} {'bootstrap':>9s} {'design':>9s} {'profile':>9s} {'stage':>9s}  note\n"
         )
         for fit in self.fits:
             value = f"{fit.value:.4g}" + ("" if fit.identifiable else " (kept)")
-            std, formal, boot, design, profile = (
+            std, formal, boot, design, profile, stage = (
                 f"{v:.3g}" if v is not None else "-"
                 for v in (
                     fit.std,
@@ -311,11 +312,12 @@ class CalibrationResult:
                     fit.bootstrap_std,
                     fit.design_std,
                     fit.profile_std,
+                    fit.stage_std,
                 )
             )
             out.write(
                 f"{fit.name:24s} {fit.initial:10.4g} {value:>17s} {std:>10s} {formal:>9s} "
-                f"{boot:>9s} {design:>9s} {profile:>9s}  {fit.note}\n"
+                f"{boot:>9s} {design:>9s} {profile:>9s} {stage:>9s}  {fit.note}\n"
             )
         for (i, a), (j, b) in itertools.combinations(enumerate(self.correlated), 2):
             out.write(f"correlation {a} / {b}: {self.correlation[i, j]:+.2f}\n")
@@ -507,11 +509,14 @@ def calibrate(
         )
 
     every: list[Segment] = []
+    dt = initial.timestep_s
     for h in horizons:
         every = cut_segments(log, h, names, lead_in)
         shooting = problem_of(spread_segments(every, segment_budget_s))
         previous = stages[-1] if stages else None
         stage = _fit_stage(h, shooting, params, initial, max_iter, bootstrap_seed, previous)
+        if previous is not None:
+            stage = dataclasses.replace(stage, fits=_stage_agreement(stage.fits, previous.fits, dt))
         stages.append(dataclasses.replace(stage, available=len(every)))
     # The stage that identifies the most parameters; of those, the one that pins them best (the
     # smallest largest relative 1 sigma of its identified continuous parameters), then the
@@ -569,6 +574,53 @@ def calibrate(
         stages=tuple(s.line() for s in stages),
         prediction=prediction,
     )
+
+
+def _stage_agreement(fits: list[Fit], previous: list[Fit], dt: float) -> list[Fit]:
+    """``fits`` of a grown fit's stage with each 1σ at least the change of its value from the
+    ``previous`` stage's (identified there or not; relative for parameters fitted in log space):
+    a value the horizon moves by more than the data's 1σ is placed by the horizon, not pinned by
+    the data. Identifiable again needs the 1σ within :data:`IDENTIFIABLE_REL_STD` (latency: one
+    physics step ``dt``)."""
+    before = {f.name: f.value for f in previous}
+    out = []
+    for fit in fits:
+        if fit.name not in before or fit.std is None:
+            out.append(fit)
+            continue
+        old = before[fit.name]
+        if fit.name == LATENCY:
+            change = abs(fit.value - old)
+            limit, scale = dt, 1.0
+        elif BOUNDS[fit.name][2]:
+            change = abs(math.log(fit.value / old)) * fit.value
+            limit, scale = IDENTIFIABLE_REL_STD, abs(fit.value)
+        else:
+            change = abs(fit.value - old)
+            limit, scale = IDENTIFIABLE_REL_STD, max(abs(fit.value), 1e-12)
+        fit = dataclasses.replace(fit, stage_std=change)
+        if change <= fit.std:
+            out.append(fit)
+            continue
+        identifiable = fit.identifiable and change / scale <= limit * (1 + 1e-9)
+        note = fit.note
+        if fit.identifiable and not identifiable:
+            moved = f"{change * 1e3:.0f} ms" if fit.name == LATENCY else f"{change / scale:.1%}"
+            note = (
+                f"not identifiable: the value moved {moved} from the previous stage's "
+                f"{old:.4g} (the horizon places it, not the data)"
+            )
+        borderline = fit.borderline or (
+            fit.identifiable and BORDERLINE < change / scale / limit < 1 / BORDERLINE
+        )
+        if borderline and BORDERLINE_NOTE not in note:
+            note += f" ({BORDERLINE_NOTE})"
+        out.append(
+            dataclasses.replace(
+                fit, std=change, identifiable=identifiable, note=note, borderline=borderline
+            )
+        )
+    return out
 
 
 def _stage_rank(stage: _Stage) -> tuple[int, float, float]:
