@@ -209,7 +209,7 @@ class KinematicBackend(KinematicReadout):
                 self.dynamics, self._poses[None], cmd[None], duration_s, clock, world
             )[0]
         else:
-            # The one copy of eq. (1), shared with the vectorized twin (sim/vector_kinematic.py).
+            # Eq. (1), the one copy in sim/dynamics.py, shared with the vectorized twin.
             self.dynamics.kinematic_step(
                 self._poses, cmd, duration_s, self._poses, self._arc_workspace
             )
