@@ -167,7 +167,6 @@ class VehicleDynamics(abc.ABC):
     def servo_settings(self, physics: PhysicsParams) -> ServoSettings:
         """The motors' MuJoCo settings under ``physics``."""
 
-    @abc.abstractmethod
     def kinematic_step(
         self,
         poses: np.ndarray,
@@ -176,7 +175,9 @@ class VehicleDynamics(abc.ABC):
         out: np.ndarray | None = None,
         workspace: ArcWorkspace | None = None,
     ) -> np.ndarray:
-        """The twin's poses after holding achieved (saturated, scaled) ``commands``."""
+        """The twin's poses after holding achieved (saturated, scaled) body commands [v, ω]:
+        eq. (1)'s exact arc (:func:`arc_step`), the twin of any drive commanded in (v, ω)."""
+        return arc_step(poses, commands, duration_s, out, workspace)
 
     def achieved(self, commands: np.ndarray, scale: np.ndarray | None) -> np.ndarray:
         """What the vehicle does for ``commands``: saturated, times ``scale`` unless it is None."""
@@ -289,17 +290,6 @@ class DifferentialDrive(VehicleDynamics):
         """A velocity actuator: gain kv on ctrl, bias -kv on the joint velocity, ± the stall torque."""
         limit = physics.wheel_torque_limit_nm
         return ServoSettings(physics.actuator_kv, -physics.actuator_kv, (-limit, limit))
-
-    def kinematic_step(
-        self,
-        poses: np.ndarray,
-        commands: np.ndarray,
-        duration_s: float | np.ndarray,
-        out: np.ndarray | None = None,
-        workspace: ArcWorkspace | None = None,
-    ) -> np.ndarray:
-        """Eq. (1) over ``duration_s``: :func:`arc_step` (the commands already achieved)."""
-        return arc_step(poses, commands, duration_s, out, workspace)
 
     def actions_to_commands(
         self, actions: np.ndarray, n_pursuers: int | None = None, worlds: bool = False
