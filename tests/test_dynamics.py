@@ -69,7 +69,7 @@ def test_the_calibratable_list_names_physics_fields_inside_their_bounds() -> Non
 def test_calibrate_fits_exactly_the_calibratable_parameters() -> None:
     from siege_mj.sim2real.calibrate import BOUNDS, CALIBRATABLE
 
-    assert CALIBRATABLE == tuple(p.name for p in DifferentialDrive.calibratable)
+    assert tuple(p.name for p in DifferentialDrive.calibratable) == CALIBRATABLE
     assert all(
         BOUNDS[p.name] == (p.low, p.high, p.log_space) for p in DifferentialDrive.calibratable
     )
