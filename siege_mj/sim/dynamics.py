@@ -167,17 +167,9 @@ class VehicleDynamics(abc.ABC):
     def servo_settings(self, physics: PhysicsParams) -> ServoSettings:
         """The motors' MuJoCo settings under ``physics``."""
 
-    def kinematic_step(
-        self,
-        poses: np.ndarray,
-        commands: np.ndarray,
-        duration_s: float | np.ndarray,
-        out: np.ndarray | None = None,
-        workspace: ArcWorkspace | None = None,
-    ) -> np.ndarray:
-        """The twin's poses after holding achieved (saturated, scaled) body commands [v, ω]:
-        eq. (1)'s exact arc (:func:`arc_step`), the twin of any drive commanded in (v, ω)."""
-        return arc_step(poses, commands, duration_s, out, workspace)
+    # The twin's poses after holding achieved (saturated, scaled) body commands [v, ω]: eq. (1)'s
+    # exact arc, the twin of any drive commanded in (v, ω); a subclass may override it.
+    kinematic_step = staticmethod(arc_step)
 
     def achieved(self, commands: np.ndarray, scale: np.ndarray | None) -> np.ndarray:
         """What the vehicle does for ``commands``: saturated, times ``scale`` unless it is None."""
